@@ -1,0 +1,342 @@
+//! The zero-force-drag compensator, eq (9)-(10) and (13)-(16) of the paper.
+//!
+//! Given the estimated joint state it returns the motor-side torque that
+//! makes the arm feel weightless:
+//!
+//! ```text
+//! tau_m = T (kg G + ki (H qdd + C qd) + kv Fv qd + kc N s(qd)) + ki Jm r qdd,   T = diag(1/r)
+//! ```
+//!
+//! with per-term gains `kg` (gravity), `ki` (inertial, including
+//! Coriolis/centrifugal and the rotor), `kv` (viscous), `kc` (Coulomb) and a
+//! sign function `s` ([`SignModel`]). The three presets of [`Mode`] are the
+//! classical gravity-only drag, what the paper says the maker ships (gravity
+//! and friction), and the paper's full model.
+//!
+//! One call runs a split RNEA (an inertial channel `H qdd` and a velocity
+//! channel `C qd` sharing the joint transforms) and the composite gravity
+//! pass, so the breakdown by term comes without a second pass over the arm.
+
+use nalgebra::{DVector, Vector3};
+
+use crate::dynamics::{gravity_passes, joint_transforms};
+use crate::error::{ModelError, Result};
+use crate::friction::{JointFriction, SignModel};
+use crate::model::{JointType, Robot};
+use crate::workspace::{check_input, Workspace};
+
+/// Preset compensation modes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Mode {
+    /// Gravity only: the classical drag (gains 1, 0, 0, 0).
+    Gravity,
+    /// Gravity and friction: what the paper says the maker ships (1, 1, 1, 0).
+    GravityFriction,
+    /// The paper's full model: gravity, friction, inertia, Coriolis and rotor.
+    #[default]
+    Full,
+}
+
+impl Mode {
+    /// The mode's name as the CLI spells it: `gravity`, `gravity-friction`, `full`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Mode::Gravity => "gravity",
+            Mode::GravityFriction => "gravity-friction",
+            Mode::Full => "full",
+        }
+    }
+
+    /// All modes.
+    pub const ALL: [Mode; 3] = [Mode::Gravity, Mode::GravityFriction, Mode::Full];
+}
+
+impl core::str::FromStr for Mode {
+    type Err = ModelError;
+    fn from_str(s: &str) -> Result<Self> {
+        Mode::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or(ModelError::InvalidParameter {
+                what: "compensation mode",
+                name: s.to_string(),
+                value: f64::NAN,
+                reason: "must be gravity, gravity-friction or full",
+            })
+    }
+}
+
+/// Per-term compensation gains (dimensionless; 1 = the model's value).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gains {
+    /// Gravity gain.
+    pub gravity: f64,
+    /// Viscous friction gain.
+    pub viscous: f64,
+    /// Coulomb friction gain.
+    pub coulomb: f64,
+    /// Inertial gain: `H qdd`, `C qd` and the rotor term.
+    pub inertia: f64,
+}
+
+impl Gains {
+    /// The gains of a preset mode.
+    pub fn for_mode(mode: Mode) -> Self {
+        let (g, f, i) = match mode {
+            Mode::Gravity => (1.0, 0.0, 0.0),
+            Mode::GravityFriction => (1.0, 1.0, 0.0),
+            Mode::Full => (1.0, 1.0, 1.0),
+        };
+        Self {
+            gravity: g,
+            viscous: f,
+            coulomb: f,
+            inertia: i,
+        }
+    }
+
+    fn validate(&self) -> Result<()> {
+        for (what, v) in [
+            ("gravity gain", self.gravity),
+            ("viscous gain", self.viscous),
+            ("coulomb gain", self.coulomb),
+            ("inertia gain", self.inertia),
+        ] {
+            if !v.is_finite() {
+                return Err(ModelError::InvalidParameter {
+                    what,
+                    name: "compensator".into(),
+                    value: v,
+                    reason: "must be finite",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The compensator's output for one state: the motor-side command and its
+/// breakdown by term. Term vectors are joint side [N*m], gains applied, and
+/// sum to `tau_joint`; `tau_motor = tau_joint / r` per joint.
+#[derive(Clone, Debug)]
+pub struct Terms {
+    /// Gravity `kg G(q)`.
+    pub gravity: DVector<f64>,
+    /// Coulomb `kc N s(qd)` (Stribeck included, if the model has it).
+    pub coulomb: DVector<f64>,
+    /// Viscous `kv Fv qd`.
+    pub viscous: DVector<f64>,
+    /// Inertial `ki H(q) qdd`.
+    pub inertial: DVector<f64>,
+    /// Coriolis and centrifugal `ki C(q, qd) qd`.
+    pub coriolis: DVector<f64>,
+    /// Rotor inertia seen at the joint `ki Jm r^2 qdd` (= r x the motor's `Jm r qdd`).
+    pub rotor: DVector<f64>,
+    /// Sum of the terms, joint side.
+    pub tau_joint: DVector<f64>,
+    /// The command, motor side: `tau_joint / r`.
+    pub tau_motor: DVector<f64>,
+}
+
+impl Terms {
+    fn zeros(n: usize) -> Self {
+        let z = DVector::zeros(n);
+        Self {
+            gravity: z.clone(),
+            coulomb: z.clone(),
+            viscous: z.clone(),
+            inertial: z.clone(),
+            coriolis: z.clone(),
+            rotor: z.clone(),
+            tau_joint: z.clone(),
+            tau_motor: z,
+        }
+    }
+}
+
+/// The zero-force-drag compensator: owns its model, gains and buffers; one
+/// [`Compensator::compute`] per control tick, no allocation.
+#[derive(Clone, Debug)]
+pub struct Compensator {
+    robot: Robot,
+    ws: Workspace,
+    gains: Gains,
+    mode: Mode,
+    sign: SignModel,
+    friction: Vec<JointFriction>,
+    out: Terms,
+}
+
+impl Compensator {
+    /// A compensator for `robot` with the gains of `mode`, the model's own
+    /// friction and a smooth sign `tanh(qd / 0.01 rad/s)`.
+    pub fn new(robot: &Robot, mode: Mode) -> Self {
+        let n = robot.dof();
+        Self {
+            robot: robot.clone(),
+            ws: Workspace::new(robot),
+            gains: Gains::for_mode(mode),
+            mode,
+            sign: SignModel::Tanh { velocity_scale: 0.01 },
+            friction: robot.friction().to_vec(),
+            out: Terms::zeros(n),
+        }
+    }
+
+    /// Replaces the gains (the mode's name is kept for reporting).
+    pub fn with_gains(mut self, gains: Gains) -> Result<Self> {
+        gains.validate()?;
+        self.gains = gains;
+        Ok(self)
+    }
+
+    /// Replaces the sign model of the Coulomb term.
+    pub fn with_sign_model(mut self, sign: SignModel) -> Result<Self> {
+        sign.validate()?;
+        self.sign = sign;
+        Ok(self)
+    }
+
+    /// Replaces the friction model the compensator uses (e.g. identified).
+    pub fn with_friction(mut self, friction: &[JointFriction]) -> Result<Self> {
+        if friction.len() != self.robot.dof() {
+            return Err(ModelError::DofMismatch {
+                what: "friction",
+                expected: self.robot.dof(),
+                found: friction.len(),
+            });
+        }
+        for (f, n) in friction.iter().zip(self.robot.joint_names()) {
+            f.validate(n)?;
+        }
+        self.friction = friction.to_vec();
+        Ok(self)
+    }
+
+    /// The gains in use.
+    pub fn gains(&self) -> Gains {
+        self.gains
+    }
+
+    /// The preset the compensator was made from.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// The sign model in use.
+    pub fn sign_model(&self) -> SignModel {
+        self.sign
+    }
+
+    /// The model.
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+
+    /// The last output.
+    pub fn terms(&self) -> &Terms {
+        &self.out
+    }
+
+    /// Computes the motor-side torque for the estimated state (`q` [rad],
+    /// `qd` [rad/s], `qdd` [rad/s^2]) and its breakdown by term.
+    pub fn compute(&mut self, q: &[f64], qd: &[f64], qdd: &[f64]) -> Result<&Terms> {
+        let n = self.robot.dof();
+        check_input("q", n, q)?;
+        check_input("qd", n, qd)?;
+        check_input("qdd", n, qdd)?;
+        let (robot, ws) = (&self.robot, &mut self.ws);
+        joint_transforms(robot, ws, q);
+        split_rnea(robot, ws, qd, qdd);
+        gravity_passes(robot, ws);
+        let k = self.gains;
+        let o = &mut self.out;
+        for i in 0..n {
+            let f = &self.friction[i];
+            let d = &robot.drive[i];
+            o.gravity[i] = k.gravity * ws.gravity[i];
+            o.inertial[i] = k.inertia * ws.tau2[i];
+            o.coriolis[i] = k.inertia * ws.tau3[i];
+            o.viscous[i] = k.viscous * f.viscous_torque(qd[i]);
+            o.coulomb[i] = k.coulomb * f.coulomb_torque(qd[i], &self.sign);
+            o.rotor[i] = k.inertia * d.reflected_inertia() * qdd[i];
+            let t = o.gravity[i] + o.inertial[i] + o.coriolis[i] + o.viscous[i] + o.coulomb[i] + o.rotor[i];
+            o.tau_joint[i] = t;
+            o.tau_motor[i] = t / d.gear_ratio;
+        }
+        Ok(&self.out)
+    }
+}
+
+/// RNEA split into an inertial channel (`H qdd` into `ws.tau2`) and a
+/// velocity channel (`C qd` into `ws.tau3`), no gravity.
+fn split_rnea(robot: &Robot, ws: &mut Workspace, qd: &[f64], qdd: &[f64]) {
+    let n = robot.dof();
+    for i in 0..n {
+        let b = &robot.bodies[i];
+        let r = ws.rot[i];
+        let p = ws.pos[i];
+        let z3 = Vector3::zeros();
+        let (wp, wdp_v, ap_v, wdp_i, ap_i) = match b.parent {
+            None => (z3, z3, z3, z3, z3),
+            Some(k) => (ws.w[k], ws.wd[k], ws.a[k], ws.wd2[k], ws.a2[k]),
+        };
+        let we = r.tr_mul(&wp);
+        let av = r.tr_mul(&(ap_v + wdp_v.cross(&p) + wp.cross(&wp.cross(&p))));
+        let ai = r.tr_mul(&(ap_i + wdp_i.cross(&p)));
+        let wdv_e = r.tr_mul(&wdp_v);
+        let wdi_e = r.tr_mul(&wdp_i);
+        let v = qd[i];
+        let (w, wdv, av, wdi, ai) = match b.kind {
+            JointType::Revolute => (
+                Vector3::new(we.x, we.y, we.z + v),
+                Vector3::new(wdv_e.x + we.y * v, wdv_e.y - we.x * v, wdv_e.z),
+                av,
+                Vector3::new(wdi_e.x, wdi_e.y, wdi_e.z + qdd[i]),
+                ai,
+            ),
+            JointType::Prismatic => (
+                we,
+                wdv_e,
+                av + 2.0 * Vector3::new(-we.y * v, we.x * v, 0.0),
+                wdi_e,
+                ai + Vector3::new(0.0, 0.0, qdd[i]),
+            ),
+        };
+        ws.w[i] = w;
+        ws.wd[i] = wdv;
+        ws.a[i] = av;
+        ws.wd2[i] = wdi;
+        ws.a2[i] = ai;
+        let h = b.h;
+        let io = &b.inertia_o;
+        ws.f3[i] = av * b.mass + wdv.cross(&h) + w.cross(&w.cross(&h));
+        ws.m3[i] = io * wdv + w.cross(&(io * w)) + h.cross(&av);
+        ws.f2[i] = ai * b.mass + wdi.cross(&h);
+        ws.m2[i] = io * wdi + h.cross(&ai);
+    }
+    for i in (0..n).rev() {
+        let b = &robot.bodies[i];
+        let (f2, m2, f3, m3) = (ws.f2[i], ws.m2[i], ws.f3[i], ws.m3[i]);
+        match b.kind {
+            JointType::Revolute => {
+                ws.tau2[i] = m2.z;
+                ws.tau3[i] = m3.z;
+            }
+            JointType::Prismatic => {
+                ws.tau2[i] = f2.z;
+                ws.tau3[i] = f3.z;
+            }
+        }
+        if let Some(k) = b.parent {
+            let r = ws.rot[i];
+            let p = ws.pos[i];
+            let rf2 = r * f2;
+            let rf3 = r * f3;
+            ws.m2[k] += r * m2 + p.cross(&rf2);
+            ws.f2[k] += rf2;
+            ws.m3[k] += r * m3 + p.cross(&rf3);
+            ws.f3[k] += rf3;
+        }
+    }
+}

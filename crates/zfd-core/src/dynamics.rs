@@ -1,0 +1,532 @@
+//! Rigid-body algorithms on a [`Robot`]: kinematics, RNEA, mass matrix,
+//! gravity, Coriolis matrix and forward dynamics.
+//!
+//! All take `(&Robot, &mut Workspace, ...)`, check their inputs (length and
+//! finiteness, a few ns) and return a reference into the workspace. None
+//! allocates. Vectors are in model joint order; torques in N*m (N for a
+//! prismatic joint), joint side, rigid bodies only (no friction, no rotor
+//! inertia) unless the name says otherwise.
+
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+
+use crate::error::{ModelError, Result};
+use crate::model::{JointType, Robot};
+use crate::workspace::{check_input, check_ws, Pose, Workspace};
+
+#[inline(always)]
+fn hat(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+/// Joint transforms parent <- child at `q` (rot, pos), exploiting the
+/// internal z axis: R = R0 Rz(q).
+#[inline(always)]
+pub(crate) fn joint_transforms(robot: &Robot, ws: &mut Workspace, q: &[f64]) {
+    for (i, b) in robot.bodies.iter().enumerate() {
+        match b.kind {
+            JointType::Revolute => {
+                let (s, c) = q[i].sin_cos();
+                let c0 = b.rot0.column(0);
+                let c1 = b.rot0.column(1);
+                let r = &mut ws.rot[i];
+                r.set_column(0, &(c0 * c + c1 * s));
+                r.set_column(1, &(c1 * c - c0 * s));
+                r.set_column(2, &b.rot0.column(2));
+                ws.pos[i] = b.pos0;
+            }
+            JointType::Prismatic => {
+                ws.rot[i] = b.rot0;
+                ws.pos[i] = b.pos0 + b.rot0.column(2) * q[i];
+            }
+        }
+    }
+}
+
+/// Inverse dynamics by the recursive Newton-Euler algorithm:
+/// `tau = H(q) qdd + C(q, qd) qd + G(q)` [N*m], joint side, rigid bodies only
+/// (Pinocchio's `rnea`).
+///
+/// * `q` joint positions [rad], `qd` velocities [rad/s], `qdd` accelerations
+///   [rad/s^2], each of length `robot.dof()`.
+pub fn rnea<'w>(robot: &Robot, ws: &'w mut Workspace, q: &[f64], qd: &[f64], qdd: &[f64]) -> Result<&'w DVector<f64>> {
+    check_ws(robot, ws)?;
+    let n = robot.dof();
+    check_input("q", n, q)?;
+    check_input("qd", n, qd)?;
+    check_input("qdd", n, qdd)?;
+    joint_transforms(robot, ws, q);
+    rnea_passes(robot, ws, qd, qdd, true);
+    Ok(&ws.tau)
+}
+
+/// Nonlinear effects `C(q, qd) qd + G(q)` [N*m] (RNEA with qdd = 0).
+pub fn nonlinear_effects<'w>(robot: &Robot, ws: &'w mut Workspace, q: &[f64], qd: &[f64]) -> Result<&'w DVector<f64>> {
+    check_ws(robot, ws)?;
+    let n = robot.dof();
+    check_input("q", n, q)?;
+    check_input("qd", n, qd)?;
+    joint_transforms(robot, ws, q);
+    rnea_zero_qdd(robot, ws, qd);
+    Ok(&ws.tau)
+}
+
+fn rnea_zero_qdd(robot: &Robot, ws: &mut Workspace, qd: &[f64]) {
+    // qdd = 0 through the same passes; a zero slice without allocation
+    const Z: [f64; crate::model::MAX_DOF] = [0.0; crate::model::MAX_DOF];
+    rnea_passes(robot, ws, qd, &Z[..robot.dof()], true);
+}
+
+/// Forward and backward RNEA passes on precomputed joint transforms;
+/// writes `ws.tau`.
+#[inline(always)]
+pub(crate) fn rnea_passes(robot: &Robot, ws: &mut Workspace, qd: &[f64], qdd: &[f64], with_gravity: bool) {
+    let n = robot.dof();
+    let g0 = if with_gravity { -robot.gravity } else { Vector3::zeros() };
+    for i in 0..n {
+        let b = &robot.bodies[i];
+        let r = ws.rot[i];
+        let p = ws.pos[i];
+        let (wp, wdp, ap) = match b.parent {
+            None => (Vector3::zeros(), Vector3::zeros(), g0),
+            Some(k) => (ws.w[k], ws.wd[k], ws.a[k]),
+        };
+        let acc_parent = ap + wdp.cross(&p) + wp.cross(&wp.cross(&p));
+        let a_i = r.tr_mul(&acc_parent);
+        let we = r.tr_mul(&wp);
+        let wde = r.tr_mul(&wdp);
+        let (w, wd, a) = match b.kind {
+            JointType::Revolute => {
+                let v = qd[i];
+                let w = Vector3::new(we.x, we.y, we.z + v);
+                let wd = Vector3::new(wde.x + we.y * v, wde.y - we.x * v, wde.z + qdd[i]);
+                (w, wd, a_i)
+            }
+            JointType::Prismatic => {
+                let v = qd[i];
+                let cor = 2.0 * Vector3::new(-we.y * v, we.x * v, 0.0);
+                (we, wde, a_i + cor + Vector3::new(0.0, 0.0, qdd[i]))
+            }
+        };
+        ws.w[i] = w;
+        ws.wd[i] = wd;
+        ws.a[i] = a;
+        let h = b.h;
+        ws.f[i] = a * b.mass + wd.cross(&h) + w.cross(&w.cross(&h));
+        ws.m[i] = b.inertia_o * wd + w.cross(&(b.inertia_o * w)) + h.cross(&a);
+    }
+    for i in (0..n).rev() {
+        let b = &robot.bodies[i];
+        let f = ws.f[i];
+        let m = ws.m[i];
+        ws.tau[i] = match b.kind {
+            JointType::Revolute => m.z,
+            JointType::Prismatic => f.z,
+        };
+        if let Some(k) = b.parent {
+            let rf = ws.rot[i] * f;
+            let rm = ws.rot[i] * m + ws.pos[i].cross(&rf);
+            ws.f[k] += rf;
+            ws.m[k] += rm;
+        }
+    }
+}
+
+/// Generalised gravity `G(q)` [N*m]: the torque that holds the arm still
+/// (Pinocchio's `computeGeneralizedGravity`, = `rnea(q, 0, 0)`). Computed from
+/// composite masses and first moments, without the velocity terms.
+pub fn gravity_torque<'w>(robot: &Robot, ws: &'w mut Workspace, q: &[f64]) -> Result<&'w DVector<f64>> {
+    check_ws(robot, ws)?;
+    check_input("q", robot.dof(), q)?;
+    joint_transforms(robot, ws, q);
+    gravity_passes(robot, ws);
+    Ok(&ws.gravity)
+}
+
+/// Composite-body gravity on precomputed transforms; writes `ws.gravity`.
+#[inline(always)]
+pub(crate) fn gravity_passes(robot: &Robot, ws: &mut Workspace) {
+    let n = robot.dof();
+    // gravity in each body frame (stored in ws.a)
+    for i in 0..n {
+        let b = &robot.bodies[i];
+        let gp = match b.parent {
+            None => robot.gravity,
+            Some(k) => ws.a[k],
+        };
+        ws.a[i] = ws.rot[i].tr_mul(&gp);
+        ws.mc[i] = b.mass;
+        ws.hc[i] = b.h;
+    }
+    for i in (0..n).rev() {
+        let b = &robot.bodies[i];
+        let h = ws.hc[i];
+        let g = ws.a[i];
+        ws.gravity[i] = match b.kind {
+            JointType::Revolute => -(h.x * g.y - h.y * g.x),
+            JointType::Prismatic => -ws.mc[i] * g.z,
+        };
+        if let Some(k) = b.parent {
+            let m = ws.mc[i];
+            ws.mc[k] += m;
+            let hp = ws.rot[i] * h + ws.pos[i] * m;
+            ws.hc[k] += hp;
+        }
+    }
+}
+
+/// Joint-space inertia (mass) matrix `H(q)` [kg*m^2], symmetric positive
+/// definite, rigid bodies only (Pinocchio's `crba`), by the composite-rigid-
+/// body algorithm.
+pub fn mass_matrix<'w>(robot: &Robot, ws: &'w mut Workspace, q: &[f64]) -> Result<&'w DMatrix<f64>> {
+    check_ws(robot, ws)?;
+    check_input("q", robot.dof(), q)?;
+    joint_transforms(robot, ws, q);
+    crba_passes(robot, ws);
+    Ok(&ws.mass)
+}
+
+/// CRBA on precomputed transforms; writes `ws.mass`.
+pub(crate) fn crba_passes(robot: &Robot, ws: &mut Workspace) {
+    let n = robot.dof();
+    for i in 0..n {
+        let b = &robot.bodies[i];
+        ws.mc[i] = b.mass;
+        ws.hc[i] = b.h;
+        ws.ic[i] = b.inertia_o;
+    }
+    for i in (0..n).rev() {
+        let bi = &robot.bodies[i];
+        let hc = ws.hc[i];
+        let (mut f, mut m) = match bi.kind {
+            JointType::Revolute => (Vector3::new(-hc.y, hc.x, 0.0), ws.ic[i].column(2).into_owned()),
+            JointType::Prismatic => (Vector3::new(0.0, 0.0, ws.mc[i]), Vector3::new(hc.y, -hc.x, 0.0)),
+        };
+        ws.mass[(i, i)] = match bi.kind {
+            JointType::Revolute => m.z,
+            JointType::Prismatic => f.z,
+        };
+        let mut j = i;
+        while let Some(k) = robot.bodies[j].parent {
+            let rf = ws.rot[j] * f;
+            m = ws.rot[j] * m + ws.pos[j].cross(&rf);
+            f = rf;
+            let hki = match robot.bodies[k].kind {
+                JointType::Revolute => m.z,
+                JointType::Prismatic => f.z,
+            };
+            ws.mass[(k, i)] = hki;
+            ws.mass[(i, k)] = hki;
+            j = k;
+        }
+        if let Some(k) = bi.parent {
+            let r = ws.rot[i];
+            let p = ws.pos[i];
+            let mi = ws.mc[i];
+            let hp = r * hc;
+            let ip = r * ws.ic[i] * r.transpose();
+            let pdh = p.dot(&hp);
+            let shift = Matrix3::from_diagonal_element(mi * p.norm_squared() + 2.0 * pdh)
+                - (p * p.transpose()) * mi
+                - p * hp.transpose()
+                - hp * p.transpose();
+            ws.mc[k] += mi;
+            ws.hc[k] += hp + p * mi;
+            ws.ic[k] += ip + shift;
+        }
+    }
+}
+
+/// In-place Cholesky factorisation of the leading n x n block (lower
+/// triangle); false if not positive definite.
+pub(crate) fn cholesky_in_place(a: &mut DMatrix<f64>, n: usize) -> bool {
+    for j in 0..n {
+        let mut d = a[(j, j)];
+        for k in 0..j {
+            d -= a[(j, k)] * a[(j, k)];
+        }
+        if !(d > 0.0) {
+            return false;
+        }
+        let d = d.sqrt();
+        a[(j, j)] = d;
+        for i in (j + 1)..n {
+            let mut s = a[(i, j)];
+            for k in 0..j {
+                s -= a[(i, k)] * a[(j, k)];
+            }
+            a[(i, j)] = s / d;
+        }
+    }
+    true
+}
+
+/// Solves L L^T x = b in place given the factor from [`cholesky_in_place`].
+pub(crate) fn cholesky_solve(l: &DMatrix<f64>, x: &mut DVector<f64>, n: usize) {
+    for i in 0..n {
+        let mut s = x[i];
+        for k in 0..i {
+            s -= l[(i, k)] * x[k];
+        }
+        x[i] = s / l[(i, i)];
+    }
+    for i in (0..n).rev() {
+        let mut s = x[i];
+        for k in (i + 1)..n {
+            s -= l[(k, i)] * x[k];
+        }
+        x[i] = s / l[(i, i)];
+    }
+}
+
+/// Forward dynamics `qdd = H(q)^-1 (tau - C(q, qd) qd - G(q))` [rad/s^2],
+/// rigid bodies only (Pinocchio's `aba`), by CRBA + RNEA + Cholesky.
+pub fn forward_dynamics<'w>(
+    robot: &Robot,
+    ws: &'w mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+    tau: &[f64],
+) -> Result<&'w DVector<f64>> {
+    forward_dynamics_impl(robot, ws, q, qd, tau, None)
+}
+
+/// Forward dynamics of the arm with its drive trains' rotor inertia
+/// reflected to the joints: `qdd = (H + diag(Jm r^2))^-1 (tau - C qd - G)`
+/// (Pinocchio's `aba` with `model.armature`), joint-side `tau`, no friction.
+pub fn forward_dynamics_armature<'w>(
+    robot: &Robot,
+    ws: &'w mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+    tau: &[f64],
+) -> Result<&'w DVector<f64>> {
+    forward_dynamics_impl(robot, ws, q, qd, tau, Some(()))
+}
+
+fn forward_dynamics_impl<'w>(
+    robot: &Robot,
+    ws: &'w mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+    tau: &[f64],
+    armature: Option<()>,
+) -> Result<&'w DVector<f64>> {
+    check_ws(robot, ws)?;
+    let n = robot.dof();
+    check_input("q", n, q)?;
+    check_input("qd", n, qd)?;
+    check_input("tau", n, tau)?;
+    joint_transforms(robot, ws, q);
+    rnea_zero_qdd(robot, ws, qd);
+    crba_passes(robot, ws);
+    solve_with_mass(robot, ws, tau, armature.is_some())?;
+    Ok(&ws.qdd)
+}
+
+/// Given `ws.mass` and `ws.tau` (= nle), writes `ws.qdd = (H [+ Jm r^2])^-1 (tau_in - nle)`.
+pub(crate) fn solve_with_mass(robot: &Robot, ws: &mut Workspace, tau: &[f64], armature: bool) -> Result<()> {
+    let n = robot.dof();
+    ws.chol.copy_from(&ws.mass);
+    if armature {
+        for (i, d) in robot.drive.iter().enumerate() {
+            ws.chol[(i, i)] += d.reflected_inertia();
+        }
+    }
+    for i in 0..n {
+        ws.qdd[i] = tau[i] - ws.tau[i];
+    }
+    if !cholesky_in_place(&mut ws.chol, n) {
+        return Err(ModelError::SingularMassMatrix);
+    }
+    cholesky_solve(&ws.chol, &mut ws.qdd, n);
+    Ok(())
+}
+
+/// Coriolis matrix `C(q, qd)` [N*m*s/rad] in the Christoffel form
+/// `C_ij = sum_k 1/2 (dH_ij/dq_k + dH_ik/dq_j - dH_jk/dq_i) qd_k`, so that
+/// `C qd` is the Coriolis/centrifugal torque and `dH/dt - 2 C` is
+/// skew-symmetric (Pinocchio's `computeCoriolisMatrix`).
+///
+/// Computed in O(n^2) from the body-level factorisation
+/// `v x* I v = B(v) v`, `B = 1/2 (v x* I - I v x + (I v) xbar)`, summed over
+/// subtrees in the base frame.
+pub fn coriolis_matrix<'w>(robot: &Robot, ws: &'w mut Workspace, q: &[f64], qd: &[f64]) -> Result<&'w DMatrix<f64>> {
+    check_ws(robot, ws)?;
+    let n = robot.dof();
+    check_input("q", n, q)?;
+    check_input("qd", n, qd)?;
+    joint_transforms(robot, ws, q);
+    // Forward: world poses, motion subspaces S = (s_w; s_v) at the base
+    // origin, spatial velocities, S-dot; per-body world inertia and B.
+    for i in 0..n {
+        let b = &robot.bodies[i];
+        let (pr, pp, pw, pv) = match b.parent {
+            None => (Matrix3::identity(), Vector3::zeros(), Vector3::zeros(), Vector3::zeros()),
+            Some(k) => (ws.wrot[k], ws.wpos[k], ws.w[k], ws.a[k]),
+        };
+        let r = pr * ws.rot[i];
+        let p = pp + pr * ws.pos[i];
+        ws.wrot[i] = r;
+        ws.wpos[i] = p;
+        let z = r.column(2).into_owned();
+        let (sw, sv) = match b.kind {
+            JointType::Revolute => (z, p.cross(&z)),
+            JointType::Prismatic => (Vector3::zeros(), z),
+        };
+        let w = pw + sw * qd[i];
+        let v = pv + sv * qd[i];
+        ws.w[i] = w;
+        ws.a[i] = v; // linear part of the spatial velocity at the base origin
+        ws.s_w[i] = sw;
+        ws.s_v[i] = sv;
+        ws.sd_w[i] = w.cross(&sw);
+        ws.sd_v[i] = w.cross(&sv) + v.cross(&sw);
+        // world-frame inertia about the base origin
+        let c = p + r * b.com;
+        let m = b.mass;
+        let h = c * m;
+        let ibar = r * b.inertia_c * r.transpose()
+            + (Matrix3::from_diagonal_element(c.norm_squared()) - c * c.transpose()) * m;
+        let nmom = ibar * w + h.cross(&v);
+        let fmom = v * m + w.cross(&h);
+        let wh = hat(&w);
+        let vh = hat(&v);
+        let hh = hat(&h);
+        let b11 = (wh * ibar - ibar * wh - vh * hh - hh * vh - hat(&nmom)) * 0.5;
+        ws.mc[i] = m;
+        ws.hc[i] = h;
+        ws.ic[i] = ibar;
+        ws.bc[i] = b11;
+        ws.pc[i] = fmom;
+    }
+    // Backward: composites over subtrees.
+    for i in (0..n).rev() {
+        if let Some(k) = robot.bodies[i].parent {
+            let (m, h, ib, bb, fm) = (ws.mc[i], ws.hc[i], ws.ic[i], ws.bc[i], ws.pc[i]);
+            ws.mc[k] += m;
+            ws.hc[k] += h;
+            ws.ic[k] += ib;
+            ws.bc[k] += bb;
+            ws.pc[k] += fm;
+        }
+    }
+    // Entries: for each j and each ancestor-or-self i of j,
+    //   C_ij = S_i . (Ic_j Sd_j + Bc_j S_j),
+    //   C_ji = Sd_i . (Ic_j S_j) + S_i . (Bc_j^T S_j)   (i != j).
+    ws.coriolis.fill(0.0);
+    for j in 0..n {
+        let (m, h, ib, bb, fm) = (ws.mc[j], ws.hc[j], ws.ic[j], ws.bc[j], ws.pc[j]);
+        let (sw, sv, sdw, sdv) = (ws.s_w[j], ws.s_v[j], ws.sd_w[j], ws.sd_v[j]);
+        // F1 = Ic Sd + Bc S
+        let f1w = ib * sdw + h.cross(&sdv) + bb * sw;
+        let f1v = sdv * m - h.cross(&sdw) - fm.cross(&sw);
+        // F2 = Ic S
+        let f2w = ib * sw + h.cross(&sv);
+        let f2v = sv * m - h.cross(&sw);
+        // F3 = Bc^T S (linear part zero)
+        let f3w = bb.tr_mul(&sw) + fm.cross(&sv);
+        ws.coriolis[(j, j)] = sw.dot(&f1w) + sv.dot(&f1v);
+        let mut i = j;
+        while let Some(k) = robot.bodies[i].parent {
+            i = k;
+            let (siw, siv) = (ws.s_w[i], ws.s_v[i]);
+            ws.coriolis[(i, j)] = siw.dot(&f1w) + siv.dot(&f1v);
+            ws.coriolis[(j, i)] = ws.sd_w[i].dot(&f2w) + ws.sd_v[i].dot(&f2v) + siw.dot(&f3w);
+        }
+    }
+    Ok(&ws.coriolis)
+}
+
+/// Forward kinematics: the base-frame pose of every frame of the robot
+/// (index `i < dof`: joint `i`'s frame, Pinocchio's `oMi`; then the link
+/// frames of [`Robot::frames`]).
+pub fn fk<'w>(robot: &Robot, ws: &'w mut Workspace, q: &[f64]) -> Result<&'w [Pose]> {
+    check_ws(robot, ws)?;
+    check_input("q", robot.dof(), q)?;
+    joint_transforms(robot, ws, q);
+    world_poses(robot, ws);
+    frame_poses(robot, ws);
+    Ok(&ws.poses)
+}
+
+pub(crate) fn world_poses(robot: &Robot, ws: &mut Workspace) {
+    for i in 0..robot.dof() {
+        let (pr, pp) = match robot.bodies[i].parent {
+            None => (Matrix3::identity(), Vector3::zeros()),
+            Some(k) => (ws.wrot[k], ws.wpos[k]),
+        };
+        ws.wrot[i] = pr * ws.rot[i];
+        ws.wpos[i] = pp + pr * ws.pos[i];
+    }
+}
+
+fn frame_poses(robot: &Robot, ws: &mut Workspace) {
+    for (fi, fr) in robot.frames.iter().enumerate() {
+        ws.poses[fi] = match fr.body {
+            None => Pose {
+                rotation: fr.rot,
+                translation: fr.pos,
+            },
+            Some(b) => Pose {
+                rotation: ws.wrot[b] * fr.rot,
+                translation: ws.wpos[b] + ws.wrot[b] * fr.pos,
+            },
+        };
+    }
+}
+
+/// Geometric Jacobian of frame `frame` (an index into [`Robot::frames`];
+/// joint `i`'s frame is index `i`) at `q`: a 6 x dof matrix mapping `qd` to
+/// the frame's velocity, rows 0-2 the linear velocity of the frame's origin
+/// [m/s], rows 3-5 the angular velocity [rad/s], both in base-frame
+/// coordinates (Pinocchio's `LOCAL_WORLD_ALIGNED`). Columns of joints that
+/// do not move the frame are zero.
+pub fn jacobian<'w>(robot: &Robot, ws: &'w mut Workspace, q: &[f64], frame: usize) -> Result<&'w DMatrix<f64>> {
+    check_ws(robot, ws)?;
+    check_input("q", robot.dof(), q)?;
+    let nf = robot.frames.len();
+    let fr = robot.frames.get(frame).ok_or(ModelError::UnknownFrame { index: frame, count: nf })?;
+    joint_transforms(robot, ws, q);
+    world_poses(robot, ws);
+    ws.jacobian.fill(0.0);
+    let Some(body) = fr.body else {
+        return Ok(&ws.jacobian);
+    };
+    let target = ws.wpos[body] + ws.wrot[body] * fr.pos;
+    let mut j = Some(body);
+    while let Some(i) = j {
+        let z = ws.wrot[i].column(2).into_owned();
+        let (lin, ang) = match robot.bodies[i].kind {
+            JointType::Revolute => (z.cross(&(target - ws.wpos[i])), z),
+            JointType::Prismatic => (z, Vector3::zeros()),
+        };
+        for r in 0..3 {
+            ws.jacobian[(r, i)] = lin[r];
+            ws.jacobian[(r + 3, i)] = ang[r];
+        }
+        j = robot.bodies[i].parent;
+    }
+    Ok(&ws.jacobian)
+}
+
+/// Kinetic energy `1/2 qd^T H(q) qd` [J], rigid bodies only.
+pub fn kinetic_energy(robot: &Robot, ws: &mut Workspace, q: &[f64], qd: &[f64]) -> Result<f64> {
+    check_input("qd", robot.dof(), qd)?;
+    let h = mass_matrix(robot, ws, q)?;
+    let v = DVector::from_column_slice(qd);
+    Ok(0.5 * v.dot(&(h * &v)))
+}
+
+/// Potential energy of gravity `-sum_i m_i g . c_i` [J] (zero at the base origin).
+pub fn potential_energy(robot: &Robot, ws: &mut Workspace, q: &[f64]) -> Result<f64> {
+    check_ws(robot, ws)?;
+    check_input("q", robot.dof(), q)?;
+    joint_transforms(robot, ws, q);
+    world_poses(robot, ws);
+    let mut e = 0.0;
+    for (i, b) in robot.bodies.iter().enumerate() {
+        let c = ws.wpos[i] + ws.wrot[i] * b.com;
+        e -= b.mass * robot.gravity.dot(&c);
+    }
+    Ok(e)
+}

@@ -1,0 +1,145 @@
+//! The one error type of `zfd-core`.
+
+/// Everything that can go wrong in `zfd-core`: bad model files, bad
+/// parameters, bad input vectors.
+///
+/// Variants carry the numbers that make the message useful. Algorithms on a
+/// valid [`Robot`](crate::Robot) only ever return [`ModelError::DofMismatch`]
+/// or [`ModelError::NonFinite`] (input checks), or
+/// [`ModelError::SingularMassMatrix`].
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ModelError {
+    /// A vector or table had the wrong number of entries.
+    #[error("{what}: expected {expected} values, found {found}")]
+    DofMismatch {
+        /// Which input (e.g. `"q"`, `"links"`).
+        what: &'static str,
+        /// The robot's number of joints (or the expected length).
+        expected: usize,
+        /// What was given.
+        found: usize,
+    },
+    /// An input contained NaN or an infinite value.
+    #[error("{what}[{index}] is not finite ({value})")]
+    NonFinite {
+        /// Which input.
+        what: &'static str,
+        /// Index of the first bad entry.
+        index: usize,
+        /// The bad value.
+        value: f64,
+    },
+    /// A model parameter was NaN or infinite.
+    #[error("{what} of {name} is not finite")]
+    NonFiniteParameter {
+        /// Which parameter.
+        what: &'static str,
+        /// The joint or link it belongs to.
+        name: String,
+    },
+    /// A link had a negative mass.
+    #[error("link {link}: mass {mass} kg is negative")]
+    NegativeMass {
+        /// Link name.
+        link: String,
+        /// The mass given.
+        mass: f64,
+    },
+    /// A link's inertia tensor (about its centre of mass) is not positive definite.
+    #[error("link {link}: inertia tensor is not positive definite (smallest principal moment {min_eigenvalue:e} kg*m^2)")]
+    InertiaNotPositiveDefinite {
+        /// Link name.
+        link: String,
+        /// Smallest eigenvalue of the tensor.
+        min_eigenvalue: f64,
+    },
+    /// A link's principal moments of inertia violate the triangle inequality
+    /// (no real mass distribution has them).
+    #[error("link {link}: principal moments {moments:?} kg*m^2 violate the triangle inequality")]
+    InertiaTriangleInequality {
+        /// Link name.
+        link: String,
+        /// The principal moments, ascending.
+        moments: [f64; 3],
+    },
+    /// A parameter was outside its valid range (a non-positive gear ratio,
+    /// a negative friction coefficient, an inverted limit, ...).
+    #[error("{what} of {name} = {value} is invalid: {reason}")]
+    InvalidParameter {
+        /// Which parameter.
+        what: &'static str,
+        /// Joint or link name.
+        name: String,
+        /// The value given.
+        value: f64,
+        /// What it must be.
+        reason: &'static str,
+    },
+    /// The model has no moving joint, or more than [`MAX_DOF`](crate::MAX_DOF).
+    #[error("a model must have 1 to {max} moving joints, this one has {found}")]
+    UnsupportedDof {
+        /// Joints found.
+        found: usize,
+        /// Upper limit supported.
+        max: usize,
+    },
+    /// A URDF could not be read or parsed.
+    #[error("URDF: {0}")]
+    Urdf(String),
+    /// A URDF joint names a link that does not exist.
+    #[error("URDF joint {joint}: {role} link {link:?} does not exist")]
+    MissingLink {
+        /// Joint name.
+        joint: String,
+        /// `"parent"` or `"child"`.
+        role: &'static str,
+        /// The missing link name.
+        link: String,
+    },
+    /// The URDF's links do not form a tree (a cycle, two parents, or no single root).
+    #[error("URDF kinematic structure is not a tree: {0}")]
+    NotATree(String),
+    /// A joint type zfd does not model.
+    #[error("joint {joint}: type {kind} is not supported (only revolute, continuous, prismatic and fixed)")]
+    UnsupportedJoint {
+        /// Joint name.
+        joint: String,
+        /// URDF type name.
+        kind: String,
+    },
+    /// A joint axis of zero length.
+    #[error("joint {joint}: axis has zero length")]
+    ZeroAxis {
+        /// Joint name.
+        joint: String,
+    },
+    /// A joint named (to lock it, or as a frame) that the model does not have.
+    #[error("no joint named {0:?}")]
+    UnknownJoint(String),
+    /// A JSON model file could not be read or parsed (unknown fields included).
+    #[error("model file: {0}")]
+    Json(String),
+    /// A file could not be read.
+    #[error("{path}: {message}")]
+    Io {
+        /// The path.
+        path: String,
+        /// The OS error.
+        message: String,
+    },
+    /// A frame index past the model's frames.
+    #[error("frame {index} does not exist (the model has {count} frames)")]
+    UnknownFrame {
+        /// Requested index.
+        index: usize,
+        /// Frames available.
+        count: usize,
+    },
+    /// The mass matrix could not be factorised (a massless chain end).
+    #[error("mass matrix is not positive definite: forward dynamics is undefined")]
+    SingularMassMatrix,
+}
+
+/// Result alias of `zfd-core`.
+pub type Result<T, E = ModelError> = core::result::Result<T, E>;

@@ -1,0 +1,247 @@
+//! Joint friction on the joint (output) side, eq (7)-(8) of the paper,
+//! with the extensions a compensator and a plant need.
+//!
+//! ```text
+//! tau_f(qd) = Fv qd + s(qd) Fc(dir) + s(qd) (Fs(dir) - Fc(dir)) exp(-(qd / vs)^2)
+//! ```
+//!
+//! * `Fv` viscous coefficient [N*m*s/rad], `Fc` Coulomb level [N*m], taken
+//!   for the direction of motion (`coulomb_positive` for qd > 0,
+//!   `coulomb_negative` for qd < 0, both given as positive magnitudes);
+//! * `s` a sign function: the exact `sign` (s(0) = 0), or a smooth one
+//!   ([`SignModel`]) so that a compensator does not chatter at rest;
+//! * the optional Stribeck term raises the level at low speed to the static
+//!   (breakaway) friction `Fs`, decaying with the Stribeck velocity `vs`.
+//!
+//! The sign convention is that of a dissipative torque written on the
+//! equation's torque side: the torque a motor must add to overcome friction,
+//! `tau = H qdd + C qd + G + tau_f`.
+
+use crate::error::{ModelError, Result};
+
+/// The sign function used for Coulomb (and Stribeck) friction.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum SignModel {
+    /// `sign(qd)` with `sign(0) = 0`: the textbook model (and the reference data's).
+    #[default]
+    Sign,
+    /// `tanh(qd / velocity_scale)` [rad/s]: smooth, never exactly saturated.
+    Tanh {
+        /// Velocity at which the sign reaches tanh(1) = 0.76 [rad/s].
+        velocity_scale: f64,
+    },
+    /// Linear inside `|qd| < band` [rad/s], saturated outside.
+    Linear {
+        /// Half-width of the linear band [rad/s].
+        band: f64,
+    },
+}
+
+impl SignModel {
+    /// Evaluates the sign function at `qd`.
+    #[inline]
+    pub fn eval(&self, qd: f64) -> f64 {
+        match *self {
+            SignModel::Sign => {
+                if qd > 0.0 {
+                    1.0
+                } else if qd < 0.0 {
+                    -1.0
+                } else {
+                    0.0
+                }
+            }
+            SignModel::Tanh { velocity_scale } => (qd / velocity_scale).tanh(),
+            SignModel::Linear { band } => (qd / band).clamp(-1.0, 1.0),
+        }
+    }
+
+    /// Checks the scale or band is positive and finite.
+    pub fn validate(&self) -> Result<()> {
+        let (what, v) = match *self {
+            SignModel::Sign => return Ok(()),
+            SignModel::Tanh { velocity_scale } => ("tanh velocity scale", velocity_scale),
+            SignModel::Linear { band } => ("linear band", band),
+        };
+        if !(v.is_finite() && v > 0.0) {
+            return Err(ModelError::InvalidParameter {
+                what,
+                name: "sign model".into(),
+                value: v,
+                reason: "must be positive and finite",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The Stribeck (low-speed) part of a joint's friction.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stribeck {
+    /// Static (breakaway) friction for qd > 0 [N*m], >= the Coulomb level.
+    pub static_positive: f64,
+    /// Static friction for qd < 0 [N*m] (magnitude).
+    pub static_negative: f64,
+    /// Stribeck velocity [rad/s] (> 0).
+    pub velocity: f64,
+}
+
+/// Friction of one joint, joint side. See the [module docs](self).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct JointFriction {
+    /// Viscous coefficient Fv [N*m*s/rad].
+    pub viscous: f64,
+    /// Coulomb level for positive velocity [N*m].
+    pub coulomb_positive: f64,
+    /// Coulomb level for negative velocity [N*m] (a magnitude, >= 0).
+    pub coulomb_negative: f64,
+    /// Optional Stribeck term.
+    pub stribeck: Option<Stribeck>,
+}
+
+impl JointFriction {
+    /// Symmetric viscous + Coulomb friction, the paper's model.
+    pub fn new(viscous: f64, coulomb: f64) -> Self {
+        Self {
+            viscous,
+            coulomb_positive: coulomb,
+            coulomb_negative: coulomb,
+            stribeck: None,
+        }
+    }
+
+    /// Checks every coefficient is finite and non-negative.
+    pub fn validate(&self, joint: &str) -> Result<()> {
+        let check = |what: &'static str, v: f64| -> Result<()> {
+            if !v.is_finite() {
+                return Err(ModelError::NonFiniteParameter {
+                    what,
+                    name: joint.to_string(),
+                });
+            }
+            if v < 0.0 {
+                return Err(ModelError::InvalidParameter {
+                    what,
+                    name: joint.to_string(),
+                    value: v,
+                    reason: "must be >= 0",
+                });
+            }
+            Ok(())
+        };
+        check("viscous friction", self.viscous)?;
+        check("coulomb friction (+)", self.coulomb_positive)?;
+        check("coulomb friction (-)", self.coulomb_negative)?;
+        if let Some(s) = &self.stribeck {
+            check("static friction (+)", s.static_positive)?;
+            check("static friction (-)", s.static_negative)?;
+            check("stribeck velocity", s.velocity)?;
+            if s.velocity == 0.0 {
+                return Err(ModelError::InvalidParameter {
+                    what: "stribeck velocity",
+                    name: joint.to_string(),
+                    value: 0.0,
+                    reason: "must be > 0",
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Viscous torque `Fv qd` [N*m].
+    #[inline]
+    pub fn viscous_torque(&self, qd: f64) -> f64 {
+        self.viscous * qd
+    }
+
+    /// Coulomb (plus Stribeck, if any) torque with the given sign model [N*m].
+    #[inline]
+    pub fn coulomb_torque(&self, qd: f64, sign: &SignModel) -> f64 {
+        let s = sign.eval(qd);
+        let (fc, fs) = if s >= 0.0 {
+            (
+                self.coulomb_positive,
+                self.stribeck.map(|st| st.static_positive),
+            )
+        } else {
+            (
+                self.coulomb_negative,
+                self.stribeck.map(|st| st.static_negative),
+            )
+        };
+        let mut tau = s * fc;
+        if let (Some(fs), Some(st)) = (fs, self.stribeck) {
+            let x = qd / st.velocity;
+            tau += s * (fs - fc) * (-x * x).exp();
+        }
+        tau
+    }
+
+    /// Total friction torque `Fv qd + Coulomb(qd)` [N*m].
+    #[inline]
+    pub fn torque(&self, qd: f64, sign: &SignModel) -> f64 {
+        self.viscous_torque(qd) + self.coulomb_torque(qd, sign)
+    }
+
+    /// The same friction with the viscous and Coulomb parts scaled
+    /// (the Stribeck excess scales with the Coulomb part).
+    pub fn scaled(&self, viscous_scale: f64, coulomb_scale: f64) -> Self {
+        Self {
+            viscous: self.viscous * viscous_scale,
+            coulomb_positive: self.coulomb_positive * coulomb_scale,
+            coulomb_negative: self.coulomb_negative * coulomb_scale,
+            stribeck: self.stribeck.map(|s| Stribeck {
+                static_positive: s.static_positive * coulomb_scale,
+                static_negative: s.static_negative * coulomb_scale,
+                velocity: s.velocity,
+            }),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The textbook sign has sign(0) = 0; the smooth ones are odd and bounded.
+    #[test]
+    fn sign_models() {
+        assert_eq!(SignModel::Sign.eval(0.0), 0.0);
+        assert_eq!(SignModel::Sign.eval(-3.0), -1.0);
+        let t = SignModel::Tanh {
+            velocity_scale: 0.01,
+        };
+        assert!((t.eval(0.01) - 1f64.tanh()).abs() < 1e-15);
+        assert!((t.eval(-0.5) + t.eval(0.5)).abs() < 1e-15);
+        let l = SignModel::Linear { band: 0.02 };
+        assert_eq!(l.eval(0.01), 0.5);
+        assert_eq!(l.eval(-1.0), -1.0);
+        assert!(SignModel::Tanh {
+            velocity_scale: -1.0
+        }
+        .validate()
+        .is_err());
+    }
+
+    /// Asymmetric Coulomb picks the level of the direction of motion; the
+    /// Stribeck term reaches the static level at zero speed and fades out.
+    #[test]
+    fn asymmetric_and_stribeck() {
+        let f = JointFriction {
+            viscous: 2.0,
+            coulomb_positive: 1.0,
+            coulomb_negative: 3.0,
+            stribeck: Some(Stribeck {
+                static_positive: 1.5,
+                static_negative: 4.0,
+                velocity: 0.1,
+            }),
+        };
+        let s = SignModel::Sign;
+        assert!((f.coulomb_torque(1e-9, &s) - 1.5).abs() < 1e-9);
+        assert!((f.coulomb_torque(-1e-9, &s) + 4.0).abs() < 1e-9);
+        assert!((f.coulomb_torque(10.0, &s) - 1.0).abs() < 1e-12);
+        assert!((f.torque(-10.0, &s) + 23.0).abs() < 1e-12);
+        assert!(JointFriction::new(-1.0, 0.0).validate("j").is_err());
+    }
+}

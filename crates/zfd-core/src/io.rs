@@ -1,0 +1,575 @@
+//! Model files: the JSON schema of `paper-arm.json`, URDF in and out, and the
+//! built-in paper arm.
+
+use std::collections::{BTreeMap, HashMap};
+use std::fmt::Write as _;
+use std::path::Path;
+
+use nalgebra::{Matrix3, Rotation3, Vector3};
+
+use crate::drive::DriveTrain;
+use crate::error::{ModelError, Result};
+use crate::friction::{JointFriction, Stribeck};
+use crate::inertial::Inertial;
+use crate::model::{rpy_to_matrix, JointLimits, JointType, MdhExtras, MdhJoint, MotorSpec, RawJoint, Robot};
+
+/// The built-in paper arm's model file, `paper-arm.json`.
+///
+/// Provenance: copied from the project's shared models
+/// (`shared/models/paper-arm.json`): the kinematics are the paper's Table 1
+/// (LIU et al. 2022); inertial, friction, drive and motor data are fixed
+/// plausible values for a UR3-class arm (the paper publishes none).
+pub const PAPER_ARM_JSON: &str = include_str!("../data/paper-arm.json");
+
+/// A JSON model file (schema of `paper-arm.json`). Unknown fields are an
+/// error, so that a typo never silently drops a parameter.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelFile {
+    /// Model name.
+    pub name: String,
+    /// Free text.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub description: Option<String>,
+    /// Free text stating the units.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub units: Option<String>,
+    /// Free-text statement of the conventions, by topic.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub convention: Option<BTreeMap<String, String>>,
+    /// Gravity in the base frame [m/s^2].
+    pub gravity: [f64; 3],
+    /// The modified-DH table.
+    pub joints: Vec<MdhJoint>,
+    /// Link inertials (link i in MDH frame i).
+    pub links: Vec<LinkSpec>,
+    /// Joint limits.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub limits: Option<LimitsSpec>,
+    /// Joint-side friction.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub friction: Option<FrictionSpec>,
+    /// Drive trains.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drive: Option<DriveSpec>,
+    /// Motor types by name.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motors: Option<BTreeMap<String, MotorSpec>>,
+    /// Control settings.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub control: Option<ControlSpec>,
+}
+
+/// A link's inertial in a model file.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkSpec {
+    /// Mass [kg].
+    pub mass: f64,
+    /// Centre of mass in the link frame [m].
+    pub com: [f64; 3],
+    /// `[Ixx, Iyy, Izz, Ixy, Ixz, Iyz]` about the COM [kg*m^2].
+    pub inertia: [f64; 6],
+}
+
+/// Joint limits in a model file.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimitsSpec {
+    /// `[lower, upper]` per joint [rad].
+    pub position: Vec<[f64; 2]>,
+    /// Velocity limit per joint [rad/s].
+    pub velocity: Vec<f64>,
+    /// Torque limit per joint, joint side [N*m].
+    pub torque: Vec<f64>,
+}
+
+/// Friction in a model file: `viscous * qd + coulomb * sign(qd)`, joint side.
+///
+/// Extension beyond the paper's schema: `coulomb_negative` (the Coulomb
+/// level for negative velocity, a magnitude; default: `coulomb`) and
+/// `stribeck_static` / `stribeck_velocity` (breakaway level [N*m] and
+/// Stribeck velocity [rad/s]; `stribeck_static_negative` for the negative
+/// direction, default `stribeck_static`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrictionSpec {
+    /// Viscous coefficients [N*m*s/rad].
+    pub viscous: Vec<f64>,
+    /// Coulomb levels (positive direction, and both if no negative given) [N*m].
+    pub coulomb: Vec<f64>,
+    /// Coulomb levels for negative velocity [N*m].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coulomb_negative: Option<Vec<f64>>,
+    /// Static (breakaway) friction levels [N*m].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stribeck_static: Option<Vec<f64>>,
+    /// Static friction levels for negative velocity [N*m].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stribeck_static_negative: Option<Vec<f64>>,
+    /// Stribeck velocities [rad/s].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stribeck_velocity: Option<Vec<f64>>,
+}
+
+/// Drive trains in a model file.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DriveSpec {
+    /// Gear ratios.
+    pub gear_ratio: Vec<f64>,
+    /// Rotor inertias, motor side [kg*m^2].
+    pub rotor_inertia: Vec<f64>,
+    /// Motor type of each joint (keys of `motors`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motor: Option<Vec<String>>,
+    /// Motor encoder counts per motor revolution.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motor_encoder_counts_per_rev: Option<u64>,
+}
+
+/// Control settings in a model file.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControlSpec {
+    /// Control rate [Hz].
+    pub rate_hz: f64,
+}
+
+fn len_ok<T>(what: &'static str, n: usize, v: &[T]) -> Result<()> {
+    if v.len() != n {
+        return Err(ModelError::DofMismatch {
+            what,
+            expected: n,
+            found: v.len(),
+        });
+    }
+    Ok(())
+}
+
+impl ModelFile {
+    /// Parses a model file from JSON text.
+    pub fn from_json_str(text: &str) -> Result<Self> {
+        serde_json::from_str(text).map_err(|e| ModelError::Json(e.to_string()))
+    }
+
+    /// Writes the model file as pretty JSON.
+    pub fn to_json_string(&self) -> String {
+        serde_json::to_string_pretty(self).expect("a model file always serialises")
+    }
+
+    /// Builds the robot.
+    pub fn to_robot(&self) -> Result<Robot> {
+        let n = self.joints.len();
+        len_ok("links", n, &self.links)?;
+        let links: Vec<Inertial> = self
+            .links
+            .iter()
+            .map(|l| Inertial::new(l.mass, l.com, l.inertia))
+            .collect();
+        let mut extras = MdhExtras::default();
+        if let Some(l) = &self.limits {
+            len_ok("limits.position", n, &l.position)?;
+            len_ok("limits.velocity", n, &l.velocity)?;
+            len_ok("limits.torque", n, &l.torque)?;
+            extras.limits = Some(
+                (0..n)
+                    .map(|i| JointLimits {
+                        lower: l.position[i][0],
+                        upper: l.position[i][1],
+                        velocity: l.velocity[i],
+                        effort: l.torque[i],
+                    })
+                    .collect(),
+            );
+        }
+        if let Some(f) = &self.friction {
+            len_ok("friction.viscous", n, &f.viscous)?;
+            len_ok("friction.coulomb", n, &f.coulomb)?;
+            let opt = |what: &'static str, v: &Option<Vec<f64>>| -> Result<()> {
+                if let Some(v) = v {
+                    len_ok(what, n, v)?;
+                }
+                Ok(())
+            };
+            opt("friction.coulomb_negative", &f.coulomb_negative)?;
+            opt("friction.stribeck_static", &f.stribeck_static)?;
+            opt("friction.stribeck_static_negative", &f.stribeck_static_negative)?;
+            opt("friction.stribeck_velocity", &f.stribeck_velocity)?;
+            if f.stribeck_static.is_some() != f.stribeck_velocity.is_some() {
+                return Err(ModelError::Json(
+                    "friction: stribeck_static and stribeck_velocity go together".into(),
+                ));
+            }
+            extras.friction = Some(
+                (0..n)
+                    .map(|i| {
+                        let neg = f.coulomb_negative.as_ref().map_or(f.coulomb[i], |v| v[i]);
+                        JointFriction {
+                            viscous: f.viscous[i],
+                            coulomb_positive: f.coulomb[i],
+                            coulomb_negative: neg,
+                            stribeck: match (&f.stribeck_static, &f.stribeck_velocity) {
+                                (Some(s), Some(v)) => Some(Stribeck {
+                                    static_positive: s[i],
+                                    static_negative: f
+                                        .stribeck_static_negative
+                                        .as_ref()
+                                        .map_or(s[i], |sn| sn[i]),
+                                    velocity: v[i],
+                                }),
+                                _ => None,
+                            },
+                        }
+                    })
+                    .collect(),
+            );
+        }
+        if let Some(d) = &self.drive {
+            len_ok("drive.gear_ratio", n, &d.gear_ratio)?;
+            len_ok("drive.rotor_inertia", n, &d.rotor_inertia)?;
+            if let Some(m) = &d.motor {
+                len_ok("drive.motor", n, m)?;
+                for name in m {
+                    if !self.motors.as_ref().is_some_and(|ms| ms.contains_key(name)) {
+                        return Err(ModelError::Json(format!(
+                            "drive.motor names motor type {name:?}, which `motors` does not list"
+                        )));
+                    }
+                }
+            }
+            extras.drive = Some(
+                (0..n)
+                    .map(|i| DriveTrain {
+                        gear_ratio: d.gear_ratio[i],
+                        rotor_inertia: d.rotor_inertia[i],
+                        motor: d.motor.as_ref().map(|m| m[i].clone()),
+                    })
+                    .collect(),
+            );
+            extras.encoder_counts_per_rev = d.motor_encoder_counts_per_rev;
+        }
+        extras.motors = self.motors.clone().unwrap_or_default();
+        extras.control_rate_hz = self.control.as_ref().map(|c| c.rate_hz);
+        Robot::from_mdh(&self.name, &self.joints, &links, self.gravity, extras)
+    }
+}
+
+fn read_text(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|e| ModelError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })
+}
+
+impl Robot {
+    /// The paper's arm, with exactly the parameters of `paper-arm.json`
+    /// (embedded in the crate, see [`PAPER_ARM_JSON`]).
+    pub fn paper_arm() -> Self {
+        Self::from_json_str(PAPER_ARM_JSON).expect("the embedded paper arm is valid")
+    }
+
+    /// Builds a robot from the text of a JSON model file.
+    pub fn from_json_str(text: &str) -> Result<Self> {
+        ModelFile::from_json_str(text)?.to_robot()
+    }
+
+    /// Builds a robot from a JSON model file on disk.
+    pub fn from_json_file(path: impl AsRef<Path>) -> Result<Self> {
+        Self::from_json_str(&read_text(path.as_ref())?)
+    }
+
+    /// The model file of an MDH-built robot (`None` for a URDF model, which
+    /// has no MDH table).
+    pub fn to_model_file(&self) -> Option<ModelFile> {
+        let table = self.mdh.clone()?;
+        let inertials = self.body_inertials();
+        let n = self.dof();
+        let motors: Vec<String> = self.drive.iter().filter_map(|d| d.motor.clone()).collect();
+        let asym = self
+            .friction
+            .iter()
+            .any(|f| f.coulomb_negative != f.coulomb_positive);
+        let strib = self.friction.iter().any(|f| f.stribeck.is_some());
+        Some(ModelFile {
+            name: self.name.clone(),
+            description: None,
+            units: Some("SI: m, kg, kg*m^2, rad, s, N*m, N*m*s/rad".into()),
+            convention: None,
+            gravity: self.gravity(),
+            joints: table,
+            links: inertials
+                .iter()
+                .map(|i| LinkSpec {
+                    mass: i.mass,
+                    com: i.com.into(),
+                    inertia: i.inertia_entries(),
+                })
+                .collect(),
+            limits: Some(LimitsSpec {
+                position: self.limits.iter().map(|l| [l.lower, l.upper]).collect(),
+                velocity: self.limits.iter().map(|l| l.velocity).collect(),
+                torque: self.limits.iter().map(|l| l.effort).collect(),
+            }),
+            friction: Some(FrictionSpec {
+                viscous: self.friction.iter().map(|f| f.viscous).collect(),
+                coulomb: self.friction.iter().map(|f| f.coulomb_positive).collect(),
+                coulomb_negative: asym.then(|| self.friction.iter().map(|f| f.coulomb_negative).collect()),
+                stribeck_static: strib.then(|| {
+                    self.friction
+                        .iter()
+                        .map(|f| f.stribeck.map_or(f.coulomb_positive, |s| s.static_positive))
+                        .collect()
+                }),
+                stribeck_static_negative: strib.then(|| {
+                    self.friction
+                        .iter()
+                        .map(|f| f.stribeck.map_or(f.coulomb_negative, |s| s.static_negative))
+                        .collect()
+                }),
+                stribeck_velocity: strib.then(|| {
+                    self.friction
+                        .iter()
+                        .map(|f| f.stribeck.map_or(1.0, |s| s.velocity))
+                        .collect()
+                }),
+            }),
+            drive: Some(DriveSpec {
+                gear_ratio: self.drive.iter().map(|d| d.gear_ratio).collect(),
+                rotor_inertia: self.drive.iter().map(|d| d.rotor_inertia).collect(),
+                motor: (motors.len() == n).then_some(motors),
+                motor_encoder_counts_per_rev: self.encoder_counts_per_rev,
+            }),
+            motors: (!self.motors.is_empty()).then(|| self.motors.clone()),
+            control: self.control_rate_hz.map(|rate_hz| ControlSpec { rate_hz }),
+        })
+    }
+
+    /// Builds a robot from URDF text. Revolute, continuous and prismatic
+    /// joints with any origin and axis; fixed joints are merged into their
+    /// parent body; floating, planar and spherical joints are refused.
+    /// `<dynamics damping friction>` become viscous and Coulomb friction.
+    /// Gravity is `(0, 0, -9.81)` in the root link's frame.
+    pub fn from_urdf_str(text: &str) -> Result<Self> {
+        let u = urdf_rs::read_from_string(text).map_err(|e| ModelError::Urdf(e.to_string()))?;
+        Self::from_urdf_model(&u)
+    }
+
+    /// Builds a robot from a URDF file (see [`Robot::from_urdf_str`]).
+    pub fn from_urdf_file(path: impl AsRef<Path>) -> Result<Self> {
+        Self::from_urdf_str(&read_text(path.as_ref())?)
+    }
+
+    fn from_urdf_model(u: &urdf_rs::Robot) -> Result<Self> {
+        let links: HashMap<&str, &urdf_rs::Link> = u.links.iter().map(|l| (l.name.as_str(), l)).collect();
+        if links.len() != u.links.len() {
+            return Err(ModelError::NotATree("two links have the same name".into()));
+        }
+        let mut parent_of: HashMap<&str, usize> = HashMap::new();
+        for (k, j) in u.joints.iter().enumerate() {
+            for (role, l) in [("parent", &j.parent.link), ("child", &j.child.link)] {
+                if !links.contains_key(l.as_str()) {
+                    return Err(ModelError::MissingLink {
+                        joint: j.name.clone(),
+                        role,
+                        link: l.clone(),
+                    });
+                }
+            }
+            if parent_of.insert(j.child.link.as_str(), k).is_some() {
+                return Err(ModelError::NotATree(format!("link {} has two parent joints", j.child.link)));
+            }
+        }
+        let roots: Vec<&str> = u
+            .links
+            .iter()
+            .map(|l| l.name.as_str())
+            .filter(|l| !parent_of.contains_key(l))
+            .collect();
+        if roots.len() != 1 {
+            return Err(ModelError::NotATree(if roots.is_empty() {
+                "no root link (the joints form a cycle)".into()
+            } else {
+                format!("{} root links: {:?}", roots.len(), roots)
+            }));
+        }
+        let root = roots[0];
+        // Depth-first order from the root, children in file order.
+        let mut children: HashMap<&str, Vec<usize>> = HashMap::new();
+        for (k, j) in u.joints.iter().enumerate() {
+            children.entry(j.parent.link.as_str()).or_default().push(k);
+        }
+        // Depth-first order: every joint after its parent joint.
+        let mut raw_order: Vec<(usize, Option<usize>)> = Vec::new();
+        fn visit(
+            link: &str,
+            parent_raw: Option<usize>,
+            children: &HashMap<&str, Vec<usize>>,
+            u: &urdf_rs::Robot,
+            out: &mut Vec<(usize, Option<usize>)>,
+            depth: usize,
+        ) -> Result<()> {
+            if depth > u.joints.len() {
+                return Err(ModelError::NotATree("cycle".into()));
+            }
+            if let Some(ch) = children.get(link) {
+                for &k in ch {
+                    let idx = out.len();
+                    out.push((k, parent_raw));
+                    visit(&u.joints[k].child.link, Some(idx), children, u, out, depth + 1)?;
+                }
+            }
+            Ok(())
+        }
+        visit(root, None, &children, u, &mut raw_order, 0)?;
+        if raw_order.len() != u.joints.len() {
+            return Err(ModelError::NotATree("some joints are not reachable from the root".into()));
+        }
+        let mut raw = Vec::with_capacity(raw_order.len());
+        for &(k, parent) in &raw_order {
+            let j = &u.joints[k];
+            let kind = match j.joint_type {
+                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => Some(JointType::Revolute),
+                urdf_rs::JointType::Prismatic => Some(JointType::Prismatic),
+                urdf_rs::JointType::Fixed => None,
+                ref other => {
+                    return Err(ModelError::UnsupportedJoint {
+                        joint: j.name.clone(),
+                        kind: format!("{other:?}").to_lowercase(),
+                    })
+                }
+            };
+            let child = links[j.child.link.as_str()];
+            let ine = &child.inertial;
+            let i = &ine.inertia;
+            let local = Inertial {
+                mass: ine.mass.value,
+                com: Vector3::zeros(),
+                inertia: Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz),
+            };
+            let inertial = local.transformed(&rpy_to_matrix(ine.origin.rpy.0), &Vector3::from(ine.origin.xyz.0));
+            let limits = if j.joint_type == urdf_rs::JointType::Continuous {
+                JointLimits {
+                    velocity: if j.limit.velocity > 0.0 { j.limit.velocity } else { f64::INFINITY },
+                    effort: if j.limit.effort > 0.0 { j.limit.effort } else { f64::INFINITY },
+                    ..JointLimits::default()
+                }
+            } else {
+                let (lo, hi) = if j.limit.lower == 0.0 && j.limit.upper == 0.0 {
+                    (f64::NEG_INFINITY, f64::INFINITY)
+                } else {
+                    (j.limit.lower, j.limit.upper)
+                };
+                JointLimits {
+                    lower: lo,
+                    upper: hi,
+                    velocity: if j.limit.velocity > 0.0 { j.limit.velocity } else { f64::INFINITY },
+                    effort: if j.limit.effort > 0.0 { j.limit.effort } else { f64::INFINITY },
+                }
+            };
+            let friction = j
+                .dynamics
+                .as_ref()
+                .map_or_else(JointFriction::default, |d| JointFriction::new(d.damping, d.friction));
+            raw.push(RawJoint {
+                name: j.name.clone(),
+                kind,
+                parent,
+                parent_link: j.parent.link.clone(),
+                child_link: j.child.link.clone(),
+                rot: rpy_to_matrix(j.origin.rpy.0),
+                pos: Vector3::from(j.origin.xyz.0),
+                axis: Vector3::from(j.axis.xyz.0),
+                inertial,
+                limits,
+                friction,
+                drive: DriveTrain::default(),
+            });
+        }
+        Self::from_raw(
+            u.name.clone(),
+            root.to_string(),
+            Vector3::new(0.0, 0.0, -9.81),
+            raw,
+            BTreeMap::new(),
+            None,
+            None,
+            None,
+        )
+    }
+
+    /// The model as URDF text: one link per body and per fixed-joint link,
+    /// inertials about their COM (rpy 0), limits, and `<dynamics>` carrying
+    /// viscous (damping) and Coulomb (friction, positive direction) friction.
+    /// Drive-train data has no place in URDF and is not written.
+    pub fn to_urdf(&self) -> String {
+        let mut s = String::new();
+        let f = |x: f64| -> String {
+            if x.is_finite() {
+                format!("{x}")
+            } else {
+                "0".into()
+            }
+        };
+        let v3 = |v: &Vector3<f64>| format!("{} {} {}", v[0], v[1], v[2]);
+        let _ = writeln!(s, "<?xml version=\"1.0\"?>");
+        let _ = writeln!(s, "<!-- written by zfd from model {} -->", self.name);
+        let _ = writeln!(s, "<robot name=\"{}\">", xml_escape(&self.name));
+        let _ = writeln!(s, "  <link name=\"{}\"/>", xml_escape(&self.base_link));
+        for r in &self.raw {
+            let i = &r.inertial;
+            let e = i.inertia_entries();
+            let _ = writeln!(s, "  <link name=\"{}\">", xml_escape(&r.child_link));
+            if i.mass > 0.0 {
+                let _ = writeln!(s, "    <inertial>");
+                let _ = writeln!(s, "      <origin xyz=\"{}\" rpy=\"0 0 0\"/>", v3(&i.com));
+                let _ = writeln!(s, "      <mass value=\"{}\"/>", i.mass);
+                let _ = writeln!(
+                    s,
+                    "      <inertia ixx=\"{}\" ixy=\"{}\" ixz=\"{}\" iyy=\"{}\" iyz=\"{}\" izz=\"{}\"/>",
+                    e[0], e[3], e[4], e[1], e[5], e[2]
+                );
+                let _ = writeln!(s, "    </inertial>");
+            }
+            let _ = writeln!(s, "  </link>");
+            let kind = match r.kind {
+                None => "fixed",
+                Some(JointType::Prismatic) => "prismatic",
+                Some(JointType::Revolute) if r.limits.lower.is_finite() => "revolute",
+                Some(JointType::Revolute) => "continuous",
+            };
+            let (roll, pitch, yaw) = Rotation3::from_matrix_unchecked(r.rot).euler_angles();
+            let _ = writeln!(s, "  <joint name=\"{}\" type=\"{}\">", xml_escape(&r.name), kind);
+            let _ = writeln!(s, "    <parent link=\"{}\"/>", xml_escape(&r.parent_link));
+            let _ = writeln!(s, "    <child link=\"{}\"/>", xml_escape(&r.child_link));
+            let _ = writeln!(s, "    <origin xyz=\"{}\" rpy=\"{} {} {}\"/>", v3(&r.pos), roll, pitch, yaw);
+            if r.kind.is_some() {
+                let _ = writeln!(s, "    <axis xyz=\"{}\"/>", v3(&r.axis));
+                let l = &r.limits;
+                let _ = writeln!(
+                    s,
+                    "    <limit lower=\"{}\" upper=\"{}\" velocity=\"{}\" effort=\"{}\"/>",
+                    f(l.lower),
+                    f(l.upper),
+                    f(l.velocity),
+                    f(l.effort)
+                );
+                let _ = writeln!(
+                    s,
+                    "    <dynamics damping=\"{}\" friction=\"{}\"/>",
+                    r.friction.viscous, r.friction.coulomb_positive
+                );
+            }
+            let _ = writeln!(s, "  </joint>");
+        }
+        let _ = writeln!(s, "</robot>");
+        s
+    }
+}
+
+fn xml_escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
