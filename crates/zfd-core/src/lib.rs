@@ -46,6 +46,7 @@
 //! [`Workspace`] made once for it, and allocates nothing.
 #![deny(missing_docs)]
 
+mod closed_form;
 mod compensator;
 mod drive;
 mod dynamics;
@@ -56,6 +57,7 @@ mod io;
 mod model;
 mod workspace;
 
+// pub use closed_form::{...};
 pub use compensator::{Compensator, Gains, Mode, Terms};
 pub use drive::DriveTrain;
 pub use dynamics::{
