@@ -1,0 +1,474 @@
+//! The dq model of the PMSM and its RK4 integration.
+
+use crate::error::{finite, positive, PmsmError};
+use crate::params::MotorParams;
+use crate::transforms::Dq;
+
+/// State of one motor: dq currents and mechanical rotor speed and angle.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "std", derive(serde::Serialize, serde::Deserialize))]
+pub struct MotorState {
+    /// Direct-axis current `id`, A.
+    pub id: f64,
+    /// Quadrature-axis current `iq`, A.
+    pub iq: f64,
+    /// Mechanical rotor speed `w`, rad/s (electrical speed is `np w`).
+    pub w: f64,
+    /// Mechanical rotor angle `theta`, rad, not wrapped (multi-turn); see
+    /// [`crate::electrical_angle`].
+    pub theta: f64,
+}
+
+impl MotorState {
+    /// The dq currents `(id, iq)`, A.
+    #[inline]
+    pub const fn current(&self) -> Dq {
+        Dq {
+            d: self.id,
+            q: self.iq,
+        }
+    }
+
+    /// `true` if all four components are finite.
+    #[inline]
+    pub fn is_finite(&self) -> bool {
+        self.id.is_finite() && self.iq.is_finite() && self.w.is_finite() && self.theta.is_finite()
+    }
+}
+
+/// Inputs of one motor, held constant over an integration step (zero-order hold).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "std", derive(serde::Serialize, serde::Deserialize))]
+pub struct MotorInput {
+    /// Direct-axis voltage `ud`, V.
+    pub ud: f64,
+    /// Quadrature-axis voltage `uq`, V.
+    pub uq: f64,
+    /// Load torque `TL` on the shaft, N m (positive opposes positive `w`).
+    pub load_torque: f64,
+}
+
+impl MotorInput {
+    /// An input from dq voltage (V) and load torque (N m).
+    #[inline]
+    pub const fn new(u: Dq, load_torque: f64) -> Self {
+        Self {
+            ud: u.d,
+            uq: u.q,
+            load_torque,
+        }
+    }
+
+    /// The dq voltage `(ud, uq)`, V.
+    #[inline]
+    pub const fn voltage(&self) -> Dq {
+        Dq {
+            d: self.ud,
+            q: self.uq,
+        }
+    }
+
+    /// `true` if all three inputs are finite.
+    #[inline]
+    pub fn is_finite(&self) -> bool {
+        self.ud.is_finite() && self.uq.is_finite() && self.load_torque.is_finite()
+    }
+}
+
+/// Energy integrals over a run, J, accumulated with the same RK4 stages as
+/// the state (the state is augmented with these five integrals).
+///
+/// Balance (exact for the continuous model, to RK4 truncation for the
+/// discrete one): `input = copper + shaft + delta(magnetic energy)` and, for a
+/// free rotor, `shaft = delta(kinetic energy) + viscous + load`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "std", derive(serde::Serialize, serde::Deserialize))]
+pub struct EnergyLedger {
+    /// Electrical input `integral 1.5 (ud id + uq iq) dt`, J.
+    pub input: f64,
+    /// Copper loss `integral 1.5 Rs (id^2 + iq^2) dt`, J.
+    pub copper: f64,
+    /// Electromagnetic work on the shaft `integral Te w dt`, J.
+    pub shaft: f64,
+    /// Viscous loss `integral b w^2 dt`, J (zero with an imposed speed).
+    pub viscous: f64,
+    /// Work against the load `integral TL w dt`, J (zero with an imposed speed).
+    pub load: f64,
+}
+
+/// RK4 step configuration: the control (or sample) period and the number of
+/// classic RK4 substeps taken per period. Validated on construction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rk4 {
+    period: f64,
+    substeps: u32,
+    h: f64,
+}
+
+impl Rk4 {
+    /// `substeps` RK4 steps of `period / substeps` each per call; `period` in s.
+    pub fn new(period: f64, substeps: u32) -> Result<Self, PmsmError> {
+        positive("period", period)?;
+        if substeps == 0 {
+            return Err(PmsmError::ZeroSubsteps { value: substeps });
+        }
+        Ok(Self {
+            period,
+            substeps,
+            h: period / substeps as f64,
+        })
+    }
+
+    /// The period covered by one call, s.
+    #[inline]
+    pub fn period(&self) -> f64 {
+        self.period
+    }
+
+    /// Number of RK4 substeps per call.
+    #[inline]
+    pub fn substeps(&self) -> u32 {
+        self.substeps
+    }
+
+    /// Length of one substep, s.
+    #[inline]
+    pub fn substep(&self) -> f64 {
+        self.h
+    }
+}
+
+/// Validated PMSM dq model (see the crate documentation for the equations).
+///
+/// Holds the [`MotorParams`] plus a few cached reciprocals; construct with
+/// [`Pmsm::new`]. All methods are allocation-free and `no_std`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pmsm {
+    params: MotorParams,
+    np: f64,
+    inv_ld: f64,
+    inv_lq: f64,
+    inv_j: f64,
+    /// `1.5 np psi`, N m/A.
+    k_pm: f64,
+    /// `1.5 np (Ld - Lq)`, N m/A^2.
+    k_rel: f64,
+}
+
+/// One classic RK4 step of `x' = f(t, x)` on a fixed-size array.
+#[inline(always)]
+fn rk4<const N: usize>(
+    x: &[f64; N],
+    t: f64,
+    h: f64,
+    f: impl Fn(f64, &[f64; N]) -> [f64; N],
+) -> [f64; N] {
+    let hh = 0.5 * h;
+    let k1 = f(t, x);
+    let mut y = [0.0; N];
+    for i in 0..N {
+        y[i] = x[i] + hh * k1[i];
+    }
+    let k2 = f(t + hh, &y);
+    for i in 0..N {
+        y[i] = x[i] + hh * k2[i];
+    }
+    let k3 = f(t + hh, &y);
+    for i in 0..N {
+        y[i] = x[i] + h * k3[i];
+    }
+    let k4 = f(t + h, &y);
+    let h6 = h * (1.0 / 6.0);
+    let mut out = [0.0; N];
+    for i in 0..N {
+        out[i] = x[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+    }
+    out
+}
+
+impl Pmsm {
+    /// Validate `params` and build the model.
+    pub fn new(params: MotorParams) -> Result<Self, PmsmError> {
+        params.validate()?;
+        let np = params.pole_pairs as f64;
+        Ok(Self {
+            params,
+            np,
+            inv_ld: 1.0 / params.ld,
+            inv_lq: 1.0 / params.lq,
+            inv_j: 1.0 / params.rotor_inertia,
+            k_pm: 1.5 * np * params.flux_linkage,
+            k_rel: 1.5 * np * (params.ld - params.lq),
+        })
+    }
+
+    /// The validated parameters.
+    #[inline]
+    pub fn params(&self) -> &MotorParams {
+        &self.params
+    }
+
+    /// Electromagnetic torque `Te = 1.5 np ((Ld - Lq) id iq + psi iq)`, N m,
+    /// from the dq currents `i` (A).
+    #[inline]
+    pub fn torque(&self, i: Dq) -> f64 {
+        i.q * (self.k_pm + self.k_rel * i.d)
+    }
+
+    /// Time derivative of the dq currents (A/s) at currents `i` (A), imposed
+    /// mechanical speed `w` (rad/s) and dq voltage `u` (V):
+    ///
+    /// `did/dt = (-Rs id + np w Lq iq + ud) / Ld`,
+    /// `diq/dt = (-Rs iq - np w Ld id - np w psi + uq) / Lq`.
+    ///
+    /// This is the function an outer integrator calls when it integrates the
+    /// motor currents together with an arm that imposes `w` through the gearbox.
+    #[inline]
+    pub fn current_derivative(&self, i: Dq, w: f64, u: Dq) -> Dq {
+        let p = &self.params;
+        let we = self.np * w;
+        Dq {
+            d: (-p.rs * i.d + we * p.lq * i.q + u.d) * self.inv_ld,
+            q: (-p.rs * i.q - we * (p.ld * i.d + p.flux_linkage) + u.q) * self.inv_lq,
+        }
+    }
+
+    /// Time derivative of the whole state for a free rotor with its own
+    /// inertia: `(did/dt, diq/dt, dw/dt, dtheta/dt)` in (A/s, A/s, rad/s^2, rad/s),
+    /// with `J dw/dt = Te - TL - b w` and `dtheta/dt = w`.
+    #[inline]
+    pub fn derivative(&self, x: &MotorState, u: &MotorInput) -> MotorState {
+        let i = x.current();
+        let di = self.current_derivative(i, x.w, u.voltage());
+        let te = self.torque(i);
+        MotorState {
+            id: di.d,
+            iq: di.q,
+            w: (te - u.load_torque - self.params.viscous_loss * x.w) * self.inv_j,
+            theta: x.w,
+        }
+    }
+
+    #[inline(always)]
+    fn f_free(&self, x: &[f64; 4], u: &MotorInput) -> [f64; 4] {
+        let d = self.derivative(
+            &MotorState {
+                id: x[0],
+                iq: x[1],
+                w: x[2],
+                theta: x[3],
+            },
+            u,
+        );
+        [d.id, d.iq, d.w, d.theta]
+    }
+
+    /// Advance a free rotor by one period of `rk4` (its substeps), inputs held
+    /// constant (zero-order hold).
+    ///
+    /// Infallible hot path: non-finite inputs propagate into the state (use
+    /// [`Pmsm::try_step`] to have them refused).
+    #[inline]
+    pub fn step(&self, x: &mut MotorState, u: &MotorInput, rk4: &Rk4) {
+        let mut y = [x.id, x.iq, x.w, x.theta];
+        for _ in 0..rk4.substeps {
+            y = self::rk4(&y, 0.0, rk4.h, |_, y| self.f_free(y, u));
+        }
+        *x = MotorState {
+            id: y[0],
+            iq: y[1],
+            w: y[2],
+            theta: y[3],
+        };
+    }
+
+    /// [`Pmsm::step`] that refuses a non-finite state or input with
+    /// [`PmsmError::NonFinite`] and leaves `x` untouched in that case.
+    pub fn try_step(&self, x: &mut MotorState, u: &MotorInput, rk4: &Rk4) -> Result<(), PmsmError> {
+        check_state(x)?;
+        check_input(u)?;
+        self.step(x, u, rk4);
+        Ok(())
+    }
+
+    /// Advance the currents with the mechanical speed imposed from outside
+    /// (`w`, rad/s, constant over the period; e.g. the arm's gearbox ties the
+    /// rotor to the link). Sets `x.w = w` and advances `x.theta` by `w` times
+    /// the period. `u.load_torque` is unused. Locked rotor: `w = 0`.
+    #[inline]
+    pub fn step_imposed_speed(&self, x: &mut MotorState, u: Dq, w: f64, rk4: &Rk4) {
+        let mut y = [x.id, x.iq];
+        for _ in 0..rk4.substeps {
+            y = self::rk4(&y, 0.0, rk4.h, |_, y| {
+                let d = self.current_derivative(Dq { d: y[0], q: y[1] }, w, u);
+                [d.d, d.q]
+            });
+        }
+        x.id = y[0];
+        x.iq = y[1];
+        x.w = w;
+        x.theta += w * rk4.period;
+    }
+
+    /// Free-rotor RK4 step with inputs given as a function of time (s),
+    /// evaluated at the RK4 stage times `t0 + k h/2` inside each substep
+    /// (continuous inputs instead of a zero-order hold). `t0` is the time at
+    /// the start of the period, s. Useful to reproduce references that
+    /// integrate continuous-time input formulas.
+    #[inline]
+    pub fn step_with_input_fn(
+        &self,
+        x: &mut MotorState,
+        t0: f64,
+        rk4: &Rk4,
+        input: impl Fn(f64) -> MotorInput,
+    ) {
+        let mut y = [x.id, x.iq, x.w, x.theta];
+        for k in 0..rk4.substeps {
+            let t = t0 + k as f64 * rk4.h;
+            y = self::rk4(&y, t, rk4.h, |t, y| self.f_free(y, &input(t)));
+        }
+        *x = MotorState {
+            id: y[0],
+            iq: y[1],
+            w: y[2],
+            theta: y[3],
+        };
+    }
+
+    /// [`Pmsm::step`] with the state augmented by the energy integrals of
+    /// `ledger` (J), integrated with the same RK4 stages.
+    pub fn step_with_energy(
+        &self,
+        x: &mut MotorState,
+        ledger: &mut EnergyLedger,
+        u: &MotorInput,
+        rk4: &Rk4,
+    ) {
+        let p = &self.params;
+        let mut y = [
+            x.id,
+            x.iq,
+            x.w,
+            x.theta,
+            ledger.input,
+            ledger.copper,
+            ledger.shaft,
+            ledger.viscous,
+            ledger.load,
+        ];
+        for _ in 0..rk4.substeps {
+            y = self::rk4(&y, 0.0, rk4.h, |_, y| {
+                let s = [y[0], y[1], y[2], y[3]];
+                let d = self.f_free(&s, u);
+                let i = Dq { d: y[0], q: y[1] };
+                let w = y[2];
+                [
+                    d[0],
+                    d[1],
+                    d[2],
+                    d[3],
+                    self.input_power(i, u.voltage()),
+                    self.copper_loss(i),
+                    self.torque(i) * w,
+                    p.viscous_loss * w * w,
+                    u.load_torque * w,
+                ]
+            });
+        }
+        *x = MotorState {
+            id: y[0],
+            iq: y[1],
+            w: y[2],
+            theta: y[3],
+        };
+        *ledger = EnergyLedger {
+            input: y[4],
+            copper: y[5],
+            shaft: y[6],
+            viscous: y[7],
+            load: y[8],
+        };
+    }
+
+    /// [`Pmsm::step_imposed_speed`] with the energy integrals `input`, `copper`
+    /// and `shaft` of `ledger` (J) integrated with the same RK4 stages
+    /// (`viscous` and `load` are left as they are: they belong to whatever
+    /// imposes the speed).
+    pub fn step_imposed_speed_with_energy(
+        &self,
+        x: &mut MotorState,
+        ledger: &mut EnergyLedger,
+        u: Dq,
+        w: f64,
+        rk4: &Rk4,
+    ) {
+        let mut y = [x.id, x.iq, ledger.input, ledger.copper, ledger.shaft];
+        for _ in 0..rk4.substeps {
+            y = self::rk4(&y, 0.0, rk4.h, |_, y| {
+                let i = Dq { d: y[0], q: y[1] };
+                let d = self.current_derivative(i, w, u);
+                [
+                    d.d,
+                    d.q,
+                    self.input_power(i, u),
+                    self.copper_loss(i),
+                    self.torque(i) * w,
+                ]
+            });
+        }
+        x.id = y[0];
+        x.iq = y[1];
+        x.w = w;
+        x.theta += w * rk4.period;
+        ledger.input = y[2];
+        ledger.copper = y[3];
+        ledger.shaft = y[4];
+    }
+
+    /// Electrical input power `1.5 (ud id + uq iq)`, W, at currents `i` (A)
+    /// and voltage `u` (V).
+    #[inline]
+    pub fn input_power(&self, i: Dq, u: Dq) -> f64 {
+        1.5 * (u.d * i.d + u.q * i.q)
+    }
+
+    /// Copper loss `1.5 Rs (id^2 + iq^2)`, W.
+    #[inline]
+    pub fn copper_loss(&self, i: Dq) -> f64 {
+        1.5 * self.params.rs * (i.d * i.d + i.q * i.q)
+    }
+
+    /// Mechanical (electromagnetic) power delivered to the shaft `Te w`, W.
+    #[inline]
+    pub fn mechanical_power(&self, x: &MotorState) -> f64 {
+        self.torque(x.current()) * x.w
+    }
+
+    /// Energy stored in the winding inductances `1.5 x 1/2 (Ld id^2 + Lq iq^2)`, J.
+    #[inline]
+    pub fn magnetic_energy(&self, i: Dq) -> f64 {
+        0.75 * (self.params.ld * i.d * i.d + self.params.lq * i.q * i.q)
+    }
+
+    /// Kinetic energy of the rotor `1/2 J w^2`, J, at mechanical speed `w` (rad/s).
+    #[inline]
+    pub fn kinetic_energy(&self, w: f64) -> f64 {
+        0.5 * self.params.rotor_inertia * w * w
+    }
+}
+
+fn check_state(x: &MotorState) -> Result<(), PmsmError> {
+    finite("id", x.id)?;
+    finite("iq", x.iq)?;
+    finite("w", x.w)?;
+    finite("theta", x.theta)?;
+    Ok(())
+}
+
+fn check_input(u: &MotorInput) -> Result<(), PmsmError> {
+    finite("ud", u.ud)?;
+    finite("uq", u.uq)?;
+    finite("load_torque", u.load_torque)?;
+    Ok(())
+}
