@@ -177,7 +177,9 @@ impl Compensator {
             ws: Workspace::new(robot),
             gains: Gains::for_mode(mode),
             mode,
-            sign: SignModel::Tanh { velocity_scale: 0.01 },
+            sign: SignModel::Tanh {
+                velocity_scale: 0.01,
+            },
             friction: robot.friction().to_vec(),
             out: Terms::zeros(n),
         }
@@ -260,7 +262,12 @@ impl Compensator {
             o.viscous[i] = k.viscous * f.viscous_torque(qd[i]);
             o.coulomb[i] = k.coulomb * f.coulomb_torque(qd[i], &self.sign);
             o.rotor[i] = k.inertia * d.reflected_inertia() * qdd[i];
-            let t = o.gravity[i] + o.inertial[i] + o.coriolis[i] + o.viscous[i] + o.coulomb[i] + o.rotor[i];
+            let t = o.gravity[i]
+                + o.inertial[i]
+                + o.coriolis[i]
+                + o.viscous[i]
+                + o.coulomb[i]
+                + o.rotor[i];
             o.tau_joint[i] = t;
             o.tau_motor[i] = t / d.gear_ratio;
         }
@@ -298,7 +305,7 @@ fn split_rnea(robot: &Robot, ws: &mut Workspace, qd: &[f64], qdd: &[f64]) {
             JointType::Prismatic => (
                 we,
                 wdv_e,
-                av + 2.0 * Vector3::new(-we.y * v, we.x * v, 0.0),
+                av + 2.0 * Vector3::new(we.y * v, -we.x * v, 0.0),
                 wdi_e,
                 ai + Vector3::new(0.0, 0.0, qdd[i]),
             ),

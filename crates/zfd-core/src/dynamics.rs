@@ -48,7 +48,13 @@ pub(crate) fn joint_transforms(robot: &Robot, ws: &mut Workspace, q: &[f64]) {
 ///
 /// * `q` joint positions [rad], `qd` velocities [rad/s], `qdd` accelerations
 ///   [rad/s^2], each of length `robot.dof()`.
-pub fn rnea<'w>(robot: &Robot, ws: &'w mut Workspace, q: &[f64], qd: &[f64], qdd: &[f64]) -> Result<&'w DVector<f64>> {
+pub fn rnea<'w>(
+    robot: &Robot,
+    ws: &'w mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+) -> Result<&'w DVector<f64>> {
     check_ws(robot, ws)?;
     let n = robot.dof();
     check_input("q", n, q)?;
@@ -60,7 +66,12 @@ pub fn rnea<'w>(robot: &Robot, ws: &'w mut Workspace, q: &[f64], qd: &[f64], qdd
 }
 
 /// Nonlinear effects `C(q, qd) qd + G(q)` [N*m] (RNEA with qdd = 0).
-pub fn nonlinear_effects<'w>(robot: &Robot, ws: &'w mut Workspace, q: &[f64], qd: &[f64]) -> Result<&'w DVector<f64>> {
+pub fn nonlinear_effects<'w>(
+    robot: &Robot,
+    ws: &'w mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+) -> Result<&'w DVector<f64>> {
     check_ws(robot, ws)?;
     let n = robot.dof();
     check_input("q", n, q)?;
@@ -79,9 +90,19 @@ fn rnea_zero_qdd(robot: &Robot, ws: &mut Workspace, qd: &[f64]) {
 /// Forward and backward RNEA passes on precomputed joint transforms;
 /// writes `ws.tau`.
 #[inline(always)]
-pub(crate) fn rnea_passes(robot: &Robot, ws: &mut Workspace, qd: &[f64], qdd: &[f64], with_gravity: bool) {
+pub(crate) fn rnea_passes(
+    robot: &Robot,
+    ws: &mut Workspace,
+    qd: &[f64],
+    qdd: &[f64],
+    with_gravity: bool,
+) {
     let n = robot.dof();
-    let g0 = if with_gravity { -robot.gravity } else { Vector3::zeros() };
+    let g0 = if with_gravity {
+        -robot.gravity
+    } else {
+        Vector3::zeros()
+    };
     for i in 0..n {
         let b = &robot.bodies[i];
         let r = ws.rot[i];
@@ -103,7 +124,7 @@ pub(crate) fn rnea_passes(robot: &Robot, ws: &mut Workspace, qd: &[f64], qdd: &[
             }
             JointType::Prismatic => {
                 let v = qd[i];
-                let cor = 2.0 * Vector3::new(-we.y * v, we.x * v, 0.0);
+                let cor = 2.0 * Vector3::new(we.y * v, -we.x * v, 0.0);
                 (we, wde, a_i + cor + Vector3::new(0.0, 0.0, qdd[i]))
             }
         };
@@ -134,7 +155,11 @@ pub(crate) fn rnea_passes(robot: &Robot, ws: &mut Workspace, qd: &[f64], qdd: &[
 /// Generalised gravity `G(q)` [N*m]: the torque that holds the arm still
 /// (Pinocchio's `computeGeneralizedGravity`, = `rnea(q, 0, 0)`). Computed from
 /// composite masses and first moments, without the velocity terms.
-pub fn gravity_torque<'w>(robot: &Robot, ws: &'w mut Workspace, q: &[f64]) -> Result<&'w DVector<f64>> {
+pub fn gravity_torque<'w>(
+    robot: &Robot,
+    ws: &'w mut Workspace,
+    q: &[f64],
+) -> Result<&'w DVector<f64>> {
     check_ws(robot, ws)?;
     check_input("q", robot.dof(), q)?;
     joint_transforms(robot, ws, q);
@@ -177,7 +202,11 @@ pub(crate) fn gravity_passes(robot: &Robot, ws: &mut Workspace) {
 /// Joint-space inertia (mass) matrix `H(q)` [kg*m^2], symmetric positive
 /// definite, rigid bodies only (Pinocchio's `crba`), by the composite-rigid-
 /// body algorithm.
-pub fn mass_matrix<'w>(robot: &Robot, ws: &'w mut Workspace, q: &[f64]) -> Result<&'w DMatrix<f64>> {
+pub fn mass_matrix<'w>(
+    robot: &Robot,
+    ws: &'w mut Workspace,
+    q: &[f64],
+) -> Result<&'w DMatrix<f64>> {
     check_ws(robot, ws)?;
     check_input("q", robot.dof(), q)?;
     joint_transforms(robot, ws, q);
@@ -198,8 +227,14 @@ pub(crate) fn crba_passes(robot: &Robot, ws: &mut Workspace) {
         let bi = &robot.bodies[i];
         let hc = ws.hc[i];
         let (mut f, mut m) = match bi.kind {
-            JointType::Revolute => (Vector3::new(-hc.y, hc.x, 0.0), ws.ic[i].column(2).into_owned()),
-            JointType::Prismatic => (Vector3::new(0.0, 0.0, ws.mc[i]), Vector3::new(hc.y, -hc.x, 0.0)),
+            JointType::Revolute => (
+                Vector3::new(-hc.y, hc.x, 0.0),
+                ws.ic[i].column(2).into_owned(),
+            ),
+            JointType::Prismatic => (
+                Vector3::new(0.0, 0.0, ws.mc[i]),
+                Vector3::new(hc.y, -hc.x, 0.0),
+            ),
         };
         ws.mass[(i, i)] = match bi.kind {
             JointType::Revolute => m.z,
@@ -324,7 +359,12 @@ fn forward_dynamics_impl<'w>(
 }
 
 /// Given `ws.mass` and `ws.tau` (= nle), writes `ws.qdd = (H [+ Jm r^2])^-1 (tau_in - nle)`.
-pub(crate) fn solve_with_mass(robot: &Robot, ws: &mut Workspace, tau: &[f64], armature: bool) -> Result<()> {
+pub(crate) fn solve_with_mass(
+    robot: &Robot,
+    ws: &mut Workspace,
+    tau: &[f64],
+    armature: bool,
+) -> Result<()> {
     let n = robot.dof();
     ws.chol.copy_from(&ws.mass);
     if armature {
@@ -350,7 +390,12 @@ pub(crate) fn solve_with_mass(robot: &Robot, ws: &mut Workspace, tau: &[f64], ar
 /// Computed in O(n^2) from the body-level factorisation
 /// `v x* I v = B(v) v`, `B = 1/2 (v x* I - I v x + (I v) xbar)`, summed over
 /// subtrees in the base frame.
-pub fn coriolis_matrix<'w>(robot: &Robot, ws: &'w mut Workspace, q: &[f64], qd: &[f64]) -> Result<&'w DMatrix<f64>> {
+pub fn coriolis_matrix<'w>(
+    robot: &Robot,
+    ws: &'w mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+) -> Result<&'w DMatrix<f64>> {
     check_ws(robot, ws)?;
     let n = robot.dof();
     check_input("q", n, q)?;
@@ -361,7 +406,12 @@ pub fn coriolis_matrix<'w>(robot: &Robot, ws: &'w mut Workspace, q: &[f64], qd: 
     for i in 0..n {
         let b = &robot.bodies[i];
         let (pr, pp, pw, pv) = match b.parent {
-            None => (Matrix3::identity(), Vector3::zeros(), Vector3::zeros(), Vector3::zeros()),
+            None => (
+                Matrix3::identity(),
+                Vector3::zeros(),
+                Vector3::zeros(),
+                Vector3::zeros(),
+            ),
             Some(k) => (ws.wrot[k], ws.wpos[k], ws.w[k], ws.a[k]),
         };
         let r = pr * ws.rot[i];
@@ -481,11 +531,19 @@ fn frame_poses(robot: &Robot, ws: &mut Workspace) {
 /// [m/s], rows 3-5 the angular velocity [rad/s], both in base-frame
 /// coordinates (Pinocchio's `LOCAL_WORLD_ALIGNED`). Columns of joints that
 /// do not move the frame are zero.
-pub fn jacobian<'w>(robot: &Robot, ws: &'w mut Workspace, q: &[f64], frame: usize) -> Result<&'w DMatrix<f64>> {
+pub fn jacobian<'w>(
+    robot: &Robot,
+    ws: &'w mut Workspace,
+    q: &[f64],
+    frame: usize,
+) -> Result<&'w DMatrix<f64>> {
     check_ws(robot, ws)?;
     check_input("q", robot.dof(), q)?;
     let nf = robot.frames.len();
-    let fr = robot.frames.get(frame).ok_or(ModelError::UnknownFrame { index: frame, count: nf })?;
+    let fr = robot.frames.get(frame).ok_or(ModelError::UnknownFrame {
+        index: frame,
+        count: nf,
+    })?;
     joint_transforms(robot, ws, q);
     world_poses(robot, ws);
     ws.jacobian.fill(0.0);

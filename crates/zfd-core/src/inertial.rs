@@ -52,7 +52,14 @@ impl Inertial {
     /// The six tensor entries `[Ixx, Iyy, Izz, Ixy, Ixz, Iyz]`.
     pub fn inertia_entries(&self) -> [f64; 6] {
         let i = &self.inertia;
-        [i[(0, 0)], i[(1, 1)], i[(2, 2)], i[(0, 1)], i[(0, 2)], i[(1, 2)]]
+        [
+            i[(0, 0)],
+            i[(1, 1)],
+            i[(2, 2)],
+            i[(0, 1)],
+            i[(0, 2)],
+            i[(1, 2)],
+        ]
     }
 
     /// Checks physical consistency: finite values, mass >= 0, a positive

@@ -11,7 +11,9 @@ use crate::drive::DriveTrain;
 use crate::error::{ModelError, Result};
 use crate::friction::{JointFriction, Stribeck};
 use crate::inertial::Inertial;
-use crate::model::{rpy_to_matrix, JointLimits, JointType, MdhExtras, MdhJoint, MotorSpec, RawJoint, Robot};
+use crate::model::{
+    rpy_to_matrix, JointLimits, JointType, MdhExtras, MdhJoint, MotorSpec, RawJoint, Robot,
+};
 
 /// The built-in paper arm's model file, `paper-arm.json`.
 ///
@@ -194,7 +196,10 @@ impl ModelFile {
             };
             opt("friction.coulomb_negative", &f.coulomb_negative)?;
             opt("friction.stribeck_static", &f.stribeck_static)?;
-            opt("friction.stribeck_static_negative", &f.stribeck_static_negative)?;
+            opt(
+                "friction.stribeck_static_negative",
+                &f.stribeck_static_negative,
+            )?;
             opt("friction.stribeck_velocity", &f.stribeck_velocity)?;
             if f.stribeck_static.is_some() != f.stribeck_velocity.is_some() {
                 return Err(ModelError::Json(
@@ -314,7 +319,8 @@ impl Robot {
             friction: Some(FrictionSpec {
                 viscous: self.friction.iter().map(|f| f.viscous).collect(),
                 coulomb: self.friction.iter().map(|f| f.coulomb_positive).collect(),
-                coulomb_negative: asym.then(|| self.friction.iter().map(|f| f.coulomb_negative).collect()),
+                coulomb_negative: asym
+                    .then(|| self.friction.iter().map(|f| f.coulomb_negative).collect()),
                 stribeck_static: strib.then(|| {
                     self.friction
                         .iter()
@@ -361,7 +367,8 @@ impl Robot {
     }
 
     fn from_urdf_model(u: &urdf_rs::Robot) -> Result<Self> {
-        let links: HashMap<&str, &urdf_rs::Link> = u.links.iter().map(|l| (l.name.as_str(), l)).collect();
+        let links: HashMap<&str, &urdf_rs::Link> =
+            u.links.iter().map(|l| (l.name.as_str(), l)).collect();
         if links.len() != u.links.len() {
             return Err(ModelError::NotATree("two links have the same name".into()));
         }
@@ -377,7 +384,10 @@ impl Robot {
                 }
             }
             if parent_of.insert(j.child.link.as_str(), k).is_some() {
-                return Err(ModelError::NotATree(format!("link {} has two parent joints", j.child.link)));
+                return Err(ModelError::NotATree(format!(
+                    "link {} has two parent joints",
+                    j.child.link
+                )));
             }
         }
         let roots: Vec<&str> = u
@@ -416,20 +426,31 @@ impl Robot {
                 for &k in ch {
                     let idx = out.len();
                     out.push((k, parent_raw));
-                    visit(&u.joints[k].child.link, Some(idx), children, u, out, depth + 1)?;
+                    visit(
+                        &u.joints[k].child.link,
+                        Some(idx),
+                        children,
+                        u,
+                        out,
+                        depth + 1,
+                    )?;
                 }
             }
             Ok(())
         }
         visit(root, None, &children, u, &mut raw_order, 0)?;
         if raw_order.len() != u.joints.len() {
-            return Err(ModelError::NotATree("some joints are not reachable from the root".into()));
+            return Err(ModelError::NotATree(
+                "some joints are not reachable from the root".into(),
+            ));
         }
         let mut raw = Vec::with_capacity(raw_order.len());
         for &(k, parent) in &raw_order {
             let j = &u.joints[k];
             let kind = match j.joint_type {
-                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => Some(JointType::Revolute),
+                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
+                    Some(JointType::Revolute)
+                }
                 urdf_rs::JointType::Prismatic => Some(JointType::Prismatic),
                 urdf_rs::JointType::Fixed => None,
                 ref other => {
@@ -445,13 +466,26 @@ impl Robot {
             let local = Inertial {
                 mass: ine.mass.value,
                 com: Vector3::zeros(),
-                inertia: Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz),
+                inertia: Matrix3::new(
+                    i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+                ),
             };
-            let inertial = local.transformed(&rpy_to_matrix(ine.origin.rpy.0), &Vector3::from(ine.origin.xyz.0));
+            let inertial = local.transformed(
+                &rpy_to_matrix(ine.origin.rpy.0),
+                &Vector3::from(ine.origin.xyz.0),
+            );
             let limits = if j.joint_type == urdf_rs::JointType::Continuous {
                 JointLimits {
-                    velocity: if j.limit.velocity > 0.0 { j.limit.velocity } else { f64::INFINITY },
-                    effort: if j.limit.effort > 0.0 { j.limit.effort } else { f64::INFINITY },
+                    velocity: if j.limit.velocity > 0.0 {
+                        j.limit.velocity
+                    } else {
+                        f64::INFINITY
+                    },
+                    effort: if j.limit.effort > 0.0 {
+                        j.limit.effort
+                    } else {
+                        f64::INFINITY
+                    },
                     ..JointLimits::default()
                 }
             } else {
@@ -463,14 +497,24 @@ impl Robot {
                 JointLimits {
                     lower: lo,
                     upper: hi,
-                    velocity: if j.limit.velocity > 0.0 { j.limit.velocity } else { f64::INFINITY },
-                    effort: if j.limit.effort > 0.0 { j.limit.effort } else { f64::INFINITY },
+                    velocity: if j.limit.velocity > 0.0 {
+                        j.limit.velocity
+                    } else {
+                        f64::INFINITY
+                    },
+                    effort: if j.limit.effort > 0.0 {
+                        j.limit.effort
+                    } else {
+                        f64::INFINITY
+                    },
                 }
             };
             let friction = j
                 .dynamics
                 .as_ref()
-                .map_or_else(JointFriction::default, |d| JointFriction::new(d.damping, d.friction));
+                .map_or_else(JointFriction::default, |d| {
+                    JointFriction::new(d.damping, d.friction)
+                });
             raw.push(RawJoint {
                 name: j.name.clone(),
                 kind,
@@ -539,10 +583,22 @@ impl Robot {
                 Some(JointType::Revolute) => "continuous",
             };
             let (roll, pitch, yaw) = Rotation3::from_matrix_unchecked(r.rot).euler_angles();
-            let _ = writeln!(s, "  <joint name=\"{}\" type=\"{}\">", xml_escape(&r.name), kind);
+            let _ = writeln!(
+                s,
+                "  <joint name=\"{}\" type=\"{}\">",
+                xml_escape(&r.name),
+                kind
+            );
             let _ = writeln!(s, "    <parent link=\"{}\"/>", xml_escape(&r.parent_link));
             let _ = writeln!(s, "    <child link=\"{}\"/>", xml_escape(&r.child_link));
-            let _ = writeln!(s, "    <origin xyz=\"{}\" rpy=\"{} {} {}\"/>", v3(&r.pos), roll, pitch, yaw);
+            let _ = writeln!(
+                s,
+                "    <origin xyz=\"{}\" rpy=\"{} {} {}\"/>",
+                v3(&r.pos),
+                roll,
+                pitch,
+                yaw
+            );
             if r.kind.is_some() {
                 let _ = writeln!(s, "    <axis xyz=\"{}\"/>", v3(&r.axis));
                 let l = &r.limits;

@@ -270,7 +270,8 @@ impl Robot {
         finite_param("gravity", &name, gravity.as_slice())?;
         // Per raw joint: (body, rot, pos) of its child link frame relative to
         // the internal frame of the body it belongs to.
-        let mut ctx: Vec<(Option<usize>, Matrix3<f64>, Vector3<f64>)> = Vec::with_capacity(raw.len());
+        let mut ctx: Vec<(Option<usize>, Matrix3<f64>, Vector3<f64>)> =
+            Vec::with_capacity(raw.len());
         let mut bodies: Vec<Body> = Vec::new();
         let mut inertials: Vec<Inertial> = Vec::new();
         let mut joint_names = Vec::new();
@@ -306,7 +307,8 @@ impl Robot {
             match rj.kind {
                 None => {
                     if let Some(b) = pb {
-                        inertials[b] = inertials[b].combined(&rj.inertial.transformed(&rot_o, &pos_o));
+                        inertials[b] =
+                            inertials[b].combined(&rj.inertial.transformed(&rot_o, &pos_o));
                     }
                     ctx.push((pb, rot_o, pos_o));
                     link_frames.push(Frame {
@@ -326,7 +328,10 @@ impl Robot {
                             reason: "lower must be <= upper",
                         });
                     }
-                    for (what, v) in [("velocity limit", lim.velocity), ("effort limit", lim.effort)] {
+                    for (what, v) in [
+                        ("velocity limit", lim.velocity),
+                        ("effort limit", lim.effort),
+                    ] {
                         if v.is_nan() || v < 0.0 {
                             return Err(ModelError::InvalidParameter {
                                 what,
@@ -441,7 +446,11 @@ impl Robot {
         }
         let mut raw = Vec::with_capacity(n);
         for (i, jt) in table.iter().enumerate() {
-            finite_param("MDH parameters", &jt.name, &[jt.alpha, jt.a, jt.d, jt.theta_offset])?;
+            finite_param(
+                "MDH parameters",
+                &jt.name,
+                &[jt.alpha, jt.a, jt.d, jt.theta_offset],
+            )?;
             let kind = match jt.joint_type.as_deref() {
                 None | Some("revolute") => JointType::Revolute,
                 Some("prismatic") => JointType::Prismatic,
@@ -453,7 +462,8 @@ impl Robot {
                 }
             };
             let (sa, ca) = jt.alpha.sin_cos();
-            let rot = rpy_to_matrix([jt.alpha, 0.0, 0.0]) * rpy_to_matrix([0.0, 0.0, jt.theta_offset]);
+            let rot =
+                rpy_to_matrix([jt.alpha, 0.0, 0.0]) * rpy_to_matrix([0.0, 0.0, jt.theta_offset]);
             raw.push(RawJoint {
                 name: jt.name.clone(),
                 kind: Some(kind),
@@ -468,9 +478,18 @@ impl Robot {
                 pos: Vector3::new(jt.a, -jt.d * sa, jt.d * ca),
                 axis: Vector3::z(),
                 inertial: links[i],
-                limits: extras.limits.as_ref().map_or_else(JointLimits::default, |l| l[i]),
-                friction: extras.friction.as_ref().map_or_else(JointFriction::default, |f| f[i]),
-                drive: extras.drive.as_ref().map_or_else(DriveTrain::default, |d| d[i].clone()),
+                limits: extras
+                    .limits
+                    .as_ref()
+                    .map_or_else(JointLimits::default, |l| l[i]),
+                friction: extras
+                    .friction
+                    .as_ref()
+                    .map_or_else(JointFriction::default, |f| f[i]),
+                drive: extras
+                    .drive
+                    .as_ref()
+                    .map_or_else(DriveTrain::default, |d| d[i].clone()),
             });
         }
         Self::from_raw(
@@ -708,6 +727,9 @@ impl Robot {
 
     /// Reflected rotor inertia `Jm r^2` of each joint [kg*m^2].
     pub fn armature(&self) -> Vec<f64> {
-        self.drive.iter().map(DriveTrain::reflected_inertia).collect()
+        self.drive
+            .iter()
+            .map(DriveTrain::reflected_inertia)
+            .collect()
     }
 }

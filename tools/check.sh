@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Runs every test of the project: the README's test command, and what CI runs.
+# Needs only the Rust toolchain and Python 3 (>= 3.9); installs the Python
+# packages it needs into ./.venv (created on first use).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+step() { printf '\n==> %s\n' "$*"; }
+
+step "cargo fmt --check"
+cargo fmt --all -- --check
+
+step "cargo clippy (all targets, warnings denied)"
+cargo clippy --workspace --all-targets --release -- -D warnings
+step "zfd-pmsm without std (what a drive's microcontroller builds)"
+cargo clippy -p zfd-pmsm --no-default-features --release -- -D warnings
+
+step "cargo test (release: the simulations are too slow in debug)"
+cargo test --workspace --release
+
+step "cargo doc (warnings denied)"
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps
+
+step "benches build"
+cargo bench --workspace --no-run
+
+step "Python environment (.venv)"
+if [ ! -x .venv/bin/python ]; then
+  python3 -m venv .venv
+fi
+.venv/bin/python -m pip install --quiet --disable-pip-version-check -r tools/requirements-dev.txt
+
+step "generated closed-form model is up to date"
+.venv/bin/python tools/gen_closed_form.py --check
+
+echo
+echo "all checks passed"
