@@ -1,1 +1,2 @@
+//! The `zfd` command line (placeholder until the simulator lands).
 fn main() {}
