@@ -2,7 +2,7 @@
 //! feed-forward, inverter voltage limit, current limit, torque-to-current
 //! reference (id = 0 or MTPA).
 
-use core::f64::consts::{PI, TAU};
+use core::f64::consts::PI;
 
 use crate::error::{finite, non_negative, positive, PmsmError};
 use crate::model::Pmsm;
@@ -184,6 +184,9 @@ fn clamp_sym(x: f64, r: f64) -> f64 {
 /// reference and whether it was cut.
 #[inline(always)]
 fn limit_d_first(r: Dq, max: f64) -> (Dq, bool) {
+    if r.d * r.d + r.q * r.q <= max * max {
+        return (r, false);
+    }
     let d = clamp_sym(r.d, max);
     let q_max = libm::sqrt((max * max - d * d).max(0.0));
     let q = clamp_sym(r.q, q_max);
@@ -283,9 +286,9 @@ impl CurrentController {
 
     #[inline(always)]
     fn sincos_e(&self, theta_m: f64) -> (f64, f64) {
-        // No wrap needed for sin/cos; reduce the mechanical angle to one turn
-        // so the product stays small for multi-turn angles.
-        libm::sincos(self.np as f64 * libm::fmod(theta_m, TAU))
+        // No wrap needed: libm's sin/cos reduce any argument exactly; the
+        // product np theta_m is rounded by ~np |theta_m| 1e-16 rad.
+        libm::sincos(self.np as f64 * theta_m)
     }
 
     #[inline(always)]
@@ -321,10 +324,15 @@ impl CurrentController {
             v_d = p_d + x_d;
             u_d = clamp_sym(v_d, vm);
         }
-        // d-axis priority: q gets what is left of the circle.
-        let uq_max = libm::sqrt((vm * vm - u_d * u_d).max(0.0));
+        // d-axis priority: q gets what is left of the circle (the square
+        // root only when the pair would leave the circle).
         let mut x_q = clamp_sym(self.x_q + cfg.ki_q * self.ts * e_q, vm);
         let mut v_q = p_q + x_q;
+        let uq_max = if u_d * u_d + v_q * v_q <= vm * vm {
+            vm
+        } else {
+            libm::sqrt((vm * vm - u_d * u_d).max(0.0))
+        };
         let mut u_q = clamp_sym(v_q, uq_max);
         if u_q != v_q && e_q * (v_q - u_q) > 0.0 {
             x_q = self.x_q;

@@ -153,6 +153,61 @@ pub struct Pmsm {
     k_pm: f64,
     /// `1.5 np (Ld - Lq)`, N m/A^2.
     k_rel: f64,
+    /// State-dependent part of the free-rotor derivative.
+    coef: FreeCoef,
+}
+
+/// Coefficients of the state-dependent part of the free-rotor derivative,
+/// `f(x, u) = f_var(x) + f_const(u)` with
+/// `f_var = (d0 id + dw w iq, q0 iq - qp w - qw w id, w1 iq + w2 id iq - wb w, w)`
+/// and `f_const = (ud / Ld, uq / Lq, -TL / J, 0)`; optionally all scaled by a
+/// step length `s` (then `incr` returns `s f_var`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct FreeCoef {
+    d0: f64,
+    dw: f64,
+    q0: f64,
+    qp: f64,
+    qw: f64,
+    w1: f64,
+    w2: f64,
+    wb: f64,
+    th: f64,
+}
+
+impl FreeCoef {
+    #[inline(always)]
+    fn scaled(&self, s: f64) -> Self {
+        Self {
+            d0: s * self.d0,
+            dw: s * self.dw,
+            q0: s * self.q0,
+            qp: s * self.qp,
+            qw: s * self.qw,
+            w1: s * self.w1,
+            w2: s * self.w2,
+            wb: s * self.wb,
+            th: s * self.th,
+        }
+    }
+
+    /// `s f_var(y)`, associated for a short dependency chain (two products
+    /// deep, one add after the deepest product).
+    #[inline(always)]
+    fn incr(&self, y: &[f64; 4]) -> [f64; 4] {
+        let (id, iq, w) = (y[0], y[1], y[2]);
+        [
+            self.d0 * id + self.dw * (w * iq),
+            (self.q0 * iq - self.qp * w) - self.qw * (w * id),
+            (self.w1 * iq - self.wb * w) + self.w2 * (id * iq),
+            self.th * w,
+        ]
+    }
+}
+
+#[inline(always)]
+fn add4(a: &[f64; 4], b: &[f64; 4]) -> [f64; 4] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3]]
 }
 
 /// One classic RK4 step of `x' = f(t, x)` on a fixed-size array.
@@ -191,14 +246,29 @@ impl Pmsm {
     pub fn new(params: MotorParams) -> Result<Self, PmsmError> {
         params.validate()?;
         let np = params.pole_pairs as f64;
+        let (ld, lq, j) = (params.ld, params.lq, params.rotor_inertia);
+        let k_pm = 1.5 * np * params.flux_linkage;
+        let k_rel = 1.5 * np * (ld - lq);
+        let coef = FreeCoef {
+            d0: -params.rs / ld,
+            dw: np * lq / ld,
+            q0: -params.rs / lq,
+            qp: np * params.flux_linkage / lq,
+            qw: np * ld / lq,
+            w1: k_pm / j,
+            w2: k_rel / j,
+            wb: params.viscous_loss / j,
+            th: 1.0,
+        };
         Ok(Self {
             params,
             np,
             inv_ld: 1.0 / params.ld,
             inv_lq: 1.0 / params.lq,
             inv_j: 1.0 / params.rotor_inertia,
-            k_pm: 1.5 * np * params.flux_linkage,
-            k_rel: 1.5 * np * (params.ld - params.lq),
+            k_pm,
+            k_rel,
+            coef,
         })
     }
 
@@ -266,13 +336,45 @@ impl Pmsm {
     /// Advance a free rotor by one period of `rk4` (its substeps), inputs held
     /// constant (zero-order hold).
     ///
+    /// Classic RK4, arranged for a short dependency chain: the
+    /// input-dependent part of the derivative is constant over the step and
+    /// is added to the base point once, and the stage coefficients are
+    /// pre-scaled by `h/2`, `h` and `h/6` (same method, different rounding
+    /// order than the textbook form, ~1e-16 relative).
+    ///
     /// Infallible hot path: non-finite inputs propagate into the state (use
     /// [`Pmsm::try_step`] to have them refused).
     #[inline]
     pub fn step(&self, x: &mut MotorState, u: &MotorInput, rk4: &Rk4) {
+        let h = rk4.h;
+        let hh = 0.5 * h;
+        let c_half = self.coef.scaled(hh);
+        let c_full = self.coef.scaled(h);
+        let c_sixth = self.coef.scaled(h * (1.0 / 6.0));
+        let kc = [
+            u.ud * self.inv_ld,
+            u.uq * self.inv_lq,
+            -u.load_torque * self.inv_j,
+        ];
+        let kc_half = [hh * kc[0], hh * kc[1], hh * kc[2], 0.0];
+        let kc_full = [h * kc[0], h * kc[1], h * kc[2], 0.0];
         let mut y = [x.id, x.iq, x.w, x.theta];
         for _ in 0..rk4.substeps {
-            y = self::rk4(&y, 0.0, rk4.h, |_, y| self.f_free(y, u));
+            let xa = add4(&y, &kc_half);
+            let xb = add4(&y, &kc_full);
+            let g1 = c_half.incr(&y);
+            let y2 = add4(&xa, &g1);
+            let g2 = c_half.incr(&y2);
+            let y3 = add4(&xa, &g2);
+            let g3 = c_full.incr(&y3);
+            let y4 = add4(&xb, &g3);
+            // x + h f_const + h/6 (k1 + 2 k2 + 2 k3) of the variable part ...
+            let mut p = [0.0; 4];
+            for i in 0..4 {
+                p[i] = xb[i] + (g1[i] + 2.0 * g2[i] + g3[i]) * (1.0 / 3.0);
+            }
+            // ... + h/6 k4.
+            y = add4(&p, &c_sixth.incr(&y4));
         }
         *x = MotorState {
             id: y[0],

@@ -121,25 +121,31 @@ pub(crate) fn inverse_park_sc(x: Dq, s: f64, c: f64) -> AlphaBeta {
 }
 
 /// Wrap an angle (rad) into `[-pi, pi)`. Non-finite input gives NaN.
+///
+/// `theta - 2 pi k` with `k = floor((theta + pi) / (2 pi))`; the rounding of
+/// `2 pi k` costs about `|theta| x 1e-16` rad.
 #[inline]
 pub fn wrap_angle(theta: f64) -> f64 {
-    // fmod keeps the sign of the dividend: r in (-2pi, 2pi).
-    let r = libm::fmod(theta + PI, TAU);
-    let r = if r < 0.0 { r + TAU } else { r };
-    // r + TAU can round up to exactly TAU for tiny negative r.
-    let r = if r >= TAU { 0.0 } else { r };
-    r - PI
+    const INV_TAU: f64 = 1.0 / TAU;
+    let k = libm::floor((theta + PI) * INV_TAU);
+    let r = theta - k * TAU;
+    // Rounding can leave r a hair outside [-pi, pi).
+    if r >= PI {
+        r - TAU
+    } else if r < -PI {
+        r + TAU
+    } else {
+        r
+    }
 }
 
 /// Electrical angle `theta_e = pole_pairs * theta_m`, wrapped into `[-pi, pi)` (rad),
 /// from the mechanical rotor angle `theta_m` (rad).
 ///
-/// The mechanical angle is first reduced modulo one mechanical turn (`2 pi`,
-/// exact in floating point) so that the product with `pole_pairs` stays small
-/// for a multi-turn `theta_m`; since `pole_pairs` is an integer this does not
-/// change the electrical angle.
+/// The product `pole_pairs * theta_m` is rounded by about
+/// `pole_pairs |theta_m| x 1e-16` rad (5e-13 rad after 160 turns of a
+/// 5-pole-pair motor).
 #[inline]
 pub fn electrical_angle(pole_pairs: u32, theta_m: f64) -> f64 {
-    let np = pole_pairs as f64;
-    wrap_angle(np * libm::fmod(theta_m, TAU))
+    wrap_angle(pole_pairs as f64 * theta_m)
 }
