@@ -57,7 +57,7 @@ mod io;
 mod model;
 mod workspace;
 
-// pub use closed_form::{...};
+pub use closed_form::{ClosedForm3, Eq4, PaperPlanarModel};
 pub use compensator::{Compensator, Gains, Mode, Terms};
 pub use drive::DriveTrain;
 pub use dynamics::{
