@@ -1,2 +1,507 @@
-//! The `zfd` command line (placeholder until the simulator lands).
-fn main() {}
+//! The `zfd` command line: simulate zero-force drag, list scenarios, show or
+//! export the robot model. Bad input prints one line on stderr and exits 2.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+use zfd::{
+    loop_gains, run, LogOptions, McapLogger, Mismatch, RunInfo, ScenarioKind, SensorNoise,
+    SimConfig, Summary, TickRecord, TickSink,
+};
+use zfd_core::{Mode, Robot};
+
+/// Zero-force drag (hand-guiding) of a collaborative arm, simulated at 10 kHz:
+/// arm dynamics, friction, gearbox, PMSM current loops and an operator's hand.
+#[derive(Parser, Debug)]
+#[command(name = "zfd", version, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run a drag scenario on the virtual hardware and print its metrics.
+    Simulate(SimulateArgs),
+    /// List the scenarios, one line each.
+    Scenarios,
+    /// Inspect or export the robot model.
+    Model {
+        #[command(subcommand)]
+        action: ModelAction,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum ModelAction {
+    /// Print the model: joints, limits, friction, drive trains, mass.
+    Show {
+        /// `paper-arm` (built in), or a model file: `*.json` (schema of
+        /// paper-arm.json) or `*.urdf`.
+        #[arg(long, default_value = "paper-arm")]
+        robot: String,
+    },
+    /// Write the model as URDF (stdout, or --out FILE).
+    ExportUrdf {
+        /// `paper-arm`, or a `.json` / `.urdf` model file.
+        #[arg(long, default_value = "paper-arm")]
+        robot: String,
+        /// Output file (default: stdout).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+#[derive(Args, Debug)]
+#[command(allow_negative_numbers = true)]
+struct SimulateArgs {
+    /// Scenario (see `zfd scenarios`).
+    #[arg(long, default_value = "drag-j2")]
+    scenario: String,
+    /// Compensation mode: gravity | gravity-friction | full.
+    #[arg(long, default_value = "full")]
+    mode: String,
+    /// Simulated duration [s] (default: the scenario's).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Write an MCAP log (Foxglove opens it) to FILE.mcap.
+    #[arg(long, value_name = "FILE.mcap")]
+    out: Option<PathBuf>,
+    /// Log every K-th tick.
+    #[arg(long, default_value_t = 1, value_name = "K")]
+    decimate: u32,
+    /// Pace the loop to the wall clock (10 kHz) and report jitter.
+    #[arg(long)]
+    realtime: bool,
+    /// Print the metrics as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Seed of sensor noise and random mismatch.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// `paper-arm` (built in), or a `.json` / `.urdf` model file.
+    #[arg(long, default_value = "paper-arm")]
+    robot: String,
+    /// No sensor noise (encoders are still quantised).
+    #[arg(long)]
+    ideal_sensors: bool,
+    /// Coulomb compensation gain (1 = the model's friction).
+    #[arg(long, value_name = "X")]
+    coulomb_gain: Option<f64>,
+    /// Viscous compensation gain.
+    #[arg(long, value_name = "X")]
+    viscous_gain: Option<f64>,
+    /// Gravity compensation gain.
+    #[arg(long, value_name = "X")]
+    gravity_gain: Option<f64>,
+    /// Inertial (incl. Coriolis and rotor) compensation gain (full mode default 0.6).
+    #[arg(long, value_name = "X")]
+    inertia_gain: Option<f64>,
+    /// Mismatch: the true arm's masses and inertias are the model's times X.
+    #[arg(long, default_value_t = 1.0, value_name = "X")]
+    mass_scale: f64,
+    /// Mismatch: the true arm's friction is the model's times X.
+    #[arg(long, default_value_t = 1.0, value_name = "X")]
+    friction_scale: f64,
+    /// Mismatch: random per-joint friction scale in 1 +- X (from the seed).
+    #[arg(long, default_value_t = 0.0, value_name = "X")]
+    friction_spread: f64,
+    /// RK4 substeps per 100 us period of the coupled arm + motor plant.
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    substeps: u32,
+}
+
+fn fail(msg: impl std::fmt::Display) -> ExitCode {
+    eprintln!("zfd: error: {msg}");
+    ExitCode::from(2)
+}
+
+fn load_robot(spec: &str) -> Result<Robot, String> {
+    if spec == "paper-arm" {
+        return Ok(Robot::paper_arm());
+    }
+    let path = std::path::Path::new(spec);
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    let r = match ext.as_str() {
+        "json" => Robot::from_json_file(path),
+        "urdf" | "xml" => Robot::from_urdf_file(path),
+        _ => {
+            return Err(format!(
+                "--robot {spec:?}: expected paper-arm, a .json model file or a .urdf"
+            ))
+        }
+    };
+    r.map_err(|e| format!("--robot {spec}: {e}"))
+}
+
+struct Logger(Option<McapLogger>);
+
+impl TickSink for Logger {
+    fn tick(&mut self, rec: &TickRecord) -> Result<(), String> {
+        match self.0.as_mut() {
+            Some(l) => l.log(rec).map_err(|e| e.to_string()),
+            None => Ok(()),
+        }
+    }
+}
+
+fn check_gain(name: &str, v: Option<f64>) -> Result<Option<f64>, String> {
+    match v {
+        Some(x) if !x.is_finite() => Err(format!("{name} must be a finite number, got {x}")),
+        Some(x) if x < 0.0 => Err(format!("{name} must be >= 0, got {x}")),
+        other => Ok(other),
+    }
+}
+
+fn simulate(a: SimulateArgs) -> Result<(), String> {
+    let scenario: ScenarioKind = a.scenario.parse()?;
+    let mode: Mode = a.mode.parse().map_err(|_| {
+        format!(
+            "unknown mode {:?} (one of: gravity, gravity-friction, full)",
+            a.mode
+        )
+    })?;
+    if let Some(d) = a.duration {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(format!(
+                "--duration must be a positive number of seconds, got {d}"
+            ));
+        }
+        if d > 3600.0 {
+            return Err(format!(
+                "--duration {d} s is more than an hour of simulated time"
+            ));
+        }
+    }
+    if a.decimate == 0 {
+        return Err("--decimate must be >= 1".into());
+    }
+    let robot = load_robot(&a.robot)?;
+    zfd::check_model(&robot).map_err(|e| e.to_string())?;
+    let mut cfg = SimConfig::new(scenario).with_mode(mode);
+    cfg.robot = robot;
+    cfg.seed = a.seed;
+    cfg.realtime = a.realtime;
+    cfg.substeps = a.substeps;
+    if a.substeps == 0 {
+        return Err("--substeps must be >= 1".into());
+    }
+    if let Some(d) = a.duration {
+        cfg.duration = d;
+    }
+    if a.ideal_sensors {
+        cfg.noise = None;
+    } else {
+        cfg.noise = Some(SensorNoise::default());
+    }
+    let mut gains = loop_gains(mode);
+    if let Some(x) = check_gain("--coulomb-gain", a.coulomb_gain)? {
+        gains.coulomb = x;
+    }
+    if let Some(x) = check_gain("--viscous-gain", a.viscous_gain)? {
+        gains.viscous = x;
+    }
+    if let Some(x) = check_gain("--gravity-gain", a.gravity_gain)? {
+        gains.gravity = x;
+    }
+    if let Some(x) = check_gain("--inertia-gain", a.inertia_gain)? {
+        gains.inertia = x;
+    }
+    cfg.gains = gains;
+    cfg.mismatch = Mismatch {
+        mass_scale: a.mass_scale,
+        friction_scale: a.friction_scale,
+        friction_spread: a.friction_spread,
+    };
+    let mut logger = Logger(None);
+    if let Some(path) = &a.out {
+        let info = RunInfo {
+            scenario: scenario.name().into(),
+            mode: mode.name().into(),
+            seed: a.seed,
+            duration_s: cfg.duration,
+            options_json: serde_json::json!({
+                "gains": {"gravity": gains.gravity, "viscous": gains.viscous, "coulomb": gains.coulomb, "inertia": gains.inertia},
+                "ideal_sensors": a.ideal_sensors,
+                "mass_scale": a.mass_scale,
+                "friction_scale": a.friction_scale,
+                "friction_spread": a.friction_spread,
+                "substeps": a.substeps,
+                "decimate": a.decimate,
+                "robot": a.robot,
+            })
+            .to_string(),
+        };
+        let opts = LogOptions {
+            decimate: a.decimate,
+            ..LogOptions::default()
+        };
+        logger.0 =
+            Some(McapLogger::create(path, &cfg.robot, &info, opts).map_err(|e| e.to_string())?);
+    }
+    let ticks = (cfg.duration * cfg.rate_hz).round() as u64;
+    let bar = (std::io::stderr().is_terminal() && ticks > 20_000).then(|| {
+        let pb = indicatif::ProgressBar::new(1000);
+        pb.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} {msg} [{bar:40}] {percent}% eta {eta}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        pb.set_message(format!("{} / {}", scenario.name(), mode.name()));
+        pb
+    });
+    let mut progress = |f: f64| {
+        if let Some(pb) = &bar {
+            pb.set_position((f * 1000.0) as u64);
+        }
+    };
+    let sink: Option<&mut dyn TickSink> = if logger.0.is_some() {
+        Some(&mut logger)
+    } else {
+        None
+    };
+    let result = run(&cfg, sink, Some(&mut progress));
+    if let Some(pb) = &bar {
+        pb.finish_and_clear();
+    }
+    let out = match result {
+        Ok(o) => o,
+        Err(e) => {
+            // the logger's drop completes the file with what was written
+            drop(logger);
+            return Err(e.to_string());
+        }
+    };
+    if let Some(l) = logger.0.take() {
+        // the log's summary leaves out wall-clock figures, so that the same
+        // seed gives the same file byte for byte
+        let mut s = out.summary.clone();
+        s.wall_time_s = 0.0;
+        s.realtime_factor = 0.0;
+        s.realtime = None;
+        let js = serde_json::to_string(&s).map_err(|e| e.to_string())?;
+        l.finish(Some(&js)).map_err(|e| e.to_string())?;
+    }
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&out.summary).map_err(|e| e.to_string())?
+        );
+    } else {
+        print_summary(&out.summary, &out.joint_names, a.out.as_deref());
+    }
+    Ok(())
+}
+
+fn print_summary(s: &Summary, names: &[String], out: Option<&std::path::Path>) {
+    println!(
+        "zfd simulate: {} in {} mode, {:.3} s simulated ({} ticks)",
+        s.scenario, s.mode, s.duration_s, s.ticks
+    );
+    println!(
+        "  reached target        {}",
+        if s.reached_target { "yes" } else { "NO" }
+    );
+    println!(
+        "  operator effort       rms {:.3} {u}, peak {:.3} {u}",
+        s.effort_rms,
+        s.effort_peak,
+        u = s.effort_unit
+    );
+    println!("  operator energy       {:.4} J", s.operator_energy_j);
+    println!(
+        "  target error          rms {:.2e}, max {:.2e}",
+        s.target_error_rms, s.target_error_max
+    );
+    println!(
+        "  max hold error        {:.2e} rad (joints the hand does not drive)",
+        s.max_hold_error
+    );
+    if s.scenario == "drag-release" {
+        println!(
+            "  drift after release   speed {:.2e} rad/s, displacement {:.2e} rad",
+            s.drift_speed, s.drift_displacement
+        );
+    }
+    if s.scenario == "teach-replay" {
+        println!(
+            "  replay error          max {:.2e} rad, rms {:.2e} rad",
+            s.replay_error_max, s.replay_error_rms
+        );
+    }
+    println!(
+        "  runaway               {}   safety events {}   saturated ticks {}   deadline misses {}",
+        if s.runaway { "DETECTED" } else { "no" },
+        s.safety_events,
+        s.saturations,
+        s.deadline_misses
+    );
+    let q: Vec<String> = s
+        .final_q
+        .iter()
+        .zip(names)
+        .map(|(q, n)| format!("{n} {:.2}", q.to_degrees()))
+        .collect();
+    println!("  final q [deg]         {}", q.join(", "));
+    println!(
+        "  wall time             {:.3} s ({:.1}x real time)",
+        s.wall_time_s, s.realtime_factor
+    );
+    if let Some(rt) = &s.realtime {
+        println!(
+            "  real time             SCHED_FIFO {}, memory locked {}",
+            if rt.sched_fifo { "yes" } else { "no" },
+            if rt.memory_locked { "yes" } else { "no" }
+        );
+        let f = |v: &[f64; 4]| {
+            format!(
+                "p50 {:.1}  p99 {:.1}  p99.9 {:.1}  max {:.1} us",
+                v[0], v[1], v[2], v[3]
+            )
+        };
+        println!("  compute per tick      {}", f(&rt.compute_us));
+        println!("  period jitter         {}", f(&rt.period_jitter_us));
+        let total: u64 = rt.jitter_histogram.iter().map(|(_, c)| c).sum();
+        for (edge, c) in &rt.jitter_histogram {
+            let w = (*c as f64 / total.max(1) as f64 * 40.0).ceil() as usize;
+            println!("    <= {:>9.1} us {:>8} {}", edge, c, "#".repeat(w));
+        }
+    }
+    if let Some(p) = out {
+        println!("  log                   {}", p.display());
+    }
+}
+
+fn model(action: ModelAction) -> Result<(), String> {
+    match action {
+        ModelAction::Show { robot } => {
+            let r = load_robot(&robot)?;
+            println!(
+                "model {} : {} joints, moving mass {:.3} kg, gravity {:?} m/s^2",
+                r.name(),
+                r.dof(),
+                r.total_mass(),
+                r.gravity()
+            );
+            println!(
+                "  {:<10} {:>9} {:>17} {:>8} {:>8} {:>8} {:>8} {:>9} {:>6}",
+                "joint", "type", "limits [rad]", "v [r/s]", "tau[Nm]", "Fv", "Fc", "r", "Jm"
+            );
+            let types = r.joint_types();
+            for (j, name) in r.joint_names().iter().enumerate() {
+                let l = r.limits()[j];
+                let f = r.friction()[j];
+                let d = &r.drive()[j];
+                println!(
+                    "  {:<10} {:>9} {:>8.3} {:>8.3} {:>8.2} {:>8.1} {:>8.3} {:>8.3} {:>9.1} {:>6.1e} {}",
+                    name,
+                    format!("{:?}", types[j]).to_lowercase(),
+                    l.lower,
+                    l.upper,
+                    l.velocity,
+                    l.effort,
+                    f.viscous,
+                    f.coulomb_positive,
+                    d.gear_ratio,
+                    d.rotor_inertia,
+                    d.motor.as_deref().unwrap_or("-")
+                );
+            }
+            for (name, m) in r.motors() {
+                println!(
+                    "  motor {name}: {} pole pairs, Rs {} ohm, Ld {} H, Lq {} H, psi {} Wb, rated {} A, max {} A, bus {} V",
+                    m.pole_pairs, m.rs, m.ld, m.lq, m.flux_linkage, m.rated_current, m.max_current, m.dc_bus_voltage
+                );
+            }
+            Ok(())
+        }
+        ModelAction::ExportUrdf { robot, out } => {
+            let r = load_robot(&robot)?;
+            let text = r.to_urdf();
+            match out {
+                None => print!("{text}"),
+                Some(p) => write_atomically(&p, text.as_bytes())?,
+            }
+            Ok(())
+        }
+    }
+}
+
+/// Writes via a temporary file and a rename, so an error never leaves a
+/// half-written file behind.
+fn write_atomically(path: &std::path::Path, bytes: &[u8]) -> Result<(), String> {
+    let tmp = path.with_extension("partial");
+    std::fs::write(&tmp, bytes).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        format!("{}: {e}", path.display())
+    })
+}
+
+/// A closed stdout (`zfd ... | head`) ends the program quietly, as for
+/// other command-line tools, instead of a panic on the next print.
+#[allow(unsafe_code)]
+fn default_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of SIGPIPE before any
+    // thread starts; no handler is installed.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
+fn main() -> ExitCode {
+    default_sigpipe();
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(
+                e.kind(),
+                ErrorKind::DisplayHelp
+                    | ErrorKind::DisplayVersion
+                    | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            ) {
+                let _ = e.print();
+                return if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+                    ExitCode::from(2)
+                } else {
+                    ExitCode::SUCCESS
+                };
+            }
+            let text = e.render().to_string();
+            let line = text
+                .lines()
+                .next()
+                .unwrap_or("invalid arguments")
+                .trim_start_matches("error: ");
+            return fail(format!("{line} (see zfd --help)"));
+        }
+    };
+    let r = match cli.command {
+        Command::Simulate(a) => simulate(a),
+        Command::Scenarios => {
+            for k in ScenarioKind::ALL {
+                println!(
+                    "{:<16} {:>5.1} s  {}",
+                    k.name(),
+                    k.default_duration(),
+                    k.description()
+                );
+            }
+            Ok(())
+        }
+        Command::Model { action } => model(action),
+    };
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => fail(e),
+    }
+}

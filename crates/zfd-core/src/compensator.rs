@@ -136,6 +136,12 @@ pub struct Terms {
     pub tau_joint: DVector<f64>,
     /// The command, motor side: `tau_joint / r`.
     pub tau_motor: DVector<f64>,
+    /// The model's own joint torque with every gain at 1 (rigid body,
+    /// friction with this sign model, rotor), whatever the gains: what the
+    /// arm needs to follow `(q, qd, qdd)` by the model. A controller compares
+    /// it with the torque the motors deliver to estimate external (operator)
+    /// torque.
+    pub nominal_joint: DVector<f64>,
 }
 
 impl Terms {
@@ -149,7 +155,8 @@ impl Terms {
             coriolis: z.clone(),
             rotor: z.clone(),
             tau_joint: z.clone(),
-            tau_motor: z,
+            tau_motor: z.clone(),
+            nominal_joint: z,
         }
     }
 }
@@ -269,6 +276,11 @@ impl Compensator {
                 + o.coulomb[i]
                 + o.rotor[i];
             o.tau_joint[i] = t;
+            o.nominal_joint[i] = ws.gravity[i]
+                + ws.tau2[i]
+                + ws.tau3[i]
+                + f.torque(qd[i], &self.sign)
+                + d.reflected_inertia() * qdd[i];
             o.tau_motor[i] = t / d.gear_ratio;
         }
         Ok(&self.out)

@@ -1,0 +1,580 @@
+//! The boundary between the controller and the drives, and the virtual
+//! hardware behind it: the arm as a plant with its true friction, rotor
+//! inertia and gears, six PMSMs whose currents are integrated together with
+//! the arm, quantised motor encoders and optional sensor noise.
+
+use zfd_core::{
+    forward_dynamics_armature, JointFriction, ModelError, Robot, SignModel, Stribeck, Workspace,
+};
+use zfd_pmsm::{inverse_clarke, inverse_park, Abc, Dq, MotorParams, Pmsm};
+
+use crate::record::{JointArray, MAX_JOINTS};
+use crate::rng::Rng;
+
+/// What the drives measure each period.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Sensors {
+    /// Motor encoder counts (motor side, absolute, multi-turn).
+    pub encoder_counts: [i64; MAX_JOINTS],
+    /// Measured phase currents [A].
+    pub i_abc: [Abc; MAX_JOINTS],
+}
+
+/// What the controller commands each period: the dq voltage per motor, in
+/// the rotor frame of the angle the controller sampled. The drive holds it
+/// for one period (zero-order hold).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct DriveCommand {
+    /// dq voltage per motor [V].
+    pub u_dq: [Dq; MAX_JOINTS],
+    /// Engage the holding brakes (a safe stop): joints are locked.
+    pub brake: bool,
+}
+
+/// One set of drives, virtual or real: the controller talks to the arm only
+/// through this trait, so a real drive bus can replace [`VirtualHardware`]
+/// without touching the controller.
+pub trait Hardware {
+    /// Number of joints (drives).
+    fn dof(&self) -> usize;
+    /// Encoder resolution [counts per motor revolution].
+    fn encoder_counts_per_rev(&self) -> u64;
+    /// Reads the sensors of the current period.
+    fn read(&mut self, out: &mut Sensors);
+    /// Applies the command for one period (a real bus sends it; the virtual
+    /// hardware also advances its plant by one period).
+    fn write(&mut self, cmd: &DriveCommand);
+}
+
+/// Sensor noise of the virtual drives.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SensorNoise {
+    /// Standard deviation of each phase-current sample [A].
+    pub current_std: f64,
+    /// Standard deviation of the encoder reading [counts].
+    pub encoder_std_counts: f64,
+}
+
+impl Default for SensorNoise {
+    /// 20 mA of current noise and 2 counts of encoder jitter.
+    fn default() -> Self {
+        Self {
+            current_std: 0.02,
+            encoder_std_counts: 2.0,
+        }
+    }
+}
+
+/// How the virtual plant differs from the controller's model.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mismatch {
+    /// Scale of every link mass and inertia of the true arm.
+    pub mass_scale: f64,
+    /// Scale of the true viscous and Coulomb friction.
+    pub friction_scale: f64,
+    /// Relative spread of a random per-joint friction scale (uniform in
+    /// `1 +- spread`, drawn from the seed).
+    pub friction_spread: f64,
+}
+
+impl Default for Mismatch {
+    fn default() -> Self {
+        Self {
+            mass_scale: 1.0,
+            friction_scale: 1.0,
+            friction_spread: 0.0,
+        }
+    }
+}
+
+/// Settings of the virtual hardware.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlantOptions {
+    /// Control period [s].
+    pub period: f64,
+    /// RK4 substeps per period for the coupled arm + motor-current state.
+    pub substeps: u32,
+    /// Sensor noise (`None`: ideal sensors, encoders still quantised).
+    pub noise: Option<SensorNoise>,
+    /// Model mismatch.
+    pub mismatch: Mismatch,
+    /// Static (breakaway) friction of the true arm as a multiple of its
+    /// Coulomb level (Stribeck effect).
+    pub stribeck_ratio: f64,
+    /// Stribeck velocity of the true arm [rad/s].
+    pub stribeck_velocity: f64,
+    /// Velocity scale of the true arm's Coulomb sign, `tanh(qd / scale)`
+    /// [rad/s]: a regularisation of the discontinuous sign that the
+    /// integrator can follow (1e-3 rad/s makes the friction stiff but stable
+    /// for RK4 at 100 us).
+    pub coulomb_velocity_scale: f64,
+    /// Whether the motors are connected (`false`: open circuit, no torque;
+    /// used for energy checks of the mechanical plant).
+    pub motors_connected: bool,
+    /// Whether the true arm has friction at all.
+    pub friction: bool,
+    /// Seed of the noise and mismatch draws.
+    pub seed: u64,
+}
+
+impl Default for PlantOptions {
+    fn default() -> Self {
+        Self {
+            period: 1e-4,
+            substeps: 1,
+            noise: None,
+            mismatch: Mismatch::default(),
+            stribeck_ratio: 1.2,
+            stribeck_velocity: 0.02,
+            coulomb_velocity_scale: 1e-3,
+            motors_connected: true,
+            friction: true,
+            seed: 0,
+        }
+    }
+}
+
+/// The simulated arm with its drives.
+///
+/// State: joint positions and velocities and the motors' dq currents,
+/// integrated together by RK4 with the commanded voltages held over the
+/// period. Per joint: `(H + diag(Jm r^2)) qdd = r Te - r^2 b qd - tau_f(qd) + tau_ext - C qd - G`,
+/// `Te` from the motor currents, `b` the rotor's viscous loss, `tau_f` the
+/// true friction (viscous + Coulomb + Stribeck), and the currents follow
+/// the dq model at the rotor speed `r qd`.
+#[derive(Clone, Debug)]
+pub struct VirtualHardware {
+    robot: Robot,
+    ws: Workspace,
+    motors: Vec<Pmsm>,
+    friction: Vec<JointFriction>,
+    sign: SignModel,
+    opts: PlantOptions,
+    rng: Rng,
+    n: usize,
+    counts_per_rev: u64,
+    gear: JointArray,
+    q: JointArray,
+    qd: JointArray,
+    id: JointArray,
+    iq: JointArray,
+    u: [Dq; MAX_JOINTS],
+    tau_ext: JointArray,
+    braked: bool,
+    t: f64,
+    qdd_last: JointArray,
+}
+
+/// Motor parameters of a joint from the model file (or preset A/B by name).
+pub fn motor_params_for(robot: &Robot, joint: usize) -> MotorParams {
+    let d = &robot.drive()[joint];
+    let base = match d.motor.as_deref().and_then(|m| robot.motors().get(m)) {
+        Some(s) => MotorParams {
+            pole_pairs: s.pole_pairs,
+            rs: s.rs,
+            ld: s.ld,
+            lq: s.lq,
+            flux_linkage: s.flux_linkage,
+            rotor_inertia: d.rotor_inertia,
+            viscous_loss: s.viscous_damping.unwrap_or(zfd_pmsm::PRESET_VISCOUS_LOSS),
+            rated_current: s.rated_current,
+            max_current: s.max_current,
+            dc_bus_voltage: s.dc_bus_voltage,
+        },
+        None => {
+            if d.motor.as_deref() == Some("B") {
+                MotorParams::preset_b()
+            } else {
+                MotorParams::preset_a()
+            }
+        }
+    };
+    if d.rotor_inertia > 0.0 {
+        base.with_rotor_inertia(d.rotor_inertia)
+    } else {
+        base
+    }
+}
+
+/// Errors of building the virtual hardware or the loop.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum HardwareError {
+    /// The robot model was refused.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// A motor's parameters were refused.
+    #[error("motor of joint {joint}: {source}")]
+    Motor {
+        /// Joint index.
+        joint: usize,
+        /// What the motor crate said.
+        source: zfd_pmsm::PmsmError,
+    },
+    /// More joints than the loop supports.
+    #[error("the control loop supports at most {max} joints, the model has {found}")]
+    TooManyJoints {
+        /// Joints in the model.
+        found: usize,
+        /// The limit.
+        max: usize,
+    },
+    /// A setting out of range.
+    #[error("{what} = {value} is invalid: {reason}")]
+    InvalidSetting {
+        /// Which setting.
+        what: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        reason: &'static str,
+    },
+}
+
+fn check_setting(
+    what: &'static str,
+    value: f64,
+    ok: bool,
+    reason: &'static str,
+) -> Result<(), HardwareError> {
+    if ok && value.is_finite() {
+        Ok(())
+    } else {
+        Err(HardwareError::InvalidSetting {
+            what,
+            value,
+            reason,
+        })
+    }
+}
+
+impl VirtualHardware {
+    /// The plant for `model` (the controller's model); the true arm applies
+    /// `opts.mismatch` to it. Starts at rest at `q0` with zero currents.
+    pub fn new(model: &Robot, q0: &[f64], opts: PlantOptions) -> Result<Self, HardwareError> {
+        let n = model.dof();
+        if n > MAX_JOINTS {
+            return Err(HardwareError::TooManyJoints {
+                found: n,
+                max: MAX_JOINTS,
+            });
+        }
+        if q0.len() != n {
+            return Err(ModelError::DofMismatch {
+                what: "q0",
+                expected: n,
+                found: q0.len(),
+            }
+            .into());
+        }
+        check_setting("period", opts.period, opts.period > 0.0, "must be > 0")?;
+        check_setting(
+            "substeps",
+            opts.substeps as f64,
+            opts.substeps >= 1,
+            "must be >= 1",
+        )?;
+        let m = &opts.mismatch;
+        check_setting(
+            "mass scale",
+            m.mass_scale,
+            m.mass_scale > 0.0,
+            "must be > 0",
+        )?;
+        check_setting(
+            "friction scale",
+            m.friction_scale,
+            m.friction_scale >= 0.0,
+            "must be >= 0",
+        )?;
+        check_setting(
+            "friction spread",
+            m.friction_spread,
+            (0.0..1.0).contains(&m.friction_spread),
+            "must be in [0, 1)",
+        )?;
+        check_setting(
+            "stribeck ratio",
+            opts.stribeck_ratio,
+            opts.stribeck_ratio >= 1.0,
+            "must be >= 1",
+        )?;
+        check_setting(
+            "stribeck velocity",
+            opts.stribeck_velocity,
+            opts.stribeck_velocity > 0.0,
+            "must be > 0",
+        )?;
+        check_setting(
+            "coulomb velocity scale",
+            opts.coulomb_velocity_scale,
+            opts.coulomb_velocity_scale > 0.0,
+            "must be > 0",
+        )?;
+        let mut rng = Rng::new(opts.seed ^ 0x5eed_0f_a11);
+        let robot = if m.mass_scale != 1.0 {
+            model.with_scaled_inertials(m.mass_scale)?
+        } else {
+            model.clone()
+        };
+        let friction: Vec<JointFriction> = model
+            .friction()
+            .iter()
+            .map(|f| {
+                if !opts.friction {
+                    return JointFriction::default();
+                }
+                let k = m.friction_scale * (1.0 + m.friction_spread * rng.uniform(-1.0, 1.0));
+                let mut t = f.scaled(k, k);
+                if t.stribeck.is_none() {
+                    t.stribeck = Some(Stribeck {
+                        static_positive: t.coulomb_positive * opts.stribeck_ratio,
+                        static_negative: t.coulomb_negative * opts.stribeck_ratio,
+                        velocity: opts.stribeck_velocity,
+                    });
+                }
+                t
+            })
+            .collect();
+        let mut motors = Vec::with_capacity(n);
+        for j in 0..n {
+            motors.push(
+                Pmsm::new(motor_params_for(model, j))
+                    .map_err(|source| HardwareError::Motor { joint: j, source })?,
+            );
+        }
+        let mut gear = [1.0; MAX_JOINTS];
+        for (j, d) in model.drive().iter().enumerate() {
+            gear[j] = d.gear_ratio;
+        }
+        let mut q = [0.0; MAX_JOINTS];
+        q[..n].copy_from_slice(q0);
+        Ok(Self {
+            ws: Workspace::new(&robot),
+            robot,
+            motors,
+            friction,
+            sign: SignModel::Tanh {
+                velocity_scale: opts.coulomb_velocity_scale,
+            },
+            rng,
+            n,
+            counts_per_rev: model.encoder_counts_per_rev().unwrap_or(131_072),
+            gear,
+            q,
+            qd: [0.0; MAX_JOINTS],
+            id: [0.0; MAX_JOINTS],
+            iq: [0.0; MAX_JOINTS],
+            u: [Dq::default(); MAX_JOINTS],
+            tau_ext: [0.0; MAX_JOINTS],
+            braked: false,
+            t: 0.0,
+            qdd_last: [0.0; MAX_JOINTS],
+            opts,
+        })
+    }
+
+    /// The true arm (mismatch applied).
+    pub fn true_robot(&self) -> &Robot {
+        &self.robot
+    }
+
+    /// The true friction of each joint.
+    pub fn true_friction(&self) -> &[JointFriction] {
+        &self.friction
+    }
+
+    /// The motors.
+    pub fn motors(&self) -> &[Pmsm] {
+        &self.motors
+    }
+
+    /// Sets the external (operator) joint torque applied from now on [N*m].
+    pub fn set_external_torque(&mut self, tau: &JointArray) {
+        self.tau_ext = *tau;
+    }
+
+    /// Simulated time [s].
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// True joint positions [rad].
+    pub fn q(&self) -> &[f64] {
+        &self.q[..self.n]
+    }
+
+    /// True joint velocities [rad/s].
+    pub fn qd(&self) -> &[f64] {
+        &self.qd[..self.n]
+    }
+
+    /// True joint accelerations of the last step's first stage [rad/s^2].
+    pub fn qdd(&self) -> &[f64] {
+        &self.qdd_last[..self.n]
+    }
+
+    /// Motor dq currents [A].
+    pub fn currents(&self, j: usize) -> Dq {
+        Dq::new(self.id[j], self.iq[j])
+    }
+
+    /// Joint torque the motors deliver through the gears, `r Te` [N*m].
+    pub fn joint_torque(&self, j: usize) -> f64 {
+        self.gear[j] * self.motors[j].torque(self.currents(j))
+    }
+
+    /// Whether the brakes are engaged.
+    pub fn braked(&self) -> bool {
+        self.braked
+    }
+
+    /// Mechanical energy of the arm with its rotors: kinetic (rigid bodies
+    /// + `1/2 Jm (r qd)^2`) + gravitational potential [J].
+    pub fn mechanical_energy(&mut self) -> f64 {
+        let n = self.n;
+        let ke = zfd_core::kinetic_energy(&self.robot, &mut self.ws, &self.q[..n], &self.qd[..n])
+            .unwrap_or(f64::NAN);
+        let pe =
+            zfd_core::potential_energy(&self.robot, &mut self.ws, &self.q[..n]).unwrap_or(f64::NAN);
+        let rotor: f64 = (0..n)
+            .map(|j| 0.5 * self.robot.drive()[j].reflected_inertia() * self.qd[j] * self.qd[j])
+            .sum();
+        ke + pe + rotor
+    }
+
+    /// Derivative of the coupled state at (q, qd, id, iq) with the held voltages.
+    #[inline]
+    fn derivative(
+        &mut self,
+        q: &JointArray,
+        qd: &JointArray,
+        id: &JointArray,
+        iq: &JointArray,
+        out: &mut [JointArray; 4],
+    ) {
+        let n = self.n;
+        let mut tau = [0.0; MAX_JOINTS];
+        for j in 0..n {
+            let r = self.gear[j];
+            let mut t = self.tau_ext[j] - self.friction[j].torque(qd[j], &self.sign);
+            if self.opts.motors_connected {
+                let m = &self.motors[j];
+                let i = Dq::new(id[j], iq[j]);
+                t += r * m.torque(i) - r * r * m.params().viscous_loss * qd[j];
+                let di = m.current_derivative(i, r * qd[j], self.u[j]);
+                out[2][j] = di.d;
+                out[3][j] = di.q;
+            } else {
+                out[2][j] = 0.0;
+                out[3][j] = 0.0;
+            }
+            tau[j] = t;
+        }
+        match forward_dynamics_armature(&self.robot, &mut self.ws, &q[..n], &qd[..n], &tau[..n]) {
+            Ok(qdd) => {
+                for j in 0..n {
+                    out[0][j] = qd[j];
+                    out[1][j] = qdd[j];
+                }
+            }
+            Err(_) => {
+                // a non-finite state: freeze (the controller sees it and stops)
+                for j in 0..n {
+                    out[0][j] = f64::NAN;
+                    out[1][j] = f64::NAN;
+                }
+            }
+        }
+    }
+
+    /// Advances the plant by one control period.
+    fn advance(&mut self) {
+        let n = self.n;
+        let h = self.opts.period / self.opts.substeps as f64;
+        if self.braked {
+            // brakes hold the joints; the currents still decay
+            self.qd = [0.0; MAX_JOINTS];
+        }
+        for _ in 0..self.opts.substeps {
+            let y = [self.q, self.qd, self.id, self.iq];
+            let mut k = [[[0.0; MAX_JOINTS]; 4]; 4];
+            let mut stage = y;
+            for s in 0..4 {
+                let mut d = [[0.0; MAX_JOINTS]; 4];
+                self.derivative(&stage[0], &stage[1], &stage[2], &stage[3], &mut d);
+                if self.braked {
+                    d[0] = [0.0; MAX_JOINTS];
+                    d[1] = [0.0; MAX_JOINTS];
+                }
+                k[s] = d;
+                if s == 0 {
+                    self.qdd_last = d[1];
+                }
+                if s < 3 {
+                    let c = if s == 2 { h } else { 0.5 * h };
+                    for v in 0..4 {
+                        for j in 0..n {
+                            stage[v][j] = y[v][j] + c * d[v][j];
+                        }
+                    }
+                }
+            }
+            let w = h / 6.0;
+            let mut out = y;
+            for v in 0..4 {
+                for j in 0..n {
+                    out[v][j] = y[v][j]
+                        + w * (k[0][v][j] + 2.0 * k[1][v][j] + 2.0 * k[2][v][j] + k[3][v][j]);
+                }
+            }
+            [self.q, self.qd, self.id, self.iq] = out;
+        }
+        self.t += self.opts.period;
+    }
+}
+
+impl Hardware for VirtualHardware {
+    fn dof(&self) -> usize {
+        self.n
+    }
+
+    fn encoder_counts_per_rev(&self) -> u64 {
+        self.counts_per_rev
+    }
+
+    fn read(&mut self, out: &mut Sensors) {
+        let cpr = self.counts_per_rev as f64;
+        for j in 0..self.n {
+            let theta_m = self.gear[j] * self.q[j];
+            let mut c = theta_m / core::f64::consts::TAU * cpr;
+            if let Some(nz) = self.opts.noise {
+                c += nz.encoder_std_counts * self.rng.normal();
+            }
+            out.encoder_counts[j] = if c.is_finite() {
+                c.round() as i64
+            } else {
+                i64::MAX
+            };
+            let np = self.motors[j].params().pole_pairs;
+            let theta_e = zfd_pmsm::electrical_angle(np, theta_m);
+            let mut abc = inverse_clarke(inverse_park(Dq::new(self.id[j], self.iq[j]), theta_e));
+            if let Some(nz) = self.opts.noise {
+                abc.a += nz.current_std * self.rng.normal();
+                abc.b += nz.current_std * self.rng.normal();
+                abc.c = -abc.a - abc.b; // two sensors, the third phase by Kirchhoff
+            }
+            out.i_abc[j] = abc;
+        }
+    }
+
+    fn write(&mut self, cmd: &DriveCommand) {
+        for j in 0..self.n {
+            self.u[j] = cmd.u_dq[j];
+        }
+        if cmd.brake {
+            self.braked = true;
+        }
+        self.advance();
+    }
+}
