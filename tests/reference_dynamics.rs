@@ -15,8 +15,9 @@ use std::path::{Path, PathBuf};
 
 use serde_json::Value;
 use zfd_core::{
-    coriolis_matrix, fk, forward_dynamics, forward_dynamics_armature, gravity_torque, jacobian, mass_matrix,
-    nonlinear_effects, rnea, Compensator, DriveTrain, Gains, Mode, Robot, SignModel, Workspace,
+    coriolis_matrix, fk, forward_dynamics, forward_dynamics_armature, gravity_torque, jacobian,
+    mass_matrix, nonlinear_effects, rnea, Compensator, DriveTrain, Gains, Mode, Robot, SignModel,
+    Workspace,
 };
 
 fn data_dir() -> PathBuf {
@@ -27,12 +28,22 @@ fn vecs(v: &Value) -> Vec<Vec<f64>> {
     v.as_array()
         .expect("array of states")
         .iter()
-        .map(|s| s.as_array().expect("state").iter().map(|x| x.as_f64().expect("number")).collect())
+        .map(|s| {
+            s.as_array()
+                .expect("state")
+                .iter()
+                .map(|x| x.as_f64().expect("number"))
+                .collect()
+        })
         .collect()
 }
 
 fn floats(v: &Value) -> Vec<f64> {
-    v.as_array().expect("array").iter().map(|x| x.as_f64().expect("number")).collect()
+    v.as_array()
+        .expect("array")
+        .iter()
+        .map(|x| x.as_f64().expect("number"))
+        .collect()
 }
 
 struct Check {
@@ -41,7 +52,14 @@ struct Check {
     count: usize,
 }
 
-fn cmp(field: &str, ours: &[f64], reference: &[f64], tol: f64, worst: &mut Vec<Check>, state: usize) {
+fn cmp(
+    field: &str,
+    ours: &[f64],
+    reference: &[f64],
+    tol: f64,
+    worst: &mut Vec<Check>,
+    state: usize,
+) {
     assert_eq!(ours.len(), reference.len(), "{field}: length");
     let mut max_err = 0.0f64;
     for (o, r) in ours.iter().zip(reference) {
@@ -65,10 +83,24 @@ fn cmp(field: &str, ours: &[f64], reference: &[f64], tol: f64, worst: &mut Vec<C
     }
 }
 
-fn rel_cmp(field: &str, ours: &[f64], reference: &[f64], tol: f64, worst: &mut Vec<Check>, state: usize) {
+fn rel_cmp(
+    field: &str,
+    ours: &[f64],
+    reference: &[f64],
+    tol: f64,
+    worst: &mut Vec<Check>,
+    state: usize,
+) {
     let scale = reference.iter().fold(1.0f64, |m, x| m.max(x.abs()));
-    let err = ours.iter().zip(reference).fold(0.0f64, |m, (o, r)| m.max((o - r).abs())) / scale;
-    assert!(err <= tol, "{field}, state {state}: relative error {err:e} > {tol:e}");
+    let err = ours
+        .iter()
+        .zip(reference)
+        .fold(0.0f64, |m, (o, r)| m.max((o - r).abs()))
+        / scale;
+    assert!(
+        err <= tol,
+        "{field}, state {state}: relative error {err:e} > {tol:e}"
+    );
     match worst.iter_mut().find(|c| c.field == field) {
         Some(c) => {
             c.max_err = c.max_err.max(err);
@@ -137,7 +169,9 @@ fn check_file(robot: &Robot, data: &Value) -> Vec<Check> {
         let (qs, vs, as_) = (&q[s], &v[s], &a[s]);
         assert_eq!(qs.len(), n);
         for key in known {
-            let Some(field) = data.get(*key) else { continue };
+            let Some(field) = data.get(*key) else {
+                continue;
+            };
             let field = &field[s];
             match *key {
                 "tau" => {
@@ -190,16 +224,32 @@ fn check_file(robot: &Robot, data: &Value) -> Vec<Check> {
                     cmp(key, &rm, &floats(field), tol, &mut worst, s);
                 }
                 "tau_friction" => {
-                    let t: Vec<f64> = (0..n).map(|i| robot.friction()[i].torque(vs[i], &SignModel::Sign)).collect();
+                    let t: Vec<f64> = (0..n)
+                        .map(|i| robot.friction()[i].torque(vs[i], &SignModel::Sign))
+                        .collect();
                     cmp(key, &t, &floats(field), tol, &mut worst, s);
                 }
                 "tau_motor" => {
                     let t = comp.compute(qs, vs, as_).unwrap();
-                    cmp(key, t.tau_motor.as_slice(), &floats(field), tol, &mut worst, s);
+                    cmp(
+                        key,
+                        t.tau_motor.as_slice(),
+                        &floats(field),
+                        tol,
+                        &mut worst,
+                        s,
+                    );
                 }
                 "tau_joint_drive" => {
                     let t = comp.compute(qs, vs, as_).unwrap();
-                    cmp(key, t.tau_joint.as_slice(), &floats(field), tol, &mut worst, s);
+                    cmp(
+                        key,
+                        t.tau_joint.as_slice(),
+                        &floats(field),
+                        tol,
+                        &mut worst,
+                        s,
+                    );
                 }
                 "tau_armature" => {
                     let arm = robot.armature();
@@ -232,13 +282,22 @@ fn check_file(robot: &Robot, data: &Value) -> Vec<Check> {
 /// Loads the model a reference file describes, as its meta block says.
 fn model_for(meta: &Value) -> Robot {
     let urdf = meta["urdf_file"].as_str().expect("meta.urdf_file");
-    let mut robot = Robot::from_urdf_file(data_dir().join(urdf)).unwrap_or_else(|e| panic!("{urdf}: {e}"));
+    let mut robot =
+        Robot::from_urdf_file(data_dir().join(urdf)).unwrap_or_else(|e| panic!("{urdf}: {e}"));
     if let Some(locked) = meta.get("locked_joints") {
         let pairs: Vec<(String, f64)> = match locked {
-            Value::Object(m) => m.iter().map(|(k, v)| (k.clone(), v.as_f64().unwrap())).collect(),
+            Value::Object(m) => m
+                .iter()
+                .map(|(k, v)| (k.clone(), v.as_f64().unwrap()))
+                .collect(),
             Value::Array(a) => a
                 .iter()
-                .map(|e| (e["name"].as_str().unwrap().to_string(), e["value"].as_f64().unwrap()))
+                .map(|e| {
+                    (
+                        e["name"].as_str().unwrap().to_string(),
+                        e["value"].as_f64().unwrap(),
+                    )
+                })
                 .collect(),
             other => panic!("meta.locked_joints: unexpected {other}"),
         };
@@ -248,7 +307,12 @@ fn model_for(meta: &Value) -> Robot {
     let g = floats(&meta["gravity"]);
     robot = robot.with_gravity([g[0], g[1], g[2]]).unwrap();
     if let Some(names) = meta.get("joint_names") {
-        let names: Vec<&str> = names.as_array().unwrap().iter().map(|x| x.as_str().unwrap()).collect();
+        let names: Vec<&str> = names
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_str().unwrap())
+            .collect();
         assert_eq!(robot.joint_names(), names.as_slice(), "joint order");
     }
     if let Some(dp) = meta.get("drive_parameters") {
@@ -267,7 +331,11 @@ fn model_for(meta: &Value) -> Robot {
         let fv = floats(&dp["viscous_Fv"]);
         let fc = floats(&dp["coulomb_Fc"]);
         for (i, f) in robot.friction().iter().enumerate() {
-            assert_eq!((f.viscous, f.coulomb_positive), (fv[i], fc[i]), "URDF <dynamics> vs meta");
+            assert_eq!(
+                (f.viscous, f.coulomb_positive),
+                (fv[i], fc[i]),
+                "URDF <dynamics> vs meta"
+            );
         }
     }
     robot
@@ -289,17 +357,27 @@ fn reference_files() -> Vec<PathBuf> {
 #[test]
 fn every_reference_file_matches() {
     let files = reference_files();
-    assert!(files.len() >= 2, "expected the paper-arm and ur5 reference files");
+    assert!(
+        files.len() >= 2,
+        "expected the paper-arm and ur5 reference files"
+    );
     for path in files {
         let text = std::fs::read_to_string(&path).unwrap();
-        let doc: Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let doc: Value =
+            serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         let robot = model_for(&doc["meta"]);
         let worst = check_file(&robot, &doc["data"]);
         println!("{}:", path.display());
         for c in &worst {
-            println!("  {:<18} {:>4} states, max error {:.2e}", c.field, c.count, c.max_err);
+            println!(
+                "  {:<18} {:>4} states, max error {:.2e}",
+                c.field, c.count, c.max_err
+            );
         }
-        assert!(worst.iter().any(|c| c.field == "tau"), "no field was checked");
+        assert!(
+            worst.iter().any(|c| c.field == "tau"),
+            "no field was checked"
+        );
     }
 }
 
@@ -312,6 +390,9 @@ fn builtin_paper_arm_matches_reference() {
     let robot = Robot::paper_arm();
     let worst = check_file(&robot, &doc["data"]);
     for c in &worst {
-        println!("  {:<18} {:>4} states, max error {:.2e}", c.field, c.count, c.max_err);
+        println!(
+            "  {:<18} {:>4} states, max error {:.2e}",
+            c.field, c.count, c.max_err
+        );
     }
 }

@@ -5,8 +5,11 @@ use zfd_core::Robot;
 
 /// The two benchmark robots: the paper arm (built in) and the UR5 (URDF from tests/data).
 pub fn robots() -> Vec<(&'static str, Robot)> {
-    let ur5 = Robot::from_urdf_file(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/ur5_robot.urdf"))
-        .expect("tests/data/ur5_robot.urdf loads");
+    let ur5 = Robot::from_urdf_file(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/ur5_robot.urdf"
+    ))
+    .expect("tests/data/ur5_robot.urdf loads");
     vec![("paper-arm", Robot::paper_arm()), ("ur5", ur5)]
 }
 

@@ -61,12 +61,14 @@ pub use closed_form::{ClosedForm3, Eq4, PaperPlanarModel};
 pub use compensator::{Compensator, Gains, Mode, Terms};
 pub use drive::DriveTrain;
 pub use dynamics::{
-    coriolis_matrix, fk, forward_dynamics, forward_dynamics_armature, gravity_torque, jacobian, kinetic_energy,
-    mass_matrix, nonlinear_effects, potential_energy, rnea,
+    coriolis_matrix, fk, forward_dynamics, forward_dynamics_armature, gravity_torque, jacobian,
+    kinetic_energy, mass_matrix, nonlinear_effects, potential_energy, rnea,
 };
 pub use error::{ModelError, Result};
 pub use friction::{JointFriction, SignModel, Stribeck};
 pub use inertial::Inertial;
-pub use io::{ControlSpec, DriveSpec, FrictionSpec, LimitsSpec, LinkSpec, ModelFile, PAPER_ARM_JSON};
+pub use io::{
+    ControlSpec, DriveSpec, FrictionSpec, LimitsSpec, LinkSpec, ModelFile, PAPER_ARM_JSON,
+};
 pub use model::{Frame, JointLimits, JointType, MdhExtras, MdhJoint, MotorSpec, Robot, MAX_DOF};
 pub use workspace::{Pose, Workspace};
