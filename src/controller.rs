@@ -50,7 +50,7 @@ impl SafetyFlags {
 /// without the noise of a raw finite difference; its lag is about `3 / wo`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Estimator {
-    /// Observer bandwidth `wo` [rad/s].
+    /// Observer bandwidth `wo` \[rad/s\].
     pub bandwidth: f64,
 }
 
@@ -66,24 +66,24 @@ impl Default for Estimator {
 /// Safety settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SafetyConfig {
-    /// Margin inside the position limits where the virtual wall starts [rad].
+    /// Margin inside the position limits where the virtual wall starts \[rad\].
     pub wall_margin: f64,
-    /// Wall stiffness [N*m/rad] and damping [N*m*s/rad].
+    /// Wall stiffness \[N*m/rad\] and damping \[N*m*s/rad\].
     pub wall_stiffness: f64,
-    /// Wall damping [N*m*s/rad].
+    /// Wall damping \[N*m*s/rad\].
     pub wall_damping: f64,
     /// Fraction of the velocity limit above which damping is added.
     pub velocity_fraction: f64,
-    /// Damping added above it [N*m*s/rad].
+    /// Damping added above it \[N*m*s/rad\].
     pub velocity_damping: f64,
-    /// Runaway detector: minimum speed [rad/s] ...
+    /// Runaway detector: minimum speed \[rad/s\] ...
     pub runaway_speed: f64,
     /// ... estimated external torque opposing the motion by more than this
     /// fraction of the joint's Coulomb level (+ 0.05 N*m) ...
     pub runaway_torque_fraction: f64,
-    /// ... for this long [s] while speeding up.
+    /// ... for this long \[s\] while speeding up.
     pub runaway_time: f64,
-    /// Damping of the braking that follows a runaway [N*m*s/rad].
+    /// Damping of the braking that follows a runaway \[N*m*s/rad\].
     pub brake_damping: f64,
     /// Whether the runaway detector is on.
     pub runaway_detection: bool,
@@ -106,7 +106,7 @@ impl Default for SafetyConfig {
     }
 }
 
-/// A reference trajectory sample for the tracking mode [rad, rad/s, rad/s^2].
+/// A reference trajectory sample for the tracking mode \[rad, rad/s, rad/s^2\].
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Reference {
     /// Position.
@@ -130,12 +130,12 @@ pub struct ControllerConfig {
     pub estimator: Estimator,
     /// Safety.
     pub safety: SafetyConfig,
-    /// Control period [s].
+    /// Control period \[s\].
     pub period: f64,
-    /// Tracking (computed torque) stiffness [1/s^2] and damping [1/s], used
+    /// Tracking (computed torque) stiffness \[1/s^2\] and damping \[1/s\], used
     /// when a reference is given: `qdd_cmd = qdd_ref + kp e + kd e_dot`.
     pub tracking_kp: f64,
-    /// Tracking damping [1/s].
+    /// Tracking damping \[1/s\].
     pub tracking_kd: f64,
 }
 
@@ -189,15 +189,15 @@ pub struct Telemetry {
     pub qdd: JointArray,
     /// Compensator terms.
     pub terms: TermsRecord,
-    /// Final motor torque command [N*m motor side].
+    /// Final motor torque command \[N*m motor side\].
     pub tau_motor: JointArray,
-    /// Current references [A].
+    /// Current references \[A\].
     pub i_ref: [Dq; MAX_JOINTS],
-    /// Measured dq currents [A].
+    /// Measured dq currents \[A\].
     pub i_meas: [Dq; MAX_JOINTS],
-    /// Commanded voltages [V].
+    /// Commanded voltages \[V\].
     pub u: [Dq; MAX_JOINTS],
-    /// Estimated external torque, low-pass filtered [N*m].
+    /// Estimated external torque, low-pass filtered \[N*m\].
     pub tau_ext: JointArray,
     /// Safety bits.
     pub flags: SafetyFlags,

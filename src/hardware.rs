@@ -16,7 +16,7 @@ use crate::rng::Rng;
 pub struct Sensors {
     /// Motor encoder counts (motor side, absolute, multi-turn).
     pub encoder_counts: [i64; MAX_JOINTS],
-    /// Measured phase currents [A].
+    /// Measured phase currents \[A\].
     pub i_abc: [Abc; MAX_JOINTS],
 }
 
@@ -25,7 +25,7 @@ pub struct Sensors {
 /// for one period (zero-order hold).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct DriveCommand {
-    /// dq voltage per motor [V].
+    /// dq voltage per motor \[V\].
     pub u_dq: [Dq; MAX_JOINTS],
     /// Engage the holding brakes (a safe stop): joints are locked.
     pub brake: bool,
@@ -37,7 +37,7 @@ pub struct DriveCommand {
 pub trait Hardware {
     /// Number of joints (drives).
     fn dof(&self) -> usize;
-    /// Encoder resolution [counts per motor revolution].
+    /// Encoder resolution \[counts per motor revolution\].
     fn encoder_counts_per_rev(&self) -> u64;
     /// Reads the sensors of the current period.
     fn read(&mut self, out: &mut Sensors);
@@ -49,9 +49,9 @@ pub trait Hardware {
 /// Sensor noise of the virtual drives.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SensorNoise {
-    /// Standard deviation of each phase-current sample [A].
+    /// Standard deviation of each phase-current sample \[A\].
     pub current_std: f64,
-    /// Standard deviation of the encoder reading [counts].
+    /// Standard deviation of the encoder reading \[counts\].
     pub encoder_std_counts: f64,
 }
 
@@ -90,7 +90,7 @@ impl Default for Mismatch {
 /// Settings of the virtual hardware.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlantOptions {
-    /// Control period [s].
+    /// Control period \[s\].
     pub period: f64,
     /// RK4 substeps per period for the coupled arm + motor-current state.
     pub substeps: u32,
@@ -101,10 +101,10 @@ pub struct PlantOptions {
     /// Static (breakaway) friction of the true arm as a multiple of its
     /// Coulomb level (Stribeck effect).
     pub stribeck_ratio: f64,
-    /// Stribeck velocity of the true arm [rad/s].
+    /// Stribeck velocity of the true arm \[rad/s\].
     pub stribeck_velocity: f64,
     /// Velocity scale of the true arm's Coulomb sign, `tanh(qd / scale)`
-    /// [rad/s]: a regularisation of the discontinuous sign that the
+    /// \[rad/s\]: a regularisation of the discontinuous sign that the
     /// integrator can follow (1e-3 rad/s makes the friction stiff but stable
     /// for RK4 at 100 us).
     pub coulomb_velocity_scale: f64,
@@ -389,37 +389,37 @@ impl VirtualHardware {
         &self.motors
     }
 
-    /// Sets the external (operator) joint torque applied from now on [N*m].
+    /// Sets the external (operator) joint torque applied from now on \[N*m\].
     pub fn set_external_torque(&mut self, tau: &JointArray) {
         self.tau_ext = *tau;
     }
 
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub fn time(&self) -> f64 {
         self.t
     }
 
-    /// True joint positions [rad].
+    /// True joint positions \[rad\].
     pub fn q(&self) -> &[f64] {
         &self.q[..self.n]
     }
 
-    /// True joint velocities [rad/s].
+    /// True joint velocities \[rad/s\].
     pub fn qd(&self) -> &[f64] {
         &self.qd[..self.n]
     }
 
-    /// True joint accelerations of the last step's first stage [rad/s^2].
+    /// True joint accelerations of the last step's first stage \[rad/s^2\].
     pub fn qdd(&self) -> &[f64] {
         &self.qdd_last[..self.n]
     }
 
-    /// Motor dq currents [A].
+    /// Motor dq currents \[A\].
     pub fn currents(&self, j: usize) -> Dq {
         Dq::new(self.id[j], self.iq[j])
     }
 
-    /// Joint torque the motors deliver through the gears, `r Te` [N*m].
+    /// Joint torque the motors deliver through the gears, `r Te` \[N*m\].
     pub fn joint_torque(&self, j: usize) -> f64 {
         self.gear[j] * self.motors[j].torque(self.currents(j))
     }
@@ -430,7 +430,7 @@ impl VirtualHardware {
     }
 
     /// Mechanical energy of the arm with its rotors: kinetic (rigid bodies
-    /// + `1/2 Jm (r qd)^2`) + gravitational potential [J].
+    /// + `1/2 Jm (r qd)^2`) + gravitational potential \[J\].
     pub fn mechanical_energy(&mut self) -> f64 {
         let n = self.n;
         let ke = zfd_core::kinetic_energy(&self.robot, &mut self.ws, &self.q[..n], &self.qd[..n])

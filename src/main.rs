@@ -63,7 +63,7 @@ struct SimulateArgs {
     /// Compensation mode: gravity | gravity-friction | full.
     #[arg(long, default_value = "full")]
     mode: String,
-    /// Simulated duration [s] (default: the scenario's).
+    /// Simulated duration \[s\] (default: the scenario's).
     #[arg(long)]
     duration: Option<f64>,
     /// Write an MCAP log (Foxglove opens it) to FILE.mcap.

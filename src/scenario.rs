@@ -57,7 +57,7 @@ impl ScenarioKind {
         }
     }
 
-    /// Default duration [s].
+    /// Default duration \[s\].
     pub fn default_duration(&self) -> f64 {
         match self {
             ScenarioKind::DragJ2 => 3.5,
@@ -75,7 +75,7 @@ impl ScenarioKind {
         }
     }
 
-    /// The pose the run starts from [rad] (first `n` used).
+    /// The pose the run starts from \[rad\] (first `n` used).
     pub fn initial_q(&self, n: usize) -> Vec<f64> {
         let base: [f64; MAX_JOINTS] = match self {
             ScenarioKind::DragJ2 | ScenarioKind::DragRelease => [0.0; MAX_JOINTS],
@@ -102,9 +102,9 @@ impl core::str::FromStr for ScenarioKind {
     }
 }
 
-/// Speed levels of the friction sweep [rad/s].
+/// Speed levels of the friction sweep \[rad/s\].
 pub const SWEEP_LEVELS: [f64; 5] = [0.05, 0.1, 0.2, 0.4, 0.8];
-/// Time per direction per level [s].
+/// Time per direction per level \[s\].
 pub const SWEEP_SEGMENT: f64 = 0.5;
 const SWEEP_RAMP: f64 = 0.05;
 const TEACH_START: f64 = 0.5;
@@ -112,7 +112,7 @@ const TEACH_SEGMENT: f64 = 1.5;
 const TEACH_SEGMENTS: usize = 3;
 const RETURN_TIME: f64 = 1.5;
 
-/// Minimum-jerk blend s(x) for x in [0, 1], with ds/dx and d2s/dx2.
+/// Minimum-jerk blend s(x) for x in \[0, 1\], with ds/dx and d2s/dx2.
 pub fn min_jerk(x: f64) -> (f64, f64, f64) {
     let x = x.clamp(0.0, 1.0);
     let x2 = x * x;
@@ -124,7 +124,7 @@ pub fn min_jerk(x: f64) -> (f64, f64, f64) {
     )
 }
 
-/// A min-jerk move from `a` to `b` over [t0, t1]: value, rate, acceleration.
+/// A min-jerk move from `a` to `b` over \[t0, t1\]: value, rate, acceleration.
 pub fn move_between(a: f64, b: f64, t0: f64, t1: f64, t: f64) -> (f64, f64, f64) {
     let d = t1 - t0;
     let (s, sd, sdd) = min_jerk((t - t0) / d);
@@ -145,18 +145,18 @@ pub enum Hand {
     Joint {
         /// Which joints the hand acts on.
         joints: Vec<usize>,
-        /// Stiffness [N*m/rad].
+        /// Stiffness \[N*m/rad\].
         stiffness: f64,
-        /// Damping relative to the target's velocity [N*m*s/rad].
+        /// Damping relative to the target's velocity \[N*m*s/rad\].
         damping: f64,
-        /// Time the hand lets go (`None`: never) [s].
+        /// Time the hand lets go (`None`: never) \[s\].
         release: Option<f64>,
     },
     /// A spring-damper at the flange toward a moving point (position only).
     Cartesian {
-        /// Stiffness [N/m].
+        /// Stiffness \[N/m\].
         stiffness: f64,
-        /// Damping relative to the target's velocity [N*s/m].
+        /// Damping relative to the target's velocity \[N*s/m\].
         damping: f64,
     },
 }
@@ -174,7 +174,7 @@ pub struct Scenario {
     pub hand: Hand,
     /// Flange start position (Cartesian), set by the runner from FK.
     pub x0: Vector3<f64>,
-    /// Flange displacement of the Cartesian drag [m].
+    /// Flange displacement of the Cartesian drag \[m\].
     pub dx: Vector3<f64>,
 }
 
@@ -232,12 +232,12 @@ impl Scenario {
         }
     }
 
-    /// End of the teach phase [s].
+    /// End of the teach phase \[s\].
     pub fn teach_end() -> f64 {
         TEACH_START + TEACH_SEGMENTS as f64 * TEACH_SEGMENT
     }
 
-    /// Start of the replay [s].
+    /// Start of the replay \[s\].
     pub fn replay_start() -> f64 {
         Self::teach_end() + RETURN_TIME
     }
@@ -355,7 +355,7 @@ impl Scenario {
     }
 }
 
-/// Unit velocity profile with min-jerk ramps: value and derivative at `t` in [0, len].
+/// Unit velocity profile with min-jerk ramps: value and derivative at `t` in \[0, len\].
 fn ramped(t: f64, len: f64, ramp: f64) -> (f64, f64) {
     if t < ramp {
         let (s, sd, _) = min_jerk(t / ramp);

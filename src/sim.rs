@@ -25,7 +25,7 @@ pub struct SimConfig {
     pub mode: Mode,
     /// Gains (default: [`crate::loop_gains`] of the mode).
     pub gains: Gains,
-    /// Simulated duration [s] (default: the scenario's).
+    /// Simulated duration \[s\] (default: the scenario's).
     pub duration: f64,
     /// Seed of noise and mismatch draws.
     pub seed: u64,
@@ -35,7 +35,7 @@ pub struct SimConfig {
     pub mismatch: Mismatch,
     /// RK4 substeps per period.
     pub substeps: u32,
-    /// Control rate [Hz].
+    /// Control rate \[Hz\].
     pub rate_hz: f64,
     /// Pace the loop to the wall clock.
     pub realtime: bool,
@@ -71,14 +71,14 @@ impl SimConfig {
     }
 }
 
-/// Jitter statistics of a real-time run [us].
+/// Jitter statistics of a real-time run \[us\].
 #[derive(Clone, Debug, Default, Serialize, PartialEq)]
 pub struct JitterStats {
-    /// Per-tick compute time percentiles [us]: p50, p99, p99.9, max.
+    /// Per-tick compute time percentiles \[us\]: p50, p99, p99.9, max.
     pub compute_us: [f64; 4],
-    /// Wake-up lateness against the absolute deadline [us]: p50, p99, p99.9, max.
+    /// Wake-up lateness against the absolute deadline \[us\]: p50, p99, p99.9, max.
     pub period_jitter_us: [f64; 4],
-    /// Histogram of wake-up lateness: upper bin edges [us] and counts.
+    /// Histogram of wake-up lateness: upper bin edges \[us\] and counts.
     pub jitter_histogram: Vec<(f64, u64)>,
     /// Whether SCHED_FIFO was granted.
     pub sched_fifo: bool,
@@ -93,7 +93,7 @@ pub struct Summary {
     pub scenario: String,
     /// Compensation mode.
     pub mode: String,
-    /// Simulated duration [s].
+    /// Simulated duration \[s\].
     pub duration_s: f64,
     /// Whether the run's goal was reached (target within 1 deg / 1 cm at
     /// the end, or held / replayed within tolerance).
@@ -105,20 +105,20 @@ pub struct Summary {
     pub effort_peak: f64,
     /// Unit of the effort: "N*m" or "N".
     pub effort_unit: String,
-    /// Energy the operator put into the arm [J].
+    /// Energy the operator put into the arm \[J\].
     pub operator_energy_j: f64,
-    /// RMS and max of the hand's target error while it pulls [rad or m].
+    /// RMS and max of the hand's target error while it pulls \[rad or m\].
     pub target_error_rms: f64,
     /// Max target error.
     pub target_error_max: f64,
-    /// Final joint positions [rad].
+    /// Final joint positions \[rad\].
     pub final_q: Vec<f64>,
     /// Largest deviation from the start pose of the joints the hand does not
-    /// drive (every joint for `hold`) [rad].
+    /// drive (every joint for `hold`) \[rad\].
     pub max_hold_error: f64,
-    /// Largest joint speed in the second after the hand lets go [rad/s].
+    /// Largest joint speed in the second after the hand lets go \[rad/s\].
     pub drift_speed: f64,
-    /// Largest displacement from the release pose in that second [rad].
+    /// Largest displacement from the release pose in that second \[rad\].
     pub drift_displacement: f64,
     /// Whether the runaway detector fired.
     pub runaway: bool,
@@ -130,13 +130,13 @@ pub struct Summary {
     pub deadline_misses: u64,
     /// Ticks run.
     pub ticks: u64,
-    /// Wall-clock time of the run [s].
+    /// Wall-clock time of the run \[s\].
     pub wall_time_s: f64,
     /// Simulated seconds per wall second.
     pub realtime_factor: f64,
-    /// Replay error of teach-replay: max |q - q_recorded| [rad] (0 otherwise).
+    /// Replay error of teach-replay: max |q - q_recorded| \[rad\] (0 otherwise).
     pub replay_error_max: f64,
-    /// Replay error RMS [rad].
+    /// Replay error RMS \[rad\].
     pub replay_error_rms: f64,
     /// Jitter statistics (real-time mode only).
     #[serde(skip_serializing_if = "Option::is_none")]

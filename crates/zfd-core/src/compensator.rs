@@ -116,7 +116,7 @@ impl Gains {
 }
 
 /// The compensator's output for one state: the motor-side command and its
-/// breakdown by term. Term vectors are joint side [N*m], gains applied, and
+/// breakdown by term. Term vectors are joint side \[N*m\], gains applied, and
 /// sum to `tau_joint`; `tau_motor = tau_joint / r` per joint.
 #[derive(Clone, Debug)]
 pub struct Terms {
@@ -247,8 +247,8 @@ impl Compensator {
         &self.out
     }
 
-    /// Computes the motor-side torque for the estimated state (`q` [rad],
-    /// `qd` [rad/s], `qdd` [rad/s^2]) and its breakdown by term.
+    /// Computes the motor-side torque for the estimated state (`q` \[rad\],
+    /// `qd` \[rad/s\], `qdd` \[rad/s^2\]) and its breakdown by term.
     pub fn compute(&mut self, q: &[f64], qd: &[f64], qdd: &[f64]) -> Result<&Terms> {
         let n = self.robot.dof();
         check_input("q", n, q)?;

@@ -15,7 +15,7 @@ use crate::error::{ModelError, Result};
 pub struct DriveTrain {
     /// Gear ratio r (motor turns per joint turn), > 0.
     pub gear_ratio: f64,
-    /// Rotor inertia Jm about the motor shaft [kg*m^2], motor side.
+    /// Rotor inertia Jm about the motor shaft \[kg*m^2\], motor side.
     pub rotor_inertia: f64,
     /// Name of the motor type (a key of the model file's `motors`), if any.
     pub motor: Option<String>,
@@ -54,13 +54,13 @@ impl DriveTrain {
         Ok(())
     }
 
-    /// Joint-side torque to motor-side torque: `tau / r` [N*m].
+    /// Joint-side torque to motor-side torque: `tau / r` \[N*m\].
     #[inline]
     pub fn joint_to_motor_torque(&self, tau_joint: f64) -> f64 {
         tau_joint / self.gear_ratio
     }
 
-    /// Motor-side torque to joint-side torque: `r tau_m` [N*m].
+    /// Motor-side torque to joint-side torque: `r tau_m` \[N*m\].
     #[inline]
     pub fn motor_to_joint_torque(&self, tau_motor: f64) -> f64 {
         tau_motor * self.gear_ratio
@@ -78,14 +78,14 @@ impl DriveTrain {
         x_motor / self.gear_ratio
     }
 
-    /// Rotor inertia reflected to the joint, `Jm r^2` [kg*m^2]
+    /// Rotor inertia reflected to the joint, `Jm r^2` \[kg*m^2\]
     /// (Pinocchio's `armature`).
     #[inline]
     pub fn reflected_inertia(&self) -> f64 {
         self.rotor_inertia * self.gear_ratio * self.gear_ratio
     }
 
-    /// The motor's own rotor torque `Jm r qdd` [N*m, motor side].
+    /// The motor's own rotor torque `Jm r qdd` \[N*m, motor side\].
     #[inline]
     pub fn rotor_torque(&self, qdd_joint: f64) -> f64 {
         self.rotor_inertia * self.gear_ratio * qdd_joint

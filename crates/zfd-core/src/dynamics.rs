@@ -43,11 +43,11 @@ pub(crate) fn joint_transforms(robot: &Robot, ws: &mut Workspace, q: &[f64]) {
 }
 
 /// Inverse dynamics by the recursive Newton-Euler algorithm:
-/// `tau = H(q) qdd + C(q, qd) qd + G(q)` [N*m], joint side, rigid bodies only
+/// `tau = H(q) qdd + C(q, qd) qd + G(q)` \[N*m\], joint side, rigid bodies only
 /// (Pinocchio's `rnea`).
 ///
-/// * `q` joint positions [rad], `qd` velocities [rad/s], `qdd` accelerations
-///   [rad/s^2], each of length `robot.dof()`.
+/// * `q` joint positions \[rad\], `qd` velocities \[rad/s\], `qdd` accelerations
+///   \[rad/s^2\], each of length `robot.dof()`.
 pub fn rnea<'w>(
     robot: &Robot,
     ws: &'w mut Workspace,
@@ -65,7 +65,7 @@ pub fn rnea<'w>(
     Ok(&ws.tau)
 }
 
-/// Nonlinear effects `C(q, qd) qd + G(q)` [N*m] (RNEA with qdd = 0).
+/// Nonlinear effects `C(q, qd) qd + G(q)` \[N*m\] (RNEA with qdd = 0).
 pub fn nonlinear_effects<'w>(
     robot: &Robot,
     ws: &'w mut Workspace,
@@ -152,7 +152,7 @@ pub(crate) fn rnea_passes(
     }
 }
 
-/// Generalised gravity `G(q)` [N*m]: the torque that holds the arm still
+/// Generalised gravity `G(q)` \[N*m\]: the torque that holds the arm still
 /// (Pinocchio's `computeGeneralizedGravity`, = `rnea(q, 0, 0)`). Computed from
 /// composite masses and first moments, without the velocity terms.
 pub fn gravity_torque<'w>(
@@ -199,7 +199,7 @@ pub(crate) fn gravity_passes(robot: &Robot, ws: &mut Workspace) {
     }
 }
 
-/// Joint-space inertia (mass) matrix `H(q)` [kg*m^2], symmetric positive
+/// Joint-space inertia (mass) matrix `H(q)` \[kg*m^2\], symmetric positive
 /// definite, rigid bodies only (Pinocchio's `crba`), by the composite-rigid-
 /// body algorithm.
 pub fn mass_matrix<'w>(
@@ -279,7 +279,7 @@ pub(crate) fn cholesky_in_place(a: &mut DMatrix<f64>, n: usize) -> bool {
         for k in 0..j {
             d -= a[(j, k)] * a[(j, k)];
         }
-        if !(d > 0.0) {
+        if d.is_nan() || d <= 0.0 {
             return false;
         }
         let d = d.sqrt();
@@ -313,7 +313,7 @@ pub(crate) fn cholesky_solve(l: &DMatrix<f64>, x: &mut DVector<f64>, n: usize) {
     }
 }
 
-/// Forward dynamics `qdd = H(q)^-1 (tau - C(q, qd) qd - G(q))` [rad/s^2],
+/// Forward dynamics `qdd = H(q)^-1 (tau - C(q, qd) qd - G(q))` \[rad/s^2\],
 /// rigid bodies only (Pinocchio's `aba`), by CRBA + RNEA + Cholesky.
 pub fn forward_dynamics<'w>(
     robot: &Robot,
@@ -358,7 +358,7 @@ fn forward_dynamics_impl<'w>(
     Ok(&ws.qdd)
 }
 
-/// Given `ws.mass` and `ws.tau` (= nle), writes `ws.qdd = (H [+ Jm r^2])^-1 (tau_in - nle)`.
+/// Given `ws.mass` and `ws.tau` (= nle), writes `ws.qdd = (H \[+ Jm r^2\])^-1 (tau_in - nle)`.
 pub(crate) fn solve_with_mass(
     robot: &Robot,
     ws: &mut Workspace,
@@ -382,7 +382,7 @@ pub(crate) fn solve_with_mass(
     Ok(())
 }
 
-/// Coriolis matrix `C(q, qd)` [N*m*s/rad] in the Christoffel form
+/// Coriolis matrix `C(q, qd)` \[N*m*s/rad\] in the Christoffel form
 /// `C_ij = sum_k 1/2 (dH_ij/dq_k + dH_ik/dq_j - dH_jk/dq_i) qd_k`, so that
 /// `C qd` is the Coriolis/centrifugal torque and `dH/dt - 2 C` is
 /// skew-symmetric (Pinocchio's `computeCoriolisMatrix`).
@@ -528,7 +528,7 @@ fn frame_poses(robot: &Robot, ws: &mut Workspace) {
 /// Geometric Jacobian of frame `frame` (an index into [`Robot::frames`];
 /// joint `i`'s frame is index `i`) at `q`: a 6 x dof matrix mapping `qd` to
 /// the frame's velocity, rows 0-2 the linear velocity of the frame's origin
-/// [m/s], rows 3-5 the angular velocity [rad/s], both in base-frame
+/// \[m/s\], rows 3-5 the angular velocity \[rad/s\], both in base-frame
 /// coordinates (Pinocchio's `LOCAL_WORLD_ALIGNED`). Columns of joints that
 /// do not move the frame are zero.
 pub fn jacobian<'w>(
@@ -567,7 +567,7 @@ pub fn jacobian<'w>(
     Ok(&ws.jacobian)
 }
 
-/// Kinetic energy `1/2 qd^T H(q) qd` [J], rigid bodies only.
+/// Kinetic energy `1/2 qd^T H(q) qd` \[J\], rigid bodies only.
 pub fn kinetic_energy(robot: &Robot, ws: &mut Workspace, q: &[f64], qd: &[f64]) -> Result<f64> {
     check_input("qd", robot.dof(), qd)?;
     let h = mass_matrix(robot, ws, q)?;
@@ -575,7 +575,7 @@ pub fn kinetic_energy(robot: &Robot, ws: &mut Workspace, q: &[f64], qd: &[f64]) 
     Ok(0.5 * v.dot(&(h * &v)))
 }
 
-/// Potential energy of gravity `-sum_i m_i g . c_i` [J] (zero at the base origin).
+/// Potential energy of gravity `-sum_i m_i g . c_i` \[J\] (zero at the base origin).
 pub fn potential_energy(robot: &Robot, ws: &mut Workspace, q: &[f64]) -> Result<f64> {
     check_ws(robot, ws)?;
     check_input("q", robot.dof(), q)?;

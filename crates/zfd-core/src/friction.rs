@@ -5,7 +5,7 @@
 //! tau_f(qd) = Fv qd + s(qd) Fc(dir) + s(qd) (Fs(dir) - Fc(dir)) exp(-(qd / vs)^2)
 //! ```
 //!
-//! * `Fv` viscous coefficient [N*m*s/rad], `Fc` Coulomb level [N*m], taken
+//! * `Fv` viscous coefficient \[N*m*s/rad\], `Fc` Coulomb level \[N*m\], taken
 //!   for the direction of motion (`coulomb_positive` for qd > 0,
 //!   `coulomb_negative` for qd < 0, both given as positive magnitudes);
 //! * `s` a sign function: the exact `sign` (s(0) = 0), or a smooth one
@@ -25,14 +25,14 @@ pub enum SignModel {
     /// `sign(qd)` with `sign(0) = 0`: the textbook model (and the reference data's).
     #[default]
     Sign,
-    /// `tanh(qd / velocity_scale)` [rad/s]: smooth, never exactly saturated.
+    /// `tanh(qd / velocity_scale)` \[rad/s\]: smooth, never exactly saturated.
     Tanh {
-        /// Velocity at which the sign reaches tanh(1) = 0.76 [rad/s].
+        /// Velocity at which the sign reaches tanh(1) = 0.76 \[rad/s\].
         velocity_scale: f64,
     },
-    /// Linear inside `|qd| < band` [rad/s], saturated outside.
+    /// Linear inside `|qd| < band` \[rad/s\], saturated outside.
     Linear {
-        /// Half-width of the linear band [rad/s].
+        /// Half-width of the linear band \[rad/s\].
         band: f64,
     },
 }
@@ -78,22 +78,22 @@ impl SignModel {
 /// The Stribeck (low-speed) part of a joint's friction.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Stribeck {
-    /// Static (breakaway) friction for qd > 0 [N*m], >= the Coulomb level.
+    /// Static (breakaway) friction for qd > 0 \[N*m\], >= the Coulomb level.
     pub static_positive: f64,
-    /// Static friction for qd < 0 [N*m] (magnitude).
+    /// Static friction for qd < 0 \[N*m\] (magnitude).
     pub static_negative: f64,
-    /// Stribeck velocity [rad/s] (> 0).
+    /// Stribeck velocity \[rad/s\] (> 0).
     pub velocity: f64,
 }
 
-/// Friction of one joint, joint side. See the [module docs](self).
+/// Friction of one joint, joint side (the model of this module).
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct JointFriction {
-    /// Viscous coefficient Fv [N*m*s/rad].
+    /// Viscous coefficient Fv \[N*m*s/rad\].
     pub viscous: f64,
-    /// Coulomb level for positive velocity [N*m].
+    /// Coulomb level for positive velocity \[N*m\].
     pub coulomb_positive: f64,
-    /// Coulomb level for negative velocity [N*m] (a magnitude, >= 0).
+    /// Coulomb level for negative velocity \[N*m\] (a magnitude, >= 0).
     pub coulomb_negative: f64,
     /// Optional Stribeck term.
     pub stribeck: Option<Stribeck>,
@@ -148,13 +148,13 @@ impl JointFriction {
         Ok(())
     }
 
-    /// Viscous torque `Fv qd` [N*m].
+    /// Viscous torque `Fv qd` \[N*m\].
     #[inline]
     pub fn viscous_torque(&self, qd: f64) -> f64 {
         self.viscous * qd
     }
 
-    /// Coulomb (plus Stribeck, if any) torque with the given sign model [N*m].
+    /// Coulomb (plus Stribeck, if any) torque with the given sign model \[N*m\].
     #[inline]
     pub fn coulomb_torque(&self, qd: f64, sign: &SignModel) -> f64 {
         let s = sign.eval(qd);
@@ -177,7 +177,7 @@ impl JointFriction {
         tau
     }
 
-    /// Total friction torque `Fv qd + Coulomb(qd)` [N*m].
+    /// Total friction torque `Fv qd + Coulomb(qd)` \[N*m\].
     #[inline]
     pub fn torque(&self, qd: f64, sign: &SignModel) -> f64 {
         self.viscous_torque(qd) + self.coulomb_torque(qd, sign)

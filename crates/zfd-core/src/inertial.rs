@@ -11,14 +11,14 @@ use crate::error::{ModelError, Result};
 /// * `com` in m, the centre of mass in the link frame,
 /// * `inertia` in kg*m^2, the tensor about the centre of mass with axes
 ///   parallel to the link frame (off-diagonals are `+Ixy` etc., URDF style:
-///   `[[Ixx, Ixy, Ixz], [Ixy, Iyy, Iyz], [Ixz, Iyz, Izz]]`).
+///   `[\[Ixx, Ixy, Ixz\], \[Ixy, Iyy, Iyz\], \[Ixz, Iyz, Izz\]]`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Inertial {
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub mass: f64,
-    /// Centre of mass in the link frame [m].
+    /// Centre of mass in the link frame \[m\].
     pub com: Vector3<f64>,
-    /// Inertia tensor about the centre of mass, link-frame axes [kg*m^2].
+    /// Inertia tensor about the centre of mass, link-frame axes \[kg*m^2\].
     pub inertia: Matrix3<f64>,
 }
 
@@ -148,12 +148,12 @@ impl Inertial {
         }
     }
 
-    /// First moment of mass `m c` [kg*m].
+    /// First moment of mass `m c` \[kg*m\].
     pub fn first_moment(&self) -> Vector3<f64> {
         self.com * self.mass
     }
 
-    /// Rotational inertia about the frame origin (parallel-axis theorem) [kg*m^2].
+    /// Rotational inertia about the frame origin (parallel-axis theorem) \[kg*m^2\].
     pub fn inertia_about_origin(&self) -> Matrix3<f64> {
         let c = self.com;
         self.inertia + self.mass * (Matrix3::identity() * c.norm_squared() - c * c.transpose())

@@ -39,7 +39,7 @@ pub struct ModelFile {
     /// Free-text statement of the conventions, by topic.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub convention: Option<BTreeMap<String, String>>,
-    /// Gravity in the base frame [m/s^2].
+    /// Gravity in the base frame \[m/s^2\].
     pub gravity: [f64; 3],
     /// The modified-DH table.
     pub joints: Vec<MdhJoint>,
@@ -66,11 +66,11 @@ pub struct ModelFile {
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LinkSpec {
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub mass: f64,
-    /// Centre of mass in the link frame [m].
+    /// Centre of mass in the link frame \[m\].
     pub com: [f64; 3],
-    /// `[Ixx, Iyy, Izz, Ixy, Ixz, Iyz]` about the COM [kg*m^2].
+    /// `[Ixx, Iyy, Izz, Ixy, Ixz, Iyz]` about the COM \[kg*m^2\].
     pub inertia: [f64; 6],
 }
 
@@ -78,11 +78,11 @@ pub struct LinkSpec {
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LimitsSpec {
-    /// `[lower, upper]` per joint [rad].
+    /// `[lower, upper]` per joint \[rad\].
     pub position: Vec<[f64; 2]>,
-    /// Velocity limit per joint [rad/s].
+    /// Velocity limit per joint \[rad/s\].
     pub velocity: Vec<f64>,
-    /// Torque limit per joint, joint side [N*m].
+    /// Torque limit per joint, joint side \[N*m\].
     pub torque: Vec<f64>,
 }
 
@@ -90,26 +90,26 @@ pub struct LimitsSpec {
 ///
 /// Extension beyond the paper's schema: `coulomb_negative` (the Coulomb
 /// level for negative velocity, a magnitude; default: `coulomb`) and
-/// `stribeck_static` / `stribeck_velocity` (breakaway level [N*m] and
-/// Stribeck velocity [rad/s]; `stribeck_static_negative` for the negative
+/// `stribeck_static` / `stribeck_velocity` (breakaway level \[N*m\] and
+/// Stribeck velocity \[rad/s\]; `stribeck_static_negative` for the negative
 /// direction, default `stribeck_static`).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FrictionSpec {
-    /// Viscous coefficients [N*m*s/rad].
+    /// Viscous coefficients \[N*m*s/rad\].
     pub viscous: Vec<f64>,
-    /// Coulomb levels (positive direction, and both if no negative given) [N*m].
+    /// Coulomb levels (positive direction, and both if no negative given) \[N*m\].
     pub coulomb: Vec<f64>,
-    /// Coulomb levels for negative velocity [N*m].
+    /// Coulomb levels for negative velocity \[N*m\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub coulomb_negative: Option<Vec<f64>>,
-    /// Static (breakaway) friction levels [N*m].
+    /// Static (breakaway) friction levels \[N*m\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stribeck_static: Option<Vec<f64>>,
-    /// Static friction levels for negative velocity [N*m].
+    /// Static friction levels for negative velocity \[N*m\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stribeck_static_negative: Option<Vec<f64>>,
-    /// Stribeck velocities [rad/s].
+    /// Stribeck velocities \[rad/s\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stribeck_velocity: Option<Vec<f64>>,
 }
@@ -120,7 +120,7 @@ pub struct FrictionSpec {
 pub struct DriveSpec {
     /// Gear ratios.
     pub gear_ratio: Vec<f64>,
-    /// Rotor inertias, motor side [kg*m^2].
+    /// Rotor inertias, motor side \[kg*m^2\].
     pub rotor_inertia: Vec<f64>,
     /// Motor type of each joint (keys of `motors`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -134,7 +134,7 @@ pub struct DriveSpec {
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControlSpec {
-    /// Control rate [Hz].
+    /// Control rate \[Hz\].
     pub rate_hz: f64,
 }
 

@@ -6,7 +6,7 @@
 //!
 //! Every moving joint `i` has a *joint frame*: for an MDH table it is Craig's
 //! frame `i`, for a URDF the frame of the joint's child link (Pinocchio's
-//! `oMi[i]`). Its pose in the base frame at configuration `q` is what
+//! `oMi\[i\]`). Its pose in the base frame at configuration `q` is what
 //! [`fk`](crate::fk) returns. Link inertials are given in these frames.
 //!
 //! Internally each body is described in a frame whose z axis is the joint
@@ -39,13 +39,13 @@ pub enum JointType {
 /// Position, velocity and effort limits of one joint.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct JointLimits {
-    /// Lower position limit [rad or m] (may be `-inf`).
+    /// Lower position limit \[rad or m\] (may be `-inf`).
     pub lower: f64,
-    /// Upper position limit [rad or m] (may be `+inf`).
+    /// Upper position limit \[rad or m\] (may be `+inf`).
     pub upper: f64,
-    /// Velocity limit [rad/s or m/s] (may be `+inf`).
+    /// Velocity limit \[rad/s or m/s\] (may be `+inf`).
     pub velocity: f64,
-    /// Torque or force limit, joint side [N*m or N] (may be `+inf`).
+    /// Torque or force limit, joint side \[N*m or N\] (may be `+inf`).
     pub effort: f64,
 }
 
@@ -93,9 +93,9 @@ pub(crate) struct Body {
     pub pos0: Vector3<f64>,
     pub kind: JointType,
     pub mass: f64,
-    /// First moment m c in the internal frame [kg*m].
+    /// First moment m c in the internal frame \[kg*m\].
     pub h: Vector3<f64>,
-    /// Centre of mass in the internal frame [m].
+    /// Centre of mass in the internal frame \[m\].
     pub com: Vector3<f64>,
     /// Rotational inertia about the COM, internal axes.
     pub inertia_c: Matrix3<f64>,
@@ -132,13 +132,13 @@ impl Frame {
 pub struct MdhJoint {
     /// Joint name.
     pub name: String,
-    /// Link twist alpha_{i-1} [rad].
+    /// Link twist alpha_{i-1} \[rad\].
     pub alpha: f64,
-    /// Link length a_{i-1} [m].
+    /// Link length a_{i-1} \[m\].
     pub a: f64,
-    /// Link offset d_i [m].
+    /// Link offset d_i \[m\].
     pub d: f64,
-    /// Constant added to the joint angle [rad].
+    /// Constant added to the joint angle \[rad\].
     #[serde(default)]
     pub theta_offset: f64,
     /// `"revolute"` (default) or `"prismatic"` (then q adds to d).
@@ -153,21 +153,21 @@ pub struct MdhJoint {
 pub struct MotorSpec {
     /// Pole pairs.
     pub pole_pairs: u32,
-    /// Stator resistance [ohm].
+    /// Stator resistance \[ohm\].
     pub rs: f64,
-    /// d-axis inductance [H].
+    /// d-axis inductance \[H\].
     pub ld: f64,
-    /// q-axis inductance [H].
+    /// q-axis inductance \[H\].
     pub lq: f64,
-    /// Permanent-magnet flux linkage (amplitude-invariant) [Wb].
+    /// Permanent-magnet flux linkage (amplitude-invariant) \[Wb\].
     pub flux_linkage: f64,
-    /// Rated current [A].
+    /// Rated current \[A\].
     pub rated_current: f64,
-    /// Maximum current [A].
+    /// Maximum current \[A\].
     pub max_current: f64,
-    /// DC bus voltage [V].
+    /// DC bus voltage \[V\].
     pub dc_bus_voltage: f64,
-    /// Viscous loss of the rotor [N*m*s/rad] (optional).
+    /// Viscous loss of the rotor \[N*m*s/rad\] (optional).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub viscous_damping: Option<f64>,
 }
@@ -207,9 +207,9 @@ pub struct MdhExtras {
     pub drive: Option<Vec<DriveTrain>>,
     /// Motor types by name.
     pub motors: BTreeMap<String, MotorSpec>,
-    /// Motor encoder resolution [counts per motor revolution].
+    /// Motor encoder resolution \[counts per motor revolution\].
     pub encoder_counts_per_rev: Option<u64>,
-    /// Control rate [Hz].
+    /// Control rate \[Hz\].
     pub control_rate_hz: Option<f64>,
 }
 
@@ -505,7 +505,7 @@ impl Robot {
     }
 
     /// A reduced model: the named joints are locked at the given positions
-    /// [rad or m] and their child bodies merged into their parents (as one
+    /// \[rad or m\] and their child bodies merged into their parents (as one
     /// does with a gripper's fingers). Friction and drive data of the locked
     /// joints are dropped.
     pub fn with_locked_joints(&self, locked: &[(&str, f64)]) -> Result<Self> {
@@ -544,7 +544,7 @@ impl Robot {
         )
     }
 
-    /// The same robot under another gravity vector [m/s^2, base frame].
+    /// The same robot under another gravity vector \[m/s^2, base frame\].
     pub fn with_gravity(&self, gravity: [f64; 3]) -> Result<Self> {
         finite_param("gravity", &self.name, &gravity)?;
         let mut r = self.clone();
@@ -560,10 +560,8 @@ impl Robot {
         }
         let mut r = self.clone();
         r.friction = friction.to_vec();
-        let mut k = 0;
-        for rj in r.raw.iter_mut().filter(|rj| rj.kind.is_some()) {
+        for (k, rj) in r.raw.iter_mut().filter(|rj| rj.kind.is_some()).enumerate() {
             rj.friction = friction[k];
-            k += 1;
         }
         Ok(r)
     }
@@ -576,10 +574,8 @@ impl Robot {
         }
         let mut r = self.clone();
         r.drive = drive.to_vec();
-        let mut k = 0;
-        for rj in r.raw.iter_mut().filter(|rj| rj.kind.is_some()) {
+        for (k, rj) in r.raw.iter_mut().filter(|rj| rj.kind.is_some()).enumerate() {
             rj.drive = drive[k].clone();
-            k += 1;
         }
         Ok(r)
     }
@@ -640,7 +636,7 @@ impl Robot {
             .ok_or_else(|| ModelError::UnknownJoint(name.to_string()))
     }
 
-    /// Gravity in the base frame [m/s^2].
+    /// Gravity in the base frame \[m/s^2\].
     pub fn gravity(&self) -> [f64; 3] {
         self.gravity.into()
     }
@@ -665,12 +661,12 @@ impl Robot {
         &self.motors
     }
 
-    /// Motor encoder resolution [counts per motor revolution], if given.
+    /// Motor encoder resolution \[counts per motor revolution\], if given.
     pub fn encoder_counts_per_rev(&self) -> Option<u64> {
         self.encoder_counts_per_rev
     }
 
-    /// Control rate of the model file [Hz], if given.
+    /// Control rate of the model file \[Hz\], if given.
     pub fn control_rate_hz(&self) -> Option<f64> {
         self.control_rate_hz
     }
@@ -720,12 +716,12 @@ impl Robot {
             .collect()
     }
 
-    /// Total moving mass [kg].
+    /// Total moving mass \[kg\].
     pub fn total_mass(&self) -> f64 {
         self.bodies.iter().map(|b| b.mass).sum()
     }
 
-    /// Reflected rotor inertia `Jm r^2` of each joint [kg*m^2].
+    /// Reflected rotor inertia `Jm r^2` of each joint \[kg*m^2\].
     pub fn armature(&self) -> Vec<f64> {
         self.drive
             .iter()

@@ -11,7 +11,7 @@ use crate::model::Robot;
 pub struct Pose {
     /// Rotation matrix (columns: the frame's axes in base coordinates).
     pub rotation: Matrix3<f64>,
-    /// Origin of the frame in base coordinates [m].
+    /// Origin of the frame in base coordinates \[m\].
     pub translation: Vector3<f64>,
 }
 
