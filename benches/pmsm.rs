@@ -3,50 +3,78 @@
 //! PI, decoupling, limits, inverse Park; normal tracking, with
 //! `pmsm/foc_step_saturated/A` the same in voltage saturation) and `pmsm/period_six_motors` (one
 //! 100 us control period of the arm's six motors, 3 x A and 3 x B: per motor
-//! the sensed phase currents, one FOC step and 4 RK4 substeps of 25 us).
+//! the sensed phase currents and one FOC step, then 4 RK4 substeps of 25 us
+//! of all six motors through `step_motors`).
 
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use zfd_pmsm::{
-    electrical_angle, inverse_clarke, inverse_park, Abc, CurrentController, CurrentStrategy, Dq,
-    FocConfig, MotorInput, MotorParams, MotorState, Pmsm, Rk4,
+    electrical_angle, inverse_clarke, inverse_park, step_motors, Abc, CurrentController,
+    CurrentStrategy, Dq, FocConfig, MotorInput, MotorParams, MotorState, Pmsm, Rk4,
 };
 
-struct Drive {
-    motor: Pmsm,
-    foc: CurrentController,
-    state: MotorState,
-    pending: Dq,
-    i_ref: Dq,
+/// The arm's six drives: per motor the FOC and the voltage computed in the
+/// previous period (applied now: one period of computation delay).
+struct Arm {
+    motors: [Pmsm; 6],
+    foc: [CurrentController; 6],
+    state: [MotorState; 6],
+    input: [MotorInput; 6],
+    i_ref: [Dq; 6],
+    load: [f64; 6],
 }
 
-impl Drive {
-    fn new(p: MotorParams, torque: f64) -> Self {
-        let motor = Pmsm::new(p).unwrap();
-        let foc = CurrentController::new(&motor, FocConfig::default_for(&p).unwrap()).unwrap();
-        let i_ref = motor
-            .current_reference(torque, CurrentStrategy::Mtpa)
-            .unwrap()
-            .current;
+impl Arm {
+    fn new() -> Self {
+        let params = [
+            MotorParams::preset_a(),
+            MotorParams::preset_a(),
+            MotorParams::preset_a().with_rotor_inertia(1.4e-5),
+            MotorParams::preset_b(),
+            MotorParams::preset_b(),
+            MotorParams::preset_b(),
+        ];
+        let torque = [0.3, -0.2, 0.1, 0.05, -0.04, 0.02];
+        let motors = params.map(|p| Pmsm::new(p).unwrap());
+        let foc = core::array::from_fn(|k| {
+            CurrentController::new(&motors[k], FocConfig::default_for(&params[k]).unwrap()).unwrap()
+        });
+        let i_ref = core::array::from_fn(|k| {
+            motors[k]
+                .current_reference(torque[k], CurrentStrategy::Mtpa)
+                .unwrap()
+                .current
+        });
         Self {
-            motor,
+            motors,
             foc,
-            state: MotorState::default(),
-            pending: Dq::default(),
+            state: [MotorState::default(); 6],
+            input: [MotorInput::default(); 6],
             i_ref,
+            // The load balances the requested torque, so the rotors stay
+            // near standstill over millions of simulated periods (a held
+            // arm) instead of spinning up into voltage saturation.
+            load: torque,
         }
     }
 
+    /// One 100 us period: sense, control, then integrate all six motors.
     #[inline]
-    fn period(&mut self, rk4: &Rk4, load: f64) {
-        let x = &self.state;
-        let th = electrical_angle(self.motor.params().pole_pairs, x.theta);
-        let i_abc = inverse_clarke(inverse_park(x.current(), th));
-        let out = self.foc.step(i_abc, x.theta, x.w, self.i_ref);
-        let u = MotorInput::new(self.pending, load);
-        self.motor.step(&mut self.state, &u, rk4);
-        self.pending = out.voltage;
+    fn period(&mut self, rk4: &Rk4, load_scale: f64) {
+        let mut next = [Dq::default(); 6];
+        for k in 0..6 {
+            let x = &self.state[k];
+            let th = electrical_angle(self.motors[k].params().pole_pairs, x.theta);
+            let i_abc = inverse_clarke(inverse_park(x.current(), th));
+            next[k] = self.foc[k].step(i_abc, x.theta, x.w, self.i_ref[k]).voltage;
+            self.input[k].load_torque = load_scale * self.load[k];
+        }
+        step_motors(&self.motors, &mut self.state, &self.input, rk4);
+        for k in 0..6 {
+            self.input[k].ud = next[k].d;
+            self.input[k].uq = next[k].q;
+        }
     }
 }
 
@@ -121,20 +149,11 @@ fn bench(c: &mut Criterion) {
     });
 
     let period = Rk4::new(1e-4, 4).unwrap();
-    let mut drives = [
-        Drive::new(MotorParams::preset_a(), 0.3),
-        Drive::new(MotorParams::preset_a(), -0.2),
-        Drive::new(MotorParams::preset_a().with_rotor_inertia(1.4e-5), 0.1),
-        Drive::new(MotorParams::preset_b(), 0.05),
-        Drive::new(MotorParams::preset_b(), -0.04),
-        Drive::new(MotorParams::preset_b(), 0.02),
-    ];
+    let mut arm = Arm::new();
     g.bench_function("period_six_motors", |b| {
         b.iter(|| {
-            for d in drives.iter_mut() {
-                d.period(&period, black_box(0.01));
-            }
-            drives[0].state.iq
+            arm.period(&period, black_box(1.0));
+            arm.state[0].iq
         })
     });
     g.finish();

@@ -7,7 +7,7 @@ use core::f64::consts::PI;
 use crate::error::{finite, non_negative, positive, PmsmError};
 use crate::model::Pmsm;
 use crate::params::MotorParams;
-use crate::transforms::{clarke, inverse_park_sc, park_sc, Abc, AlphaBeta, Dq};
+use crate::transforms::{clarke, inverse_park_sc, park_sc, wrap_angle, Abc, AlphaBeta, Dq};
 
 const INV_SQRT3: f64 = 0.577_350_269_189_625_8;
 
@@ -286,9 +286,9 @@ impl CurrentController {
 
     #[inline(always)]
     fn sincos_e(&self, theta_m: f64) -> (f64, f64) {
-        // No wrap needed: libm's sin/cos reduce any argument exactly; the
-        // product np theta_m is rounded by ~np |theta_m| 1e-16 rad.
-        libm::sincos(self.np as f64 * theta_m)
+        // Wrap first (cheap) so that sin/cos take their fast path whatever
+        // the number of turns; see `electrical_angle` for the rounding.
+        libm::sincos(wrap_angle(self.np as f64 * theta_m))
     }
 
     #[inline(always)]
@@ -465,5 +465,51 @@ impl Pmsm {
             torque: self.torque(current),
             limited,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn current_limit_is_d_first() {
+        let (r, cut) = limit_d_first(Dq::new(3.0, 4.0), 5.0);
+        assert!(!cut);
+        assert_eq!(r, Dq::new(3.0, 4.0));
+        let (r, cut) = limit_d_first(Dq::new(-6.0, 1.0), 5.0);
+        assert!(cut);
+        assert_eq!(r, Dq::new(-5.0, 0.0));
+        let (r, cut) = limit_d_first(Dq::new(3.0, -10.0), 5.0);
+        assert!(cut);
+        assert_eq!(r.d, 3.0);
+        assert!((r.q + 4.0).abs() < 1e-15);
+    }
+
+    /// In voltage saturation the d axis keeps its demand and q gets the rest
+    /// of the circle; an integrator whose error pushes further into the
+    /// limit is held.
+    #[test]
+    fn voltage_limit_is_d_first_and_clamps_integration() {
+        let p = MotorParams::preset_b().with_dc_bus_voltage(12.0);
+        let m = Pmsm::new(p).unwrap();
+        let mut c = CurrentController::new(&m, FocConfig::default_for(&p).unwrap()).unwrap();
+        let vm = c.voltage_limit();
+        // 600 rad/s: back-EMF 12.5 V > vm = 6.9 V.
+        let out = c.step_dq(Dq::new(0.0, 0.0), 0.0, 600.0, Dq::new(0.0, 2.0));
+        assert!(out.voltage_limited);
+        assert!((out.voltage.magnitude() - vm).abs() < 1e-12);
+        let x1 = c.integrators();
+        // q has been held since the first saturated step.
+        for _ in 0..100 {
+            c.step_dq(Dq::new(0.0, 0.0), 0.0, 600.0, Dq::new(0.0, 2.0));
+        }
+        assert_eq!(c.integrators().q, x1.q);
+        // d demand (-np w Lq iq with iq = 1 A measured) is served first.
+        let out = c.step_dq(Dq::new(0.0, 1.0), 0.0, 600.0, Dq::new(0.0, 1.0));
+        let ud_demand = -(4.0 * 600.0) * p.lq * 1.0;
+        assert!((out.voltage.d - ud_demand).abs() < 1e-9);
+        let uq_left = (vm * vm - out.voltage.d * out.voltage.d).sqrt();
+        assert!((out.voltage.q - uq_left).abs() < 1e-9);
     }
 }

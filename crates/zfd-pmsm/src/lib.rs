@@ -26,6 +26,9 @@
 //! [`Pmsm::torque`] in its own stages; [`Pmsm::derivative`] is the full
 //! free-rotor state derivative.
 //!
+//! [`step_motors`] steps several motors at once (same result, interleaved
+//! for speed).
+//!
 //! Integration: classic RK4 with [`Rk4`]`::new(period, substeps)`, inputs held
 //! constant over the period (zero-order hold, as an inverter applies one
 //! period's voltage). [`Pmsm::step_with_input_fn`] evaluates inputs given as
@@ -67,6 +70,26 @@
 //! current reference (`id = 0` or MTPA). Non-finite inputs make the
 //! controller output zero volts with a fault flag.
 //!
+//! ## Example
+//!
+//! ```
+//! use zfd_pmsm::{CurrentController, CurrentStrategy, FocConfig, MotorParams, Pmsm, Rk4};
+//!
+//! let params = MotorParams::preset_a();
+//! let motor = Pmsm::new(params)?;
+//! let mut foc = CurrentController::new(&motor, FocConfig::default_for(&params)?)?;
+//! let rk4 = Rk4::new(foc.period(), 4)?; // 100 us, 4 substeps
+//! let i_ref = motor.current_reference(0.3, CurrentStrategy::Mtpa)?.current;
+//! let mut x = zfd_pmsm::MotorState::default();
+//! for _ in 0..200 {
+//!     // rotor held by the arm at 10 rad/s; voltage applied at once (no delay)
+//!     let out = foc.step_dq(x.current(), x.theta, 10.0, i_ref);
+//!     motor.step_imposed_speed(&mut x, out.voltage, 10.0, &rk4);
+//! }
+//! assert!((motor.torque(x.current()) - 0.3).abs() < 1e-6);
+//! # Ok::<(), zfd_pmsm::PmsmError>(())
+//! ```
+//!
 //! ## Presets
 //!
 //! [`MotorParams::preset_a`] (salient, joints 1-3) and
@@ -87,7 +110,7 @@ pub use foc::{
     CurrentController, CurrentReference, CurrentStrategy, FocConfig, FocFault, FocOutput,
     DEFAULT_BANDWIDTH_DIVISOR, DEFAULT_SAMPLE_RATE,
 };
-pub use model::{EnergyLedger, MotorInput, MotorState, Pmsm, Rk4};
+pub use model::{step_motors, EnergyLedger, MotorInput, MotorState, Pmsm, Rk4};
 pub use params::{MotorParams, PRESET_VISCOUS_LOSS};
 pub use transforms::{
     clarke, electrical_angle, inverse_clarke, inverse_park, park, wrap_angle, Abc, AlphaBeta, Dq,

@@ -205,6 +205,67 @@ impl FreeCoef {
     }
 }
 
+/// Per-period constants of the free-rotor RK4 of one motor.
+#[derive(Debug, Clone, Copy)]
+struct Prepared {
+    c_half: FreeCoef,
+    c_full: FreeCoef,
+    c_sixth: FreeCoef,
+    kc_half: [f64; 4],
+    kc_full: [f64; 4],
+}
+
+impl Prepared {
+    /// One classic RK4 substep.
+    #[inline(always)]
+    fn substep(&self, y: &[f64; 4]) -> [f64; 4] {
+        let xa = add4(y, &self.kc_half);
+        let xb = add4(y, &self.kc_full);
+        let g1 = self.c_half.incr(y);
+        let y2 = add4(&xa, &g1);
+        let g2 = self.c_half.incr(&y2);
+        let y3 = add4(&xa, &g2);
+        let g3 = self.c_full.incr(&y3);
+        let y4 = add4(&xb, &g3);
+        // x + h f_const + h/6 (k1 + 2 k2 + 2 k3) of the variable part ...
+        let mut p = [0.0; 4];
+        for i in 0..4 {
+            p[i] = xb[i] + (g1[i] + 2.0 * g2[i] + g3[i]) * (1.0 / 3.0);
+        }
+        // ... + h/6 k4.
+        add4(&p, &self.c_sixth.incr(&y4))
+    }
+}
+
+/// Advance `N` independent free-rotor motors by one period of `rk4`, motor
+/// `k` with state `x[k]` and inputs `u[k]` (zero-order hold): the same
+/// result as calling [`Pmsm::step`] on each, bit for bit, but with the
+/// substeps of the motors interleaved so that their independent dependency
+/// chains overlap in the processor (the arm's six motors in one call).
+#[inline]
+pub fn step_motors<const N: usize>(
+    motors: &[Pmsm; N],
+    x: &mut [MotorState; N],
+    u: &[MotorInput; N],
+    rk4: &Rk4,
+) {
+    let prep: [Prepared; N] = core::array::from_fn(|k| motors[k].prepare(&u[k], rk4.h));
+    let mut y: [[f64; 4]; N] = core::array::from_fn(|k| [x[k].id, x[k].iq, x[k].w, x[k].theta]);
+    for _ in 0..rk4.substeps {
+        for k in 0..N {
+            y[k] = prep[k].substep(&y[k]);
+        }
+    }
+    for k in 0..N {
+        x[k] = MotorState {
+            id: y[k][0],
+            iq: y[k][1],
+            w: y[k][2],
+            theta: y[k][3],
+        };
+    }
+}
+
 #[inline(always)]
 fn add4(a: &[f64; 4], b: &[f64; 4]) -> [f64; 4] {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3]]
@@ -346,35 +407,10 @@ impl Pmsm {
     /// [`Pmsm::try_step`] to have them refused).
     #[inline]
     pub fn step(&self, x: &mut MotorState, u: &MotorInput, rk4: &Rk4) {
-        let h = rk4.h;
-        let hh = 0.5 * h;
-        let c_half = self.coef.scaled(hh);
-        let c_full = self.coef.scaled(h);
-        let c_sixth = self.coef.scaled(h * (1.0 / 6.0));
-        let kc = [
-            u.ud * self.inv_ld,
-            u.uq * self.inv_lq,
-            -u.load_torque * self.inv_j,
-        ];
-        let kc_half = [hh * kc[0], hh * kc[1], hh * kc[2], 0.0];
-        let kc_full = [h * kc[0], h * kc[1], h * kc[2], 0.0];
+        let prep = self.prepare(u, rk4.h);
         let mut y = [x.id, x.iq, x.w, x.theta];
         for _ in 0..rk4.substeps {
-            let xa = add4(&y, &kc_half);
-            let xb = add4(&y, &kc_full);
-            let g1 = c_half.incr(&y);
-            let y2 = add4(&xa, &g1);
-            let g2 = c_half.incr(&y2);
-            let y3 = add4(&xa, &g2);
-            let g3 = c_full.incr(&y3);
-            let y4 = add4(&xb, &g3);
-            // x + h f_const + h/6 (k1 + 2 k2 + 2 k3) of the variable part ...
-            let mut p = [0.0; 4];
-            for i in 0..4 {
-                p[i] = xb[i] + (g1[i] + 2.0 * g2[i] + g3[i]) * (1.0 / 3.0);
-            }
-            // ... + h/6 k4.
-            y = add4(&p, &c_sixth.incr(&y4));
+            y = prep.substep(&y);
         }
         *x = MotorState {
             id: y[0],
@@ -382,6 +418,23 @@ impl Pmsm {
             w: y[2],
             theta: y[3],
         };
+    }
+
+    #[inline(always)]
+    fn prepare(&self, u: &MotorInput, h: f64) -> Prepared {
+        let hh = 0.5 * h;
+        let kc = [
+            u.ud * self.inv_ld,
+            u.uq * self.inv_lq,
+            -u.load_torque * self.inv_j,
+        ];
+        Prepared {
+            c_half: self.coef.scaled(hh),
+            c_full: self.coef.scaled(h),
+            c_sixth: self.coef.scaled(h * (1.0 / 6.0)),
+            kc_half: [hh * kc[0], hh * kc[1], hh * kc[2], 0.0],
+            kc_full: [h * kc[0], h * kc[1], h * kc[2], 0.0],
+        }
     }
 
     /// [`Pmsm::step`] that refuses a non-finite state or input with
@@ -573,4 +626,94 @@ fn check_input(u: &MotorInput) -> Result<(), PmsmError> {
     finite("uq", u.uq)?;
     finite("load_torque", u.load_torque)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The latency-optimised free-rotor step is classic RK4: it agrees with
+    /// the textbook form (generic `rk4` on `derivative`) to rounding, over
+    /// 1000 steps of a strongly coupled trajectory (relative 1e-12: ~1e-16
+    /// per operation, a few hundred operations per step, errors damped by
+    /// the stable electrical dynamics).
+    #[test]
+    fn optimised_step_is_textbook_rk4() {
+        for p in [MotorParams::preset_a(), MotorParams::preset_b()] {
+            let m = Pmsm::new(p).unwrap();
+            let rk4c = Rk4::new(2e-5, 3).unwrap();
+            let u = MotorInput {
+                ud: -1.2,
+                uq: 5.0,
+                load_torque: 0.03,
+            };
+            let mut x = MotorState {
+                id: 0.5,
+                iq: -1.0,
+                w: 20.0,
+                theta: 1.0,
+            };
+            let mut y = [x.id, x.iq, x.w, x.theta];
+            for _ in 0..1000 {
+                m.step(&mut x, &u, &rk4c);
+                for _ in 0..3 {
+                    y = rk4(&y, 0.0, rk4c.substep(), |_, y| m.f_free(y, &u));
+                }
+            }
+            let got = [x.id, x.iq, x.w, x.theta];
+            for i in 0..4 {
+                assert!(
+                    (got[i] - y[i]).abs() <= 1e-12 * (1.0 + y[i].abs()),
+                    "component {i}: {} vs {}",
+                    got[i],
+                    y[i]
+                );
+            }
+        }
+    }
+
+    /// The batch step is the single step, bit for bit.
+    #[test]
+    fn step_motors_equals_step() {
+        let motors = [
+            Pmsm::new(MotorParams::preset_a()).unwrap(),
+            Pmsm::new(MotorParams::preset_b()).unwrap(),
+            Pmsm::new(MotorParams::preset_a().with_rotor_inertia(1.4e-5)).unwrap(),
+        ];
+        let u = [
+            MotorInput {
+                ud: 1.0,
+                uq: 3.0,
+                load_torque: 0.01,
+            },
+            MotorInput {
+                ud: -0.5,
+                uq: 2.0,
+                load_torque: -0.02,
+            },
+            MotorInput {
+                ud: 0.0,
+                uq: -4.0,
+                load_torque: 0.0,
+            },
+        ];
+        let rk4c = Rk4::new(1e-4, 4).unwrap();
+        let mut xs = [MotorState::default(); 3];
+        let mut x1 = xs;
+        for _ in 0..50 {
+            step_motors(&motors, &mut xs, &u, &rk4c);
+            for k in 0..3 {
+                motors[k].step(&mut x1[k], &u[k], &rk4c);
+            }
+        }
+        assert_eq!(xs, x1);
+        assert!(xs.iter().all(|x| x.iq != 0.0));
+    }
+
+    /// `Rk4` stores `period / substeps`.
+    #[test]
+    fn rk4_config() {
+        let r = Rk4::new(1e-4, 4).unwrap();
+        assert_eq!((r.period(), r.substeps(), r.substep()), (1e-4, 4, 2.5e-5));
+    }
 }

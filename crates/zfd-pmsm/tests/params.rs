@@ -193,3 +193,16 @@ proptest! {
         }
     }
 }
+
+/// With the default `std` feature the plain data types serialise.
+#[test]
+fn params_round_trip_through_json() {
+    let p = MotorParams::preset_a();
+    let s = serde_json::to_string(&p).unwrap();
+    let q: MotorParams = serde_json::from_str(&s).unwrap();
+    assert_eq!(p, q);
+    // ... and errors chain as std errors.
+    let e: Box<dyn std::error::Error> =
+        Box::new(Pmsm::new(MotorParams { rs: -1.0, ..p }).unwrap_err());
+    assert!(e.to_string().contains("rs"));
+}
