@@ -1,1 +1,66 @@
-fn main() {}
+//! One full control tick of the 10 kHz loop (estimation + compensator + six
+//! FOC + coupled RK4 plant step with PMSM currents), without and with MCAP
+//! logging of every channel at every tick: `loop/tick/paper-arm`,
+//! `loop/tick_logging/paper-arm`. An iteration is one tick: each sample
+//! runs a simulation of exactly that many ticks of drag-j2 (setup, a few
+//! microseconds, is included but spread over thousands of ticks).
+
+use std::time::{Duration, Instant};
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use zfd::{run, LogOptions, McapLogger, RunInfo, ScenarioKind, SimConfig, TickRecord, TickSink};
+
+struct Sink(McapLogger);
+
+impl TickSink for Sink {
+    fn tick(&mut self, rec: &TickRecord) -> Result<(), String> {
+        self.0.log(rec).map_err(|e| e.to_string())
+    }
+}
+
+fn config(ticks: u64) -> SimConfig {
+    let mut cfg = SimConfig::new(ScenarioKind::DragJ2);
+    cfg.duration = ticks.max(1) as f64 / cfg.rate_hz;
+    cfg
+}
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("loop");
+    g.sample_size(20);
+    g.bench_function("tick/paper-arm", |b| {
+        b.iter_custom(|iters| {
+            let cfg = config(iters);
+            let t0 = Instant::now();
+            std::hint::black_box(run(&cfg, None, None).unwrap().summary.ticks);
+            t0.elapsed()
+        })
+    });
+    let dir = std::env::temp_dir().join(format!("zfd-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    g.bench_function("tick_logging/paper-arm", |b| {
+        b.iter_custom(|iters| {
+            let cfg = config(iters);
+            let path = dir.join("tick.mcap");
+            let info = RunInfo {
+                scenario: "drag-j2".into(),
+                mode: "full".into(),
+                seed: 0,
+                duration_s: cfg.duration,
+                options_json: "{}".into(),
+            };
+            let mut total = Duration::ZERO;
+            let t0 = Instant::now();
+            let logger = McapLogger::create(&path, &cfg.robot, &info, LogOptions::default()).unwrap();
+            let mut sink = Sink(logger);
+            std::hint::black_box(run(&cfg, Some(&mut sink), None).unwrap().summary.ticks);
+            sink.0.finish(None).unwrap();
+            total += t0.elapsed();
+            total
+        })
+    });
+    g.finish();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
