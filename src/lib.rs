@@ -7,4 +7,5 @@
 mod mcap_log;
 mod record;
 
+pub use mcap_log::{read_log, LogError, LogOptions, LogStats, LoggedRun, McapLogger, RunInfo};
 pub use record::{JointArray, TermsRecord, TickRecord, MAX_JOINTS};
