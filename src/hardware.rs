@@ -311,7 +311,7 @@ impl VirtualHardware {
             opts.coulomb_velocity_scale > 0.0,
             "must be > 0",
         )?;
-        let mut rng = Rng::new(opts.seed ^ 0x5eed_0f_a11);
+        let mut rng = Rng::new(opts.seed ^ 0x5eed_0fa1);
         let robot = if m.mass_scale != 1.0 {
             model.with_scaled_inertials(m.mass_scale)?
         } else {

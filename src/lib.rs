@@ -1,11 +1,39 @@
 //! # zfd: zero-force drag of a collaborative arm, in simulation
 //!
 //! The root crate joins the arm ([`zfd_core`]) and its motors
-//! ([`zfd_pmsm`]) into a 10 kHz virtual-hardware control loop.
+//! ([`zfd_pmsm`]) into a 10 kHz virtual-hardware control loop:
+//!
+//! ```text
+//! encoders -> estimator (q, qd, qdd) -> compensator (joint torque)
+//!   -> safety (walls, velocity limit, runaway, saturation) -> motor torque
+//!   -> current reference (MTPA / id = 0) -> FOC -> dq voltages
+//!   -> plant: RK4 on arm + motor currents (true friction, operator's hand)
+//! ```
+//!
+//! The controller meets the drives at one trait, [`Hardware`];
+//! [`VirtualHardware`] implements it. [`run`] runs a [`ScenarioKind`] and
+//! returns its [`Summary`].
 #![deny(missing_docs)]
 
+mod controller;
+mod hardware;
 mod mcap_log;
 mod record;
+mod rng;
+mod rt;
+mod scenario;
+mod sim;
 
+pub use controller::{
+    check_model, loop_gains, Controller, ControllerConfig, Estimator, Reference, SafetyConfig,
+    SafetyFlags, Telemetry, FULL_MODE_INERTIA_GAIN,
+};
+pub use hardware::{
+    motor_params_for, DriveCommand, Hardware, HardwareError, Mismatch, PlantOptions, SensorNoise,
+    Sensors, VirtualHardware,
+};
 pub use mcap_log::{read_log, LogError, LogOptions, LogStats, LoggedRun, McapLogger, RunInfo};
 pub use record::{JointArray, TermsRecord, TickRecord, MAX_JOINTS};
+pub use rng::Rng;
+pub use scenario::{min_jerk, move_between, Hand, Scenario, ScenarioKind, TeachPhase};
+pub use sim::{run, JitterStats, RunOutput, SimConfig, SimError, Summary, TickSink};

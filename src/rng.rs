@@ -34,16 +34,20 @@ impl Rng {
         lo + (hi - lo) * self.next_f64()
     }
 
-    /// Standard normal.
+    /// Standard normal (Marsaglia's polar method: no trigonometry).
     pub fn normal(&mut self) -> f64 {
         if let Some(s) = self.spare.take() {
             return s;
         }
-        let u1 = self.next_f64().max(1e-300);
-        let u2 = self.next_f64();
-        let r = (-2.0 * u1.ln()).sqrt();
-        let (s, c) = (core::f64::consts::TAU * u2).sin_cos();
-        self.spare = Some(r * s);
-        r * c
+        loop {
+            let u = 2.0 * self.next_f64() - 1.0;
+            let v = 2.0 * self.next_f64() - 1.0;
+            let s = u * u + v * v;
+            if s > 0.0 && s < 1.0 {
+                let k = (-2.0 * s.ln() / s).sqrt();
+                self.spare = Some(v * k);
+                return u * k;
+            }
+        }
     }
 }

@@ -339,7 +339,7 @@ impl Scenario {
         let tj = t - j as f64 * per_joint;
         let seg = (tj / SWEEP_SEGMENT).floor() as usize;
         let level = SWEEP_LEVELS[(seg / 2).min(SWEEP_LEVELS.len() - 1)];
-        let dir = if seg % 2 == 0 { 1.0 } else { -1.0 };
+        let dir = if seg.is_multiple_of(2) { 1.0 } else { -1.0 };
         let ts = tj - seg as f64 * SWEEP_SEGMENT;
         // velocity: min-jerk ramps of SWEEP_RAMP at both ends; the out and
         // back segments of a level cancel, so each level returns to q0

@@ -33,5 +33,9 @@ fi
 step "generated closed-form model is up to date"
 .venv/bin/python tools/gen_closed_form.py --check
 
+step "Python tests (pytest: the CLI's MCAP logs read by an independent reader)"
+cargo build --release --bin zfd
+ZFD_BIN="$PWD/target/release/zfd" .venv/bin/python -m pytest -q tests/python
+
 echo
 echo "all checks passed"

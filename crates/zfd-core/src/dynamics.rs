@@ -13,6 +13,40 @@ use crate::error::{ModelError, Result};
 use crate::model::{JointType, Robot};
 use crate::workspace::{check_input, check_ws, Pose, Workspace};
 
+/// `R I R^T` for a symmetric `I`, written out (nalgebra's generic 3x3
+/// products are not fully unrolled).
+#[inline(always)]
+pub(crate) fn sandwich_sym(r: &Matrix3<f64>, i: &Matrix3<f64>) -> Matrix3<f64> {
+    // A = R I (9 entries), then A R^T, symmetric: 6 entries
+    let (r00, r01, r02) = (r[(0, 0)], r[(0, 1)], r[(0, 2)]);
+    let (r10, r11, r12) = (r[(1, 0)], r[(1, 1)], r[(1, 2)]);
+    let (r20, r21, r22) = (r[(2, 0)], r[(2, 1)], r[(2, 2)]);
+    let (i00, i01, i02, i11, i12, i22) = (
+        i[(0, 0)],
+        i[(0, 1)],
+        i[(0, 2)],
+        i[(1, 1)],
+        i[(1, 2)],
+        i[(2, 2)],
+    );
+    let a00 = r00 * i00 + r01 * i01 + r02 * i02;
+    let a01 = r00 * i01 + r01 * i11 + r02 * i12;
+    let a02 = r00 * i02 + r01 * i12 + r02 * i22;
+    let a10 = r10 * i00 + r11 * i01 + r12 * i02;
+    let a11 = r10 * i01 + r11 * i11 + r12 * i12;
+    let a12 = r10 * i02 + r11 * i12 + r12 * i22;
+    let a20 = r20 * i00 + r21 * i01 + r22 * i02;
+    let a21 = r20 * i01 + r21 * i11 + r22 * i12;
+    let a22 = r20 * i02 + r21 * i12 + r22 * i22;
+    let b00 = a00 * r00 + a01 * r01 + a02 * r02;
+    let b01 = a00 * r10 + a01 * r11 + a02 * r12;
+    let b02 = a00 * r20 + a01 * r21 + a02 * r22;
+    let b11 = a10 * r10 + a11 * r11 + a12 * r12;
+    let b12 = a10 * r20 + a11 * r21 + a12 * r22;
+    let b22 = a20 * r20 + a21 * r21 + a22 * r22;
+    Matrix3::new(b00, b01, b02, b01, b11, b12, b02, b12, b22)
+}
+
 #[inline(always)]
 fn hat(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
@@ -236,21 +270,23 @@ pub(crate) fn crba_passes(robot: &Robot, ws: &mut Workspace) {
                 Vector3::new(hc.y, -hc.x, 0.0),
             ),
         };
-        ws.mass[(i, i)] = match bi.kind {
+        let mass = ws.mass.as_mut_slice();
+        mass[i * n + i] = match bi.kind {
             JointType::Revolute => m.z,
             JointType::Prismatic => f.z,
         };
         let mut j = i;
         while let Some(k) = robot.bodies[j].parent {
-            let rf = ws.rot[j] * f;
-            m = ws.rot[j] * m + ws.pos[j].cross(&rf);
+            let r = &ws.rot[j];
+            let rf = r * f;
+            m = r * m + ws.pos[j].cross(&rf);
             f = rf;
             let hki = match robot.bodies[k].kind {
                 JointType::Revolute => m.z,
                 JointType::Prismatic => f.z,
             };
-            ws.mass[(k, i)] = hki;
-            ws.mass[(i, k)] = hki;
+            mass[i * n + k] = hki;
+            mass[k * n + i] = hki;
             j = k;
         }
         if let Some(k) = bi.parent {
@@ -258,12 +294,19 @@ pub(crate) fn crba_passes(robot: &Robot, ws: &mut Workspace) {
             let p = ws.pos[i];
             let mi = ws.mc[i];
             let hp = r * hc;
-            let ip = r * ws.ic[i] * r.transpose();
-            let pdh = p.dot(&hp);
-            let shift = Matrix3::from_diagonal_element(mi * p.norm_squared() + 2.0 * pdh)
-                - (p * p.transpose()) * mi
-                - p * hp.transpose()
-                - hp * p.transpose();
+            let ip = sandwich_sym(&r, &ws.ic[i]);
+            // parallel-axis shift to the parent's origin:
+            // m (|p|^2 1 - p p^T) + 2 (p . h) 1 - p h^T - h p^T
+            let d = mi * p.norm_squared() + 2.0 * p.dot(&hp);
+            let (px, py, pz) = (p.x, p.y, p.z);
+            let (hx, hy, hz) = (hp.x, hp.y, hp.z);
+            let s00 = d - mi * px * px - 2.0 * px * hx;
+            let s11 = d - mi * py * py - 2.0 * py * hy;
+            let s22 = d - mi * pz * pz - 2.0 * pz * hz;
+            let s01 = -mi * px * py - px * hy - hx * py;
+            let s02 = -mi * px * pz - px * hz - hx * pz;
+            let s12 = -mi * py * pz - py * hz - hy * pz;
+            let shift = Matrix3::new(s00, s01, s02, s01, s11, s12, s02, s12, s22);
             ws.mc[k] += mi;
             ws.hc[k] += hp + p * mi;
             ws.ic[k] += ip + shift;
@@ -271,45 +314,58 @@ pub(crate) fn crba_passes(robot: &Robot, ws: &mut Workspace) {
     }
 }
 
-/// In-place Cholesky factorisation of the leading n x n block (lower
-/// triangle); false if not positive definite.
-pub(crate) fn cholesky_in_place(a: &mut DMatrix<f64>, n: usize) -> bool {
+/// Cholesky factorisation `A = L L^T` of the leading n x n block of a
+/// column-major n x n buffer, lower triangle in place; false if `A` is not
+/// positive definite. Works on the flat slice so that the loops carry no
+/// matrix-index checks.
+pub(crate) fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
+    debug_assert!(a.len() >= n * n);
     for j in 0..n {
-        let mut d = a[(j, j)];
+        let (done, rest) = a.split_at_mut(j * n);
+        let col_j = &mut rest[..n];
+        // col_j[i] -= sum_k L[i,k] L[j,k] for i >= j
         for k in 0..j {
-            d -= a[(j, k)] * a[(j, k)];
+            let col_k = &done[k * n..k * n + n];
+            let ljk = col_k[j];
+            if ljk != 0.0 {
+                for i in j..n {
+                    col_j[i] -= col_k[i] * ljk;
+                }
+            }
         }
+        let d = col_j[j];
         if d.is_nan() || d <= 0.0 {
             return false;
         }
         let d = d.sqrt();
-        a[(j, j)] = d;
-        for i in (j + 1)..n {
-            let mut s = a[(i, j)];
-            for k in 0..j {
-                s -= a[(i, k)] * a[(j, k)];
-            }
-            a[(i, j)] = s / d;
+        let inv = 1.0 / d;
+        col_j[j] = d;
+        for v in &mut col_j[j + 1..n] {
+            *v *= inv;
         }
     }
     true
 }
 
-/// Solves L L^T x = b in place given the factor from [`cholesky_in_place`].
-pub(crate) fn cholesky_solve(l: &DMatrix<f64>, x: &mut DVector<f64>, n: usize) {
-    for i in 0..n {
-        let mut s = x[i];
-        for k in 0..i {
-            s -= l[(i, k)] * x[k];
+/// Solves `L L^T x = b` in place given the factor from [`cholesky_in_place`].
+pub(crate) fn cholesky_solve(l: &[f64], x: &mut [f64], n: usize) {
+    // forward: L y = b (column-oriented)
+    for j in 0..n {
+        let col = &l[j * n..j * n + n];
+        let y = x[j] / col[j];
+        x[j] = y;
+        for i in j + 1..n {
+            x[i] -= col[i] * y;
         }
-        x[i] = s / l[(i, i)];
     }
+    // backward: L^T x = y (row i of L^T is column i of L)
     for i in (0..n).rev() {
+        let col = &l[i * n..i * n + n];
         let mut s = x[i];
-        for k in (i + 1)..n {
-            s -= l[(k, i)] * x[k];
+        for k in i + 1..n {
+            s -= col[k] * x[k];
         }
-        x[i] = s / l[(i, i)];
+        x[i] = s / col[i];
     }
 }
 
@@ -375,10 +431,10 @@ pub(crate) fn solve_with_mass(
     for i in 0..n {
         ws.qdd[i] = tau[i] - ws.tau[i];
     }
-    if !cholesky_in_place(&mut ws.chol, n) {
+    if !cholesky_in_place(ws.chol.as_mut_slice(), n) {
         return Err(ModelError::SingularMassMatrix);
     }
-    cholesky_solve(&ws.chol, &mut ws.qdd, n);
+    cholesky_solve(ws.chol.as_slice(), ws.qdd.as_mut_slice(), n);
     Ok(())
 }
 

@@ -51,7 +51,17 @@ impl SignModel {
                     0.0
                 }
             }
-            SignModel::Tanh { velocity_scale } => (qd / velocity_scale).tanh(),
+            SignModel::Tanh { velocity_scale } => {
+                let x = qd / velocity_scale;
+                // tanh(x) rounds to +-1 exactly for |x| > 19.1
+                if x > 19.5 {
+                    1.0
+                } else if x < -19.5 {
+                    -1.0
+                } else {
+                    x.tanh()
+                }
+            }
             SignModel::Linear { band } => (qd / band).clamp(-1.0, 1.0),
         }
     }
@@ -172,7 +182,11 @@ impl JointFriction {
         let mut tau = s * fc;
         if let (Some(fs), Some(st)) = (fs, self.stribeck) {
             let x = qd / st.velocity;
-            tau += s * (fs - fc) * (-x * x).exp();
+            let x2 = x * x;
+            // exp(-x^2) < 1e-19 past x^2 = 44: below any friction level's rounding
+            if x2 < 44.0 {
+                tau += s * (fs - fc) * (-x2).exp();
+            }
         }
         tau
     }
