@@ -22,7 +22,8 @@ pub const DEFAULT_SAMPLE_RATE: f64 = 10_000.0;
 /// `t_k` only from `t_{k+1}` on (one period of computation delay) gets a
 /// closed loop `z^2 - z + wc Ts = 0`, critically damped at `wc Ts = 1/4` and
 /// unstable at `wc Ts = 1`; `wc Ts = 2 pi / 20 = 0.314` gives a damping of
-/// about 0.78 (2 % overshoot).
+/// about 0.78 (2-3 % overshoot with the actual, slightly imperfect, pole-zero
+/// cancellation).
 pub const DEFAULT_BANDWIDTH_DIVISOR: f64 = 20.0;
 
 /// Gains and options of the [`CurrentController`].
