@@ -50,7 +50,8 @@ fn bench(c: &mut Criterion) {
             };
             let mut total = Duration::ZERO;
             let t0 = Instant::now();
-            let logger = McapLogger::create(&path, &cfg.robot, &info, LogOptions::default()).unwrap();
+            let logger =
+                McapLogger::create(&path, &cfg.robot, &info, LogOptions::default()).unwrap();
             let mut sink = Sink(logger);
             std::hint::black_box(run(&cfg, Some(&mut sink), None).unwrap().summary.ticks);
             sink.0.finish(None).unwrap();

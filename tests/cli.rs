@@ -4,17 +4,46 @@
 use std::process::Command;
 
 fn zfd(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_zfd")).args(args).output().expect("runs")
+    Command::new(env!("CARGO_BIN_EXE_zfd"))
+        .args(args)
+        .output()
+        .expect("runs")
 }
 
 #[test]
 fn simulate_json_has_the_documented_keys() {
-    let out = zfd(&["simulate", "--scenario", "drag-j2", "--duration", "3", "--json", "--seed", "3"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = zfd(&[
+        "simulate",
+        "--scenario",
+        "drag-j2",
+        "--duration",
+        "3",
+        "--json",
+        "--seed",
+        "3",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
     for key in [
-        "scenario", "mode", "duration_s", "reached_target", "effort_rms", "effort_peak", "final_q", "max_hold_error",
-        "drift_speed", "drift_displacement", "runaway", "safety_events", "saturations", "deadline_misses", "ticks",
+        "scenario",
+        "mode",
+        "duration_s",
+        "reached_target",
+        "effort_rms",
+        "effort_peak",
+        "final_q",
+        "max_hold_error",
+        "drift_speed",
+        "drift_displacement",
+        "runaway",
+        "safety_events",
+        "saturations",
+        "deadline_misses",
+        "ticks",
         "wall_time_s",
     ] {
         assert!(v.get(key).is_some(), "missing {key}");
@@ -30,7 +59,10 @@ fn the_main_job_runs_with_no_options() {
     let out = zfd(&["simulate"]);
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("drag-j2 in full mode") && text.contains("reached target        yes"), "{text}");
+    assert!(
+        text.contains("drag-j2 in full mode") && text.contains("reached target        yes"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -49,7 +81,13 @@ fn bad_input_gives_one_line_and_exit_2() {
         vec!["simulate", "--robot", "/nonexistent/arm.urdf"],
         vec!["simulate", "--robot", bad.as_str()],
         vec!["simulate", "--decimate", "0"],
-        vec!["simulate", "--duration", "0.1", "--out", "/nonexistent/dir/x.mcap"],
+        vec![
+            "simulate",
+            "--duration",
+            "0.1",
+            "--out",
+            "/nonexistent/dir/x.mcap",
+        ],
         vec!["model", "show", "--robot", "arm.txt"],
         vec!["frobnicate"],
     ] {
@@ -71,10 +109,30 @@ fn same_seed_same_log_bytes() {
     let b = dir.join("b.mcap");
     let c = dir.join("c.mcap");
     for (p, seed) in [(&a, "5"), (&b, "5"), (&c, "6")] {
-        let out = zfd(&["simulate", "--scenario", "drag-j2", "--duration", "0.3", "--seed", seed, "--decimate", "5", "--out", p.to_str().unwrap()]);
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let out = zfd(&[
+            "simulate",
+            "--scenario",
+            "drag-j2",
+            "--duration",
+            "0.3",
+            "--seed",
+            seed,
+            "--decimate",
+            "5",
+            "--out",
+            p.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
     }
-    let (ba, bb, bc) = (std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap(), std::fs::read(&c).unwrap());
+    let (ba, bb, bc) = (
+        std::fs::read(&a).unwrap(),
+        std::fs::read(&b).unwrap(),
+        std::fs::read(&c).unwrap(),
+    );
     assert!(ba.len() > 1000);
     assert_eq!(ba, bb, "same seed, different bytes");
     assert_ne!(ba, bc, "different seed with noise, same bytes");
@@ -93,15 +151,29 @@ fn scenarios_and_model_commands() {
     let robot = zfd_core::Robot::from_urdf_str(&String::from_utf8_lossy(&out.stdout)).unwrap();
     assert_eq!(robot.dof(), 6);
     let out = zfd(&["simulate", "--help"]);
-    assert!(out.status.success() && String::from_utf8_lossy(&out.stdout).contains("--coulomb-gain"));
+    assert!(
+        out.status.success() && String::from_utf8_lossy(&out.stdout).contains("--coulomb-gain")
+    );
 }
 
 /// `--realtime` for 1 s completes and reports its jitter statistics (their
 /// values depend on the machine: nothing is asserted about them).
 #[test]
 fn realtime_mode_reports_jitter() {
-    let out = zfd(&["simulate", "--scenario", "hold", "--duration", "1", "--realtime", "--json"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = zfd(&[
+        "simulate",
+        "--scenario",
+        "hold",
+        "--duration",
+        "1",
+        "--realtime",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let rt = &v["realtime"];
     assert_eq!(rt["compute_us"].as_array().unwrap().len(), 4);

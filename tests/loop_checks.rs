@@ -3,8 +3,8 @@
 //! energy, determinism and safe stops. Tolerances are the issue's.
 
 use zfd::{
-    run, Controller, ControllerConfig, DriveCommand, Hardware, PlantOptions, SafetyFlags, ScenarioKind, SensorNoise,
-    Sensors, SimConfig, Summary, VirtualHardware, MAX_JOINTS,
+    run, Controller, ControllerConfig, DriveCommand, Hardware, PlantOptions, SafetyFlags,
+    ScenarioKind, SensorNoise, Sensors, SimConfig, Summary, VirtualHardware, MAX_JOINTS,
 };
 use zfd_core::{Mode, Robot};
 
@@ -21,8 +21,17 @@ fn summary(scenario: ScenarioKind, mode: Mode, f: impl FnOnce(&mut SimConfig)) -
 fn hold_keeps_the_pose() {
     for mode in [Mode::Full, Mode::Gravity, Mode::GravityFriction] {
         let s = summary(ScenarioKind::Hold, mode, |_| {});
-        println!("hold {:<17} max error {:.2e} rad", mode.name(), s.max_hold_error);
-        assert!(s.max_hold_error < 1e-3, "{}: {}", mode.name(), s.max_hold_error);
+        println!(
+            "hold {:<17} max error {:.2e} rad",
+            mode.name(),
+            s.max_hold_error
+        );
+        assert!(
+            s.max_hold_error < 1e-3,
+            "{}: {}",
+            mode.name(),
+            s.max_hold_error
+        );
         assert!(s.reached_target && !s.runaway);
         assert_eq!(s.duration_s, 5.0);
     }
@@ -36,15 +45,28 @@ fn drag_j2_reaches_and_orders_effort() {
     for mode in Mode::ALL {
         let s = summary(ScenarioKind::DragJ2, mode, |_| {});
         let q2 = s.final_q[1].to_degrees();
-        println!("drag-j2 {:<17} q2 {:.3} deg, effort rms {:.3} N*m, peak {:.3}", mode.name(), q2, s.effort_rms, s.effort_peak);
+        println!(
+            "drag-j2 {:<17} q2 {:.3} deg, effort rms {:.3} N*m, peak {:.3}",
+            mode.name(),
+            q2,
+            s.effort_rms,
+            s.effort_peak
+        );
         assert!((q2 - 30.0).abs() <= 1.0, "{}: q2 = {q2}", mode.name());
         assert!(s.reached_target);
         assert!(!s.runaway);
         effort.push(s.effort_rms);
     }
     let (g, gf, full) = (effort[0], effort[1], effort[2]);
-    println!("margins: gravity / gravity-friction = {:.2}, gravity-friction / full = {:.2}", g / gf, gf / full);
-    assert!(full < gf && gf < g, "effort gravity {g}, gravity-friction {gf}, full {full}");
+    println!(
+        "margins: gravity / gravity-friction = {:.2}, gravity-friction / full = {:.2}",
+        g / gf,
+        gf / full
+    );
+    assert!(
+        full < gf && gf < g,
+        "effort gravity {g}, gravity-friction {gf}, full {full}"
+    );
 }
 
 /// The paper's regimes: friction compensation at 1.5x the true friction
@@ -71,10 +93,23 @@ fn friction_gain_regimes() {
             low.effort_rms / nominal.effort_rms,
             high.runaway
         );
-        assert!(high.runaway, "{}: 1.5x friction gains did not trigger the runaway detector", mode.name());
+        assert!(
+            high.runaway,
+            "{}: 1.5x friction gains did not trigger the runaway detector",
+            mode.name()
+        );
         assert!(!low.runaway);
-        assert!(low.effort_rms > 1.5 * nominal.effort_rms, "{}: {} vs {}", mode.name(), low.effort_rms, nominal.effort_rms);
-        assert!(nominal.drift_speed < 0.05 && nominal.drift_displacement < 1e-3, "{nominal:?}");
+        assert!(
+            low.effort_rms > 1.5 * nominal.effort_rms,
+            "{}: {} vs {}",
+            mode.name(),
+            low.effort_rms,
+            nominal.effort_rms
+        );
+        assert!(
+            nominal.drift_speed < 0.05 && nominal.drift_displacement < 1e-3,
+            "{nominal:?}"
+        );
     }
 }
 
@@ -132,7 +167,8 @@ fn runs_are_deterministic_per_seed() {
 #[test]
 fn bad_sensor_values_stop_safely() {
     let robot = Robot::paper_arm();
-    let mut ctrl = Controller::new(&robot, 131_072, ControllerConfig::for_mode(Mode::Full)).unwrap();
+    let mut ctrl =
+        Controller::new(&robot, 131_072, ControllerConfig::for_mode(Mode::Full)).unwrap();
     let mut s = Sensors::default();
     let ok = ctrl.step(&s, None);
     assert!(!ok.brake);
@@ -144,7 +180,8 @@ fn bad_sensor_values_stop_safely() {
     // and it stays stopped even when the sensors recover
     s.i_abc[2].a = 0.0;
     assert!(ctrl.step(&s, None).brake);
-    let mut ctrl = Controller::new(&robot, 131_072, ControllerConfig::for_mode(Mode::Full)).unwrap();
+    let mut ctrl =
+        Controller::new(&robot, 131_072, ControllerConfig::for_mode(Mode::Full)).unwrap();
     let mut s = Sensors::default();
     s.encoder_counts[0] = i64::MAX;
     assert!(ctrl.step(&s, None).brake);
@@ -157,12 +194,20 @@ fn bad_sensor_values_stop_safely() {
 #[test]
 fn other_scenarios() {
     let c = summary(ScenarioKind::CartesianDrag, Mode::Full, |_| {});
-    println!("cartesian-drag full: effort rms {:.2} N, reached {}", c.effort_rms, c.reached_target);
+    println!(
+        "cartesian-drag full: effort rms {:.2} N, reached {}",
+        c.effort_rms, c.reached_target
+    );
     assert!(c.reached_target && c.effort_unit == "N");
     let t = summary(ScenarioKind::TeachReplay, Mode::Full, |_| {});
-    println!("teach-replay full: replay error max {:.2e} rad", t.replay_error_max);
+    println!(
+        "teach-replay full: replay error max {:.2e} rad",
+        t.replay_error_max
+    );
     assert!(t.reached_target && t.replay_error_max < 0.01);
-    let f = summary(ScenarioKind::FrictionSweep, Mode::Full, |c| c.duration = 5.0);
+    let f = summary(ScenarioKind::FrictionSweep, Mode::Full, |c| {
+        c.duration = 5.0
+    });
     assert!(!f.runaway);
 }
 
