@@ -19,7 +19,7 @@
 
 use nalgebra::{DVector, Vector3};
 
-use crate::dynamics::{gravity_passes, joint_transforms};
+use crate::dynamics::{gravity_passes, joint_transforms, rot_mul, rot_tr_mul};
 use crate::error::{ModelError, Result};
 use crate::friction::{JointFriction, SignModel};
 use crate::model::{JointType, Robot};
@@ -293,18 +293,18 @@ fn split_rnea(robot: &Robot, ws: &mut Workspace, qd: &[f64], qdd: &[f64]) {
     let n = robot.dof();
     for i in 0..n {
         let b = &robot.bodies[i];
-        let r = ws.rot[i];
+        let cs = ws.cs[i];
         let p = ws.pos[i];
         let z3 = Vector3::zeros();
         let (wp, wdp_v, ap_v, wdp_i, ap_i) = match b.parent {
             None => (z3, z3, z3, z3, z3),
             Some(k) => (ws.w[k], ws.wd[k], ws.a[k], ws.wd2[k], ws.a2[k]),
         };
-        let we = r.tr_mul(&wp);
-        let av = r.tr_mul(&(ap_v + wdp_v.cross(&p) + wp.cross(&wp.cross(&p))));
-        let ai = r.tr_mul(&(ap_i + wdp_i.cross(&p)));
-        let wdv_e = r.tr_mul(&wdp_v);
-        let wdi_e = r.tr_mul(&wdp_i);
+        let we = rot_tr_mul(b, cs, &wp);
+        let av = rot_tr_mul(b, cs, &(ap_v + wdp_v.cross(&p) + wp.cross(&wp.cross(&p))));
+        let ai = rot_tr_mul(b, cs, &(ap_i + wdp_i.cross(&p)));
+        let wdv_e = rot_tr_mul(b, cs, &wdp_v);
+        let wdi_e = rot_tr_mul(b, cs, &wdp_i);
         let v = qd[i];
         let (w, wdv, av, wdi, ai) = match b.kind {
             JointType::Revolute => (
@@ -348,13 +348,13 @@ fn split_rnea(robot: &Robot, ws: &mut Workspace, qd: &[f64], qdd: &[f64]) {
             }
         }
         if let Some(k) = b.parent {
-            let r = ws.rot[i];
+            let cs = ws.cs[i];
             let p = ws.pos[i];
-            let rf2 = r * f2;
-            let rf3 = r * f3;
-            ws.m2[k] += r * m2 + p.cross(&rf2);
+            let rf2 = rot_mul(b, cs, &f2);
+            let rf3 = rot_mul(b, cs, &f3);
+            ws.m2[k] += rot_mul(b, cs, &m2) + p.cross(&rf2);
             ws.f2[k] += rf2;
-            ws.m3[k] += r * m3 + p.cross(&rf3);
+            ws.m3[k] += rot_mul(b, cs, &m3) + p.cross(&rf3);
             ws.f3[k] += rf3;
         }
     }

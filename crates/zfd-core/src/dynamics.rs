@@ -10,7 +10,7 @@
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use crate::error::{ModelError, Result};
-use crate::model::{JointType, Robot};
+use crate::model::{Body, JointType, Robot, Rot0};
 use crate::workspace::{check_input, check_ws, Pose, Workspace};
 
 /// `R I R^T` for a symmetric `I`, written out (nalgebra's generic 3x3
@@ -52,14 +52,76 @@ fn hat(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
 
-/// Joint transforms parent <- child at `q` (rot, pos), exploiting the
-/// internal z axis: R = R0 Rz(q).
+/// `R v` with `R = R0 Rz(q)` the joint's rotation (parent <- child), from
+/// `cs = (cos q, sin q)`, exploiting the structure of `R0`.
+#[inline(always)]
+pub(crate) fn rot_mul(b: &Body, cs: (f64, f64), v: &Vector3<f64>) -> Vector3<f64> {
+    let (c, s) = cs;
+    let (x, y, z) = (c * v.x - s * v.y, s * v.x + c * v.y, v.z);
+    match b.rot0_kind {
+        Rot0::Identity => Vector3::new(x, y, z),
+        Rot0::XPos => Vector3::new(x, -z, y),
+        Rot0::XNeg => Vector3::new(x, z, -y),
+        Rot0::General => b.rot0 * Vector3::new(x, y, z),
+    }
+}
+
+/// `R^T v` (child <- parent), see [`rot_mul`].
+#[inline(always)]
+pub(crate) fn rot_tr_mul(b: &Body, cs: (f64, f64), v: &Vector3<f64>) -> Vector3<f64> {
+    let w = match b.rot0_kind {
+        Rot0::Identity => *v,
+        Rot0::XPos => Vector3::new(v.x, v.z, -v.y),
+        Rot0::XNeg => Vector3::new(v.x, -v.z, v.y),
+        Rot0::General => b.rot0.tr_mul(v),
+    };
+    let (c, s) = cs;
+    Vector3::new(c * w.x + s * w.y, c * w.y - s * w.x, w.z)
+}
+
+/// `R M R^T` for a symmetric `M`, see [`rot_mul`].
+#[inline(always)]
+pub(crate) fn rot_sandwich(b: &Body, cs: (f64, f64), m: &Matrix3<f64>) -> Matrix3<f64> {
+    let (c, s) = cs;
+    let (m00, m01, m02, m11, m12, m22) = (
+        m[(0, 0)],
+        m[(0, 1)],
+        m[(0, 2)],
+        m[(1, 1)],
+        m[(1, 2)],
+        m[(2, 2)],
+    );
+    // Rz M Rz^T
+    let (cc, ss, cs2) = (c * c, s * s, c * s);
+    let a00 = cc * m00 - 2.0 * cs2 * m01 + ss * m11;
+    let a11 = ss * m00 + 2.0 * cs2 * m01 + cc * m11;
+    let a01 = cs2 * (m00 - m11) + (cc - ss) * m01;
+    let a02 = c * m02 - s * m12;
+    let a12 = s * m02 + c * m12;
+    let a22 = m22;
+    match b.rot0_kind {
+        Rot0::Identity => Matrix3::new(a00, a01, a02, a01, a11, a12, a02, a12, a22),
+        // P A P^T with P a signed permutation: entry (i, j) = sg_i sg_j A[p_i, p_j]
+        // XPos: p = (0, 2, 1), sg = (1, -1, 1)
+        Rot0::XPos => Matrix3::new(a00, -a02, a01, -a02, a22, -a12, a01, -a12, a11),
+        // XNeg: p = (0, 2, 1), sg = (1, 1, -1)
+        Rot0::XNeg => Matrix3::new(a00, a02, -a01, a02, a22, -a12, -a01, -a12, a11),
+        Rot0::General => sandwich_sym(
+            &b.rot0,
+            &Matrix3::new(a00, a01, a02, a01, a11, a12, a02, a12, a22),
+        ),
+    }
+}
+
+/// Joint transforms parent <- child at `q` (rot, pos, and `cs` for the
+/// structured products), exploiting the internal z axis: R = R0 Rz(q).
 #[inline(always)]
 pub(crate) fn joint_transforms(robot: &Robot, ws: &mut Workspace, q: &[f64]) {
     for (i, b) in robot.bodies.iter().enumerate() {
         match b.kind {
             JointType::Revolute => {
                 let (s, c) = q[i].sin_cos();
+                ws.cs[i] = (c, s);
                 let c0 = b.rot0.column(0);
                 let c1 = b.rot0.column(1);
                 let r = &mut ws.rot[i];
@@ -69,6 +131,7 @@ pub(crate) fn joint_transforms(robot: &Robot, ws: &mut Workspace, q: &[f64]) {
                 ws.pos[i] = b.pos0;
             }
             JointType::Prismatic => {
+                ws.cs[i] = (1.0, 0.0);
                 ws.rot[i] = b.rot0;
                 ws.pos[i] = b.pos0 + b.rot0.column(2) * q[i];
             }
@@ -139,16 +202,16 @@ pub(crate) fn rnea_passes(
     };
     for i in 0..n {
         let b = &robot.bodies[i];
-        let r = ws.rot[i];
+        let cs = ws.cs[i];
         let p = ws.pos[i];
         let (wp, wdp, ap) = match b.parent {
             None => (Vector3::zeros(), Vector3::zeros(), g0),
             Some(k) => (ws.w[k], ws.wd[k], ws.a[k]),
         };
         let acc_parent = ap + wdp.cross(&p) + wp.cross(&wp.cross(&p));
-        let a_i = r.tr_mul(&acc_parent);
-        let we = r.tr_mul(&wp);
-        let wde = r.tr_mul(&wdp);
+        let a_i = rot_tr_mul(b, cs, &acc_parent);
+        let we = rot_tr_mul(b, cs, &wp);
+        let wde = rot_tr_mul(b, cs, &wdp);
         let (w, wd, a) = match b.kind {
             JointType::Revolute => {
                 let v = qd[i];
@@ -178,8 +241,9 @@ pub(crate) fn rnea_passes(
             JointType::Prismatic => f.z,
         };
         if let Some(k) = b.parent {
-            let rf = ws.rot[i] * f;
-            let rm = ws.rot[i] * m + ws.pos[i].cross(&rf);
+            let cs = ws.cs[i];
+            let rf = rot_mul(b, cs, &f);
+            let rm = rot_mul(b, cs, &m) + ws.pos[i].cross(&rf);
             ws.f[k] += rf;
             ws.m[k] += rm;
         }
@@ -212,7 +276,7 @@ pub(crate) fn gravity_passes(robot: &Robot, ws: &mut Workspace) {
             None => robot.gravity,
             Some(k) => ws.a[k],
         };
-        ws.a[i] = ws.rot[i].tr_mul(&gp);
+        ws.a[i] = rot_tr_mul(b, ws.cs[i], &gp);
         ws.mc[i] = b.mass;
         ws.hc[i] = b.h;
     }
@@ -227,7 +291,7 @@ pub(crate) fn gravity_passes(robot: &Robot, ws: &mut Workspace) {
         if let Some(k) = b.parent {
             let m = ws.mc[i];
             ws.mc[k] += m;
-            let hp = ws.rot[i] * h + ws.pos[i] * m;
+            let hp = rot_mul(b, ws.cs[i], &h) + ws.pos[i] * m;
             ws.hc[k] += hp;
         }
     }
@@ -277,9 +341,10 @@ pub(crate) fn crba_passes(robot: &Robot, ws: &mut Workspace) {
         };
         let mut j = i;
         while let Some(k) = robot.bodies[j].parent {
-            let r = &ws.rot[j];
-            let rf = r * f;
-            m = r * m + ws.pos[j].cross(&rf);
+            let bj = &robot.bodies[j];
+            let cs = ws.cs[j];
+            let rf = rot_mul(bj, cs, &f);
+            m = rot_mul(bj, cs, &m) + ws.pos[j].cross(&rf);
             f = rf;
             let hki = match robot.bodies[k].kind {
                 JointType::Revolute => m.z,
@@ -290,11 +355,11 @@ pub(crate) fn crba_passes(robot: &Robot, ws: &mut Workspace) {
             j = k;
         }
         if let Some(k) = bi.parent {
-            let r = ws.rot[i];
+            let cs = ws.cs[i];
             let p = ws.pos[i];
             let mi = ws.mc[i];
-            let hp = r * hc;
-            let ip = sandwich_sym(&r, &ws.ic[i]);
+            let hp = rot_mul(bi, cs, &hc);
+            let ip = rot_sandwich(bi, cs, &ws.ic[i]);
             // parallel-axis shift to the parent's origin:
             // m (|p|^2 1 - p p^T) + 2 (p . h) 1 - p h^T - h p^T
             let d = mi * p.norm_squared() + 2.0 * p.dot(&hp);

@@ -90,6 +90,9 @@ pub(crate) struct Body {
     pub parent: Option<usize>,
     /// Joint placement in the parent's internal frame at q = 0.
     pub rot0: Matrix3<f64>,
+    /// The structure of `rot0`, for the hot loops (MDH twists of 0 and
+    /// +-90 degrees are permutations).
+    pub rot0_kind: Rot0,
     pub pos0: Vector3<f64>,
     pub kind: JointType,
     pub mass: f64,
@@ -104,6 +107,47 @@ pub(crate) struct Body {
     /// Rotation from the user's joint frame to the internal one:
     /// R_base_user = R_base_internal * user_rot.
     pub user_rot: Matrix3<f64>,
+}
+
+/// The structure of a joint's fixed rotation, detected once when the model
+/// is built: MDH links with twists of 0 or +-90 degrees need no
+/// multiplications for it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Rot0 {
+    /// The identity.
+    Identity,
+    /// RotX(+90 deg): (x, y, z) -> (x, -z, y).
+    XPos,
+    /// RotX(-90 deg): (x, y, z) -> (x, z, -y).
+    XNeg,
+    /// Anything else (the full matrix is used).
+    General,
+}
+
+impl Rot0 {
+    /// Classifies a rotation matrix (entries within 1e-14 of the pattern).
+    pub(crate) fn classify(r: &Matrix3<f64>) -> Self {
+        let close = |m: Matrix3<f64>| (r - m).amax() < 1e-14;
+        if close(Matrix3::identity()) {
+            Rot0::Identity
+        } else if close(Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0)) {
+            Rot0::XPos
+        } else if close(Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0)) {
+            Rot0::XNeg
+        } else {
+            Rot0::General
+        }
+    }
+
+    /// The exact matrix of a structured kind (`None` for General).
+    pub(crate) fn exact(&self) -> Option<Matrix3<f64>> {
+        match self {
+            Rot0::Identity => Some(Matrix3::identity()),
+            Rot0::XPos => Some(Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0)),
+            Rot0::XNeg => Some(Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0)),
+            Rot0::General => None,
+        }
+    }
 }
 
 /// A named frame rigidly attached to a body (or to the base).
@@ -351,9 +395,14 @@ impl Robot {
                     }
                     let ra = rotation_z_to(&(rj.axis / n));
                     let b = bodies.len();
+                    let rot0 = rot_o * ra;
+                    let rot0_kind = Rot0::classify(&rot0);
                     bodies.push(Body {
                         parent: pb,
-                        rot0: rot_o * ra,
+                        // a structured rotation is stored exactly, so that
+                        // the fast paths and the full matrix agree
+                        rot0: rot0_kind.exact().unwrap_or(rot0),
+                        rot0_kind,
                         pos0: pos_o,
                         kind,
                         mass: 0.0,

@@ -45,6 +45,8 @@ pub struct Workspace {
     // joint transforms at the current q: parent <- child
     pub(crate) rot: Vec<Matrix3<f64>>,
     pub(crate) pos: Vec<Vector3<f64>>,
+    /// (cos q, sin q) per joint ((1, 0) for prismatic)
+    pub(crate) cs: Vec<(f64, f64)>,
     // per-body recursion quantities (body frames)
     pub(crate) w: Vec<Vector3<f64>>,
     pub(crate) wd: Vec<Vector3<f64>>,
@@ -94,6 +96,7 @@ impl Workspace {
             n,
             rot: m3.clone(),
             pos: v3.clone(),
+            cs: vec![(1.0, 0.0); n],
             w: v3.clone(),
             wd: v3.clone(),
             a: v3.clone(),
