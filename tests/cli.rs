@@ -181,3 +181,72 @@ fn realtime_mode_reports_jitter() {
     assert!(rt["sched_fifo"].is_boolean() && rt["memory_locked"].is_boolean());
     assert!(v["wall_time_s"].as_f64().unwrap() >= 0.9);
 }
+
+/// A log written by the CLI reads back with the `mcap` crate: the expected
+/// channels and schemas, and duration x rate / decimation messages on every
+/// per-tick channel (x the link frames on /tf).
+#[test]
+fn cli_log_has_the_expected_channels_and_counts() {
+    let dir = std::env::temp_dir().join(format!("zfd-log-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("run.mcap");
+    let out = zfd(&[
+        "simulate",
+        "--scenario",
+        "drag-j2",
+        "--duration",
+        "0.5",
+        "--decimate",
+        "4",
+        "--out",
+        path.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let bytes = std::fs::read(&path).unwrap();
+    let summary = mcap::Summary::read(&bytes)
+        .unwrap()
+        .expect("summary section");
+    let stats = summary.stats.as_ref().expect("statistics");
+    let mut per_topic = std::collections::BTreeMap::new();
+    for (id, ch) in &summary.channels {
+        let n = stats.channel_message_counts.get(id).copied().unwrap_or(0);
+        let schema = ch
+            .schema
+            .as_ref()
+            .map(|s| s.name.clone())
+            .unwrap_or_default();
+        assert_eq!(ch.message_encoding, "json", "{}", ch.topic);
+        per_topic.insert(ch.topic.clone(), (schema, n));
+    }
+    let per_tick = (0.5 * 10_000.0 / 4.0) as u64; // 1250
+    for topic in [
+        "/joint_states",
+        "/joint_estimate",
+        "/compensator",
+        "/motors",
+        "/operator",
+    ] {
+        assert_eq!(per_topic[topic].1, per_tick, "{topic}");
+    }
+    assert_eq!(
+        per_topic["/tf"],
+        ("foxglove.FrameTransform".to_string(), per_tick * 6)
+    );
+    assert_eq!(per_topic["/robot_description"].1, 1);
+    assert!(
+        !summary.attachment_indexes.is_empty(),
+        "the URDF is attached"
+    );
+    // and our own reader gives the records back
+    let run = zfd::read_log(&path).unwrap();
+    assert_eq!(run.records.len() as u64, per_tick);
+    assert_eq!(run.joint_names.len(), 6);
+    assert!(run
+        .summary_json
+        .unwrap()
+        .contains("\"scenario\":\"drag-j2\""));
+}
