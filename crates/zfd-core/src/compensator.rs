@@ -263,24 +263,23 @@ impl Compensator {
         for i in 0..n {
             let f = &self.friction[i];
             let d = &robot.drive[i];
-            o.gravity[i] = k.gravity * ws.gravity[i];
-            o.inertial[i] = k.inertia * ws.tau2[i];
-            o.coriolis[i] = k.inertia * ws.tau3[i];
-            o.viscous[i] = k.viscous * f.viscous_torque(qd[i]);
-            o.coulomb[i] = k.coulomb * f.coulomb_torque(qd[i], &self.sign);
-            o.rotor[i] = k.inertia * d.reflected_inertia() * qdd[i];
-            let t = o.gravity[i]
-                + o.inertial[i]
-                + o.coriolis[i]
-                + o.viscous[i]
-                + o.coulomb[i]
-                + o.rotor[i];
+            // the model's terms once, then the gains
+            let viscous = f.viscous_torque(qd[i]);
+            let coulomb = f.coulomb_torque(qd[i], &self.sign);
+            let rotor = d.reflected_inertia() * qdd[i];
+            let (g, hq, cq) = (ws.gravity[i], ws.tau2[i], ws.tau3[i]);
+            o.gravity[i] = k.gravity * g;
+            o.inertial[i] = k.inertia * hq;
+            o.coriolis[i] = k.inertia * cq;
+            o.viscous[i] = k.viscous * viscous;
+            o.coulomb[i] = k.coulomb * coulomb;
+            o.rotor[i] = k.inertia * rotor;
+            let t = k.gravity * g
+                + k.inertia * (hq + cq + rotor)
+                + k.viscous * viscous
+                + k.coulomb * coulomb;
             o.tau_joint[i] = t;
-            o.nominal_joint[i] = ws.gravity[i]
-                + ws.tau2[i]
-                + ws.tau3[i]
-                + f.torque(qd[i], &self.sign)
-                + d.reflected_inertia() * qdd[i];
+            o.nominal_joint[i] = g + hq + cq + viscous + coulomb + rotor;
             o.tau_motor[i] = t / d.gear_ratio;
         }
         Ok(&self.out)
