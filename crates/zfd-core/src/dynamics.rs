@@ -692,8 +692,14 @@ pub fn jacobian<'w>(
 pub fn kinetic_energy(robot: &Robot, ws: &mut Workspace, q: &[f64], qd: &[f64]) -> Result<f64> {
     check_input("qd", robot.dof(), qd)?;
     let h = mass_matrix(robot, ws, q)?;
-    let v = DVector::from_column_slice(qd);
-    Ok(0.5 * v.dot(&(h * &v)))
+    let n = qd.len();
+    let mut e = 0.0;
+    for j in 0..n {
+        for i in 0..n {
+            e += qd[i] * h[(i, j)] * qd[j];
+        }
+    }
+    Ok(0.5 * e)
 }
 
 /// Potential energy of gravity `-sum_i m_i g . c_i` \[J\] (zero at the base origin).
