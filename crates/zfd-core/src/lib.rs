@@ -55,6 +55,7 @@ mod friction;
 mod inertial;
 mod io;
 mod model;
+mod regressor;
 mod workspace;
 
 pub use closed_form::{ClosedForm3, Eq4, PaperPlanarModel};
@@ -71,4 +72,8 @@ pub use io::{
     ControlSpec, DriveSpec, FrictionSpec, LimitsSpec, LinkSpec, ModelFile, PAPER_ARM_JSON,
 };
 pub use model::{Frame, JointLimits, JointType, MdhExtras, MdhJoint, MotorSpec, Robot, MAX_DOF};
+pub use regressor::{
+    regressor, BaseParameters, RegressorWorkspace, PARAMETER_NAMES, PARAMETER_UNITS,
+    PARAMS_PER_BODY,
+};
 pub use workspace::{Pose, Workspace};
