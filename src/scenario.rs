@@ -20,6 +20,11 @@ pub enum ScenarioKind {
     FrictionSweep,
     /// Drag through waypoints while recording, then replay with computed-torque tracking.
     TeachReplay,
+    /// Tracking control along a finite Fourier series in every joint at
+    /// once (identification of inertial and friction parameters; see
+    /// [`FourierTrajectory`]). Not in [`ScenarioKind::ALL`], which lists the
+    /// drag scenarios; its name parses.
+    Excitation,
 }
 
 impl ScenarioKind {
@@ -42,6 +47,7 @@ impl ScenarioKind {
             ScenarioKind::CartesianDrag => "cartesian-drag",
             ScenarioKind::FrictionSweep => "friction-sweep",
             ScenarioKind::TeachReplay => "teach-replay",
+            ScenarioKind::Excitation => "excitation",
         }
     }
 
@@ -54,6 +60,7 @@ impl ScenarioKind {
             ScenarioKind::CartesianDrag => "a hand at the flange pulls it 0.2 m along the base y axis (Jacobian transpose)",
             ScenarioKind::FrictionSweep => "tracking control moves each joint in turn at +-0.05..0.8 rad/s (identification data)",
             ScenarioKind::TeachReplay => "drag joints 1-3 through waypoints while recording, return, replay with computed torque",
+            ScenarioKind::Excitation => "tracking control along a finite Fourier series in all joints at once (identification data)",
         }
     }
 
@@ -72,6 +79,7 @@ impl ScenarioKind {
                     + TEACH_SEGMENTS as f64 * TEACH_SEGMENT
                     + 0.5
             }
+            ScenarioKind::Excitation => FourierTrajectory::paper_arm().duration(),
         }
     }
 
@@ -81,7 +89,7 @@ impl ScenarioKind {
             ScenarioKind::DragJ2 | ScenarioKind::DragRelease => [0.0; MAX_JOINTS],
             ScenarioKind::Hold => [0.3, 0.6, -0.9, 0.3, 1.2, 0.4, 0.0, 0.0],
             ScenarioKind::CartesianDrag => [0.2, 0.6, -1.2, 0.4, 1.3, 0.0, 0.0, 0.0],
-            ScenarioKind::FrictionSweep | ScenarioKind::TeachReplay => {
+            ScenarioKind::FrictionSweep | ScenarioKind::TeachReplay | ScenarioKind::Excitation => {
                 [0.0, 0.5, -0.8, 0.3, 1.0, 0.0, 0.0, 0.0]
             }
         };
@@ -94,6 +102,7 @@ impl core::str::FromStr for ScenarioKind {
     fn from_str(s: &str) -> Result<Self, String> {
         ScenarioKind::ALL
             .into_iter()
+            .chain([ScenarioKind::Excitation])
             .find(|k| k.name() == s)
             .ok_or_else(|| {
                 let names: Vec<&str> = ScenarioKind::ALL.iter().map(|k| k.name()).collect();
@@ -220,7 +229,9 @@ impl Scenario {
                 stiffness: 3000.0,
                 damping: 100.0,
             },
-            ScenarioKind::Hold | ScenarioKind::FrictionSweep => Hand::None,
+            ScenarioKind::Hold | ScenarioKind::FrictionSweep | ScenarioKind::Excitation => {
+                Hand::None
+            }
         };
         Self {
             kind,
@@ -386,6 +397,149 @@ fn ramped_integral(t: f64, len: f64, ramp: f64) -> f64 {
     }
 }
 
+/// An excitation trajectory for identification: per joint a finite Fourier
+/// series about the start pose, faded in and out so that it starts and ends
+/// at rest,
+///
+/// ```text
+/// F_j(t) = sum_l [ a_jl / (w l) sin(w l t) - b_jl / (w l) cos(w l t) ],  w = 2 pi base_hz
+/// q_j(t) = q0_j + e(t) F_j(t)
+/// ```
+///
+/// `a`, `b` are velocity amplitudes \[rad/s\] (`F_j' = sum a cos + b sin`);
+/// `e(t)` rises from 0 to 1 over `fade` seconds by a min-jerk blend, stays 1
+/// for `periods` periods of the base frequency and falls back to 0 over
+/// `fade`, so `q`, `qd`, `qdd` are continuous and zero-velocity at both ends.
+/// The coefficients of [`FourierTrajectory::paper_arm`] come from
+/// `zfd::optimise_excitation` (a search that minimises the condition number
+/// of the identification regressor along the trajectory).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FourierTrajectory {
+    /// Base frequency \[Hz\].
+    pub base_hz: f64,
+    /// Full periods at full amplitude.
+    pub periods: u32,
+    /// Fade-in and fade-out time \[s\].
+    pub fade: f64,
+    /// Cosine velocity amplitudes `a\[joint\]\[harmonic\]` \[rad/s\].
+    pub a: Vec<Vec<f64>>,
+    /// Sine velocity amplitudes `b\[joint\]\[harmonic\]` \[rad/s\].
+    pub b: Vec<Vec<f64>>,
+}
+
+/// Velocity amplitudes of the built-in excitation (6 joints x 4 harmonics),
+/// `zfd calibrate excitation --seed 1` on the paper arm (condition number 28.0).
+const EXCITATION_A: [[f64; 4]; 6] = [
+    [-0.308377, -0.030628, -0.109493, -0.122808],
+    [0.526210, 0.029230, 0.141991, 0.077012],
+    [-0.110940, -0.692263, 0.064977, -0.496675],
+    [-0.179998, 0.153250, -0.359771, 0.367819],
+    [0.637444, 0.321020, 0.401670, 0.046044],
+    [0.389522, -0.125123, -0.241824, 0.018463],
+];
+const EXCITATION_B: [[f64; 4]; 6] = [
+    [-0.078428, -0.081463, -0.383476, 0.615095],
+    [-1.010003, -0.016127, -0.043239, 0.274360],
+    [-0.250793, 0.299808, -0.074632, 0.134244],
+    [-0.333542, -0.256942, 0.381027, -0.509694],
+    [0.277925, -0.672592, -0.433733, 0.329066],
+    [0.881913, -0.166979, 0.310841, -0.120044],
+];
+
+impl FourierTrajectory {
+    /// The built-in excitation, optimised for the paper arm (base 0.2 Hz,
+    /// 4 harmonics, 2 periods, 0.5 s fades: 11 s).
+    pub fn paper_arm() -> Self {
+        Self {
+            base_hz: 0.2,
+            periods: 2,
+            fade: 0.5,
+            a: EXCITATION_A.iter().map(|r| r.to_vec()).collect(),
+            b: EXCITATION_B.iter().map(|r| r.to_vec()).collect(),
+        }
+    }
+
+    /// Number of joints it drives (rows of `a`).
+    pub fn joints(&self) -> usize {
+        self.a.len()
+    }
+
+    /// Total duration: both fades and the periods \[s\].
+    pub fn duration(&self) -> f64 {
+        2.0 * self.fade + self.periods as f64 / self.base_hz
+    }
+
+    /// Whether the settings are usable: positive finite frequency, fade and
+    /// periods, `a` and `b` of the same shape with finite entries.
+    pub fn is_valid(&self) -> bool {
+        self.base_hz.is_finite()
+            && self.base_hz > 0.0
+            && self.fade.is_finite()
+            && self.fade > 0.0
+            && self.periods > 0
+            && self.a.len() == self.b.len()
+            && self
+                .a
+                .iter()
+                .zip(&self.b)
+                .all(|(a, b)| a.len() == b.len() && a.iter().chain(b).all(|v| v.is_finite()))
+    }
+
+    /// The envelope e(t) and its first two derivatives.
+    fn envelope(&self, t: f64) -> (f64, f64, f64) {
+        let end = self.duration();
+        if t <= 0.0 || t >= end {
+            (0.0, 0.0, 0.0)
+        } else if t < self.fade {
+            let (s, sd, sdd) = min_jerk(t / self.fade);
+            (s, sd / self.fade, sdd / (self.fade * self.fade))
+        } else if t > end - self.fade {
+            let (s, sd, sdd) = min_jerk((end - t) / self.fade);
+            (s, -sd / self.fade, sdd / (self.fade * self.fade))
+        } else {
+            (1.0, 0.0, 0.0)
+        }
+    }
+
+    /// Position offset from the start pose, velocity and acceleration of
+    /// joint `j` at `t` (zero for joints past the trajectory's rows).
+    pub fn eval_joint(&self, j: usize, t: f64) -> (f64, f64, f64) {
+        if j >= self.a.len() {
+            return (0.0, 0.0, 0.0);
+        }
+        let w = core::f64::consts::TAU * self.base_hz;
+        let (mut f, mut fd, mut fdd) = (0.0, 0.0, 0.0);
+        for (l, (&a, &b)) in self.a[j].iter().zip(&self.b[j]).enumerate() {
+            let wl = w * (l + 1) as f64;
+            let (s, c) = (wl * t).sin_cos();
+            f += (a * s - b * c) / wl;
+            fd += a * c + b * s;
+            fdd += wl * (b * c - a * s);
+        }
+        let (e, ed, edd) = self.envelope(t);
+        (e * f, ed * f + e * fd, edd * f + 2.0 * ed * fd + e * fdd)
+    }
+
+    /// The tracking reference at `t` for an `n`-joint arm starting at `q0`:
+    /// (q, qd, qdd).
+    pub fn reference(
+        &self,
+        q0: &[f64],
+        t: f64,
+    ) -> ([f64; MAX_JOINTS], [f64; MAX_JOINTS], [f64; MAX_JOINTS]) {
+        let mut q = [0.0; MAX_JOINTS];
+        let mut qd = [0.0; MAX_JOINTS];
+        let mut qdd = [0.0; MAX_JOINTS];
+        for (j, &q0j) in q0.iter().enumerate().take(MAX_JOINTS) {
+            let (p, v, a) = self.eval_joint(j, t);
+            q[j] = q0j + p;
+            qd[j] = v;
+            qdd[j] = a;
+        }
+        (q, qd, qdd)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -411,6 +565,41 @@ mod tests {
         assert!(max_err < 1e-4, "{max_err}");
         let (qe, _, _) = s.sweep_reference(per_joint - 1e-9);
         assert!((qe[0] - s.q0[0]).abs() < 1e-6);
+    }
+
+    /// The excitation's velocity and acceleration are the derivatives of
+    /// its position (central differences, step 1e-5 s: error ~1e-9), and it
+    /// starts and ends at rest.
+    #[test]
+    fn excitation_is_consistent() {
+        let f = FourierTrajectory {
+            base_hz: 0.3,
+            periods: 1,
+            fade: 0.4,
+            a: vec![vec![0.3, -0.2], vec![0.1, 0.4]],
+            b: vec![vec![-0.1, 0.25], vec![0.2, 0.0]],
+        };
+        assert!(f.is_valid());
+        let h = 1e-5;
+        let mut t = 0.01;
+        while t < f.duration() {
+            for j in 0..2 {
+                let (p0, v0, _) = f.eval_joint(j, t - h);
+                let (_, v, a) = f.eval_joint(j, t);
+                let (p1, v1, _) = f.eval_joint(j, t + h);
+                assert!(((p1 - p0) / (2.0 * h) - v).abs() < 1e-6, "{t}");
+                assert!(((v1 - v0) / (2.0 * h) - a).abs() < 1e-5, "{t}");
+            }
+            t += 0.0137;
+        }
+        for j in 0..2 {
+            assert_eq!(f.eval_joint(j, 0.0), (0.0, 0.0, 0.0));
+            assert_eq!(f.eval_joint(j, f.duration()), (0.0, 0.0, 0.0));
+        }
+        assert_eq!(
+            "excitation".parse::<ScenarioKind>().unwrap(),
+            ScenarioKind::Excitation
+        );
     }
 
     #[test]

@@ -5,14 +5,14 @@ use std::time::{Duration, Instant};
 
 use nalgebra::Vector3;
 use serde::Serialize;
-use zfd_core::{fk, jacobian, Gains, Mode, Robot, Workspace};
+use zfd_core::{fk, jacobian, Gains, JointFriction, Mode, Robot, Workspace};
 
 use crate::controller::{Controller, ControllerConfig, Reference, SafetyFlags};
 use crate::hardware::{
     Hardware, HardwareError, Mismatch, PlantOptions, SensorNoise, Sensors, VirtualHardware,
 };
 use crate::record::{JointArray, TickRecord, MAX_JOINTS};
-use crate::scenario::{Hand, Scenario, ScenarioKind, TeachPhase};
+use crate::scenario::{FourierTrajectory, Hand, Scenario, ScenarioKind, TeachPhase};
 
 /// Everything a run needs. `SimConfig::new(scenario)` gives the defaults.
 #[derive(Clone, Debug)]
@@ -41,6 +41,13 @@ pub struct SimConfig {
     pub realtime: bool,
     /// Keep every k-th tick in the returned trace (0: keep none).
     pub trace_decimate: u32,
+    /// The plant's friction before `mismatch`, one per joint (`None`: the
+    /// model's). Lets the controller's model (`robot`) carry other friction
+    /// than the true arm: a calibration sweep or an identified model.
+    pub plant_friction: Option<Vec<JointFriction>>,
+    /// The trajectory of [`ScenarioKind::Excitation`] (`None`:
+    /// [`FourierTrajectory::paper_arm`]).
+    pub excitation: Option<FourierTrajectory>,
 }
 
 impl SimConfig {
@@ -60,6 +67,8 @@ impl SimConfig {
             rate_hz: 10_000.0,
             realtime: false,
             trace_decimate: 0,
+            plant_friction: None,
+            excitation: None,
         }
     }
 
@@ -234,7 +243,11 @@ pub fn run(
         seed: cfg.seed,
         ..PlantOptions::default()
     };
-    let mut hw = VirtualHardware::new(robot, &scen.q0, plant_opts)?;
+    let plant_robot = match &cfg.plant_friction {
+        Some(f) => Some(robot.with_friction(f).map_err(HardwareError::from)?),
+        None => None,
+    };
+    let mut hw = VirtualHardware::new(plant_robot.as_ref().unwrap_or(robot), &scen.q0, plant_opts)?;
     let mut ccfg = ControllerConfig::for_mode(cfg.mode);
     ccfg.gains = cfg.gains;
     ccfg.period = dt;
@@ -259,6 +272,16 @@ pub fn run(
     };
     let teach = cfg.scenario == ScenarioKind::TeachReplay;
     let sweep = cfg.scenario == ScenarioKind::FrictionSweep;
+    let excite = cfg.scenario == ScenarioKind::Excitation;
+    let excitation = match (&cfg.excitation, excite) {
+        (Some(f), true) if !f.is_valid() => {
+            return Err(SimError::Invalid(
+                "excitation trajectory: frequency, fade and periods must be positive, coefficients finite and of one shape".into(),
+            ))
+        }
+        (Some(f), _) => f.clone(),
+        (None, _) => FourierTrajectory::paper_arm(),
+    };
     let mut recording: Vec<(JointArray, JointArray, JointArray)> = Vec::new();
     if teach {
         recording.reserve(((Scenario::teach_end() - 0.5) * cfg.rate_hz) as usize + 2);
@@ -306,6 +329,10 @@ pub fn run(
         let mut r = Reference::default();
         if sweep {
             let (q, qd, qdd) = scen.sweep_reference(t);
+            r = Reference { q, qd, qdd };
+            reference = Some(&r);
+        } else if excite {
+            let (q, qd, qdd) = excitation.reference(&scen.q0, t);
             r = Reference { q, qd, qdd };
             reference = Some(&r);
         } else if teach {
@@ -388,7 +415,7 @@ pub fn run(
         }
         // metrics on the true state
         for j in 0..n {
-            if !driven[j] && !sweep && !teach {
+            if !driven[j] && !sweep && !teach && !excite {
                 stats.hold_err = stats.hold_err.max((q[j] - scen.q0[j]).abs());
             }
         }
@@ -482,7 +509,9 @@ pub fn run(
             let x = fk(robot, &mut ws, &final_q).map_err(HardwareError::from)?[flange].translation;
             (x - (scen.x0 + scen.dx)).norm() <= 0.01
         }
-        ScenarioKind::FrictionSweep => !ctrl.runaway_fired() && stats.events == 0,
+        ScenarioKind::FrictionSweep | ScenarioKind::Excitation => {
+            !ctrl.runaway_fired() && stats.events == 0
+        }
         ScenarioKind::TeachReplay => stats.replay_n > 0 && stats.replay_max <= 0.01,
     };
     let summary = Summary {
