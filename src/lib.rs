@@ -15,6 +15,7 @@
 //! returns its [`Summary`].
 #![deny(missing_docs)]
 
+mod calibrate;
 mod controller;
 mod hardware;
 mod mcap_log;
@@ -24,6 +25,12 @@ mod rt;
 mod scenario;
 mod sim;
 
+pub use calibrate::{
+    compare_drag, excitation_condition, identification_json, identify, identify_log,
+    optimise_excitation, parse_range, read_records, record_run, sweep, write_atomically,
+    CalibError, ExcitationOptions, Identification, IdentifyOptions, JamCriteria, LoggedRunInfo,
+    Parameter, ParameterSet, StateSource, SweepOptions, SweepPoint, SweepResult, Validation,
+};
 pub use controller::{
     check_model, loop_gains, Controller, ControllerConfig, Estimator, Reference, SafetyConfig,
     SafetyFlags, Telemetry, FULL_MODE_INERTIA_GAIN,
@@ -35,5 +42,6 @@ pub use hardware::{
 pub use mcap_log::{read_log, LogError, LogOptions, LogStats, LoggedRun, McapLogger, RunInfo};
 pub use record::{JointArray, TermsRecord, TickRecord, MAX_JOINTS};
 pub use rng::Rng;
+pub use scenario::FourierTrajectory;
 pub use scenario::{min_jerk, move_between, Hand, Scenario, ScenarioKind, TeachPhase};
 pub use sim::{run, JitterStats, RunOutput, SimConfig, SimError, Summary, TickSink};
