@@ -211,9 +211,14 @@ struct SimulateArgs {
     /// Seed of sensor noise and random mismatch.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// `paper-arm` (built in), or a `.json` / `.urdf` model file.
+    /// The controller's model: `paper-arm` (built in), or a `.json` / `.urdf`
+    /// model file (e.g. one written by `zfd calibrate identify`).
     #[arg(long, default_value = "paper-arm")]
     robot: String,
+    /// The true arm's friction from this model instead of --robot's (to
+    /// drag the true arm with an identified or deliberately wrong model).
+    #[arg(long, value_name = "MODEL")]
+    plant: Option<String>,
     /// No sensor noise (encoders are still quantised).
     #[arg(long)]
     ideal_sensors: bool,
@@ -315,6 +320,17 @@ fn simulate(a: SimulateArgs) -> Result<(), String> {
     let robot = load_robot(&a.robot)?;
     zfd::check_model(&robot).map_err(|e| e.to_string())?;
     let mut cfg = SimConfig::new(scenario).with_mode(mode);
+    if let Some(p) = &a.plant {
+        let plant = load_robot(p)?;
+        if plant.dof() != robot.dof() {
+            return Err(format!(
+                "--plant {p} has {} joints, --robot has {}",
+                plant.dof(),
+                robot.dof()
+            ));
+        }
+        cfg.plant_friction = Some(plant.friction().to_vec());
+    }
     cfg.robot = robot;
     cfg.seed = a.seed;
     cfg.realtime = a.realtime;

@@ -22,20 +22,20 @@ pub enum ScenarioKind {
     TeachReplay,
     /// Tracking control along a finite Fourier series in every joint at
     /// once (identification of inertial and friction parameters; see
-    /// [`FourierTrajectory`]). Not in [`ScenarioKind::ALL`], which lists the
-    /// drag scenarios; its name parses.
+    /// [`FourierTrajectory`]).
     Excitation,
 }
 
 impl ScenarioKind {
     /// Every scenario.
-    pub const ALL: [ScenarioKind; 6] = [
+    pub const ALL: [ScenarioKind; 7] = [
         ScenarioKind::DragJ2,
         ScenarioKind::Hold,
         ScenarioKind::DragRelease,
         ScenarioKind::CartesianDrag,
         ScenarioKind::FrictionSweep,
         ScenarioKind::TeachReplay,
+        ScenarioKind::Excitation,
     ];
 
     /// CLI name.
@@ -102,7 +102,6 @@ impl core::str::FromStr for ScenarioKind {
     fn from_str(s: &str) -> Result<Self, String> {
         ScenarioKind::ALL
             .into_iter()
-            .chain([ScenarioKind::Excitation])
             .find(|k| k.name() == s)
             .ok_or_else(|| {
                 let names: Vec<&str> = ScenarioKind::ALL.iter().map(|k| k.name()).collect();
