@@ -19,7 +19,7 @@
 
 use nalgebra::{DVector, Vector3};
 
-use crate::dynamics::{gravity_passes, joint_transforms, rot_mul, rot_tr_mul};
+use crate::dynamics::{gravity_passes, joint_transforms_local, rot_mul, rot_tr_mul};
 use crate::error::{ModelError, Result};
 use crate::friction::{JointFriction, SignModel};
 use crate::model::{JointType, Robot};
@@ -255,7 +255,7 @@ impl Compensator {
         check_input("qd", n, qd)?;
         check_input("qdd", n, qdd)?;
         let (robot, ws) = (&self.robot, &mut self.ws);
-        joint_transforms(robot, ws, q);
+        joint_transforms_local(robot, ws, q);
         split_rnea(robot, ws, qd, qdd);
         gravity_passes(robot, ws);
         let k = self.gains;

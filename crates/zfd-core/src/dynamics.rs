@@ -139,6 +139,26 @@ pub(crate) fn joint_transforms(robot: &Robot, ws: &mut Workspace, q: &[f64]) {
     }
 }
 
+/// [`joint_transforms`] without the full rotation matrices: `cs` and `pos`
+/// only, all that the body-frame recursions (RNEA, CRBA, gravity, the
+/// compensator) need.
+#[inline(always)]
+pub(crate) fn joint_transforms_local(robot: &Robot, ws: &mut Workspace, q: &[f64]) {
+    for (i, b) in robot.bodies.iter().enumerate() {
+        match b.kind {
+            JointType::Revolute => {
+                let (s, c) = q[i].sin_cos();
+                ws.cs[i] = (c, s);
+                ws.pos[i] = b.pos0;
+            }
+            JointType::Prismatic => {
+                ws.cs[i] = (1.0, 0.0);
+                ws.pos[i] = b.pos0 + b.rot0.column(2) * q[i];
+            }
+        }
+    }
+}
+
 /// Inverse dynamics by the recursive Newton-Euler algorithm:
 /// `tau = H(q) qdd + C(q, qd) qd + G(q)` \[N*m\], joint side, rigid bodies only
 /// (Pinocchio's `rnea`).
@@ -157,7 +177,7 @@ pub fn rnea<'w>(
     check_input("q", n, q)?;
     check_input("qd", n, qd)?;
     check_input("qdd", n, qdd)?;
-    joint_transforms(robot, ws, q);
+    joint_transforms_local(robot, ws, q);
     rnea_passes(robot, ws, qd, qdd, true);
     Ok(&ws.tau)
 }
@@ -173,7 +193,7 @@ pub fn nonlinear_effects<'w>(
     let n = robot.dof();
     check_input("q", n, q)?;
     check_input("qd", n, qd)?;
-    joint_transforms(robot, ws, q);
+    joint_transforms_local(robot, ws, q);
     rnea_zero_qdd(robot, ws, qd);
     Ok(&ws.tau)
 }
@@ -260,7 +280,7 @@ pub fn gravity_torque<'w>(
 ) -> Result<&'w DVector<f64>> {
     check_ws(robot, ws)?;
     check_input("q", robot.dof(), q)?;
-    joint_transforms(robot, ws, q);
+    joint_transforms_local(robot, ws, q);
     gravity_passes(robot, ws);
     Ok(&ws.gravity)
 }
@@ -307,7 +327,7 @@ pub fn mass_matrix<'w>(
 ) -> Result<&'w DMatrix<f64>> {
     check_ws(robot, ws)?;
     check_input("q", robot.dof(), q)?;
-    joint_transforms(robot, ws, q);
+    joint_transforms_local(robot, ws, q);
     crba_passes(robot, ws);
     Ok(&ws.mass)
 }
@@ -472,7 +492,7 @@ fn forward_dynamics_impl<'w>(
     check_input("q", n, q)?;
     check_input("qd", n, qd)?;
     check_input("tau", n, tau)?;
-    joint_transforms(robot, ws, q);
+    joint_transforms_local(robot, ws, q);
     rnea_zero_qdd(robot, ws, qd);
     crba_passes(robot, ws);
     solve_with_mass(robot, ws, tau, armature.is_some())?;
@@ -556,14 +576,21 @@ pub fn coriolis_matrix<'w>(
         let c = p + r * b.com;
         let m = b.mass;
         let h = c * m;
-        let ibar = r * b.inertia_c * r.transpose()
+        let ibar = sandwich_sym(&r, &b.inertia_c)
             + (Matrix3::from_diagonal_element(c.norm_squared()) - c * c.transpose()) * m;
         let nmom = ibar * w + h.cross(&v);
         let fmom = v * m + w.cross(&h);
-        let wh = hat(&w);
-        let vh = hat(&v);
-        let hh = hat(&h);
-        let b11 = (wh * ibar - ibar * wh - vh * hh - hh * vh - hat(&nmom)) * 0.5;
+        // B11 = 1/2 (w^ I - I w^ - v^ h^ - h^ v^ - n^), with
+        // w^ I - I w^ = X + X^T for X = w^ I (I symmetric) and
+        // v^ h^ + h^ v^ = h v^T + v h^T - 2 (v . h) 1
+        let x = Matrix3::from_columns(&[
+            w.cross(&ibar.column(0).into_owned()),
+            w.cross(&ibar.column(1).into_owned()),
+            w.cross(&ibar.column(2).into_owned()),
+        ]);
+        let vhs =
+            h * v.transpose() + v * h.transpose() - Matrix3::from_diagonal_element(2.0 * v.dot(&h));
+        let b11 = (x + x.transpose() - vhs - hat(&nmom)) * 0.5;
         ws.mc[i] = m;
         ws.hc[i] = h;
         ws.ic[i] = ibar;
