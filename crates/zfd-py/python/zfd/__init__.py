@@ -1,0 +1,184 @@
+"""zfd: zero-force drag (hand-guiding) of collaborative arms.
+
+The arm's rigid-body dynamics, the zero-force-drag compensator, the joint
+PMSMs and the 10 kHz virtual-hardware simulator of the Rust library zfd,
+numpy in, numpy out. SI units everywhere (m, kg, s, rad, N*m, A, V).
+
+    >>> import numpy as np, zfd
+    >>> arm = zfd.Robot.paper_arm()
+    >>> tau = arm.rnea(np.zeros(6), np.zeros(6), np.zeros(6))   # = gravity torque
+    >>> trace = zfd.simulate("drag-j2", mode="full", duration=0.5)
+    >>> trace.summary["effort_rms"]  # N*m                      # doctest: +SKIP
+
+Every dynamics call takes one state (shape (dof,)) or a batch (N, dof).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any, Dict, List, Optional, Union
+
+import numpy as np
+
+from . import _zfd
+from ._zfd import (
+    FULL_MODE_INERTIA_GAIN,
+    MAX_JOINTS,
+    Compensator,
+    LogError,
+    ModelError,
+    Pmsm,
+    Robot,
+    SimulationError,
+    UrdfError,
+    ZfdError,
+    scenarios,
+)
+
+__version__: str = _zfd.__version__
+
+__all__ = [
+    "Robot",
+    "Compensator",
+    "Pmsm",
+    "Trace",
+    "simulate",
+    "read_mcap",
+    "scenarios",
+    "ZfdError",
+    "ModelError",
+    "UrdfError",
+    "SimulationError",
+    "LogError",
+    "MAX_JOINTS",
+    "FULL_MODE_INERTIA_GAIN",
+    "__version__",
+]
+
+#: Per-joint channels of a trace, each an array (N, dof).
+JOINT_CHANNELS = (
+    "q",
+    "qd",
+    "q_est",
+    "qd_est",
+    "qdd_est",
+    "tau_operator",
+    "tau_joint",
+    "tau_motor_cmd",
+    "i_d",
+    "i_q",
+    "i_d_ref",
+    "i_q_ref",
+    "u_d",
+    "u_q",
+)
+
+
+class Trace:
+    """The ticks of a simulation (or of an MCAP log), as numpy arrays.
+
+    Attributes (N ticks kept, n joints):
+
+    * ``t`` (N,) simulated time at the start of the tick [s]; ``tick`` (N,) tick index.
+    * ``q``, ``qd`` (N, n) the true joint state [rad, rad/s].
+    * ``q_est``, ``qd_est``, ``qdd_est`` (N, n) the controller's estimate [rad, rad/s, rad/s^2].
+    * ``tau_operator`` (N, n) the operator's hand, joint side [N*m];
+      ``force_operator`` (N, 3) at the flange, base frame [N] (Cartesian scenarios).
+    * ``tau_joint`` (N, n) the torque the motors deliver through the gears [N*m];
+      ``tau_motor_cmd`` (N, n) the motor torque commanded [N*m, motor side].
+    * ``i_d``, ``i_q``, ``i_d_ref``, ``i_q_ref`` (N, n) motor currents and
+      references [A]; ``u_d``, ``u_q`` (N, n) commanded voltages [V].
+    * ``terms`` dict of (N, n) arrays, joint side [N*m], gains applied:
+      gravity, coulomb, viscous, inertial, coriolis, rotor.
+    * ``safety`` (N,) uint32 bits; ``flags`` dict of (N,) bool arrays by
+      name (wall, velocity_limit, torque_saturated, current_saturated,
+      voltage_saturated, runaway, sensor_fault, braked).
+    * ``summary`` the run's metrics (the CLI's ``--json``), ``run`` its
+      description, ``joint_names``, ``robot`` (or None).
+    """
+
+    t: np.ndarray
+    tick: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    q_est: np.ndarray
+    qd_est: np.ndarray
+    qdd_est: np.ndarray
+    tau_operator: np.ndarray
+    tau_joint: np.ndarray
+    tau_motor_cmd: np.ndarray
+    i_d: np.ndarray
+    i_q: np.ndarray
+    i_d_ref: np.ndarray
+    i_q_ref: np.ndarray
+    u_d: np.ndarray
+    u_q: np.ndarray
+    force_operator: np.ndarray
+    safety: np.ndarray
+    terms: Dict[str, np.ndarray]
+    flags: Dict[str, np.ndarray]
+    summary: Optional[Dict[str, Any]]
+    run: Dict[str, str]
+    joint_names: List[str]
+    robot: Optional[Robot]
+
+    def __init__(self, raw: _zfd.RawTrace) -> None:
+        self._raw = raw
+        for k, v in raw.arrays().items():
+            setattr(self, k, v)
+        self.summary = raw.summary
+        self.run = raw.run
+        self.joint_names = raw.joint_names
+        self.robot = raw.robot
+
+    def __len__(self) -> int:
+        return len(self._raw)
+
+    def __repr__(self) -> str:
+        s = self.summary or {}
+        return (
+            f"Trace({len(self)} ticks, joints={self.joint_names}, "
+            f"scenario={s.get('scenario', self.run.get('scenario'))!r}, "
+            f"mode={s.get('mode', self.run.get('mode'))!r})"
+        )
+
+    def to_mcap(self, path: Union[str, "os.PathLike[str]"]) -> None:
+        """Writes the trace as an MCAP log (Foxglove opens it; ``read_mcap`` reads it back)."""
+        self._raw.to_mcap(os.fspath(path))
+
+
+def simulate(
+    scenario: str = "drag-j2",
+    mode: str = "full",
+    duration: Optional[float] = None,
+    seed: int = 0,
+    **options: Any,
+) -> Trace:
+    """Runs a scenario on the 10 kHz virtual hardware; the same run as
+    ``zfd simulate --scenario SCENARIO --mode MODE ...`` with the same options.
+
+    scenario: see ``zfd.scenarios()`` (drag-j2, drag-release, hold, ...).
+    mode: "gravity", "gravity-friction" or "full".
+    duration: simulated time [s] (default: the scenario's).
+    seed: seed of sensor noise and random mismatch.
+    options (the CLI's flags in snake_case): ideal_sensors (bool),
+    coulomb_gain, viscous_gain, gravity_gain, inertia_gain (float, default
+    the mode's loop gains), mass_scale, friction_scale, friction_spread
+    (plant mismatch), substeps (RK4 substeps per 100 us), robot (a Robot,
+    "paper-arm" or a .json / .urdf path), plant (the true arm's friction from
+    another model, same forms), decimate (keep every k-th tick in
+    the trace, default 1), realtime (pace to the wall clock).
+
+    Returns a Trace; ``trace.summary`` is the CLI's ``--json``. Releases the GIL.
+    """
+    for key in ("robot", "plant"):
+        r = options.get(key)
+        if r is not None and not isinstance(r, Robot):
+            options[key] = os.fspath(r)
+    raw = _zfd.simulate(scenario, mode, duration, seed, **options)
+    return Trace(raw)
+
+
+def read_mcap(path: Union[str, "os.PathLike[str]"]) -> Trace:
+    """Reads an MCAP log written by ``zfd simulate --out`` or ``Trace.to_mcap``."""
+    return Trace(_zfd.read_mcap(os.fspath(path)))

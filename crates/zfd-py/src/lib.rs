@@ -1,0 +1,23 @@
+//! # zfd-py: Python bindings of zfd
+//!
+//! The extension module `zfd._zfd` (built by maturin; the Python package
+//! `zfd` in `python/zfd` re-exports it). Everything here only converts:
+//! numpy arrays in, the pure-Rust functions of `zfd`, `zfd-core` and
+//! `zfd-pmsm` (and this crate's [`batch`], [`motor`] and [`options`]
+//! modules, which know nothing of Python), numpy arrays out.
+//!
+//! * Inputs: one state (shape `(dof,)`) or a batch (`(N, dof)`) of float64;
+//!   other float arrays and lists are converted; anything else is a
+//!   `ValueError` naming the shape expected and the shape given.
+//! * Batch calls and whole simulations release the GIL, after copying the
+//!   inputs into owned buffers.
+//! * Errors map to an exception tree under `zfd.ZfdError`; nothing panics on
+//!   bad input (and a panic would surface as `pyo3_runtime.PanicException`,
+//!   the profile keeps `panic = "unwind"`).
+#![deny(missing_docs)]
+
+pub mod batch;
+pub mod motor;
+pub mod options;
+
+mod py;

@@ -1,0 +1,153 @@
+//! The simulator's options as the CLI spells them (`zfd simulate --...`),
+//! turned into a [`SimConfig`] exactly as `src/main.rs` does, so that
+//! `zfd.simulate(...)` and the CLI run the same thing. Pure Rust.
+
+use zfd::{loop_gains, Mismatch, ScenarioKind, SensorNoise, SimConfig};
+use zfd_core::{Mode, Robot};
+
+/// The options of `zfd simulate` (flags in snake_case), with the CLI's defaults.
+#[derive(Clone, Debug)]
+pub struct SimOptions {
+    /// `--scenario`.
+    pub scenario: String,
+    /// `--mode`.
+    pub mode: String,
+    /// `--duration` \[s\] (None: the scenario's).
+    pub duration: Option<f64>,
+    /// `--seed`.
+    pub seed: u64,
+    /// `--ideal-sensors`.
+    pub ideal_sensors: bool,
+    /// `--coulomb-gain`.
+    pub coulomb_gain: Option<f64>,
+    /// `--viscous-gain`.
+    pub viscous_gain: Option<f64>,
+    /// `--gravity-gain`.
+    pub gravity_gain: Option<f64>,
+    /// `--inertia-gain`.
+    pub inertia_gain: Option<f64>,
+    /// `--mass-scale`.
+    pub mass_scale: f64,
+    /// `--friction-scale`.
+    pub friction_scale: f64,
+    /// `--friction-spread`.
+    pub friction_spread: f64,
+    /// `--substeps`.
+    pub substeps: u32,
+    /// `--realtime`.
+    pub realtime: bool,
+    /// `--decimate` (of the returned trace).
+    pub decimate: u32,
+}
+
+impl Default for SimOptions {
+    fn default() -> Self {
+        Self {
+            scenario: "drag-j2".into(),
+            mode: "full".into(),
+            duration: None,
+            seed: 0,
+            ideal_sensors: false,
+            coulomb_gain: None,
+            viscous_gain: None,
+            gravity_gain: None,
+            inertia_gain: None,
+            mass_scale: 1.0,
+            friction_scale: 1.0,
+            friction_spread: 0.0,
+            substeps: 1,
+            realtime: false,
+            decimate: 1,
+        }
+    }
+}
+
+fn check_gain(name: &str, v: Option<f64>) -> Result<Option<f64>, String> {
+    match v {
+        Some(x) if !x.is_finite() => Err(format!("{name} must be a finite number, got {x}")),
+        Some(x) if x < 0.0 => Err(format!("{name} must be >= 0, got {x}")),
+        other => Ok(other),
+    }
+}
+
+impl SimOptions {
+    /// The run's configuration on `robot` (already checked with
+    /// [`zfd::check_model`]), with the CLI's checks and messages.
+    pub fn to_config(&self, robot: Robot) -> Result<SimConfig, String> {
+        let scenario: ScenarioKind = self.scenario.parse()?;
+        let mode: Mode = self.mode.parse().map_err(|_| {
+            format!(
+                "unknown mode {:?} (one of: gravity, gravity-friction, full)",
+                self.mode
+            )
+        })?;
+        if let Some(d) = self.duration {
+            if !(d.is_finite() && d > 0.0) {
+                return Err(format!(
+                    "duration must be a positive number of seconds, got {d}"
+                ));
+            }
+            if d > 3600.0 {
+                return Err(format!(
+                    "duration {d} s is more than an hour of simulated time"
+                ));
+            }
+        }
+        if self.decimate == 0 {
+            return Err("decimate must be >= 1".into());
+        }
+        if self.substeps == 0 {
+            return Err("substeps must be >= 1".into());
+        }
+        let mut cfg = SimConfig::new(scenario).with_mode(mode);
+        cfg.robot = robot;
+        cfg.seed = self.seed;
+        cfg.realtime = self.realtime;
+        cfg.substeps = self.substeps;
+        if let Some(d) = self.duration {
+            cfg.duration = d;
+        }
+        cfg.noise = if self.ideal_sensors {
+            None
+        } else {
+            Some(SensorNoise::default())
+        };
+        let mut gains = loop_gains(mode);
+        if let Some(x) = check_gain("coulomb_gain", self.coulomb_gain)? {
+            gains.coulomb = x;
+        }
+        if let Some(x) = check_gain("viscous_gain", self.viscous_gain)? {
+            gains.viscous = x;
+        }
+        if let Some(x) = check_gain("gravity_gain", self.gravity_gain)? {
+            gains.gravity = x;
+        }
+        if let Some(x) = check_gain("inertia_gain", self.inertia_gain)? {
+            gains.inertia = x;
+        }
+        cfg.gains = gains;
+        cfg.mismatch = Mismatch {
+            mass_scale: self.mass_scale,
+            friction_scale: self.friction_scale,
+            friction_spread: self.friction_spread,
+        };
+        cfg.trace_decimate = self.decimate;
+        Ok(cfg)
+    }
+
+    /// The options as the CLI writes them into a log's `zfd.run` record.
+    pub fn options_json(&self, cfg: &SimConfig, robot_spec: &str) -> String {
+        let g = cfg.gains;
+        serde_json::json!({
+            "gains": {"gravity": g.gravity, "viscous": g.viscous, "coulomb": g.coulomb, "inertia": g.inertia},
+            "ideal_sensors": self.ideal_sensors,
+            "mass_scale": self.mass_scale,
+            "friction_scale": self.friction_scale,
+            "friction_spread": self.friction_spread,
+            "substeps": self.substeps,
+            "decimate": self.decimate,
+            "robot": robot_spec,
+        })
+        .to_string()
+    }
+}
