@@ -70,7 +70,8 @@ def main():
     n1 = 200_000
     t_single = best(lambda: f(q1, qd1, qdd1), n1, a.repeat)
     rows.append(("zfd", "single-state rnea call", t_single * 1e9, t_single, "-"))
-    t_loop = best(lambda: [f(q[k], qd[k], qdd[k]) for k in range(10_000)], 1, a.repeat) / 10_000
+    m = min(a.n, 10_000)
+    t_loop = best(lambda: [f(q[k], qd[k], qdd[k]) for k in range(m)], 1, a.repeat) / m
     rows.append(("zfd", "rnea in a Python loop (indexing included)", t_loop * 1e9, t_loop, "-"))
 
     notes = []
@@ -94,8 +95,18 @@ def main():
     try:
         import roboticstoolbox as rtb
 
-        rbt = rtb.Robot.URDF(str(URDF))
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            rbt = rtb.Robot.URDF(str(URDF))
         rbt.gravity = np.array(robot.gravity)
+        # rigid bodies only: the toolbox reads the URDF's <dynamics> as joint
+        # friction and adds it in rne; zfd's rnea (and Pinocchio's) has none
+        for link in rbt.links:
+            link.B = 0.0
+            link.Tc = np.zeros(2)
+            link.Jm = 0.0
         m = min(a.n, 2000)
         tau = rbt.rne(q[:m], qd[:m], qdd[:m])
         err = agree(np.asarray(tau), ref[:m])
