@@ -19,6 +19,7 @@ mod calibrate;
 mod controller;
 mod hardware;
 mod mcap_log;
+mod options;
 mod record;
 mod rng;
 mod rt;
@@ -40,6 +41,7 @@ pub use hardware::{
     Sensors, VirtualHardware,
 };
 pub use mcap_log::{read_log, LogError, LogOptions, LogStats, LoggedRun, McapLogger, RunInfo};
+pub use options::SimOptions;
 pub use record::{JointArray, TermsRecord, TickRecord, MAX_JOINTS};
 pub use rng::Rng;
 pub use scenario::FourierTrajectory;

@@ -7,8 +7,8 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 use zfd::{
-    loop_gains, run, LogOptions, McapLogger, Mismatch, RunInfo, ScenarioKind, SensorNoise,
-    SimConfig, Summary, TickRecord, TickSink,
+    run, LogOptions, McapLogger, RunInfo, ScenarioKind, SensorNoise, SimOptions, Summary,
+    TickRecord, TickSink,
 };
 use zfd_core::{Mode, Robot};
 
@@ -286,85 +286,45 @@ impl TickSink for Logger {
     }
 }
 
-fn check_gain(name: &str, v: Option<f64>) -> Result<Option<f64>, String> {
-    match v {
-        Some(x) if !x.is_finite() => Err(format!("{name} must be a finite number, got {x}")),
-        Some(x) if x < 0.0 => Err(format!("{name} must be >= 0, got {x}")),
-        other => Ok(other),
-    }
-}
-
 fn simulate(a: SimulateArgs) -> Result<(), String> {
-    let scenario: ScenarioKind = a.scenario.parse()?;
-    let mode: Mode = a.mode.parse().map_err(|_| {
-        format!(
-            "unknown mode {:?} (one of: gravity, gravity-friction, full)",
-            a.mode
-        )
-    })?;
-    if let Some(d) = a.duration {
-        if !(d.is_finite() && d > 0.0) {
-            return Err(format!(
-                "--duration must be a positive number of seconds, got {d}"
-            ));
-        }
-        if d > 3600.0 {
-            return Err(format!(
-                "--duration {d} s is more than an hour of simulated time"
-            ));
-        }
-    }
-    if a.decimate == 0 {
-        return Err("--decimate must be >= 1".into());
-    }
-    let robot = load_robot(&a.robot)?;
-    zfd::check_model(&robot).map_err(|e| e.to_string())?;
-    let mut cfg = SimConfig::new(scenario).with_mode(mode);
-    if let Some(p) = &a.plant {
-        let plant = load_robot(p)?;
-        if plant.dof() != robot.dof() {
-            return Err(format!(
-                "--plant {p} has {} joints, --robot has {}",
-                plant.dof(),
-                robot.dof()
-            ));
-        }
-        cfg.plant_friction = Some(plant.friction().to_vec());
-    }
-    cfg.robot = robot;
-    cfg.seed = a.seed;
-    cfg.realtime = a.realtime;
-    cfg.substeps = a.substeps;
-    if a.substeps == 0 {
-        return Err("--substeps must be >= 1".into());
-    }
-    if let Some(d) = a.duration {
-        cfg.duration = d;
-    }
-    if a.ideal_sensors {
-        cfg.noise = None;
-    } else {
-        cfg.noise = Some(SensorNoise::default());
-    }
-    let mut gains = loop_gains(mode);
-    if let Some(x) = check_gain("--coulomb-gain", a.coulomb_gain)? {
-        gains.coulomb = x;
-    }
-    if let Some(x) = check_gain("--viscous-gain", a.viscous_gain)? {
-        gains.viscous = x;
-    }
-    if let Some(x) = check_gain("--gravity-gain", a.gravity_gain)? {
-        gains.gravity = x;
-    }
-    if let Some(x) = check_gain("--inertia-gain", a.inertia_gain)? {
-        gains.inertia = x;
-    }
-    cfg.gains = gains;
-    cfg.mismatch = Mismatch {
+    let opts = SimOptions {
+        scenario: a.scenario.clone(),
+        mode: a.mode.clone(),
+        duration: a.duration,
+        seed: a.seed,
+        ideal_sensors: a.ideal_sensors,
+        coulomb_gain: a.coulomb_gain,
+        viscous_gain: a.viscous_gain,
+        gravity_gain: a.gravity_gain,
+        inertia_gain: a.inertia_gain,
         mass_scale: a.mass_scale,
         friction_scale: a.friction_scale,
         friction_spread: a.friction_spread,
+        substeps: a.substeps,
+        realtime: a.realtime,
+        decimate: a.decimate,
     };
+    let robot = load_robot(&a.robot)?;
+    zfd::check_model(&robot).map_err(|e| e.to_string())?;
+    let plant = match &a.plant {
+        Some(p) => {
+            let plant = load_robot(p)?;
+            if plant.dof() != robot.dof() {
+                return Err(format!(
+                    "--plant {p} has {} joints, --robot has {}",
+                    plant.dof(),
+                    robot.dof()
+                ));
+            }
+            Some(plant.friction().to_vec())
+        }
+        None => None,
+    };
+    let mut cfg = opts.to_config(robot)?;
+    // the CLI keeps no trace in memory: the log (if any) gets every tick
+    cfg.trace_decimate = 0;
+    cfg.plant_friction = plant;
+    let (scenario, mode) = (cfg.scenario, cfg.mode);
     let mut logger = Logger(None);
     if let Some(path) = &a.out {
         let info = RunInfo {
@@ -372,17 +332,7 @@ fn simulate(a: SimulateArgs) -> Result<(), String> {
             mode: mode.name().into(),
             seed: a.seed,
             duration_s: cfg.duration,
-            options_json: serde_json::json!({
-                "gains": {"gravity": gains.gravity, "viscous": gains.viscous, "coulomb": gains.coulomb, "inertia": gains.inertia},
-                "ideal_sensors": a.ideal_sensors,
-                "mass_scale": a.mass_scale,
-                "friction_scale": a.friction_scale,
-                "friction_spread": a.friction_spread,
-                "substeps": a.substeps,
-                "decimate": a.decimate,
-                "robot": a.robot,
-            })
-            .to_string(),
+            options_json: opts.options_json(&cfg, &a.robot),
         };
         let opts = LogOptions {
             decimate: a.decimate,

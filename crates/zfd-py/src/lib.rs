@@ -3,8 +3,9 @@
 //! The extension module `zfd._zfd` (built by maturin; the Python package
 //! `zfd` in `python/zfd` re-exports it). Everything here only converts:
 //! numpy arrays in, the pure-Rust functions of `zfd`, `zfd-core` and
-//! `zfd-pmsm` (and this crate's [`batch`], [`motor`] and [`options`]
-//! modules, which know nothing of Python), numpy arrays out.
+//! `zfd-pmsm` (and this crate's [`batch`] and [`motor`] modules, which
+//! know nothing of Python; the CLI's option mapping is `zfd::SimOptions`),
+//! numpy arrays out.
 //!
 //! * Inputs: one state (shape `(dof,)`) or a batch (`(N, dof)`) of float64;
 //!   other float arrays and lists are converted; anything else is a
@@ -18,6 +19,5 @@
 
 pub mod batch;
 pub mod motor;
-pub mod options;
 
 mod py;

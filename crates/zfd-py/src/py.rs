@@ -22,7 +22,7 @@ use zfd_core::{
 use zfd_pmsm::{MotorParams, MotorState, Pmsm, PmsmError};
 
 use crate::batch::{self, BatchError, Quantity, TERM_NAMES};
-use crate::options::SimOptions;
+use zfd::SimOptions;
 
 create_exception!(
     zfd,

@@ -1,8 +1,9 @@
 //! The simulator's options as the CLI spells them (`zfd simulate --...`),
-//! turned into a [`SimConfig`] exactly as `src/main.rs` does, so that
-//! `zfd.simulate(...)` and the CLI run the same thing. Pure Rust.
+//! turned into a [`SimConfig`]: the one mapping that both the CLI and the
+//! Python bindings use, so that `zfd.simulate(...)` and `zfd simulate` run
+//! the same thing.
 
-use zfd::{loop_gains, Mismatch, ScenarioKind, SensorNoise, SimConfig};
+use crate::{loop_gains, Mismatch, ScenarioKind, SensorNoise, SimConfig};
 use zfd_core::{Mode, Robot};
 
 /// The options of `zfd simulate` (flags in snake_case), with the CLI's defaults.
@@ -72,7 +73,7 @@ fn check_gain(name: &str, v: Option<f64>) -> Result<Option<f64>, String> {
 
 impl SimOptions {
     /// The run's configuration on `robot` (already checked with
-    /// [`zfd::check_model`]), with the CLI's checks and messages.
+    /// [`crate::check_model`]), with the CLI's checks and messages.
     pub fn to_config(&self, robot: Robot) -> Result<SimConfig, String> {
         let scenario: ScenarioKind = self.scenario.parse()?;
         let mode: Mode = self.mode.parse().map_err(|_| {
