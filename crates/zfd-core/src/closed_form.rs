@@ -284,12 +284,12 @@ impl ClosedForm3 {
     /// sin/cos of theta_2, theta_3 and gravity in frame 1 \[m/s^2\].
     #[inline(always)]
     fn trig(&self, q: &[f64; 3]) -> (f64, f64, f64, f64, [f64; 3]) {
-        let (s2, c2) = (q[1] + self.offset[1]).sin_cos();
-        let (s3, c3) = (q[2] + self.offset[2]).sin_cos();
+        let (s2, c2) = libm::sincos(q[1] + self.offset[1]);
+        let (s3, c3) = libm::sincos(q[2] + self.offset[2]);
         let [gx, gy, gz] = self.g0;
         let g1 = if self.g_horizontal {
             // RotZ(theta_1)^T g0
-            let (s1, c1) = (q[0] + self.offset[0]).sin_cos();
+            let (s1, c1) = libm::sincos(q[0] + self.offset[0]);
             [c1 * gx + s1 * gy, -s1 * gx + c1 * gy, gz]
         } else {
             [0.0, 0.0, gz]

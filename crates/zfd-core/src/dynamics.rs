@@ -120,7 +120,7 @@ pub(crate) fn joint_transforms(robot: &Robot, ws: &mut Workspace, q: &[f64]) {
     for (i, b) in robot.bodies.iter().enumerate() {
         match b.kind {
             JointType::Revolute => {
-                let (s, c) = q[i].sin_cos();
+                let (s, c) = libm::sincos(q[i]);
                 ws.cs[i] = (c, s);
                 let c0 = b.rot0.column(0);
                 let c1 = b.rot0.column(1);
@@ -147,7 +147,7 @@ pub(crate) fn joint_transforms_local(robot: &Robot, ws: &mut Workspace, q: &[f64
     for (i, b) in robot.bodies.iter().enumerate() {
         match b.kind {
             JointType::Revolute => {
-                let (s, c) = q[i].sin_cos();
+                let (s, c) = libm::sincos(q[i]);
                 ws.cs[i] = (c, s);
                 ws.pos[i] = b.pos0;
             }
