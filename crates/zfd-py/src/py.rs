@@ -54,6 +54,12 @@ create_exception!(
     ZfdError,
     "An MCAP log could not be written or read."
 );
+create_exception!(
+    zfd,
+    IdentificationError,
+    ZfdError,
+    "Parameters could not be identified from a trace (too little motion, a rank-deficient regressor)."
+);
 
 // ---------------------------------------------------------------------------
 // errors
@@ -1638,6 +1644,71 @@ fn read_mcap(py: Python<'_>, path: PathBuf) -> PyResult<PyRawTrace> {
     })
 }
 
+fn calib_err(e: zfd::CalibError) -> PyErr {
+    match e {
+        zfd::CalibError::Model(m) => model_err(m),
+        zfd::CalibError::Log(l) => log_err(l),
+        zfd::CalibError::Invalid(m) => PyValueError::new_err(m),
+        other => IdentificationError::new_err(other.to_string()),
+    }
+}
+
+/// Identifies joint friction (and, when the data excites them, the base
+/// inertial parameters) from a trace by least squares on the dynamic
+/// regressor, as `zfd calibrate identify` does from a log.
+///
+/// `robot` is the model the trace was run with (default: the paper arm);
+/// `state` "auto" (the true state for ideal-sensor runs, else the
+/// estimate), "estimated", "estimated-raw" or "true"; `params` "auto",
+/// "friction" or "full"; `stribeck_velocity` [rad/s] fits a Stribeck term.
+/// Returns (report as JSON, the identified model file as JSON text or
+/// None, the report as text). Releases the GIL.
+#[pyfunction]
+#[pyo3(signature = (trace, robot = None, state = "auto", params = "auto", stribeck_velocity = None, min_speed = 0.04))]
+fn identify(
+    py: Python<'_>,
+    trace: &PyRawTrace,
+    robot: Option<PyRef<'_, PyRobot>>,
+    state: &str,
+    params: &str,
+    stribeck_velocity: Option<f64>,
+    min_speed: f64,
+) -> PyResult<(String, Option<String>, String)> {
+    let robot = robot.map(|r| r.robot.clone()).unwrap_or_else(Robot::paper_arm);
+    let ideal = trace
+        .run
+        .get("options_json")
+        .and_then(|o| serde_json::from_str::<serde_json::Value>(o).ok())
+        .and_then(|v| v.get("ideal_sensors").and_then(|b| b.as_bool()))
+        .unwrap_or(false);
+    let mut opts = zfd::IdentifyOptions {
+        parameters: params.parse().map_err(|e: String| PyValueError::new_err(e))?,
+        stribeck_velocity,
+        min_speed,
+        ..zfd::IdentifyOptions::default()
+    };
+    opts.state = match state {
+        "auto" => {
+            if ideal {
+                zfd::StateSource::True
+            } else {
+                zfd::StateSource::Estimated
+            }
+        }
+        other => other.parse().map_err(|e: String| PyValueError::new_err(e))?,
+    };
+    let records = trace.records.clone();
+    let (id, file) = py
+        .detach(|| -> Result<_, zfd::CalibError> {
+            let id = zfd::identify(&records, &robot, &opts)?;
+            let file = id.model_file(&robot)?;
+            Ok((id, file))
+        })
+        .map_err(calib_err)?;
+    let json = serde_json::to_string(&id).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok((json, file.map(|f| f.to_json_string()), id.report()))
+}
+
 /// The scenarios: [(name, default duration [s], description)].
 #[pyfunction]
 fn scenarios() -> Vec<(&'static str, f64, &'static str)> {
@@ -1656,12 +1727,14 @@ pub fn _zfd(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("UrdfError", py.get_type::<UrdfError>())?;
     m.add("SimulationError", py.get_type::<SimulationError>())?;
     m.add("LogError", py.get_type::<LogError>())?;
+    m.add("IdentificationError", py.get_type::<IdentificationError>())?;
     m.add_class::<PyRobot>()?;
     m.add_class::<PyCompensator>()?;
     m.add_class::<PyPmsm>()?;
     m.add_class::<PyRawTrace>()?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(read_mcap, m)?)?;
+    m.add_function(wrap_pyfunction!(identify, m)?)?;
     m.add_function(wrap_pyfunction!(scenarios, m)?)?;
     m.add("MAX_JOINTS", zfd::MAX_JOINTS)?;
     m.add("FULL_MODE_INERTIA_GAIN", zfd::FULL_MODE_INERTIA_GAIN)?;

@@ -25,6 +25,7 @@ from ._zfd import (
     FULL_MODE_INERTIA_GAIN,
     MAX_JOINTS,
     Compensator,
+    IdentificationError,
     LogError,
     ModelError,
     Pmsm,
@@ -44,12 +45,14 @@ __all__ = [
     "Trace",
     "simulate",
     "read_mcap",
+    "identify",
     "scenarios",
     "ZfdError",
     "ModelError",
     "UrdfError",
     "SimulationError",
     "LogError",
+    "IdentificationError",
     "MAX_JOINTS",
     "FULL_MODE_INERTIA_GAIN",
     "__version__",
@@ -182,3 +185,43 @@ def simulate(
 def read_mcap(path: Union[str, "os.PathLike[str]"]) -> Trace:
     """Reads an MCAP log written by ``zfd simulate --out`` or ``Trace.to_mcap``."""
     return Trace(_zfd.read_mcap(os.fspath(path)))
+
+
+def identify(
+    trace: Trace,
+    robot: Optional[Robot] = None,
+    *,
+    state: str = "auto",
+    params: str = "auto",
+    stribeck_velocity: Optional[float] = None,
+    min_speed: float = 0.04,
+) -> Dict[str, Any]:
+    """Identifies joint friction (viscous, Coulomb in both directions) and,
+    when the data excites them, the base inertial parameters, from a trace
+    (of ``simulate("friction-sweep", ...)``, ``"excitation"`` or
+    ``read_mcap``), as ``zfd calibrate identify`` does.
+
+    robot: the model the run used (default: the paper arm).
+    state: "auto" (true state for ideal-sensor runs, else the estimate),
+    "estimated", "estimated-raw" or "true".
+    params: "auto", "friction" or "full".
+    stribeck_velocity: fit a Stribeck term with this velocity [rad/s].
+    min_speed: a joint's equation is used only above this speed [rad/s].
+
+    Returns a dict: every parameter with its value and standard error
+    (``parameters``), ``condition_number``, ``residual_rms`` [N*m], ...,
+    plus ``model_json`` (the identified model file, which
+    ``Robot.from_json`` and ``simulate(robot=...)`` accept) and
+    ``report`` (text). Raises IdentificationError when the trace does not
+    determine the parameters. Releases the GIL.
+    """
+    import json
+
+    raw = trace._raw if isinstance(trace, Trace) else trace
+    report_json, model_json, report = _zfd.identify(
+        raw, robot, state, params, stribeck_velocity, min_speed
+    )
+    out: Dict[str, Any] = json.loads(report_json)
+    out["model_json"] = model_json
+    out["report"] = report
+    return out

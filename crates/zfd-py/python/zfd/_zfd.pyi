@@ -237,3 +237,16 @@ def simulate(
 def read_mcap(path: PathLike) -> RawTrace: ...
 def scenarios() -> List[Tuple[str, float, str]]:
     """(name, default duration [s], description) of each scenario."""
+
+class IdentificationError(ZfdError): ...
+
+def identify(
+    trace: RawTrace,
+    robot: Optional[Robot] = None,
+    state: str = "auto",
+    params: str = "auto",
+    stribeck_velocity: Optional[float] = None,
+    min_speed: float = 0.04,
+) -> Tuple[str, Optional[str], str]:
+    """(report JSON, identified model file JSON or None, report text)."""
+    ...

@@ -1,0 +1,43 @@
+"""zfd.identify: the Python face of `zfd calibrate identify`.
+
+A noise-free friction sweep (ideal sensors, true state) determines each
+joint's viscous and Coulomb friction; the plant's true friction is the
+model's (plus a Stribeck excess that is negligible above the sweep's
+0.05 rad/s), so the identified values must be within 1 % of the model's.
+"""
+
+import numpy as np
+import pytest
+
+import zfd
+
+
+@pytest.fixture(scope="module")
+def sweep():
+    # the whole sweep (30 s, every joint), keeping every 10th tick: the
+    # identification averages over 1 ms blocks anyway
+    return zfd.simulate("friction-sweep", ideal_sensors=True, decimate=10)
+
+
+def test_friction_is_recovered(sweep):
+    arm = zfd.Robot.paper_arm()
+    out = zfd.identify(sweep, arm)
+    assert out["condition_number"] > 1.0
+    model = zfd.Robot.from_json(out["model_json"])
+    true = arm.friction
+    got = model.friction
+    for key in ("viscous", "coulomb"):
+        t = np.asarray(true[key])
+        g = np.asarray(got[key])
+        assert np.max(np.abs(g - t) / t) < 0.01, (key, g, t)
+    assert "viscous" in out["report"]
+
+
+def test_bad_traces_raise(sweep):
+    hold = zfd.simulate("hold", duration=0.2, ideal_sensors=True)
+    with pytest.raises(zfd.IdentificationError):
+        zfd.identify(hold)
+    with pytest.raises(ValueError):
+        zfd.identify(sweep, state="sideways")
+    with pytest.raises(ValueError):
+        zfd.identify(sweep, params="everything")
