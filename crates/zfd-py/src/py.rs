@@ -1674,7 +1674,9 @@ fn identify(
     stribeck_velocity: Option<f64>,
     min_speed: f64,
 ) -> PyResult<(String, Option<String>, String)> {
-    let robot = robot.map(|r| r.robot.clone()).unwrap_or_else(Robot::paper_arm);
+    let robot = robot
+        .map(|r| r.robot.clone())
+        .unwrap_or_else(Robot::paper_arm);
     let ideal = trace
         .run
         .get("options_json")
@@ -1682,7 +1684,9 @@ fn identify(
         .and_then(|v| v.get("ideal_sensors").and_then(|b| b.as_bool()))
         .unwrap_or(false);
     let mut opts = zfd::IdentifyOptions {
-        parameters: params.parse().map_err(|e: String| PyValueError::new_err(e))?,
+        parameters: params
+            .parse()
+            .map_err(|e: String| PyValueError::new_err(e))?,
         stribeck_velocity,
         min_speed,
         ..zfd::IdentifyOptions::default()
@@ -1695,7 +1699,9 @@ fn identify(
                 zfd::StateSource::Estimated
             }
         }
-        other => other.parse().map_err(|e: String| PyValueError::new_err(e))?,
+        other => other
+            .parse()
+            .map_err(|e: String| PyValueError::new_err(e))?,
     };
     let records = trace.records.clone();
     let (id, file) = py
