@@ -777,9 +777,9 @@ fn push_field(buf: &mut Vec<u8>, fmt: &mut ryu::Buffer, key: &[u8], v: &[f64]) {
     buf.push(b']');
 }
 
+/// The decimal digits of `v`, written into the end of `tmp`.
 #[inline]
-fn push_u64(buf: &mut Vec<u8>, v: u64) {
-    let mut tmp = [0u8; 20];
+fn u64_digits(v: u64, tmp: &mut [u8; 20]) -> &[u8] {
     let mut i = tmp.len();
     let mut v = v;
     loop {
@@ -790,7 +790,13 @@ fn push_u64(buf: &mut Vec<u8>, v: u64) {
             break;
         }
     }
-    buf.extend_from_slice(&tmp[i..]);
+    &tmp[i..]
+}
+
+#[inline]
+fn push_u64(buf: &mut Vec<u8>, v: u64) {
+    let mut tmp = [0u8; 20];
+    buf.extend_from_slice(u64_digits(v, &mut tmp));
 }
 
 /// Writes into a fixed array (for the per-tick timestamp prefix).
@@ -809,17 +815,7 @@ impl<'a> SliceWriter<'a> {
     }
     fn put_u64(&mut self, v: u64) {
         let mut tmp = [0u8; 20];
-        let mut i = tmp.len();
-        let mut v = v;
-        loop {
-            i -= 1;
-            tmp[i] = b'0' + (v % 10) as u8;
-            v /= 10;
-            if v == 0 {
-                break;
-            }
-        }
-        self.put(&tmp[i..]);
+        self.put(u64_digits(v, &mut tmp));
     }
 }
 
