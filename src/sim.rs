@@ -364,7 +364,7 @@ pub fn run(
             }
         }
         let cmd = ctrl.step(&sensors, reference);
-        let tel = *ctrl.telemetry();
+        let tel = ctrl.telemetry();
         // the hand acts on the true arm
         let q = hw.q().to_vec_array();
         let qd = hw.qd().to_vec_array();
