@@ -474,40 +474,21 @@ impl Robot {
                 &rpy_to_matrix(ine.origin.rpy.0),
                 &Vector3::from(ine.origin.xyz.0),
             );
-            let limits = if j.joint_type == urdf_rs::JointType::Continuous {
-                JointLimits {
-                    velocity: if j.limit.velocity > 0.0 {
-                        j.limit.velocity
-                    } else {
-                        f64::INFINITY
-                    },
-                    effort: if j.limit.effort > 0.0 {
-                        j.limit.effort
-                    } else {
-                        f64::INFINITY
-                    },
-                    ..JointLimits::default()
-                }
-            } else {
-                let (lo, hi) = if j.limit.lower == 0.0 && j.limit.upper == 0.0 {
-                    (f64::NEG_INFINITY, f64::INFINITY)
+            // URDF: a zero velocity or effort limit means none; a continuous
+            // joint (or a revolute one with both bounds 0) has no position limit
+            let unlimited = |v: f64| if v > 0.0 { v } else { f64::INFINITY };
+            let l = &j.limit;
+            let no_bounds = j.joint_type == urdf_rs::JointType::Continuous
+                || (l.lower == 0.0 && l.upper == 0.0);
+            let limits = JointLimits {
+                lower: if no_bounds {
+                    f64::NEG_INFINITY
                 } else {
-                    (j.limit.lower, j.limit.upper)
-                };
-                JointLimits {
-                    lower: lo,
-                    upper: hi,
-                    velocity: if j.limit.velocity > 0.0 {
-                        j.limit.velocity
-                    } else {
-                        f64::INFINITY
-                    },
-                    effort: if j.limit.effort > 0.0 {
-                        j.limit.effort
-                    } else {
-                        f64::INFINITY
-                    },
-                }
+                    l.lower
+                },
+                upper: if no_bounds { f64::INFINITY } else { l.upper },
+                velocity: unlimited(l.velocity),
+                effort: unlimited(l.effort),
             };
             let friction = j
                 .dynamics

@@ -1741,6 +1741,7 @@ pub fn _zfd(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(read_mcap, m)?)?;
     m.add_function(wrap_pyfunction!(identify, m)?)?;
+    m.add("JOINT_CHANNELS", JOINT_CHANNELS.to_vec())?;
     m.add_function(wrap_pyfunction!(scenarios, m)?)?;
     m.add("MAX_JOINTS", zfd::MAX_JOINTS)?;
     m.add("FULL_MODE_INERTIA_GAIN", zfd::FULL_MODE_INERTIA_GAIN)?;

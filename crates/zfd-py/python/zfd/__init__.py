@@ -58,23 +58,8 @@ __all__ = [
     "__version__",
 ]
 
-#: Per-joint channels of a trace, each an array (N, dof).
-JOINT_CHANNELS = (
-    "q",
-    "qd",
-    "q_est",
-    "qd_est",
-    "qdd_est",
-    "tau_operator",
-    "tau_joint",
-    "tau_motor_cmd",
-    "i_d",
-    "i_q",
-    "i_d_ref",
-    "i_q_ref",
-    "u_d",
-    "u_q",
-)
+#: Per-joint channels of a trace, each an array (N, dof) (the native module's list).
+JOINT_CHANNELS = tuple(_zfd.JOINT_CHANNELS)
 
 
 class Trace:

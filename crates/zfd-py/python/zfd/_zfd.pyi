@@ -250,3 +250,5 @@ def identify(
 ) -> Tuple[str, Optional[str], str]:
     """(report JSON, identified model file JSON or None, report text)."""
     ...
+
+JOINT_CHANNELS: List[str]
