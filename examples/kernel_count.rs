@@ -1,20 +1,25 @@
 //! Calls one kernel many times, for instruction counting under callgrind
-//! (`valgrind --tool=callgrind target/release/examples/kernel_count rnea 10000`).
+//! (`valgrind --tool=callgrind target/release/examples/kernel_count rnea 10000`),
+//! or, with `min` as the third argument, prints the fastest of 2000 batches
+//! in ns per call (a load-tolerant figure for a busy machine; the criterion
+//! benches in benches/ are the reference).
 use std::hint::black_box;
+use std::time::Instant;
 use zfd_core::*;
 
 fn main() {
     let a: Vec<String> = std::env::args().collect();
     let which = a.get(1).map(String::as_str).unwrap_or("rnea");
     let n: usize = a.get(2).and_then(|s| s.parse().ok()).unwrap_or(10000);
+    let timed = a.get(3).map(String::as_str) == Some("min");
     let robot = Robot::paper_arm();
     let mut ws = Workspace::new(&robot);
+    // the state of benches/dynamics.rs is random; this one is fixed
     let q = [0.3, -0.5, 0.9, 1.2, -0.7, 0.4];
     let qd = [0.5, -0.2, 0.3, -0.9, 1.1, 0.6];
     let mut comp = Compensator::new(&robot, Mode::Full);
-    let mut acc = 0.0;
-    for _ in 0..n {
-        acc += match which {
+    let mut kernel = || -> f64 {
+        match which {
             "rnea" => rnea(
                 &robot,
                 &mut ws,
@@ -41,8 +46,36 @@ fn main() {
                     .unwrap()
                     .tau_motor[0]
             }
+            "sincos6" => {
+                let (s, c) = trig::sincos(black_box(q));
+                s.iter().sum::<f64>() + c.iter().sum::<f64>()
+            }
+            "libm_sincos" => {
+                let mut s = 0.0;
+                for x in q {
+                    let (a, b) = libm::sincos(black_box(x));
+                    s += a + b;
+                }
+                s
+            }
             _ => panic!("unknown kernel"),
-        };
+        }
+    };
+    let mut acc = 0.0;
+    if timed {
+        let mut best = f64::INFINITY;
+        for _ in 0..2000 {
+            let t = Instant::now();
+            for _ in 0..n {
+                acc += kernel();
+            }
+            best = best.min(t.elapsed().as_secs_f64() / n as f64);
+        }
+        println!("{which}: {:.1} ns/call (fastest batch of {n})", best * 1e9);
+    } else {
+        for _ in 0..n {
+            acc += kernel();
+        }
     }
     println!("{acc}");
 }

@@ -66,6 +66,28 @@ pub(crate) fn rot_mul(b: &Body, cs: (f64, f64), v: &Vector3<f64>) -> Vector3<f64
     }
 }
 
+/// The joint rotation `R = R0 Rz(q)` as a matrix.
+#[inline(always)]
+fn rot_mat(b: &Body, cs: (f64, f64)) -> Matrix3<f64> {
+    let (c, s) = cs;
+    b.rot0 * Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
+}
+
+/// The z component of [`rot_mul`].
+#[inline(always)]
+pub(crate) fn rot_mul_z(b: &Body, cs: (f64, f64), v: &Vector3<f64>) -> f64 {
+    let (c, s) = cs;
+    match b.rot0_kind {
+        Rot0::Identity => v.z,
+        Rot0::XPos => s * v.x + c * v.y,
+        Rot0::XNeg => -(s * v.x + c * v.y),
+        Rot0::General => {
+            let r = b.rot0.row(2);
+            r[0] * (c * v.x - s * v.y) + r[1] * (s * v.x + c * v.y) + r[2] * v.z
+        }
+    }
+}
+
 /// `R^T v` (child <- parent), see [`rot_mul`].
 #[inline(always)]
 pub(crate) fn rot_tr_mul(b: &Body, cs: (f64, f64), v: &Vector3<f64>) -> Vector3<f64> {
@@ -117,10 +139,11 @@ pub(crate) fn rot_sandwich(b: &Body, cs: (f64, f64), m: &Matrix3<f64>) -> Matrix
 /// structured products), exploiting the internal z axis: R = R0 Rz(q).
 #[inline(always)]
 pub(crate) fn joint_transforms(robot: &Robot, ws: &mut Workspace, q: &[f64]) {
+    crate::trig::sincos_slice(q, &mut ws.sin_q, &mut ws.cos_q);
     for (i, b) in robot.bodies.iter().enumerate() {
         match b.kind {
             JointType::Revolute => {
-                let (s, c) = libm::sincos(q[i]);
+                let (s, c) = (ws.sin_q[i], ws.cos_q[i]);
                 ws.cs[i] = (c, s);
                 let c0 = b.rot0.column(0);
                 let c1 = b.rot0.column(1);
@@ -144,10 +167,11 @@ pub(crate) fn joint_transforms(robot: &Robot, ws: &mut Workspace, q: &[f64]) {
 /// compensator) need.
 #[inline(always)]
 pub(crate) fn joint_transforms_local(robot: &Robot, ws: &mut Workspace, q: &[f64]) {
+    crate::trig::sincos_slice(q, &mut ws.sin_q, &mut ws.cos_q);
     for (i, b) in robot.bodies.iter().enumerate() {
         match b.kind {
             JointType::Revolute => {
-                let (s, c) = libm::sincos(q[i]);
+                let (s, c) = (ws.sin_q[i], ws.cos_q[i]);
                 ws.cs[i] = (c, s);
                 ws.pos[i] = b.pos0;
             }
@@ -332,8 +356,137 @@ pub fn mass_matrix<'w>(
     Ok(&ws.mass)
 }
 
+/// [`crba_passes`] for a serial chain of `N` revolute joints (body `i`'s
+/// parent is `i - 1`; the 6- and 7-axis arms): the composite inertia
+/// (symmetric, 6 numbers) stays in registers instead of the workspace, the
+/// sums are ordered so that the chain of dependent operations from the tip
+/// to the base is short, and the last step of each column and the base
+/// body's composite compute only what `H` needs.
+fn crba_revolute_chain<const N: usize>(robot: &Robot, ws: &mut Workspace) {
+    let bodies: &[Body; N] = robot.bodies[..N].try_into().expect("N bodies");
+    let cs: [(f64, f64); N] = ws.cs[..N].try_into().expect("N joints");
+    let pos: [Vector3<f64>; N] = ws.pos[..N].try_into().expect("N joints");
+    let mut h = [[0.0; N]; N];
+    // composite of the current body: mass, first moment, inertia about the
+    // origin (xx, xy, xz, yy, yz, zz), all in its own frame
+    let b = &bodies[N - 1];
+    let mut mc = b.mass;
+    let mut hc = b.h;
+    let io = &b.inertia_o;
+    let mut ic = [
+        io[(0, 0)],
+        io[(0, 1)],
+        io[(0, 2)],
+        io[(1, 1)],
+        io[(1, 2)],
+        io[(2, 2)],
+    ];
+    for i in (0..N).rev() {
+        let mut f = Vector3::new(-hc.y, hc.x, 0.0);
+        let mut m = Vector3::new(ic[2], ic[4], ic[5]);
+        h[i][i] = m.z;
+        for j in (2..=i).rev() {
+            let rf = rot_mul(&bodies[j], cs[j], &f);
+            m = pos[j].cross(&rf) + rot_mul(&bodies[j], cs[j], &m);
+            f = rf;
+            h[i][j - 1] = m.z;
+        }
+        if i > 0 {
+            // the last step, into the base body: only the z moment is needed
+            let rf = rot_mul(&bodies[1], cs[1], &f);
+            let p = pos[1];
+            h[i][0] = (p.x * rf.y - p.y * rf.x) + rot_mul_z(&bodies[1], cs[1], &m);
+        }
+        if i == 1 {
+            // into the base body: only its composite zz is used (H[0][0])
+            let bi = &bodies[1];
+            let (c, s) = cs[1];
+            let p = pos[1];
+            let hp = rot_mul(bi, cs[1], &hc);
+            let [m00, m01, _, m11, _, m22] = ic;
+            let zz = match bi.rot0_kind {
+                Rot0::Identity => m22,
+                Rot0::XPos | Rot0::XNeg => s * s * m00 + 2.0 * (c * s) * m01 + c * c * m11,
+                Rot0::General => {
+                    let [m00, m01, m02, m11, m12, m22] = ic;
+                    let i3 = Matrix3::new(m00, m01, m02, m01, m11, m12, m02, m12, m22);
+                    let r = rot_mat(bi, cs[1]);
+                    (r.row(2) * i3 * r.row(2).transpose())[0]
+                }
+            };
+            let d = mc * p.norm_squared() + 2.0 * p.dot(&hp);
+            let io = &bodies[0].inertia_o;
+            ic[5] = zz + (io[(2, 2)] + d - mc * p.z * p.z - 2.0 * p.z * hp.z);
+        } else if i > 1 {
+            let bi = &bodies[i];
+            let (c, s) = cs[i];
+            let p = pos[i];
+            let hp = rot_mul(bi, cs[i], &hc);
+            // R Ic R^T with R = R0 Rz(q)
+            let [m00, m01, m02, m11, m12, m22] = ic;
+            let (cc, ss, cs2) = (c * c, s * s, c * s);
+            let a00 = cc * m00 - 2.0 * cs2 * m01 + ss * m11;
+            let a11 = ss * m00 + 2.0 * cs2 * m01 + cc * m11;
+            let a01 = cs2 * (m00 - m11) + (cc - ss) * m01;
+            let a02 = c * m02 - s * m12;
+            let a12 = s * m02 + c * m12;
+            let a22 = m22;
+            let r = match bi.rot0_kind {
+                Rot0::Identity => [a00, a01, a02, a11, a12, a22],
+                Rot0::XPos => [a00, -a02, a01, a22, -a12, a11],
+                Rot0::XNeg => [a00, a02, -a01, a22, -a12, a11],
+                Rot0::General => {
+                    let g = sandwich_sym(
+                        &bi.rot0,
+                        &Matrix3::new(a00, a01, a02, a01, a11, a12, a02, a12, a22),
+                    );
+                    [
+                        g[(0, 0)],
+                        g[(0, 1)],
+                        g[(0, 2)],
+                        g[(1, 1)],
+                        g[(1, 2)],
+                        g[(2, 2)],
+                    ]
+                }
+            };
+            let d = mc * p.norm_squared() + 2.0 * p.dot(&hp);
+            let (px, py, pz) = (p.x, p.y, p.z);
+            let (hx, hy, hz) = (hp.x, hp.y, hp.z);
+            let parent = &bodies[i - 1];
+            let io = &parent.inertia_o;
+            // the parent's own inertia and the shift first: they do not
+            // wait for the rotated composite, which is on the critical path
+            ic = [
+                r[0] + (io[(0, 0)] + d - mc * px * px - 2.0 * px * hx),
+                r[1] + (io[(0, 1)] - mc * px * py - px * hy - hx * py),
+                r[2] + (io[(0, 2)] - mc * px * pz - px * hz - hx * pz),
+                r[3] + (io[(1, 1)] + d - mc * py * py - 2.0 * py * hy),
+                r[4] + (io[(1, 2)] - mc * py * pz - py * hz - hy * pz),
+                r[5] + (io[(2, 2)] + d - mc * pz * pz - 2.0 * pz * hz),
+            ];
+            hc = hp + (parent.h + p * mc);
+            mc += parent.mass;
+        }
+    }
+    let mass = ws.mass.as_mut_slice();
+    for i in 0..N {
+        for k in 0..=i {
+            mass[i * N + k] = h[i][k];
+            mass[k * N + i] = h[i][k];
+        }
+    }
+}
+
 /// CRBA on precomputed transforms; writes `ws.mass`.
 pub(crate) fn crba_passes(robot: &Robot, ws: &mut Workspace) {
+    if robot.revolute_chain() {
+        match robot.dof() {
+            6 => return crba_revolute_chain::<6>(robot, ws),
+            7 => return crba_revolute_chain::<7>(robot, ws),
+            _ => {}
+        }
+    }
     let n = robot.dof();
     for i in 0..n {
         let b = &robot.bodies[i];
@@ -399,22 +552,25 @@ pub(crate) fn crba_passes(robot: &Robot, ws: &mut Workspace) {
     }
 }
 
-/// Cholesky factorisation `A = L L^T` of the leading n x n block of a
-/// column-major n x n buffer, lower triangle in place; false if `A` is not
-/// positive definite. Works on the flat slice so that the loops carry no
-/// matrix-index checks.
-pub(crate) fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
-    debug_assert!(a.len() >= n * n);
+/// Factorisation `A = L D L^T` (L unit lower triangular, D diagonal) of
+/// the leading n x n block of a column-major n x n buffer, in place: D on the
+/// diagonal, L below it, `1/D` into `inv_d`; false if `A` is not positive
+/// definite (a pivot `D_j` not > 0, the same test as Cholesky's). No square
+/// roots, and one division per column, so the dependency chain from one
+/// column to the next is short. Works on flat slices so that the loops
+/// carry no matrix-index checks.
+pub(crate) fn ldlt_in_place(a: &mut [f64], inv_d: &mut [f64], n: usize) -> bool {
+    debug_assert!(a.len() >= n * n && inv_d.len() >= n);
     for j in 0..n {
         let (done, rest) = a.split_at_mut(j * n);
         let col_j = &mut rest[..n];
-        // col_j[i] -= sum_k L[i,k] L[j,k] for i >= j
+        // col_j[i] -= sum_k L[i,k] D[k] L[j,k] for i >= j
         for k in 0..j {
             let col_k = &done[k * n..k * n + n];
-            let ljk = col_k[j];
-            if ljk != 0.0 {
+            let t = col_k[j] * col_k[k];
+            if t != 0.0 {
                 for i in j..n {
-                    col_j[i] -= col_k[i] * ljk;
+                    col_j[i] -= col_k[i] * t;
                 }
             }
         }
@@ -422,9 +578,8 @@ pub(crate) fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
         if d.is_nan() || d <= 0.0 {
             return false;
         }
-        let d = d.sqrt();
         let inv = 1.0 / d;
-        col_j[j] = d;
+        inv_d[j] = inv;
         for v in &mut col_j[j + 1..n] {
             *v *= inv;
         }
@@ -432,25 +587,28 @@ pub(crate) fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
     true
 }
 
-/// Solves `L L^T x = b` in place given the factor from [`cholesky_in_place`].
-pub(crate) fn cholesky_solve(l: &[f64], x: &mut [f64], n: usize) {
-    // forward: L y = b (column-oriented)
+/// Solves `L D L^T x = b` in place given the factor from [`ldlt_in_place`]:
+/// multiplications only.
+pub(crate) fn ldlt_solve(l: &[f64], inv_d: &[f64], x: &mut [f64], n: usize) {
+    // forward: L y = b (unit diagonal, column-oriented)
     for j in 0..n {
         let col = &l[j * n..j * n + n];
-        let y = x[j] / col[j];
-        x[j] = y;
+        let y = x[j];
         for i in j + 1..n {
             x[i] -= col[i] * y;
         }
     }
-    // backward: L^T x = y (row i of L^T is column i of L)
+    for (x, inv) in x[..n].iter_mut().zip(&inv_d[..n]) {
+        *x *= inv;
+    }
+    // backward: L^T x = z (row i of L^T is column i of L)
     for i in (0..n).rev() {
         let col = &l[i * n..i * n + n];
         let mut s = x[i];
         for k in i + 1..n {
             s -= col[k] * x[k];
         }
-        x[i] = s / col[i];
+        x[i] = s;
     }
 }
 
@@ -516,10 +674,10 @@ pub(crate) fn solve_with_mass(
     for i in 0..n {
         ws.qdd[i] = tau[i] - ws.tau[i];
     }
-    if !cholesky_in_place(ws.chol.as_mut_slice(), n) {
+    if !ldlt_in_place(ws.chol.as_mut_slice(), &mut ws.inv_d, n) {
         return Err(ModelError::SingularMassMatrix);
     }
-    cholesky_solve(ws.chol.as_slice(), ws.qdd.as_mut_slice(), n);
+    ldlt_solve(ws.chol.as_slice(), &ws.inv_d, ws.qdd.as_mut_slice(), n);
     Ok(())
 }
 

@@ -661,6 +661,16 @@ impl Robot {
         Ok(r)
     }
 
+    /// A serial chain (body `i`'s parent is `i - 1`) of revolute joints
+    /// only: the structure the unrolled kernels exploit.
+    #[inline]
+    pub(crate) fn revolute_chain(&self) -> bool {
+        self.bodies
+            .iter()
+            .enumerate()
+            .all(|(i, b)| b.kind == JointType::Revolute && b.parent == i.checked_sub(1))
+    }
+
     /// Number of moving joints.
     #[inline]
     pub fn dof(&self) -> usize {

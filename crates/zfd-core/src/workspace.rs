@@ -47,6 +47,10 @@ pub struct Workspace {
     pub(crate) pos: Vec<Vector3<f64>>,
     /// (cos q, sin q) per joint ((1, 0) for prismatic)
     pub(crate) cs: Vec<(f64, f64)>,
+    /// sin q and cos q of every joint (whatever its type), scratch for
+    /// the vectorised [`sincos_slice`](crate::trig::sincos_slice)
+    pub(crate) sin_q: Vec<f64>,
+    pub(crate) cos_q: Vec<f64>,
     // per-body recursion quantities (body frames)
     pub(crate) w: Vec<Vector3<f64>>,
     pub(crate) wd: Vec<Vector3<f64>>,
@@ -82,6 +86,8 @@ pub struct Workspace {
     pub(crate) qdd: DVector<f64>,
     pub(crate) mass: DMatrix<f64>,
     pub(crate) chol: DMatrix<f64>,
+    /// 1 / D of the L D L^T factor in `chol`
+    pub(crate) inv_d: Vec<f64>,
     pub(crate) coriolis: DMatrix<f64>,
     pub(crate) jacobian: DMatrix<f64>,
 }
@@ -97,6 +103,8 @@ impl Workspace {
             rot: m3.clone(),
             pos: v3.clone(),
             cs: vec![(1.0, 0.0); n],
+            sin_q: vec![0.0; n],
+            cos_q: vec![1.0; n],
             w: v3.clone(),
             wd: v3.clone(),
             a: v3.clone(),
@@ -127,6 +135,7 @@ impl Workspace {
             qdd: DVector::zeros(n),
             mass: DMatrix::zeros(n, n),
             chol: DMatrix::zeros(n, n),
+            inv_d: vec![0.0; n],
             coriolis: DMatrix::zeros(n, n),
             jacobian: DMatrix::zeros(6, n),
         }

@@ -1,6 +1,6 @@
 //! Invariants of rigid-body dynamics, checked on random states of the paper
-//! arm, the UR5 and a synthetic tree with prismatic joints and skewed axes
-//! (which the reference data does not cover).
+//! arm, the UR5, a synthetic tree with prismatic joints and skewed axes and
+//! a 7-axis MDH arm (which the reference data does not cover).
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use proptest::prelude::*;
@@ -53,8 +53,53 @@ fn tree() -> Robot {
     Robot::from_urdf_str(TREE_URDF).unwrap()
 }
 
+/// A 7-axis MDH arm (the unrolled serial-chain kernels' other size), with
+/// twists of +-90 degrees, one oblique twist and offsets everywhere.
+fn arm7() -> Robot {
+    use zfd_core::{Inertial, MdhExtras, MdhJoint};
+    let h = std::f64::consts::FRAC_PI_2;
+    let table: Vec<MdhJoint> = [
+        (0.0, 0.0, 0.34, 0.0),
+        (-h, 0.0, 0.0, 0.1),
+        (h, 0.02, 0.4, 0.0),
+        (h, -0.02, 0.0, -0.2),
+        (-h, 0.0, 0.4, 0.0),
+        (0.4, 0.05, 0.03, 0.3),
+        (h, 0.0, 0.126, 0.0),
+    ]
+    .iter()
+    .enumerate()
+    .map(|(i, &(alpha, a, d, theta_offset))| MdhJoint {
+        name: format!("j{}", i + 1),
+        alpha,
+        a,
+        d,
+        theta_offset,
+        joint_type: None,
+    })
+    .collect();
+    let links: Vec<Inertial> = (0..7)
+        .map(|i| {
+            let k = i as f64;
+            Inertial::new(
+                3.0 - 0.3 * k,
+                [0.01 * k, -0.02 + 0.005 * k, 0.05 - 0.01 * k],
+                [0.03, 0.025, 0.02 - 0.001 * k, 0.001 * k, -0.002, 0.0005],
+            )
+        })
+        .collect();
+    Robot::from_mdh(
+        "arm7",
+        &table,
+        &links,
+        [0.0, 0.0, -9.81],
+        MdhExtras::default(),
+    )
+    .unwrap()
+}
+
 fn robots() -> Vec<Robot> {
-    vec![Robot::paper_arm(), ur5(), tree()]
+    vec![Robot::paper_arm(), ur5(), tree(), arm7()]
 }
 
 fn state(n: usize, seed: &[f64]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
