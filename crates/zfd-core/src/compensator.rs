@@ -19,7 +19,7 @@
 
 use nalgebra::{DVector, Vector3};
 
-use crate::dynamics::{gravity_passes, joint_transforms_local, rot_mul, rot_tr_mul};
+use crate::dynamics::{joint_transforms_local, rot_mul, rot_tr_mul};
 use crate::error::{ModelError, Result};
 use crate::friction::{JointFriction, SignModel};
 use crate::model::{JointType, Robot};
@@ -257,37 +257,56 @@ impl Compensator {
         let (robot, ws) = (&self.robot, &mut self.ws);
         joint_transforms_local(robot, ws, q);
         split_rnea(robot, ws, qd, qdd);
-        gravity_passes(robot, ws);
         let k = self.gains;
+        let sign = &self.sign;
+        // every slice cut to n, so the loop carries no bounds checks
+        let (fr, dr) = (&self.friction[..n], &robot.drive[..n]);
+        let (qd, qdd) = (&qd[..n], &qdd[..n]);
+        let (gv, hqv, cqv) = (
+            &ws.gravity.as_slice()[..n],
+            &ws.tau2.as_slice()[..n],
+            &ws.tau3.as_slice()[..n],
+        );
         let o = &mut self.out;
+        let og = &mut o.gravity.as_mut_slice()[..n];
+        let oi = &mut o.inertial.as_mut_slice()[..n];
+        let oc = &mut o.coriolis.as_mut_slice()[..n];
+        let ov = &mut o.viscous.as_mut_slice()[..n];
+        let ocl = &mut o.coulomb.as_mut_slice()[..n];
+        let or = &mut o.rotor.as_mut_slice()[..n];
+        let otj = &mut o.tau_joint.as_mut_slice()[..n];
+        let onj = &mut o.nominal_joint.as_mut_slice()[..n];
+        let otm = &mut o.tau_motor.as_mut_slice()[..n];
         for i in 0..n {
-            let f = &self.friction[i];
-            let d = &robot.drive[i];
+            let (f, d) = (&fr[i], &dr[i]);
             // the model's terms once, then the gains
             let viscous = f.viscous_torque(qd[i]);
-            let coulomb = f.coulomb_torque(qd[i], &self.sign);
+            let coulomb = f.coulomb_torque(qd[i], sign);
             let rotor = d.reflected_inertia() * qdd[i];
-            let (g, hq, cq) = (ws.gravity[i], ws.tau2[i], ws.tau3[i]);
-            o.gravity[i] = k.gravity * g;
-            o.inertial[i] = k.inertia * hq;
-            o.coriolis[i] = k.inertia * cq;
-            o.viscous[i] = k.viscous * viscous;
-            o.coulomb[i] = k.coulomb * coulomb;
-            o.rotor[i] = k.inertia * rotor;
+            let (g, hq, cq) = (gv[i], hqv[i], cqv[i]);
+            og[i] = k.gravity * g;
+            oi[i] = k.inertia * hq;
+            oc[i] = k.inertia * cq;
+            ov[i] = k.viscous * viscous;
+            ocl[i] = k.coulomb * coulomb;
+            or[i] = k.inertia * rotor;
             let t = k.gravity * g
                 + k.inertia * (hq + cq + rotor)
                 + k.viscous * viscous
                 + k.coulomb * coulomb;
-            o.tau_joint[i] = t;
-            o.nominal_joint[i] = g + hq + cq + viscous + coulomb + rotor;
-            o.tau_motor[i] = t / d.gear_ratio;
+            otj[i] = t;
+            onj[i] = g + hq + cq + viscous + coulomb + rotor;
+            otm[i] = t / d.gear_ratio;
         }
         Ok(&self.out)
     }
 }
 
 /// RNEA split into an inertial channel (`H qdd` into `ws.tau2`) and a
-/// velocity channel (`C qd` into `ws.tau3`), no gravity.
+/// velocity channel (`C qd` into `ws.tau3`), and the gravity torque `G` into
+/// `ws.gravity` from composite masses and first moments (as
+/// [`gravity_passes`](crate::dynamics) does), all in the same two passes over
+/// the arm.
 fn split_rnea(robot: &Robot, ws: &mut Workspace, qd: &[f64], qdd: &[f64]) {
     let n = robot.dof();
     for i in 0..n {
@@ -300,10 +319,19 @@ fn split_rnea(robot: &Robot, ws: &mut Workspace, qd: &[f64], qdd: &[f64]) {
             Some(k) => (ws.w[k], ws.wd[k], ws.a[k], ws.wd2[k], ws.a2[k]),
         };
         let we = rot_tr_mul(b, cs, &wp);
-        let av = rot_tr_mul(b, cs, &(ap_v + wdp_v.cross(&p) + wp.cross(&wp.cross(&p))));
-        let ai = rot_tr_mul(b, cs, &(ap_i + wdp_i.cross(&p)));
+        // the parents' accelerations last: they are on the chains from base to tip
+        let av = rot_tr_mul(b, cs, &((wdp_v.cross(&p) + wp.cross(&wp.cross(&p))) + ap_v));
+        let ai = rot_tr_mul(b, cs, &(wdp_i.cross(&p) + ap_i));
         let wdv_e = rot_tr_mul(b, cs, &wdp_v);
         let wdi_e = rot_tr_mul(b, cs, &wdp_i);
+        // gravity in the body frame (kept in ws.f, unused by these passes)
+        let gp = match b.parent {
+            None => robot.gravity,
+            Some(k) => ws.f[k],
+        };
+        ws.f[i] = rot_tr_mul(b, cs, &gp);
+        ws.mc[i] = b.mass;
+        ws.hc[i] = b.h;
         let v = qd[i];
         let (w, wdv, av, wdi, ai) = match b.kind {
             JointType::Revolute => (
@@ -333,27 +361,36 @@ fn split_rnea(robot: &Robot, ws: &mut Workspace, qd: &[f64], qdd: &[f64]) {
         ws.f2[i] = ai * b.mass + wdi.cross(&h);
         ws.m2[i] = io * wdi + h.cross(&ai);
     }
+    let tau2 = &mut ws.tau2.as_mut_slice()[..n];
+    let tau3 = &mut ws.tau3.as_mut_slice()[..n];
+    let gravity = &mut ws.gravity.as_mut_slice()[..n];
     for i in (0..n).rev() {
         let b = &robot.bodies[i];
         let (f2, m2, f3, m3) = (ws.f2[i], ws.m2[i], ws.f3[i], ws.m3[i]);
+        let (hc, g, mc) = (ws.hc[i], ws.f[i], ws.mc[i]);
         match b.kind {
             JointType::Revolute => {
-                ws.tau2[i] = m2.z;
-                ws.tau3[i] = m3.z;
+                tau2[i] = m2.z;
+                tau3[i] = m3.z;
+                gravity[i] = -(hc.x * g.y - hc.y * g.x);
             }
             JointType::Prismatic => {
-                ws.tau2[i] = f2.z;
-                ws.tau3[i] = f3.z;
+                tau2[i] = f2.z;
+                tau3[i] = f3.z;
+                gravity[i] = -mc * g.z;
             }
         }
         if let Some(k) = b.parent {
             let cs = ws.cs[i];
             let p = ws.pos[i];
+            ws.mc[k] += mc;
+            ws.hc[k] += rot_mul(b, cs, &hc) + p * mc;
             let rf2 = rot_mul(b, cs, &f2);
             let rf3 = rot_mul(b, cs, &f3);
-            ws.m2[k] += rot_mul(b, cs, &m2) + p.cross(&rf2);
+            // the children's moments last: they are on the chains from tip to base
+            ws.m2[k] = (ws.m2[k] + p.cross(&rf2)) + rot_mul(b, cs, &m2);
             ws.f2[k] += rf2;
-            ws.m3[k] += rot_mul(b, cs, &m3) + p.cross(&rf3);
+            ws.m3[k] = (ws.m3[k] + p.cross(&rf3)) + rot_mul(b, cs, &m3);
             ws.f3[k] += rf3;
         }
     }

@@ -252,7 +252,8 @@ pub(crate) fn rnea_passes(
             None => (Vector3::zeros(), Vector3::zeros(), g0),
             Some(k) => (ws.w[k], ws.wd[k], ws.a[k]),
         };
-        let acc_parent = ap + wdp.cross(&p) + wp.cross(&wp.cross(&p));
+        // the parent's acceleration last: it is on the chain from base to tip
+        let acc_parent = (wdp.cross(&p) + wp.cross(&wp.cross(&p))) + ap;
         let a_i = rot_tr_mul(b, cs, &acc_parent);
         let we = rot_tr_mul(b, cs, &wp);
         let wde = rot_tr_mul(b, cs, &wdp);
@@ -276,20 +277,21 @@ pub(crate) fn rnea_passes(
         ws.f[i] = a * b.mass + wd.cross(&h) + w.cross(&w.cross(&h));
         ws.m[i] = b.inertia_o * wd + w.cross(&(b.inertia_o * w)) + h.cross(&a);
     }
+    let tau = &mut ws.tau.as_mut_slice()[..n];
     for i in (0..n).rev() {
         let b = &robot.bodies[i];
         let f = ws.f[i];
         let m = ws.m[i];
-        ws.tau[i] = match b.kind {
+        tau[i] = match b.kind {
             JointType::Revolute => m.z,
             JointType::Prismatic => f.z,
         };
         if let Some(k) = b.parent {
             let cs = ws.cs[i];
             let rf = rot_mul(b, cs, &f);
-            let rm = rot_mul(b, cs, &m) + ws.pos[i].cross(&rf);
+            // the child's moment last: it is on the chain from tip to base
+            ws.m[k] = (ws.m[k] + ws.pos[i].cross(&rf)) + rot_mul(b, cs, &m);
             ws.f[k] += rf;
-            ws.m[k] += rm;
         }
     }
 }
@@ -324,11 +326,12 @@ pub(crate) fn gravity_passes(robot: &Robot, ws: &mut Workspace) {
         ws.mc[i] = b.mass;
         ws.hc[i] = b.h;
     }
+    let gravity = &mut ws.gravity.as_mut_slice()[..n];
     for i in (0..n).rev() {
         let b = &robot.bodies[i];
         let h = ws.hc[i];
         let g = ws.a[i];
-        ws.gravity[i] = match b.kind {
+        gravity[i] = match b.kind {
             JointType::Revolute => -(h.x * g.y - h.y * g.x),
             JointType::Prismatic => -ws.mc[i] * g.z,
         };
@@ -469,7 +472,7 @@ fn crba_revolute_chain<const N: usize>(robot: &Robot, ws: &mut Workspace) {
             mc += parent.mass;
         }
     }
-    let mass = ws.mass.as_mut_slice();
+    let mass = &mut ws.mass.as_mut_slice()[..N * N];
     for i in 0..N {
         for k in 0..=i {
             mass[i * N + k] = h[i][k];
@@ -671,8 +674,8 @@ pub(crate) fn solve_with_mass(
             ws.chol[(i, i)] += d.reflected_inertia();
         }
     }
-    for i in 0..n {
-        ws.qdd[i] = tau[i] - ws.tau[i];
+    for ((qdd, tau_in), nle) in ws.qdd.iter_mut().zip(tau).zip(ws.tau.iter()) {
+        *qdd = tau_in - nle;
     }
     if !ldlt_in_place(ws.chol.as_mut_slice(), &mut ws.inv_d, n) {
         return Err(ModelError::SingularMassMatrix);
