@@ -73,21 +73,6 @@ fn rot_mat(b: &Body, cs: (f64, f64)) -> Matrix3<f64> {
     b.rot0 * Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
 }
 
-/// The z component of [`rot_mul`].
-#[inline(always)]
-pub(crate) fn rot_mul_z(b: &Body, cs: (f64, f64), v: &Vector3<f64>) -> f64 {
-    let (c, s) = cs;
-    match b.rot0_kind {
-        Rot0::Identity => v.z,
-        Rot0::XPos => s * v.x + c * v.y,
-        Rot0::XNeg => -(s * v.x + c * v.y),
-        Rot0::General => {
-            let r = b.rot0.row(2);
-            r[0] * (c * v.x - s * v.y) + r[1] * (s * v.x + c * v.y) + r[2] * v.z
-        }
-    }
-}
-
 /// `R^T v` (child <- parent), see [`rot_mul`].
 #[inline(always)]
 pub(crate) fn rot_tr_mul(b: &Body, cs: (f64, f64), v: &Vector3<f64>) -> Vector3<f64> {
@@ -370,10 +355,9 @@ fn crba_revolute_chain<const N: usize>(robot: &Robot, ws: &mut Workspace) {
     let cs: [(f64, f64); N] = ws.cs[..N].try_into().expect("N joints");
     let pos: [Vector3<f64>; N] = ws.pos[..N].try_into().expect("N joints");
     let mut h = [[0.0; N]; N];
-    // composite of the current body: mass, first moment, inertia about the
-    // origin (xx, xy, xz, yy, yz, zz), all in its own frame
+    // composite of the current body: first moment and inertia about the
+    // origin (xx, xy, xz, yy, yz, zz), in its own frame
     let b = &bodies[N - 1];
-    let mut mc = b.mass;
     let mut hc = b.h;
     let io = &b.inertia_o;
     let mut ic = [
@@ -384,21 +368,34 @@ fn crba_revolute_chain<const N: usize>(robot: &Robot, ws: &mut Workspace) {
         io[(1, 2)],
         io[(2, 2)],
     ];
+    // the columns F_c = Ic_c S_c (force f, moment m) of every body c >= i,
+    // expressed in body i's frame; moved one body towards the base per level,
+    // all with the same transform (structure of arrays, independent work)
+    let mut col = [[0.0; N]; 6];
     for i in (0..N).rev() {
-        let mut f = Vector3::new(-hc.y, hc.x, 0.0);
-        let mut m = Vector3::new(ic[2], ic[4], ic[5]);
-        h[i][i] = m.z;
-        for j in (2..=i).rev() {
-            let rf = rot_mul(&bodies[j], cs[j], &f);
-            m = pos[j].cross(&rf) + rot_mul(&bodies[j], cs[j], &m);
-            f = rf;
-            h[i][j - 1] = m.z;
-        }
+        col[0][i] = -hc.y;
+        col[1][i] = hc.x;
+        col[2][i] = 0.0;
+        col[3][i] = ic[2];
+        col[4][i] = ic[4];
+        col[5][i] = ic[5];
+        h[i][i] = ic[5];
         if i > 0 {
-            // the last step, into the base body: only the z moment is needed
-            let rf = rot_mul(&bodies[1], cs[1], &f);
-            let p = pos[1];
-            h[i][0] = (p.x * rf.y - p.y * rf.x) + rot_mul_z(&bodies[1], cs[1], &m);
+            let (c, s) = cs[i];
+            let p = pos[i];
+            let b = &bodies[i];
+            match b.rot0_kind {
+                Rot0::Identity => move_columns(&mut col, &mut h, i, c, s, p, |x, y, z| (x, y, z)),
+                Rot0::XPos => move_columns(&mut col, &mut h, i, c, s, p, |x, y, z| (x, -z, y)),
+                Rot0::XNeg => move_columns(&mut col, &mut h, i, c, s, p, |x, y, z| (x, z, -y)),
+                Rot0::General => {
+                    let r = b.rot0;
+                    move_columns(&mut col, &mut h, i, c, s, p, |x, y, z| {
+                        let v = r * Vector3::new(x, y, z);
+                        (v.x, v.y, v.z)
+                    })
+                }
+            }
         }
         if i == 1 {
             // into the base body: only its composite zz is used (H[0][0])
@@ -417,9 +414,8 @@ fn crba_revolute_chain<const N: usize>(robot: &Robot, ws: &mut Workspace) {
                     (r.row(2) * i3 * r.row(2).transpose())[0]
                 }
             };
-            let d = mc * p.norm_squared() + 2.0 * p.dot(&hp);
-            let io = &bodies[0].inertia_o;
-            ic[5] = zz + (io[(2, 2)] + d - mc * p.z * p.z - 2.0 * p.z * hp.z);
+            let d = 2.0 * p.dot(&hp);
+            ic[5] = zz + (bi.crba_inertia0[5] + (d - 2.0 * p.z * hp.z));
         } else if i > 1 {
             let bi = &bodies[i];
             let (c, s) = cs[i];
@@ -453,23 +449,24 @@ fn crba_revolute_chain<const N: usize>(robot: &Robot, ws: &mut Workspace) {
                     ]
                 }
             };
-            let d = mc * p.norm_squared() + 2.0 * p.dot(&hp);
+            // parallel-axis shift to the parent's origin,
+            // M (|p|^2 1 - p p^T) + 2 (p . h) 1 - p h^T - h p^T: the
+            // configuration-independent part (with the parent's own
+            // inertia) is precomputed in `crba_inertia0`, and summed before
+            // the rotated composite, which is on the critical path
+            let d = 2.0 * p.dot(&hp);
             let (px, py, pz) = (p.x, p.y, p.z);
             let (hx, hy, hz) = (hp.x, hp.y, hp.z);
-            let parent = &bodies[i - 1];
-            let io = &parent.inertia_o;
-            // the parent's own inertia and the shift first: they do not
-            // wait for the rotated composite, which is on the critical path
+            let k0 = &bi.crba_inertia0;
             ic = [
-                r[0] + (io[(0, 0)] + d - mc * px * px - 2.0 * px * hx),
-                r[1] + (io[(0, 1)] - mc * px * py - px * hy - hx * py),
-                r[2] + (io[(0, 2)] - mc * px * pz - px * hz - hx * pz),
-                r[3] + (io[(1, 1)] + d - mc * py * py - 2.0 * py * hy),
-                r[4] + (io[(1, 2)] - mc * py * pz - py * hz - hy * pz),
-                r[5] + (io[(2, 2)] + d - mc * pz * pz - 2.0 * pz * hz),
+                r[0] + (k0[0] + (d - 2.0 * px * hx)),
+                r[1] + (k0[1] - (px * hy + hx * py)),
+                r[2] + (k0[2] - (px * hz + hx * pz)),
+                r[3] + (k0[3] + (d - 2.0 * py * hy)),
+                r[4] + (k0[4] - (py * hz + hy * pz)),
+                r[5] + (k0[5] + (d - 2.0 * pz * hz)),
             ];
-            hc = hp + (parent.h + p * mc);
-            mc += parent.mass;
+            hc = hp + bi.crba_moment0;
         }
     }
     let mass = &mut ws.mass.as_mut_slice()[..N * N];
@@ -478,6 +475,48 @@ fn crba_revolute_chain<const N: usize>(robot: &Robot, ws: &mut Workspace) {
             mass[i * N + k] = h[i][k];
             mass[k * N + i] = h[i][k];
         }
+    }
+}
+
+/// One level of [`crba_revolute_chain`]: the columns of bodies `i..N`, in
+/// body `i`'s frame, to its parent's (`R = R0 Rz(q)` with `R0` applied by
+/// `r0`, then the moment about the parent's origin), and `H[c][i - 1]`.
+#[inline(always)]
+fn move_columns<const N: usize>(
+    col: &mut [[f64; N]; 6],
+    h: &mut [[f64; N]; N],
+    i: usize,
+    c: f64,
+    s: f64,
+    p: Vector3<f64>,
+    r0: impl Fn(f64, f64, f64) -> (f64, f64, f64),
+) {
+    let [fx, fy, fz, mx, my, mz] = col;
+    if i == 1 {
+        // into the base body: only the z moment is needed
+        for k in 1..N {
+            let (gx, gy, _) = r0(c * fx[k] - s * fy[k], s * fx[k] + c * fy[k], fz[k]);
+            let (_, _, nz) = r0(c * mx[k] - s * my[k], s * mx[k] + c * my[k], mz[k]);
+            h[k][0] = (p.x * gy - p.y * gx) + nz;
+        }
+        return;
+    }
+    for k in i..N {
+        let (gx, gy, gz) = r0(c * fx[k] - s * fy[k], s * fx[k] + c * fy[k], fz[k]);
+        let (nx, ny, nz) = r0(c * mx[k] - s * my[k], s * mx[k] + c * my[k], mz[k]);
+        // m' = p x f' + R m
+        let (ax, ay, az) = (
+            p.y * gz - p.z * gy,
+            p.z * gx - p.x * gz,
+            p.x * gy - p.y * gx,
+        );
+        fx[k] = gx;
+        fy[k] = gy;
+        fz[k] = gz;
+        mx[k] = ax + nx;
+        my[k] = ay + ny;
+        mz[k] = az + nz;
+        h[k][i - 1] = az + nz;
     }
 }
 

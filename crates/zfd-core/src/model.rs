@@ -107,6 +107,16 @@ pub(crate) struct Body {
     /// Rotation from the user's joint frame to the internal one:
     /// R_base_user = R_base_internal * user_rot.
     pub user_rot: Matrix3<f64>,
+    /// Mass of the subtree this body carries (itself included) \[kg\]:
+    /// configuration-independent, like the next two.
+    pub subtree_mass: f64,
+    /// For a revolute joint, the configuration-independent part of adding
+    /// this subtree's composite inertia to the parent's (the parent's own
+    /// inertia about its origin plus `M (|p|^2 1 - p p^T)`, `M` the subtree
+    /// mass, `p = pos0`), as `(xx, xy, xz, yy, yz, zz)` in the parent's frame.
+    pub crba_inertia0: [f64; 6],
+    /// Likewise for the first moment: the parent's own `h` plus `M p`.
+    pub crba_moment0: Vector3<f64>,
 }
 
 /// The structure of a joint's fixed rotation, detected once when the model
@@ -411,6 +421,9 @@ impl Robot {
                         inertia_c: Matrix3::zeros(),
                         inertia_o: Matrix3::zeros(),
                         user_rot: ra.transpose(),
+                        subtree_mass: 0.0,
+                        crba_inertia0: [0.0; 6],
+                        crba_moment0: Vector3::zeros(),
                     });
                     let to_internal = ra.transpose();
                     inertials.push(rj.inertial.transformed(&to_internal, &Vector3::zeros()));
@@ -447,6 +460,31 @@ impl Robot {
             b.h = inr.first_moment();
             b.inertia_c = inr.inertia;
             b.inertia_o = inr.inertia_about_origin();
+        }
+        // subtree masses (a parent always comes before its children), then
+        // the constant parts of the composite-inertia update into the parent
+        for i in (0..n).rev() {
+            bodies[i].subtree_mass += bodies[i].mass;
+            if let Some(k) = bodies[i].parent {
+                let m = bodies[i].subtree_mass;
+                bodies[k].subtree_mass += m;
+            }
+        }
+        for i in 0..n {
+            if let Some(k) = bodies[i].parent {
+                let (m, p) = (bodies[i].subtree_mass, bodies[i].pos0);
+                let io = bodies[k].inertia_o;
+                let p2 = p.norm_squared();
+                bodies[i].crba_inertia0 = [
+                    io[(0, 0)] + m * (p2 - p.x * p.x),
+                    io[(0, 1)] - m * p.x * p.y,
+                    io[(0, 2)] - m * p.x * p.z,
+                    io[(1, 1)] + m * (p2 - p.y * p.y),
+                    io[(1, 2)] - m * p.y * p.z,
+                    io[(2, 2)] + m * (p2 - p.z * p.z),
+                ];
+                bodies[i].crba_moment0 = bodies[k].h + p * m;
+            }
         }
         // Joint frames first (index i = joint i), then every link frame
         // whose name is not already a joint frame name.
