@@ -707,6 +707,11 @@ pub(crate) fn solve_with_mass(
     armature: bool,
 ) -> Result<()> {
     let n = robot.dof();
+    match n {
+        6 => return solve_with_mass_fixed::<6>(robot, ws, tau, armature),
+        7 => return solve_with_mass_fixed::<7>(robot, ws, tau, armature),
+        _ => {}
+    }
     ws.chol.copy_from(&ws.mass);
     if armature {
         for (i, d) in robot.drive.iter().enumerate() {
@@ -720,6 +725,63 @@ pub(crate) fn solve_with_mass(
         return Err(ModelError::SingularMassMatrix);
     }
     ldlt_solve(ws.chol.as_slice(), &ws.inv_d, ws.qdd.as_mut_slice(), n);
+    Ok(())
+}
+
+/// [`solve_with_mass`] for `N` joints: the matrix and the right-hand side
+/// in fixed-size arrays (the loops unrolled, no index checks), the same
+/// L D L^T factorisation as [`ldlt_in_place`] and [`ldlt_solve`].
+fn solve_with_mass_fixed<const N: usize>(
+    robot: &Robot,
+    ws: &mut Workspace,
+    tau: &[f64],
+    armature: bool,
+) -> Result<()> {
+    let m = &ws.mass.as_slice()[..N * N];
+    // a[j] is column j (the buffer is column-major)
+    let mut a: [[f64; N]; N] = core::array::from_fn(|j| core::array::from_fn(|i| m[j * N + i]));
+    if armature {
+        for (i, d) in robot.drive[..N].iter().enumerate() {
+            a[i][i] += d.reflected_inertia();
+        }
+    }
+    let (tau, nle) = (&tau[..N], &ws.tau.as_slice()[..N]);
+    let mut x: [f64; N] = core::array::from_fn(|i| tau[i] - nle[i]);
+    let mut inv_d = [0.0; N];
+    for j in 0..N {
+        for k in 0..j {
+            let t = a[k][j] * a[k][k];
+            for i in j..N {
+                a[j][i] -= a[k][i] * t;
+            }
+        }
+        let d = a[j][j];
+        if d.is_nan() || d <= 0.0 {
+            return Err(ModelError::SingularMassMatrix);
+        }
+        let inv = 1.0 / d;
+        inv_d[j] = inv;
+        for i in j + 1..N {
+            a[j][i] *= inv;
+        }
+    }
+    for j in 0..N {
+        let y = x[j];
+        for i in j + 1..N {
+            x[i] -= a[j][i] * y;
+        }
+    }
+    for j in 0..N {
+        x[j] *= inv_d[j];
+    }
+    for i in (0..N).rev() {
+        let mut s = x[i];
+        for k in i + 1..N {
+            s -= a[i][k] * x[k];
+        }
+        x[i] = s;
+    }
+    ws.qdd.as_mut_slice()[..N].copy_from_slice(&x);
     Ok(())
 }
 
