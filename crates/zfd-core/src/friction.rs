@@ -37,6 +37,19 @@ pub enum SignModel {
     },
 }
 
+/// `tanh x = (1 - e) / (1 + e)` with `e = exp(-2 |x|)`, the sign of `x`
+/// restored: one `exp` (a fast libm call) instead of `tanh` (an `expm1`
+/// and more), which matters in a plant that evaluates it 24 times per
+/// control tick. `1 - e` is exact (Sterbenz) for `e >= 1/2`, so the absolute
+/// error stays below about 2.5e-16 (the rounding of `e`, then of the
+/// division); the relative error grows as `|x|` falls (1e-13 at
+/// `|x| = 1e-3`), harmless for a friction torque `Fc s(qd)`. NaN gives NaN.
+#[inline]
+fn tanh_by_exp(x: f64) -> f64 {
+    let e = (-2.0 * x.abs()).exp();
+    ((1.0 - e) / (1.0 + e)).copysign(x)
+}
+
 impl SignModel {
     /// Evaluates the sign function at `qd`.
     #[inline]
@@ -59,7 +72,7 @@ impl SignModel {
                 } else if x < -19.5 {
                     -1.0
                 } else {
-                    x.tanh()
+                    tanh_by_exp(x)
                 }
             }
             SignModel::Linear { band } => (qd / band).clamp(-1.0, 1.0),
@@ -216,6 +229,25 @@ impl JointFriction {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn tanh_by_exp_is_within_its_stated_error() {
+        let mut worst = 0.0_f64;
+        let mut x = -20.0;
+        while x < 20.0 {
+            worst = worst.max((tanh_by_exp(x) - x.tanh()).abs());
+            x += 1.37e-4;
+        }
+        for x in [1e-300, 1e-12, 1e-6, -1e-3, 0.5, -0.55, 19.4] {
+            worst = worst.max((tanh_by_exp(x) - x.tanh()).abs());
+        }
+        assert!(worst < 2.5e-16, "{worst:e}");
+        assert_eq!(tanh_by_exp(0.0), 0.0);
+        assert!(tanh_by_exp(f64::NAN).is_nan());
+        // odd, monotone across zero
+        assert_eq!(tanh_by_exp(-0.3), -tanh_by_exp(0.3));
+        assert!(tanh_by_exp(-1e-9) < 0.0 && tanh_by_exp(1e-9) > 0.0);
+    }
 
     /// The textbook sign has sign(0) = 0; the smooth ones are odd and bounded.
     #[test]
