@@ -157,12 +157,20 @@ pub(crate) fn check_input(what: &'static str, n: usize, v: &[f64]) -> Result<()>
             found: v.len(),
         });
     }
-    for (index, &value) in v.iter().enumerate() {
-        if !value.is_finite() {
-            return Err(ModelError::NonFinite { what, index, value });
-        }
+    // x * 0 is 0 for a finite x and NaN otherwise: one branch-free sum on
+    // the fast path, the search for the index only when something is wrong
+    let probe: f64 = v.iter().map(|x| x * 0.0).sum();
+    if probe == 0.0 {
+        return Ok(());
     }
-    Ok(())
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(index) => Err(ModelError::NonFinite {
+            what,
+            index,
+            value: v[index],
+        }),
+        None => Ok(()),
+    }
 }
 
 #[inline]
