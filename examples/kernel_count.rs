@@ -46,18 +46,6 @@ fn main() {
                     .unwrap()
                     .tau_motor[0]
             }
-            "sincos6" => {
-                let (s, c) = trig::sincos(black_box(q));
-                s.iter().sum::<f64>() + c.iter().sum::<f64>()
-            }
-            "libm_sincos" => {
-                let mut s = 0.0;
-                for x in q {
-                    let (a, b) = libm::sincos(black_box(x));
-                    s += a + b;
-                }
-                s
-            }
             _ => panic!("unknown kernel"),
         }
     };

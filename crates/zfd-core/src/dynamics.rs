@@ -124,11 +124,10 @@ pub(crate) fn rot_sandwich(b: &Body, cs: (f64, f64), m: &Matrix3<f64>) -> Matrix
 /// structured products), exploiting the internal z axis: R = R0 Rz(q).
 #[inline(always)]
 pub(crate) fn joint_transforms(robot: &Robot, ws: &mut Workspace, q: &[f64]) {
-    crate::trig::sincos_slice(q, &mut ws.sin_q, &mut ws.cos_q);
     for (i, b) in robot.bodies.iter().enumerate() {
         match b.kind {
             JointType::Revolute => {
-                let (s, c) = (ws.sin_q[i], ws.cos_q[i]);
+                let (s, c) = libm::sincos(q[i]);
                 ws.cs[i] = (c, s);
                 let c0 = b.rot0.column(0);
                 let c1 = b.rot0.column(1);
@@ -152,11 +151,10 @@ pub(crate) fn joint_transforms(robot: &Robot, ws: &mut Workspace, q: &[f64]) {
 /// compensator) need.
 #[inline(always)]
 pub(crate) fn joint_transforms_local(robot: &Robot, ws: &mut Workspace, q: &[f64]) {
-    crate::trig::sincos_slice(q, &mut ws.sin_q, &mut ws.cos_q);
     for (i, b) in robot.bodies.iter().enumerate() {
         match b.kind {
             JointType::Revolute => {
-                let (s, c) = (ws.sin_q[i], ws.cos_q[i]);
+                let (s, c) = libm::sincos(q[i]);
                 ws.cs[i] = (c, s);
                 ws.pos[i] = b.pos0;
             }

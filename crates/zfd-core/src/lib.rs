@@ -56,7 +56,6 @@ mod inertial;
 mod io;
 mod model;
 mod regressor;
-pub mod trig;
 mod workspace;
 
 pub use closed_form::{ClosedForm3, Eq4, PaperPlanarModel};

@@ -47,10 +47,6 @@ pub struct Workspace {
     pub(crate) pos: Vec<Vector3<f64>>,
     /// (cos q, sin q) per joint ((1, 0) for prismatic)
     pub(crate) cs: Vec<(f64, f64)>,
-    /// sin q and cos q of every joint (whatever its type), scratch for
-    /// the vectorised [`sincos_slice`](crate::trig::sincos_slice)
-    pub(crate) sin_q: Vec<f64>,
-    pub(crate) cos_q: Vec<f64>,
     // per-body recursion quantities (body frames)
     pub(crate) w: Vec<Vector3<f64>>,
     pub(crate) wd: Vec<Vector3<f64>>,
@@ -103,8 +99,6 @@ impl Workspace {
             rot: m3.clone(),
             pos: v3.clone(),
             cs: vec![(1.0, 0.0); n],
-            sin_q: vec![0.0; n],
-            cos_q: vec![1.0; n],
             w: v3.clone(),
             wd: v3.clone(),
             a: v3.clone(),
