@@ -1,0 +1,74 @@
+//! Calls one closed-form kernel many times, for instruction counting under
+//! callgrind:
+//! `valgrind --tool=callgrind target/release/examples/closed_form_count tau 100000`
+//! (kernels: `tau`, `hcfg`, `generic-tau`, `generic-hcfg`, `rnea3`).
+use std::hint::black_box;
+use zfd_core::{rnea, ClosedForm3, MdhExtras, MdhJoint, Robot, Workspace};
+
+fn generic() -> Robot {
+    let j = |name: &str, alpha: f64, a: f64, d: f64| MdhJoint {
+        name: name.into(),
+        alpha,
+        a,
+        d,
+        theta_offset: 0.1,
+        joint_type: None,
+    };
+    let arm = Robot::paper_arm();
+    let links = arm.body_inertials();
+    Robot::from_mdh(
+        "generic",
+        &[
+            j("j1", 0.3, 0.05, 0.2),
+            j("j2", -1.1, 0.12, -0.07),
+            j("j3", 0.7, 0.31, 0.09),
+        ],
+        &links[..3],
+        [1.3, -2.2, -9.4],
+        MdhExtras::default(),
+    )
+    .expect("valid generic arm")
+}
+
+fn main() {
+    let a: Vec<String> = std::env::args().collect();
+    let which = a.get(1).map(String::as_str).unwrap_or("tau");
+    let n: usize = a.get(2).and_then(|s| s.parse().ok()).unwrap_or(100_000);
+    let robot = if which.starts_with("generic") {
+        generic()
+    } else {
+        Robot::paper_arm()
+    };
+    let locked = vec![0.0; robot.dof() - 3];
+    let cf = ClosedForm3::new(&robot, &locked, None).expect("MDH model");
+    let reduced = cf.reduced_robot().clone();
+    let mut ws = Workspace::new(&reduced);
+    let q = [0.3, -0.7, 1.1];
+    let qd = [0.4, -0.2, 0.9];
+    let qdd = [1.5, 0.3, -2.0];
+    let mut acc = 0.0;
+    for _ in 0..n {
+        acc += match which {
+            "tau" | "generic-tau" => {
+                black_box(cf.tau(black_box(&q), black_box(&qd), black_box(&qdd)))[0]
+            }
+            "hcfg" | "generic-hcfg" => {
+                let e = black_box(cf.hcfg(black_box(&q)));
+                e.h[(0, 0)] + e.c[(0, 1)] + e.f[(1, 2)] + e.g[1]
+            }
+            "rnea3" => {
+                let t = rnea(
+                    &reduced,
+                    &mut ws,
+                    black_box(&q),
+                    black_box(&qd),
+                    black_box(&qdd),
+                )
+                .expect("valid state");
+                t[0] + t[1] + t[2]
+            }
+            _ => panic!("unknown kernel {which}"),
+        };
+    }
+    println!("{acc}");
+}
