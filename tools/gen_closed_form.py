@@ -22,30 +22,48 @@ with ``C_ij = Gamma_ijj`` and ``F_i,(jk) = 2 Gamma_ijk`` (j < k), where
 ``Gamma_ijk = 1/2 (dH_ij/dq_k + dH_ik/dq_j - dH_jk/dq_i)`` are the Christoffel
 symbols of the first kind and ``G = dP/dq``.
 
-1. ``arm3``: joints 1-3 of any modified-DH (Craig) arm,
+1. joints 1-3 of any modified-DH (Craig) arm,
    ``T(i-1 -> i) = RotX(alpha_{i-1}) TransX(a_{i-1}) RotZ(q_i) TransZ(d_i)``,
-   with the MDH parameters and the 3 x 10 standard inertial parameters of the
-   bodies (mass m, first moment h = m c and inertia about the frame origin
-   I_o, all in the body's own MDH frame) as *symbols*: they are runtime
-   constants. The kinetic energy is written in the first-moment form
-   ``K_i = 1/2 m |v_o|^2 + v_o . (w x h) + 1/2 w . I_o w`` (v_o, w the
+   with the MDH parameters, gravity and the 3 x 10 standard inertial
+   parameters of the bodies (mass m, first moment h = m c and inertia about
+   the frame origin I_o, all in the body's own MDH frame) as *symbols*: they
+   are runtime constants. The kinetic energy is written in the first-moment
+   form ``K_i = 1/2 m |v_o|^2 + v_o . (w x h) + 1/2 w . I_o w`` (v_o, w the
    velocity of the frame origin and the angular velocity, body coordinates),
    which is linear in the 10 parameters of each body; ``H = d^2 K / dqd^2``.
    Everything is expressed in frame 1, so H and C, F depend on q2, q3 only.
    The potential is ``P = -g1 . M(q2, q3)`` with M the first moment of the
    three bodies about the origin of frame 1 in frame-1 coordinates and
-   ``g1 = RotZ(q1)^T RotX(alpha_0)^T g`` the gravity vector in frame 1
-   (``dg1/dq1 = (g1_y, -g1_x, 0)`` gives G1 by the chain rule). a_0 and d_1
-   are a constant base offset and drop out; alpha_0 enters through g1 only.
+   ``g1 = RotZ(q1)^T g0``, ``g0 = RotX(alpha_0)^T g`` the gravity vector in
+   frame 1 (``dg1/dq1 = (g1_y, -g1_x, 0)`` gives G1 by the chain rule), so G
+   is ``cos q1 G_c(q2, q3) + sin q1 G_s(q2, q3) + G_0(q2, q3)``. a_0 and d_1
+   are a constant base offset and drop out; alpha_0 enters through g0 only.
 
-   Code generation (the base-parameter idea): every entry of H, C, F, M,
-   dM/dq2, dM/dq3 is expanded as a polynomial in s2, c2, s3, c3 (sin and cos
-   of q2, q3; reduced with s^2 = 1 - c^2) whose coefficients are polynomials
-   in the parameters. Each distinct coefficient (up to sign) becomes one
-   derived constant ``k[n]``, computed once by ``arm3_constants`` when the
-   model is built; the hot functions ``arm3_hcfg`` and ``arm3_tau`` evaluate
-   only the trigonometric monomials and their linear combinations, after
-   common-subexpression elimination (``sympy.cse``).
+   Simplification: every entry of H and M is brought into its Fourier form
+   in q2, q3 (a sum of ``cos(n2 q2 + n3 q3)`` and ``sin(...)`` with
+   coefficients polynomial in the parameters, reduced with
+   ``sin^2 + cos^2 = 1`` for the twists): a canonical form with the fewest
+   terms (``c2 c3 - s2 s3`` is one term, ``cos(q2 + q3)``), closed under
+   d/dq. The Christoffel symbols ``Gamma_ijk = 1/2 (dH_ij/dq_k + dH_ik/dq_j -
+   dH_jk/dq_i)`` and G are formed in it, which gives tau as
+   ``tau_i = sum_w P_iw(q2, q3) w`` over the monomials w = qdd_j, qd_j qd_k,
+   cos q1, sin q1, 1; the P_iw are the entries of H, C, F and G.
+
+   Code generation (the base-parameter idea): each distinct coefficient (up
+   to sign) becomes one derived constant ``k[n]``, computed once by
+   ``<variant>_constants`` when the model is built; each distinct P_iw (up to
+   a rational factor: H is symmetric, C_21 = -F_11 / 2, ...) is evaluated
+   once, from the sines and cosines of the few frequencies n it needs
+   (angle-addition formulas from s2, c2, s3, c3); ``<variant>_hcfg`` returns
+   the matrices, ``<variant>_tau`` the torque, after common-subexpression
+   elimination (``sympy.cse``).
+
+   Variants (``VARIANTS``): ``arm3`` keeps every twist and the gravity
+   direction symbolic; ``elbow`` is the same derivation with the structural
+   zeros of the paper arm's joints 1-3 substituted first (alpha_1 = +90 deg,
+   alpha_2 = 0: sin and cos in {0, 1}; gravity along joint 1's axis) and has
+   a fraction of the terms. a, d, gravity's magnitude and the inertial
+   parameters stay runtime constants in both.
 
 2. ``planar``: the paper's printed model, a planar 3-R chain with parallel
    axes and gravity in the plane (see ``planar_model`` below), derived from
@@ -53,8 +71,10 @@ symbols of the first kind and ``G = dP/dq``.
 """
 
 import argparse
+import functools
 import os
 import sys
+from fractions import Fraction
 
 if os.environ.get("PYTHONHASHSEED") != "0":
     os.environ["PYTHONHASHSEED"] = "0"
@@ -70,19 +90,21 @@ OUT = os.path.join(REPO, "crates", "zfd-core", "src", "closed_form", "generated.
 # --------------------------------------------------------------------------
 S2, C2, S3, C3 = sp.symbols("s2 c2 s3 c3")
 TRIG = (S2, C2, S3, C3)
-PAIRS = ((S2, C2), (S3, C3))  # (sin, cos) of q2 and of q3
 
 # MDH geometry of joints 2 and 3 (joint 1's alpha_0, a_0, d_1 drop out).
 SA1, CA1, A1, D2, SA2, CA2, A2, D3 = sp.symbols("sa1 ca1 a1 d2 sa2 ca2 a2 d3")
 GEOM = (SA1, CA1, A1, D2, SA2, CA2, A2, D3)
+GEOM_TRIG = (SA1, CA1, SA2, CA2)
+# gravity in frame 1 at theta_1 = 0, RotX(alpha_0)^T g: runtime constants
+G0X, G0Y, G0Z = sp.symbols("g0x g0y g0z")
 
 INERTIAL_NAMES = ("m", "hx", "hy", "hz", "ixx", "iyy", "izz", "ixy", "ixz", "iyz")
 INERTIAL = [sp.symbols(" ".join(f"{n}{i}" for n in INERTIAL_NAMES)) for i in (1, 2, 3)]
 
 # Order of the parameter array passed to arm3_constants.
-PARAMS = list(GEOM) + [s for body in INERTIAL for s in body]
+PARAMS = list(GEOM) + [G0X, G0Y, G0Z] + [s for body in INERTIAL for s in body]
 
-G1X, G1Y, G1Z = sp.symbols("g1x g1y g1z")  # gravity in frame 1, per call
+S1, C1 = sp.symbols("s1 c1")  # sin, cos of theta_1 (gravity in frame 1 turns with it)
 QD = sp.symbols("qd1 qd2 qd3")
 QDD = sp.symbols("qdd1 qdd2 qdd3")
 
@@ -100,7 +122,7 @@ def cross(a, b):
 
 
 # --------------------------------------------------------------------------
-# trigonometric polynomials: dict {(e_s2, e_c2, e_s3, e_c3): coeff}
+# polynomial reduction with s^2 + c^2 = 1
 # --------------------------------------------------------------------------
 def reduce_pairs(expr, pairs):
     """Polynomial reduction of expr modulo s^2 + c^2 - 1 for each (s, c) in pairs.
@@ -138,31 +160,115 @@ def reduce_pairs(expr, pairs):
 GEOM_PAIRS = ((SA1, CA1), (SA2, CA2))
 
 
-def trig_poly(expr):
-    """expr -> {(e_s2, e_c2, e_s3, e_c3): coefficient}, reduced with s^2 = 1 - c^2
-    for q2, q3 and for the twists alpha_1, alpha_2."""
-    red = reduce_pairs(expr, PAIRS + GEOM_PAIRS)
+# --------------------------------------------------------------------------
+# Fourier form of the trigonometric polynomials in q2, q3
+# --------------------------------------------------------------------------
+# A trigonometric polynomial in q2, q3 is a dict {(n2, n3, kind): coefficient}
+# standing for sum coefficient * cos(n2 q2 + n3 q3) (kind "c") or sin(...)
+# (kind "s"), with (n2, n3) canonical: n2 > 0, or n2 = 0 and n3 > 0; the
+# constant term is (0, 0, "c"). These functions are linearly independent, so
+# the form is unique (no s^2 + c^2 = 1 left to find), and d/dq maps it onto
+# itself: d/dq2 (a cos + b sin) = n2 (b cos - a sin).
+
+
+def _cmul(x, y):
+    return (x[0] * y[0] - x[1] * y[1], x[0] * y[1] + x[1] * y[0])
+
+
+@functools.lru_cache(maxsize=None)
+def _exp1(es, ec):
+    """sin(x)^es cos(x)^ec as {k: complex coefficient of exp(i k x)}, exact."""
+    half = Fraction(1, 2)
+    sin = {1: (Fraction(0), -half), -1: (Fraction(0), half)}  # (z - 1/z) / 2i
+    cos = {1: (half, Fraction(0)), -1: (half, Fraction(0))}  # (z + 1/z) / 2
+    out = {0: (Fraction(1), Fraction(0))}
+    for f in [sin] * es + [cos] * ec:
+        new = {}
+        for k1, v1 in out.items():
+            for k2, v2 in f.items():
+                p = _cmul(v1, v2)
+                o = new.get(k1 + k2, (Fraction(0), Fraction(0)))
+                new[k1 + k2] = (o[0] + p[0], o[1] + p[1])
+        out = new
+    return out
+
+
+def canonical(n2, n3):
+    return n2 > 0 or (n2 == 0 and n3 > 0)
+
+
+@functools.lru_cache(maxsize=None)
+def _fourier_monomial(mono):
+    """s2^a c2^b s3^c c3^d in the Fourier form (rational coefficients)."""
+    a, b, c, d = mono
+    cplx = {}
+    for k2, v2 in _exp1(a, b).items():
+        for k3, v3 in _exp1(c, d).items():
+            p = _cmul(v2, v3)
+            o = cplx.get((k2, k3), (Fraction(0), Fraction(0)))
+            cplx[(k2, k3)] = (o[0] + p[0], o[1] + p[1])
+    real = {}
+    for (n2, n3), (re, im) in cplx.items():
+        if (n2, n3) == (0, 0):
+            assert im == 0
+            real[(0, 0, "c")] = re
+        elif canonical(n2, n3):
+            # c e^{i n q} + conj(c) e^{-i n q} = 2 Re(c) cos(n q) - 2 Im(c) sin(n q)
+            real[(n2, n3, "c")] = 2 * re
+            real[(n2, n3, "s")] = -2 * im
+    return tuple(sorted((key, v) for key, v in real.items() if v != 0))
+
+
+def canon(coeff):
+    """A coefficient (polynomial in the parameters) in canonical form: expanded,
+    and reduced with sa^2 + ca^2 = 1 for the twists alpha_1, alpha_2."""
+    coeff = sp.expand(coeff)
+    if coeff == 0 or not (coeff.free_symbols & set(GEOM_TRIG)):
+        return coeff
+    red = reduce_pairs(coeff, GEOM_PAIRS)
+    return sp.expand(sp.Add(*[c * SA1 ** m[0] * CA1 ** m[1] * SA2 ** m[2] * CA2 ** m[3] for m, c in red.items()]))
+
+
+def f_clean(f):
     out = {}
-    for mono, coeff in red.items():
-        m = mono[:4]
-        g = mono[4:]
-        out[m] = out.get(m, 0) + coeff * SA1 ** g[0] * CA1 ** g[1] * SA2 ** g[2] * CA2 ** g[3]
-    return {m: sp.expand(c) for m, c in out.items() if sp.expand(c) != 0}
+    for key, c in f.items():
+        c = canon(c)
+        if c != 0:
+            out[key] = c
+    return out
 
 
-def mono_expr(mono):
-    s2, c2, s3, c3 = mono
-    return S2**s2 * C2**c2 * S3**s3 * C3**c3
+def fourier(expr):
+    """expr, a polynomial in s2, c2, s3, c3 (and the parameters), in the Fourier form."""
+    expr = sp.expand(expr)
+    out = {}
+    if expr == 0:
+        return out
+    for mono, coeff in sp.Poly(expr, *TRIG).as_dict().items():
+        for key, r in _fourier_monomial(tuple(mono)):
+            out[key] = out.get(key, 0) + sp.Rational(r.numerator, r.denominator) * coeff
+    return f_clean(out)
 
 
-def poly_expr(poly):
-    return sp.Add(*[c * mono_expr(m) for m, c in sorted(poly.items())])
+def f_diff(f, joint):
+    """d/dq_joint (joint 2 or 3) of a Fourier form."""
+    out = {}
+    for (n2, n3, kind), c in f.items():
+        n = (n2, n3)[joint - 2]
+        if n == 0:
+            continue
+        key, v = ((n2, n3, "s"), -n * c) if kind == "c" else ((n2, n3, "c"), n * c)
+        out[key] = out.get(key, 0) + v
+    return f_clean(out)
 
 
-def d_dq(expr, joint):
-    """d/dq_joint of an expression in (s, c) of q2, q3: ds/dq = c, dc/dq = -s."""
-    s, c = PAIRS[joint - 2]
-    return sp.expand(c * sp.diff(expr, s) - s * sp.diff(expr, c))
+def f_lin(*terms):
+    """sum of scale * form over (scale, form) pairs; a scale may be a parameter expression."""
+    out = {}
+    for scale, f in terms:
+        for key, c in f.items():
+            out[key] = out.get(key, 0) + scale * c
+    return f_clean(out)
 
 
 # --------------------------------------------------------------------------
@@ -237,64 +343,185 @@ class Constants:
         return sp.Symbol(f"k{n}")
 
 
-def in_constants(expr, consts):
-    """expr (trig x params) -> sum of k[n] * monomial."""
-    poly = trig_poly(expr)
-    return sp.Add(*[consts.ref(c) * mono_expr(m) for m, c in sorted(poly.items())])
+
+# --------------------------------------------------------------------------
+# model 1: the coefficients of eq (4) as trigonometric polynomials
+# --------------------------------------------------------------------------
+# Kinematic monomials of tau: tau_i = sum_w P_{i,w}(q2, q3) * w. The
+# coefficient of qdd_j is H_ij, of qd_j^2 C_ij, of qd_j qd_k F_i,(jk), and
+# gravity contributes c1 * P_{i,c1} + s1 * P_{i,s1} + P_{i,1} (sine and cosine
+# of q1: gravity in frame 1 turns with joint 1).
+KIN = (
+    [(f"qdd{j + 1}", QDD[j]) for j in range(3)]
+    + [(f"qd{j + 1}qd{j + 1}", QD[j] ** 2) for j in range(3)]
+    + [(f"qd{j + 1}qd{k + 1}", QD[j] * QD[k]) for (j, k) in ((0, 1), (0, 2), (1, 2))]
+    + [("c1", C1), ("s1", S1), ("1", sp.Integer(1))]
+)
 
 
-PAIRS3 = ((0, 1), (0, 2), (1, 2))  # the velocity products of F's columns
+def coefficient_forms(alpha=None, vertical=False):
+    """{(row i, kinematic monomial name): Fourier form} of tau, all entries.
 
+    ``alpha``: None for symbolic twists, or the exact (sin, cos) of alpha_1
+    and alpha_2 for a variant specialised to them; ``vertical``: gravity
+    along joint 1's axis (g0x = g0y = 0).
 
-def arm3_outputs():
-    """The generated pieces of the arm model.
-
-    Returns (polys, c, f, g, consts): ``polys`` is a list of (name, expr) of
-    the trigonometric polynomials evaluated at run time (H's upper triangle,
-    dH/dq2, dH/dq3, M, dM/dq2, dM/dq3, in terms of the constants k[n]);
-    c, f (3 x 3) and g (3) are expressions in those names. Christoffel
-    symbols are formed from the derivatives of H, not expanded on their own:
+    Christoffel symbols are formed from the derivatives of H's Fourier forms:
     ``Gamma_ijk = 1/2 (dH_ij/dq_k + dH_ik/dq_j - dH_jk/dq_i)``, dH/dq1 = 0.
     """
     h, mom = arm3_model()
-    consts = Constants()
-    polys = []
-    hs = [[None] * 3 for _ in range(3)]
-    dh = [[[sp.Integer(0)] * 3 for _ in range(3)] for _ in range(3)]  # dh[k][i][j] = dH_ij/dq_k
+    if alpha is not None:
+        (sa1, ca1), (sa2, ca2) = alpha
+        sub = {SA1: sa1, CA1: ca1, SA2: sa2, CA2: ca2}
+        h = h.subs(sub)
+        mom = mom.subs(sub)
+    hf = [[None] * 3 for _ in range(3)]
     for i in range(3):
         for j in range(i, 3):
-            e = sp.expand(h[i, j])
-            name = sp.Symbol(f"h{i + 1}{j + 1}")
-            polys.append((name, in_constants(e, consts)))
-            hs[i][j] = hs[j][i] = name
-            for k in (2, 3):
-                d = d_dq(e, k)
-                if d != 0:
-                    dname = sp.Symbol(f"dh{k}_{i + 1}{j + 1}")
-                    polys.append((dname, in_constants(d, consts)))
-                    dh[k - 1][i][j] = dh[k - 1][j][i] = dname
+            hf[i][j] = hf[j][i] = fourier(h[i, j])
+    dh = [[[{} for _ in range(3)] for _ in range(3)]]  # dh[k][i][j] = dH_ij/dq_k, dH/dq1 = 0
+    for k in (2, 3):
+        dh.append([[f_diff(hf[i][j], k) for j in range(3)] for i in range(3)])
 
     def gam(i, j, k):
-        return sp.Rational(1, 2) * (dh[k][i][j] + dh[j][i][k] - dh[i][j][k])
+        half = sp.Rational(1, 2)
+        return f_lin((half, dh[k][i][j]), (half, dh[j][i][k]), (-half, dh[i][j][k]))
 
-    c = [[sp.expand(gam(i, j, j)) for j in range(3)] for i in range(3)]
-    f = [[sp.expand(2 * gam(i, j, k)) for (j, k) in PAIRS3] for i in range(3)]
-    mk, dm2, dm3 = [], [], []
-    for i, axis in enumerate("xyz"):
-        for lst, name, e in (
-            (mk, f"m{axis}", mom[i]),
-            (dm2, f"dm2{axis}", d_dq(mom[i], 2)),
-            (dm3, f"dm3{axis}", d_dq(mom[i], 3)),
-        ):
-            sym = sp.Symbol(name)
-            polys.append((sym, in_constants(e, consts)))
-            lst.append(sym)
-    g = [
-        -(G1Y * mk[0] - G1X * mk[1]),
-        -(G1X * dm2[0] + G1Y * dm2[1] + G1Z * dm2[2]),
-        -(G1X * dm3[0] + G1Y * dm3[1] + G1Z * dm3[2]),
+    mf = [fourier(mom[a]) for a in range(3)]
+    dm = [None, None] + [[f_diff(mf[a], k) for a in range(3)] for k in (2, 3)]
+    gx, gy, gz = (0, 0, G0Z) if vertical else (G0X, G0Y, G0Z)
+    grav = [
+        {
+            "c1": f_lin((gx, mf[1]), (-gy, mf[0])),
+            "s1": f_lin((gx, mf[0]), (gy, mf[1])),
+            "1": {},
+        }
     ]
-    return polys, hs, c, f, g, consts
+    for k in (2, 3):
+        d = dm[k]
+        grav.append(
+            {
+                "c1": f_lin((-gx, d[0]), (-gy, d[1])),
+                "s1": f_lin((-gy, d[0]), (gx, d[1])),
+                "1": f_lin((-gz, d[2]),),
+            }
+        )
+    out = {}
+    for i in range(3):
+        for j in range(3):
+            out[(i, f"qdd{j + 1}")] = hf[i][j]
+            out[(i, f"qd{j + 1}qd{j + 1}")] = gam(i, j, j)
+        for j, k in ((0, 1), (0, 2), (1, 2)):
+            out[(i, f"qd{j + 1}qd{k + 1}")] = f_lin((2, gam(i, j, k)),)
+        for w in ("c1", "s1", "1"):
+            out[(i, w)] = grav[i][w]
+    return out
+
+
+def ratio(f, g):
+    """The rational r with f = r g (Fourier forms), or None."""
+    if not f or set(f) != set(g):
+        return None
+    k0 = min(f)
+    r = sp.cancel(f[k0] / g[k0])
+    if not r.is_Rational:
+        return None
+    if all(sp.expand(f[k] - r * g[k]) == 0 for k in f):
+        return r
+    return None
+
+
+def base_name(i, w):
+    if w.startswith("qdd"):
+        return f"h{i + 1}{w[3]}"
+    if w in ("c1", "s1"):
+        return f"g{i + 1}{w[0]}"
+    if w == "1":
+        return f"g{i + 1}"
+    j, k = w[2], w[5]
+    return f"c{i + 1}{j}" if j == k else f"f{i + 1}_{j}{k}"
+
+
+def trig_name(n2, n3, kind):
+    if (n2, n3) == (1, 0):
+        return f"{kind}2"
+    if (n2, n3) == (0, 1):
+        return f"{kind}3"
+    m = lambda n: f"m{-n}" if n < 0 else f"{n}"  # noqa: E731
+    return f"{kind}_{m(n2)}_{m(n3)}"
+
+
+def trig_symbol(key):
+    n2, n3, kind = key
+    return sp.Integer(1) if (n2, n3) == (0, 0) else sp.Symbol(trig_name(n2, n3, kind))
+
+
+def harmonic_lines(freqs, indent="    "):
+    """`let` lines computing sin and cos of n2 q2 + n3 q3 for the frequencies
+    `freqs` from s2, c2, s3, c3, by the angle-addition formulas (each from two
+    already available frequencies; double angles from one)."""
+    avail = {(1, 0), (0, 1)}
+    lines = []
+
+    def sc(n):
+        if canonical(*n):
+            return sp.Symbol(trig_name(*n, "s")), sp.Symbol(trig_name(*n, "c"))
+        s, c = sc((-n[0], -n[1]))
+        return -s, c
+
+    def have(n):
+        return n in avail or (-n[0], -n[1]) in avail
+
+    def emit(n, a, b):
+        sa, ca = sc(a)
+        sb, cb = sc(b)
+        if a == b:
+            s, c = 2 * sa * ca, ca * ca - sa * sa
+        else:
+            s, c = sa * cb + ca * sb, ca * cb - sa * sb
+        lines.append(f"{indent}let {trig_name(*n, 's')} = {rs(sp.expand(s))};")
+        lines.append(f"{indent}let {trig_name(*n, 'c')} = {rs(sp.expand(c))};")
+        avail.add(n)
+
+    def ensure(n):
+        if have(n):
+            return
+        parts = sorted(avail)
+        # a double angle, then any sum of two available frequencies
+        if n[0] % 2 == 0 and n[1] % 2 == 0 and have((n[0] // 2, n[1] // 2)):
+            h = (n[0] // 2, n[1] // 2)
+            return emit(n, h, h)
+        for a in parts:
+            for sgn in (1, -1):
+                a2 = (sgn * a[0], sgn * a[1])
+                b = (n[0] - a2[0], n[1] - a2[1])
+                if b != (0, 0) and have(b):
+                    return emit(n, a2, b)
+        # build up from a neighbour one unit closer to the origin
+        step = (1, 0) if abs(n[0]) >= abs(n[1]) else (0, 1 if n[1] > 0 else -1)
+        ensure((n[0] - step[0], n[1] - step[1]))
+        ensure(n)
+
+    for n in sorted(freqs, key=lambda n: (abs(n[0]) + abs(n[1]), n)):
+        ensure(n)
+    return lines
+
+
+# Variants: (name, description, (sin, cos) of alpha_1 and alpha_2 or None,
+# gravity along joint 1's axis). ClosedForm3 uses a specialised variant when
+# the robot's twists are exactly these and gravity is exactly along joint 1's
+# axis, the general "arm3" otherwise. Everything else (a, d, the inertial
+# parameters, the magnitude of gravity) stays a runtime constant.
+VARIANTS = (
+    ("arm3", "any MDH twists alpha_1, alpha_2 and any gravity direction", None, False),
+    (
+        "elbow",
+        "alpha_1 = +90 deg, alpha_2 = 0 (joints 2 and 3 parallel, perpendicular to joint 1), "
+        "gravity along joint 1's axis",
+        ((1, 0), (0, 1)),
+        True,
+    ),
+)
 
 
 # --------------------------------------------------------------------------
@@ -472,22 +699,42 @@ HEADER = """\
 """
 
 
-def gen_arm3():
-    polys, hs, c, f, g, consts = arm3_outputs()
+def gen_variant(name, desc, alpha, vertical):
+    forms = coefficient_forms(alpha, vertical)
+    # one evaluated polynomial per distinct form up to a rational factor
+    bases = []  # (symbol, form)
+    uses = {}  # (i, w) -> (base symbol, factor)
+    for i in range(3):
+        for w, _ in KIN:
+            f = forms[(i, w)]
+            if not f:
+                continue
+            for sym, g in bases:
+                r = ratio(f, g)
+                if r is not None:
+                    uses[(i, w)] = (sym, r)
+                    break
+            else:
+                sym = sp.Symbol(base_name(i, w))
+                bases.append((sym, f))
+                uses[(i, w)] = (sym, sp.Integer(1))
+    consts = Constants()
+    poly_exprs = []
+    freqs = set()
+    for sym, f in bases:
+        poly_exprs.append(sp.Add(*[consts.ref(c) * trig_symbol(key) for key, c in sorted(f.items())]))
+        freqs |= {key[:2] for key in f if key[:2] != (0, 0)}
     nk = len(consts.exprs)
-    out = []
+    up = name.upper()
     plist = ", ".join(s.name for s in PARAMS)
-    out.append("/// Number of derived constants of the 3-joint arm model.")
-    out.append(f"pub(crate) const ARM3_NK: usize = {nk};")
-    out.append(f"/// Number of raw parameters: `[{plist}]`.")
-    out.append(f"pub(crate) const ARM3_NP: usize = {len(PARAMS)};")
+    out = []
+    out.append(f"/// Number of derived constants of the `{name}` variant ({desc}).")
+    out.append(f"pub(crate) const {up}_NK: usize = {nk};")
     out.append("")
-    out.append("/// Derived constants (parameter combinations) of the 3-joint arm model,")
-    out.append(f"/// from the raw parameters `p = [{plist}]`")
-    out.append("/// (MDH `sin`/`cos` of alpha_1, alpha_2, a_1, d_2, a_2, d_3; per body: mass,")
-    out.append("/// first moment, inertia about the frame origin `[ixx, iyy, izz, ixy, ixz, iyz]`).")
+    out.append(f"/// Derived constants (parameter combinations) of the `{name}` variant")
+    out.append(f"/// ({desc}), from the raw parameters `p` (see [`ARM3_NP`]).")
     out.append("#[rustfmt::skip]")
-    out.append("pub(crate) fn arm3_constants(p: &[f64; ARM3_NP]) -> [f64; ARM3_NK] {")
+    out.append(f"pub(crate) fn {name}_constants(p: &[f64; ARM3_NP]) -> [f64; {up}_NK] {{")
     for i, s in enumerate(PARAMS):
         out.append(f"    let {s.name} = p[{i}];")
     lines, red = cse_block(consts.exprs, "x")
@@ -500,58 +747,92 @@ def gen_arm3():
     out.append("")
 
     unpack = [f"    let k{n} = k[{n}];" for n in range(nk)]
-    # the trigonometric polynomials, shared by both functions
-    names = [n for n, _ in polys]
-    lines, red = cse_block([e for _, e in polys], "x")
-    poly_lines = lines + [f"    let {n.name} = {rs(e)};" for n, e in zip(names, red)]
+    pre = unpack + ["    let [[s1, c1], [s2, c2], [s3, c3]] = sc;"]
+    pre += harmonic_lines(freqs)
+    lines, red = cse_block(poly_exprs, "x")
+    pre += lines + [f"    let {sym.name} = {rs(e)};" for (sym, _), e in zip(bases, red)]
 
-    out.append("/// H, C, F (row-major) and G of the 3-joint arm model at (s2, c2, s3, c3),")
-    out.append("/// the gravity vector `g1` in frame 1 [m/s^2].")
+    def entry(i, w):
+        if (i, w) not in uses:
+            return sp.Integer(0)
+        sym, r = uses[(i, w)]
+        return r * sym
+
+    sig_sc = "sc: [[f64; 2]; 3]"
+    out.append(f"/// H, C, F (row-major) and G of the `{name}` variant at `sc = [[s1, c1], [s2, c2], [s3, c3]]`,")
+    out.append("/// the sines and cosines of theta_1..3 (s1, c1 only used with gravity off joint 1's axis).")
     out.append("#[rustfmt::skip]")
     out.append("#[inline]")
     out.append(
-        "pub(crate) fn arm3_hcfg(k: &[f64; ARM3_NK], s2: f64, c2: f64, s3: f64, c3: f64, g1: [f64; 3]) "
-        "-> ([f64; 9], [f64; 9], [f64; 9], [f64; 3]) {"
+        f"pub(crate) fn {name}_hcfg(k: &[f64; {up}_NK], {sig_sc}) -> ([f64; 9], [f64; 9], [f64; 9], [f64; 3]) {{"
     )
-    out += unpack
-    out.append("    let [g1x, g1y, g1z] = g1;")
-    out += poly_lines
-    hflat = [hs[i][j] for i in range(3) for j in range(3)]
-    cflat = [c[i][j] for i in range(3) for j in range(3)]
-    fflat = [f[i][j] for i in range(3) for j in range(3)]
+    out += pre
+    hflat = [entry(i, f"qdd{j + 1}") for i in range(3) for j in range(3)]
+    cflat = [entry(i, f"qd{j + 1}qd{j + 1}") for i in range(3) for j in range(3)]
+    fflat = [entry(i, f"qd{j + 1}qd{k + 1}") for i in range(3) for (j, k) in ((0, 1), (0, 2), (1, 2))]
+    g = [C1 * entry(i, "c1") + S1 * entry(i, "s1") + entry(i, "1") for i in range(3)]
     lines, red = cse_block(hflat + cflat + fflat + g, "y")
     out += lines
-    for name, lo, hi in (("h", 0, 9), ("c", 9, 18), ("f", 18, 27), ("g", 27, 30)):
-        out.append(f"    let {name} = [{', '.join(rs(e) for e in red[lo:hi])}];")
+    for nm, lo, hi in (("h", 0, 9), ("c", 9, 18), ("f", 18, 27), ("g", 27, 30)):
+        out.append(f"    let {nm} = [{', '.join(rs(e) for e in red[lo:hi])}];")
     out.append("    (h, c, f, g)")
     out.append("}")
     out.append("")
 
-    qq = [QD[j] * QD[k] for (j, k) in PAIRS3]
-    qsq = [QD[i] ** 2 for i in range(3)]
+    # tau: sum over the kinematic monomials; a rational factor other than
+    # +-1 goes on the monomial (computed once per distinct scaled monomial)
+    kin = dict(KIN)
+    wdefs = {}
     taus = []
     for i in range(3):
-        t = g[i]
-        for j in range(3):
-            t += hs[i][j] * QDD[j] + c[i][j] * qsq[j] + f[i][j] * qq[j]
-        taus.append(sp.expand(t))
-    out.append("/// `tau = H qdd + C qd^2 + F qdqd + G` of the 3-joint arm model, without forming C and F.")
+        t = sp.Integer(0)
+        for w, _ in KIN:
+            if (i, w) not in uses:
+                continue
+            sym, r = uses[(i, w)]
+            sign, mag = (-1 if r < 0 else 1), abs(r)
+            if w == "1":
+                t += r * sym
+                continue
+            if mag == 1 and kin[w].is_Symbol:
+                ws = kin[w]
+            else:
+                wname = w if mag == 1 else f"{w}_{mag.p}_{mag.q}"
+                ws = sp.Symbol(f"w_{wname}")
+                wdefs[ws] = mag * kin[w]
+            t += sign * sym * ws
+        taus.append(t)
+    out.append(f"/// `tau = H qdd + C qd^2 + F qdqd + G` of the `{name}` variant, without forming C and F.")
     out.append("#[rustfmt::skip]")
     out.append("#[inline]")
     out.append(
-        "pub(crate) fn arm3_tau(k: &[f64; ARM3_NK], s2: f64, c2: f64, s3: f64, c3: f64, g1: [f64; 3], "
-        "qd: [f64; 3], qdd: [f64; 3]) -> [f64; 3] {"
+        f"pub(crate) fn {name}_tau(k: &[f64; {up}_NK], {sig_sc}, qd: [f64; 3], qdd: [f64; 3]) -> [f64; 3] {{"
     )
-    out += unpack
-    out.append("    let [g1x, g1y, g1z] = g1;")
+    out += pre
     out.append("    let [qd1, qd2, qd3] = qd;")
     out.append("    let [qdd1, qdd2, qdd3] = qdd;")
-    out += poly_lines
+    for ws in sorted(wdefs, key=lambda s: s.name):
+        out.append(f"    let {ws.name} = {rs(wdefs[ws])};")
     lines, red = cse_block(taus, "y")
     out += lines
     out.append(f"    [{', '.join(rs(e) for e in red)}]")
     out.append("}")
     return out
+
+
+def gen_arm3():
+    plist = ", ".join(s.name for s in PARAMS)
+    out = []
+    out.append(f"/// Number of raw parameters: `p = [{plist}]`:")
+    out.append("/// MDH `sin`/`cos` of alpha_1, `a_1`, `d_2`, `sin`/`cos` of alpha_2, `a_2`, `d_3`; gravity in")
+    out.append("/// frame 1 at theta_1 = 0 `RotX(alpha_0)^T g`; per body: mass, first moment, inertia about the")
+    out.append("/// frame origin `[ixx, iyy, izz, ixy, ixz, iyz]`.")
+    out.append(f"pub(crate) const ARM3_NP: usize = {len(PARAMS)};")
+    out.append("")
+    for v in VARIANTS:
+        out += gen_variant(*v)
+        out.append("")
+    return out[:-1]
 
 
 def gen_planar():

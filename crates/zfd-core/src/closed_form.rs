@@ -22,9 +22,13 @@
 //!   chosen configuration and their links (plus an optional payload) lumped
 //!   into link 3. The expressions were generated symbolically by
 //!   `tools/gen_closed_form.py` (Lagrangian from the MDH kinematics, the
-//!   MDH parameters and the 3 x 10 inertial parameters as symbols); the
-//!   parameters are combined once, at construction, into derived constants,
-//!   so a changed mass or payload needs no regeneration.
+//!   MDH parameters, gravity and the 3 x 10 inertial parameters as
+//!   symbols); the parameters are combined once, at construction, into
+//!   derived constants, so a changed mass or payload needs no regeneration.
+//!   Two generated variants: one specialised to the paper arm's kinematic
+//!   pattern (alpha_1 = +90 deg, alpha_2 = 0, gravity along joint 1's axis;
+//!   chosen at construction when the robot matches it exactly) and a general
+//!   one for any other arm.
 //! * [`PaperPlanarModel`]: the paper's printed planar model (six mass
 //!   elements m1..m6, distances l2..l6), derived again and corrected; the
 //!   differences from the print are listed in `docs/paper-errata.md`.
@@ -42,7 +46,31 @@ use crate::model::{JointType, MdhExtras, Robot};
 
 pub use paper::PaperPlanarModel;
 
-use generated::{arm3_constants, arm3_hcfg, arm3_tau, ARM3_NK, ARM3_NP};
+use generated::{
+    arm3_constants, arm3_hcfg, arm3_tau, elbow_constants, elbow_hcfg, elbow_tau, ARM3_NK, ARM3_NP,
+    ELBOW_NK,
+};
+
+/// `(sin x, cos x)` of a joint angle (one place to change the implementation).
+#[inline(always)]
+fn sc(x: f64) -> (f64, f64) {
+    libm::sincos(x)
+}
+
+/// The generated code the model evaluates, with its derived constants.
+///
+/// Both variants come from the same derivation in `tools/gen_closed_form.py`;
+/// the specialised one has the structural zeros of its twists and gravity
+/// direction substituted before simplification, so it has fewer terms.
+#[derive(Clone, Debug)]
+#[allow(clippy::large_enum_variant)] // built once; boxing would add an indirection per call
+enum Kernel {
+    /// Any twists alpha_1, alpha_2 and any gravity direction.
+    General([f64; ARM3_NK]),
+    /// alpha_1 = +90 deg and alpha_2 = 0 exactly (joints 2, 3 parallel and
+    /// perpendicular to joint 1, as on the paper arm), gravity along joint 1's axis.
+    Elbow([f64; ELBOW_NK]),
+}
 
 /// The four coefficient blocks of eq (4) at one configuration.
 ///
@@ -114,9 +142,7 @@ pub(crate) fn products(qd: &[f64; 3]) -> Vector3<f64> {
 /// gravity vector the robot's, in the base frame.
 #[derive(Clone, Debug)]
 pub struct ClosedForm3 {
-    k: [f64; ARM3_NK],
-    /// Gravity in frame 1 at theta_1 = 0: `RotX(alpha_0)^T g` \[m/s^2\].
-    g0: [f64; 3],
+    kernel: Kernel,
     /// Whether gravity has a component perpendicular to joint 1's axis
     /// (then G depends on q1 and its sine and cosine are needed).
     g_horizontal: bool,
@@ -212,16 +238,23 @@ impl ClosedForm3 {
         let bodies = reduced.body_inertials();
         let inertials = [bodies[0], bodies[1], bodies[2]];
 
+        let g = robot.gravity();
+        let (sa0, ca0) = table[0].alpha.sin_cos();
+        // gravity in frame 1 at theta_1 = 0: RotX(alpha_0)^T g
+        let g0 = [g[0], ca0 * g[1] + sa0 * g[2], -sa0 * g[1] + ca0 * g[2]];
+        // with a component perpendicular to joint 1's axis, G depends on q1
+        let g_horizontal = g0[0] != 0.0 || g0[1] != 0.0;
+
         let mut p = [0.0; ARM3_NP];
         let (sa1, ca1) = table[1].alpha.sin_cos();
         let (sa2, ca2) = table[2].alpha.sin_cos();
-        p[..8].copy_from_slice(&[
-            sa1, ca1, table[1].a, table[1].d, sa2, ca2, table[2].a, table[2].d,
+        p[..11].copy_from_slice(&[
+            sa1, ca1, table[1].a, table[1].d, sa2, ca2, table[2].a, table[2].d, g0[0], g0[1], g0[2],
         ]);
         for (b, inr) in inertials.iter().enumerate() {
             let h = inr.first_moment();
             let io = inr.inertia_about_origin();
-            let base = 8 + 10 * b;
+            let base = 11 + 10 * b;
             p[base..base + 10].copy_from_slice(&[
                 inr.mass,
                 h.x,
@@ -235,17 +268,20 @@ impl ClosedForm3 {
                 io[(1, 2)],
             ]);
         }
-        let k = arm3_constants(&p);
-        let g = robot.gravity();
-        let (sa0, ca0) = table[0].alpha.sin_cos();
-        // RotX(alpha_0)^T g
-        let g0 = [g[0], ca0 * g[1] + sa0 * g[2], -sa0 * g[1] + ca0 * g[2]];
+        // The specialised code only for exactly its pattern (the general code
+        // is equal to rounding there too, just slower).
+        let elbow =
+            table[1].alpha == std::f64::consts::FRAC_PI_2 && table[2].alpha == 0.0 && !g_horizontal;
+        let kernel = if elbow {
+            Kernel::Elbow(elbow_constants(&p))
+        } else {
+            Kernel::General(arm3_constants(&p))
+        };
         let friction = reduced.friction();
         let drive = reduced.drive();
         Ok(Self {
-            k,
-            g0,
-            g_horizontal: g0[0] != 0.0 || g0[1] != 0.0,
+            kernel,
+            g_horizontal,
             offset: [
                 table[0].theta_offset,
                 table[1].theta_offset,
@@ -281,27 +317,36 @@ impl ClosedForm3 {
         &self.inertials
     }
 
-    /// sin/cos of theta_2, theta_3 and gravity in frame 1 \[m/s^2\].
+    /// Whether the specialised code for the paper arm's kinematic pattern
+    /// (alpha_1 = +90 deg, alpha_2 = 0, gravity along joint 1's axis) is
+    /// used; `false`: the general code (any MDH twists and gravity).
+    pub fn is_specialised(&self) -> bool {
+        matches!(self.kernel, Kernel::Elbow(_))
+    }
+
+    /// `[[s1, c1], [s2, c2], [s3, c3]]` of theta_1..3 (`s1 = c1 = 0` unless
+    /// gravity has a component perpendicular to joint 1's axis: G does not
+    /// depend on q1 otherwise).
     #[inline(always)]
-    fn trig(&self, q: &[f64; 3]) -> (f64, f64, f64, f64, [f64; 3]) {
-        let (s2, c2) = libm::sincos(q[1] + self.offset[1]);
-        let (s3, c3) = libm::sincos(q[2] + self.offset[2]);
-        let [gx, gy, gz] = self.g0;
-        let g1 = if self.g_horizontal {
-            // RotZ(theta_1)^T g0
-            let (s1, c1) = libm::sincos(q[0] + self.offset[0]);
-            [c1 * gx + s1 * gy, -s1 * gx + c1 * gy, gz]
+    fn trig(&self, q: &[f64; 3]) -> [[f64; 2]; 3] {
+        let (s2, c2) = sc(q[1] + self.offset[1]);
+        let (s3, c3) = sc(q[2] + self.offset[2]);
+        let (s1, c1) = if self.g_horizontal {
+            sc(q[0] + self.offset[0])
         } else {
-            [0.0, 0.0, gz]
+            (0.0, 0.0)
         };
-        (s2, c2, s3, c3, g1)
+        [[s1, c1], [s2, c2], [s3, c3]]
     }
 
     /// `H(q)`, `C(q)`, `F(q)` and `G(q)` of eq (4) at `q` \[rad\] (joints 1-3).
     #[inline]
     pub fn hcfg(&self, q: &[f64; 3]) -> Eq4 {
-        let (s2, c2, s3, c3, g1) = self.trig(q);
-        let (h, c, f, g) = arm3_hcfg(&self.k, s2, c2, s3, c3, g1);
+        let sc = self.trig(q);
+        let (h, c, f, g) = match &self.kernel {
+            Kernel::Elbow(k) => elbow_hcfg(k, sc),
+            Kernel::General(k) => arm3_hcfg(k, sc),
+        };
         Eq4::from_arrays(h, c, f, g)
     }
 
@@ -310,8 +355,11 @@ impl ClosedForm3 {
     /// \[rad/s^2\] (evaluated directly, without forming the matrices).
     #[inline]
     pub fn tau(&self, q: &[f64; 3], qd: &[f64; 3], qdd: &[f64; 3]) -> Vector3<f64> {
-        let (s2, c2, s3, c3, g1) = self.trig(q);
-        Vector3::from(arm3_tau(&self.k, s2, c2, s3, c3, g1, *qd, *qdd))
+        let sc = self.trig(q);
+        Vector3::from(match &self.kernel {
+            Kernel::Elbow(k) => elbow_tau(k, sc, *qd, *qdd),
+            Kernel::General(k) => arm3_tau(k, sc, *qd, *qdd),
+        })
     }
 
     /// Gravity torque `G(q)` \[N*m\].

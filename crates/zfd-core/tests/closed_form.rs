@@ -97,8 +97,118 @@ fn check_against_general(cf: &ClosedForm3, states: usize, seed: u64) -> [f64; 4]
 #[test]
 fn paper_arm_matches_rnea_crba_gravity_coriolis() {
     let cf = ClosedForm3::new(&Robot::paper_arm(), &[0.0; 3], None).unwrap();
+    assert!(
+        cf.is_specialised(),
+        "the paper arm's pattern selects the specialised code"
+    );
     let w = check_against_general(&cf, 500, 0x1234_5678);
     println!("paper arm, joints 4-6 at 0: worst scaled errors [tau, H, G, Cqd] = {w:?}");
+}
+
+/// Link inertials for the 3-joint test arms: asymmetric full tensors,
+/// centres of mass off every axis.
+fn generic_links() -> [Inertial; 3] {
+    [
+        Inertial::new(
+            2.1,
+            [0.01, -0.02, 0.03],
+            [0.011, 0.013, 0.009, 0.001, -0.0005, 0.0007],
+        ),
+        Inertial::new(
+            3.3,
+            [-0.1, 0.04, 0.06],
+            [0.021, 0.035, 0.028, -0.002, 0.001, 0.0015],
+        ),
+        Inertial::new(
+            1.7,
+            [0.08, -0.03, -0.02],
+            [0.006, 0.009, 0.007, 0.0008, 0.0004, -0.0006],
+        ),
+    ]
+}
+
+fn mdh(name: &str, alpha: f64, a: f64, d: f64, off: f64) -> MdhJoint {
+    MdhJoint {
+        name: name.into(),
+        alpha,
+        a,
+        d,
+        theta_offset: off,
+        joint_type: None,
+    }
+}
+
+/// The paper arm's twists (alpha_1 = 90 deg, alpha_2 = 0) with every a and
+/// d non-zero, theta offsets and full inertia tensors: the specialised code
+/// keeps a, d and the inertial parameters symbolic, and the paper arm (a_1 =
+/// d_2 = d_3 = 0) would not notice a wrong term in them.
+#[test]
+fn specialised_pattern_with_generic_offsets_matches_rnea() {
+    let table = [
+        mdh("j1", 0.0, 0.05, 0.2, 0.1),
+        mdh("j2", std::f64::consts::FRAC_PI_2, 0.12, -0.07, -0.4),
+        mdh("j3", 0.0, 0.31, 0.09, 0.25),
+    ];
+    let robot = Robot::from_mdh(
+        "elbow",
+        &table,
+        &generic_links(),
+        [0.0, 0.0, -9.7],
+        MdhExtras::default(),
+    )
+    .unwrap();
+    let cf = ClosedForm3::new(&robot, &[], None).unwrap();
+    assert!(cf.is_specialised());
+    let w = check_against_general(&cf, 500, 11);
+    println!("elbow pattern, generic a, d: worst scaled errors [tau, H, G, Cqd] = {w:?}");
+}
+
+/// Off the specialised pattern by a little (gravity tilted, or a twist not
+/// exactly 90 deg), the general code is used, and it agrees with both RNEA
+/// and the specialised code of the exact pattern.
+#[test]
+fn near_pattern_uses_the_general_code() {
+    let arm = Robot::paper_arm();
+    let exact = ClosedForm3::new(&arm, &[0.0; 3], None).unwrap();
+    // gravity tilted by 1e-3 rad about x: G depends on q1 now
+    let (s, c) = 1e-3f64.sin_cos();
+    let tilted_robot = Robot::from_mdh(
+        "tilted",
+        arm.mdh().unwrap(),
+        &arm.body_inertials(),
+        [0.0, 9.81 * s, -9.81 * c],
+        MdhExtras::default(),
+    )
+    .unwrap();
+    let tilted = ClosedForm3::new(&tilted_robot, &[0.0; 3], None).unwrap();
+    assert!(!tilted.is_specialised());
+    check_against_general(&tilted, 300, 3);
+    // joint 2's twist one ulp below 90 deg: the same arm to rounding
+    let mut table = arm.mdh().unwrap().to_vec();
+    table[1].alpha = f64::from_bits(std::f64::consts::FRAC_PI_2.to_bits() - 1);
+    let off_robot = Robot::from_mdh(
+        "off",
+        &table,
+        &arm.body_inertials(),
+        arm.gravity(),
+        MdhExtras::default(),
+    )
+    .unwrap();
+    let off = ClosedForm3::new(&off_robot, &[0.0; 3], None).unwrap();
+    assert!(!off.is_specialised());
+    check_against_general(&off, 300, 4);
+    let mut rng = Rng(8);
+    for _ in 0..200 {
+        let (q, qd, qdd) = (rng.vec3(3.2), rng.vec3(3.0), rng.vec3(10.0));
+        let a = exact.tau(&q, &qd, &qdd);
+        let b = off.tau(&q, &qd, &qdd);
+        assert!(scaled_err(a.as_slice(), b.as_slice()) <= TOL);
+        let (ea, eb) = (exact.hcfg(&q), off.hcfg(&q));
+        for (x, y) in [(ea.h, eb.h), (ea.c, eb.c), (ea.f, eb.f)] {
+            assert!(scaled_err(x.as_slice(), y.as_slice()) <= TOL);
+        }
+        assert!(scaled_err(ea.g.as_slice(), eb.g.as_slice()) <= TOL);
+    }
 }
 
 /// A wrist held in a non-zero configuration moves link 3's lumped centre of
@@ -158,45 +268,21 @@ fn locked_wrist_and_payload_match_rnea() {
 /// generated code, which the paper arm (many zeros) does not.
 #[test]
 fn generic_mdh_arm_matches_rnea() {
-    let j = |name: &str, alpha: f64, a: f64, d: f64, off: f64| MdhJoint {
-        name: name.into(),
-        alpha,
-        a,
-        d,
-        theta_offset: off,
-        joint_type: None,
-    };
     let table = [
-        j("j1", 0.3, 0.05, 0.2, 0.1),
-        j("j2", -1.1, 0.12, -0.07, -0.4),
-        j("j3", 0.7, 0.31, 0.09, 0.25),
-    ];
-    let links = [
-        Inertial::new(
-            2.1,
-            [0.01, -0.02, 0.03],
-            [0.011, 0.013, 0.009, 0.001, -0.0005, 0.0007],
-        ),
-        Inertial::new(
-            3.3,
-            [-0.1, 0.04, 0.06],
-            [0.021, 0.035, 0.028, -0.002, 0.001, 0.0015],
-        ),
-        Inertial::new(
-            1.7,
-            [0.08, -0.03, -0.02],
-            [0.006, 0.009, 0.007, 0.0008, 0.0004, -0.0006],
-        ),
+        mdh("j1", 0.3, 0.05, 0.2, 0.1),
+        mdh("j2", -1.1, 0.12, -0.07, -0.4),
+        mdh("j3", 0.7, 0.31, 0.09, 0.25),
     ];
     let robot = Robot::from_mdh(
         "generic",
         &table,
-        &links,
+        &generic_links(),
         [1.3, -2.2, -9.4],
         MdhExtras::default(),
     )
     .unwrap();
     let cf = ClosedForm3::new(&robot, &[], None).unwrap();
+    assert!(!cf.is_specialised());
     let w = check_against_general(&cf, 500, 42);
     println!("generic MDH arm: worst scaled errors [tau, H, G, Cqd] = {w:?}");
 }

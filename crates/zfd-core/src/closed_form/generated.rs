@@ -6,15 +6,17 @@
 //! `closed_form.rs` own the conventions and the checks.
 #![allow(clippy::all, unused_parens, unused_variables, non_snake_case)]
 
-/// Number of derived constants of the 3-joint arm model.
-pub(crate) const ARM3_NK: usize = 106;
-/// Number of raw parameters: `[sa1, ca1, a1, d2, sa2, ca2, a2, d3, m1, hx1, hy1, hz1, ixx1, iyy1, izz1, ixy1, ixz1, iyz1, m2, hx2, hy2, hz2, ixx2, iyy2, izz2, ixy2, ixz2, iyz2, m3, hx3, hy3, hz3, ixx3, iyy3, izz3, ixy3, ixz3, iyz3]`.
-pub(crate) const ARM3_NP: usize = 38;
+/// Number of raw parameters: `p = [sa1, ca1, a1, d2, sa2, ca2, a2, d3, g0x, g0y, g0z, m1, hx1, hy1, hz1, ixx1, iyy1, izz1, ixy1, ixz1, iyz1, m2, hx2, hy2, hz2, ixx2, iyy2, izz2, ixy2, ixz2, iyz2, m3, hx3, hy3, hz3, ixx3, iyy3, izz3, ixy3, ixz3, iyz3]`:
+/// MDH `sin`/`cos` of alpha_1, `a_1`, `d_2`, `sin`/`cos` of alpha_2, `a_2`, `d_3`; gravity in
+/// frame 1 at theta_1 = 0 `RotX(alpha_0)^T g`; per body: mass, first moment, inertia about the
+/// frame origin `[ixx, iyy, izz, ixy, ixz, iyz]`.
+pub(crate) const ARM3_NP: usize = 41;
 
-/// Derived constants (parameter combinations) of the 3-joint arm model,
-/// from the raw parameters `p = [sa1, ca1, a1, d2, sa2, ca2, a2, d3, m1, hx1, hy1, hz1, ixx1, iyy1, izz1, ixy1, ixz1, iyz1, m2, hx2, hy2, hz2, ixx2, iyy2, izz2, ixy2, ixz2, iyz2, m3, hx3, hy3, hz3, ixx3, iyy3, izz3, ixy3, ixz3, iyz3]`
-/// (MDH `sin`/`cos` of alpha_1, alpha_2, a_1, d_2, a_2, d_3; per body: mass,
-/// first moment, inertia about the frame origin `[ixx, iyy, izz, ixy, ixz, iyz]`).
+/// Number of derived constants of the `arm3` variant (any MDH twists alpha_1, alpha_2 and any gravity direction).
+pub(crate) const ARM3_NK: usize = 115;
+
+/// Derived constants (parameter combinations) of the `arm3` variant
+/// (any MDH twists alpha_1, alpha_2 and any gravity direction), from the raw parameters `p` (see [`ARM3_NP`]).
 #[rustfmt::skip]
 pub(crate) fn arm3_constants(p: &[f64; ARM3_NP]) -> [f64; ARM3_NK] {
     let sa1 = p[0];
@@ -25,305 +27,405 @@ pub(crate) fn arm3_constants(p: &[f64; ARM3_NP]) -> [f64; ARM3_NK] {
     let ca2 = p[5];
     let a2 = p[6];
     let d3 = p[7];
-    let m1 = p[8];
-    let hx1 = p[9];
-    let hy1 = p[10];
-    let hz1 = p[11];
-    let ixx1 = p[12];
-    let iyy1 = p[13];
-    let izz1 = p[14];
-    let ixy1 = p[15];
-    let ixz1 = p[16];
-    let iyz1 = p[17];
-    let m2 = p[18];
-    let hx2 = p[19];
-    let hy2 = p[20];
-    let hz2 = p[21];
-    let ixx2 = p[22];
-    let iyy2 = p[23];
-    let izz2 = p[24];
-    let ixy2 = p[25];
-    let ixz2 = p[26];
-    let iyz2 = p[27];
-    let m3 = p[28];
-    let hx3 = p[29];
-    let hy3 = p[30];
-    let hz3 = p[31];
-    let ixx3 = p[32];
-    let iyy3 = p[33];
-    let izz3 = p[34];
-    let ixy3 = p[35];
-    let ixz3 = p[36];
-    let iyz3 = p[37];
-    let x0 = (ca1 * ca1);
-    let x1 = (a1 * a1);
-    let x2 = (d2 * d2);
-    let x3 = m2 * x2;
-    let x4 = m3 * x2;
-    let x5 = d2 * hz2;
-    let x6 = (ca2 * ca2);
-    let x7 = x0 * x6;
-    let x8 = ixx3 * x0;
-    let x9 = x6 * x8;
-    let x10 = 2.0 * x0;
-    let x11 = 2.0 * hz3;
-    let x12 = ca2 * d2;
-    let x13 = (d3 * d3);
-    let x14 = m3 * x13;
-    let x15 = x14 * x7;
-    let x16 = ca2 * hz3;
-    let x17 = d3 * x10;
-    let x18 = hz3 * x17 * x6;
-    let x19 = m3 * x12;
-    let x20 = iyy3 * x0;
-    let x21 = (-x20);
-    let x22 = (x21 + x8);
-    let x23 = d3 * x11;
-    let x24 = (x14 + x23);
-    let x25 = (a2 * a2);
-    let x26 = m3 * x25;
-    let x27 = (ixx2 + iyy3 - ixx2 * x0 + x0 * x26);
-    let x28 = d2 * sa2;
-    let x29 = hy3 * x28;
-    let x30 = a2 * hx3;
-    let x31 = x0 * x30;
-    let x32 = iyz3 * sa2;
-    let x33 = ca2 * x32;
-    let x34 = ca2 * hy3;
-    let x35 = d3 * sa2;
-    let x36 = x34 * x35;
-    let x37 = x0 * x36;
-    let x38 = (ixx3 - iyy3);
-    let x39 = (x9 - x20 * x6);
-    let x40 = (2.0 * x20 + x38 + x39 - 2.0 * x8);
-    let x41 = a2 * hy3;
-    let x42 = x0 * x41;
-    let x43 = ixz3 * sa2;
-    let x44 = ca2 * x43;
-    let x45 = x0 * x44;
-    let x46 = ca2 * hx3;
-    let x47 = x35 * x46;
-    let x48 = x0 * x47;
-    let x49 = (-1.0 + 2.0 * x0 - x7);
-    let x50 = 2.0 * ixy3;
-    let x51 = a1 * hx2;
-    let x52 = a1 * m3;
-    let x53 = a2 * x52;
-    let x54 = iyz2 * sa1;
-    let x55 = d2 * sa1;
-    let x56 = hy2 * x55;
-    let x57 = sa1 * sa2;
-    let x58 = ca2 * x57;
-    let x59 = ixx3 * x58;
-    let x60 = hz3 * sa2;
-    let x61 = x55 * x60;
-    let x62 = ca2 * izz3;
-    let x63 = ca1 * x62;
-    let x64 = d3 * sa1;
-    let x65 = m3 * x28 * x64;
-    let x66 = 2.0 * ca1;
-    let x67 = ca2 * x64;
-    let x68 = x60 * x67;
-    let x69 = x14 * x58;
-    let x70 = a1 * hx3;
-    let x71 = iyz3 * sa1;
-    let x72 = ca1 * x71;
-    let x73 = ca1 * hy3;
-    let x74 = x64 * x73;
-    let x75 = ca1 * x34;
-    let x76 = 2.0 * x6;
-    let x77 = (-x38 * x58);
-    let x78 = a1 * hy3;
-    let x79 = ixz3 * sa1;
-    let x80 = ca1 * x46;
-    let x81 = ca1 * hx3;
-    let x82 = 4.0 * ca1;
-    let x83 = ca2 * ixy3;
-    let x84 = x57 * x83;
-    let x85 = ixx3 * x6;
-    let x86 = (-x85);
-    let x87 = (x24 + x86 + izz3 * x6 - x14 * x6 - x23 * x6);
-    let x88 = (-iyy2 - izz3 + x15 + x18 + x21 + x27 + x87 + x9 + iyy2 * x0 + izz3 * x0 - m3 * x25 - 2.0 * d3 * hz3 * x0 - izz3 * x0 * x6 - m3 * x0 * x13);
-    let x89 = (x33 - x36);
-    let x90 = (x31 + x37 + x89 - a2 * hx3 - ca2 * iyz3 * sa2 * x0);
-    let x91 = iyy3 * x6;
-    let x92 = (-ixx3 + iyy3);
-    let x93 = (x22 + x92);
-    let x94 = (x39 + x86 + x91 + x93);
-    let x95 = (-x44 + x47);
-    let x96 = (-x41 + x42 + x45 - x48 + x95);
-    let x97 = (-1.0 + x0);
-    let x98 = (-x6 + x7 + x97);
-    let x99 = a1 * hy2;
-    let x100 = hx2 * x55;
-    let x101 = ixy3 * x57;
-    let x102 = ca1 * x101;
-    let x103 = sa1 * x16;
-    let x104 = a2 * x103;
+    let g0x = p[8];
+    let g0y = p[9];
+    let g0z = p[10];
+    let m1 = p[11];
+    let hx1 = p[12];
+    let hy1 = p[13];
+    let hz1 = p[14];
+    let ixx1 = p[15];
+    let iyy1 = p[16];
+    let izz1 = p[17];
+    let ixy1 = p[18];
+    let ixz1 = p[19];
+    let iyz1 = p[20];
+    let m2 = p[21];
+    let hx2 = p[22];
+    let hy2 = p[23];
+    let hz2 = p[24];
+    let ixx2 = p[25];
+    let iyy2 = p[26];
+    let izz2 = p[27];
+    let ixy2 = p[28];
+    let ixz2 = p[29];
+    let iyz2 = p[30];
+    let m3 = p[31];
+    let hx3 = p[32];
+    let hy3 = p[33];
+    let hz3 = p[34];
+    let ixx3 = p[35];
+    let iyy3 = p[36];
+    let izz3 = p[37];
+    let ixy3 = p[38];
+    let ixz3 = p[39];
+    let iyz3 = p[40];
+    let x0 = 0.5 * iyy2;
+    let x1 = 0.5 * izz3;
+    let x2 = (ca1 * ca1);
+    let x3 = (a1 * a1);
+    let x4 = (d2 * d2);
+    let x5 = m2 * x4;
+    let x6 = m3 * x4;
+    let x7 = (a2 * a2);
+    let x8 = m3 * x7;
+    let x9 = 2.0 * d2;
+    let x10 = hz2 * x9;
+    let x11 = x0 * x2;
+    let x12 = x1 * x2;
+    let x13 = (ca2 * ca2);
+    let x14 = x1 * x13;
+    let x15 = 0.25 * ixx3;
+    let x16 = 0.25 * iyy3;
+    let x17 = d3 * hz3;
+    let x18 = x17 * x2;
+    let x19 = x13 * x17;
+    let x20 = (d3 * d3);
+    let x21 = m3 * x20;
+    let x22 = 0.5 * x2;
+    let x23 = 0.5 * x13;
+    let x24 = 2.0 * ca2;
+    let x25 = d2 * hz3;
+    let x26 = ixx3 * x13;
+    let x27 = x2 * x26;
+    let x28 = iyy3 * x13;
+    let x29 = x2 * x28;
+    let x30 = x13 * x2;
+    let x31 = izz3 * x30;
+    let x32 = 3.0 * x2;
+    let x33 = x2 * x24;
+    let x34 = d3 * m3;
+    let x35 = d2 * x34;
+    let x36 = x21 * x30;
+    let x37 = 0.5 * ixx2;
+    let x38 = 0.5 * x21;
+    let x39 = (x15 + x16 + x17 + x37 + x38 - x2 * x37 + x22 * x8);
+    let x40 = a2 * hx3;
+    let x41 = x2 * x40;
+    let x42 = sa2 * x9;
+    let x43 = hy3 * x42;
+    let x44 = iyz3 * sa2;
+    let x45 = ca2 * x44;
+    let x46 = d3 * hy3;
+    let x47 = sa2 * x46;
+    let x48 = ca2 * x47;
+    let x49 = (x40 - x45 + x48);
+    let x50 = a2 * hy3;
+    let x51 = x2 * x50;
+    let x52 = d3 * hx3;
+    let x53 = sa2 * x52;
+    let x54 = ca2 * x53;
+    let x55 = ixz3 * sa2;
+    let x56 = ca2 * x55;
+    let x57 = (x50 - x54 + x56);
+    let x58 = (ixx3 - iyy3);
+    let x59 = (-x26 + x28);
+    let x60 = (x58 + x59 - ixx3 * x32 + iyy3 * x32 + x26 * x32 - x28 * x32);
+    let x61 = (-x13);
+    let x62 = ixy3 * (-1.0 + 3.0 * x2 - x61 - x13 * x32);
+    let x63 = ca2 * ixx3;
+    let x64 = (x63 - ca2 * iyy3);
+    let x65 = (-ixx3 + iyy3);
+    let x66 = (-x64 - x65);
+    let x67 = 0.5 * ca1;
+    let x68 = sa1 * sa2;
+    let x69 = x67 * x68;
+    let x70 = (-1.0 + ca2);
+    let x71 = (-x70);
+    let x72 = ca1 * x68;
+    let x73 = ixy3 * x72;
+    let x74 = iyz3 * sa1;
+    let x75 = ca1 * x74;
+    let x76 = d2 * sa1;
+    let x77 = hy3 * x76;
+    let x78 = ca1 * x77;
+    let x79 = ca2 * x78;
+    let x80 = 2.0 * ca1;
+    let x81 = sa1 * x46;
+    let x82 = x13 * x81;
+    let x83 = x80 * x82;
+    let x84 = a1 * hx3;
+    let x85 = ca2 * x84;
+    let x86 = x40 * x68;
+    let x87 = ca1 * x81;
+    let x88 = (-x78 + x85 + ca1 * x86 + ca2 * x75 - ca2 * x87);
+    let x89 = a1 * hy3;
+    let x90 = ixz3 * sa1;
+    let x91 = ca1 * x90;
+    let x92 = sa1 * x52;
+    let x93 = ca1 * x92;
+    let x94 = 2.0 * x13;
+    let x95 = x91 * x94;
+    let x96 = hx3 * x76;
+    let x97 = ca1 * x96;
+    let x98 = ca2 * x97;
+    let x99 = x13 * x92;
+    let x100 = x80 * x99;
+    let x101 = ca2 * x89;
+    let x102 = x50 * x68;
+    let x103 = (x101 + x97 + ca1 * x102 + ca2 * x93 - ca1 * ca2 * ixz3 * sa1);
+    let x104 = a1 * hx2;
     let x105 = a2 * m3;
-    let x106 = x105 * x55;
-    let x107 = x105 * x67;
-    let x108 = ca2 * x78;
-    let x109 = x41 * x57;
-    let x110 = 4.0 * ixy3;
-    let x111 = x110 * x57;
-    let x112 = ca2 * x70;
-    let x113 = x30 * x57;
-    let x114 = x38 * x57;
-    let x115 = (ixy2 - x83 - ixy2 * x0 + a2 * hz3 * sa2 - a2 * x0 * x60 + ca2 * ixy3 * x0 - x0 * x105 * x35 + a2 * d3 * m3 * sa2);
-    let x116 = ca2 * x41;
-    let x117 = hx3 * x35;
-    let x118 = (x117 - x43);
-    let x119 = (-x116 + x118 + ca2 * x42 - x0 * x117 + x0 * x43);
-    let x120 = (-x83 * x97);
-    let x121 = ca2 * x30;
-    let x122 = hy3 * x35;
-    let x123 = (-x122 + x32);
-    let x124 = (-x121 + x123 + ca2 * x31 + x0 * x122 - x0 * x32);
-    let x125 = (-ca2 * x93);
-    let x126 = x114 * x82;
-    let x127 = (ixx3 + izz2 + x26 + x87);
-    let x128 = (x30 + x89);
-    let x129 = (x85 - x91 + x92);
-    let x130 = (-x41 - x95);
-    let x131 = (1.0 - x6);
-    let x132 = x131 * x50;
-    let x133 = hy3 * sa1;
-    let x134 = d3 * x133;
-    let x135 = (ca1 * x70 - x34 * x55);
-    let x136 = hx3 * sa1;
-    let x137 = d3 * x136;
-    let x138 = (ca1 * x78 + x46 * x55);
-    let x139 = sa1 * x46;
-    let x140 = (ca1 * x108 + d2 * x136 + d3 * x139 - ca2 * ixz3 * sa1);
-    let x141 = ca2 * x71;
-    let x142 = d2 * x133;
-    let x143 = ca1 * x112;
-    let x144 = sa1 * x34;
-    let x145 = d3 * x144;
-    let x146 = x110 * x131;
-    let x147 = (-x129);
-    let x148 = 2.0 * x114;
-    let x149 = (hx2 + x105);
-    let x150 = (-hy2 + x60 + m3 * x35);
-    let x151 = ca2 * m3;
-    let x152 = (-x150);
-    let x153 = ca1 * d2;
+    let x106 = a1 * x105;
+    let x107 = iyz2 * sa1;
+    let x108 = ca1 * sa1 * x9;
+    let x109 = ca2 * iyy3;
+    let x110 = izz3 * x68;
+    let x111 = hz3 * sa2;
+    let x112 = a1 * hy2;
+    let x113 = hx2 * x76;
+    let x114 = ca2 * sa1;
+    let x115 = hz3 * x114;
+    let x116 = a2 * x115;
+    let x117 = x105 * x76;
+    let x118 = d3 * x105 * x114;
+    let x119 = (x58 + x64);
+    let x120 = (-x119);
+    let x121 = (1.0 + ca2);
+    let x122 = 2.0 * x109;
+    let x123 = 2.0 * x63;
+    let x124 = x123 * x2;
+    let x125 = x122 * x2;
+    let x126 = ixx3 * x2;
+    let x127 = iyy3 * x2;
+    let x128 = (x126 - x127 + x27 - x29 + x59 + x65);
+    let x129 = (-x122 + x123 - x124 + x125 + x128);
+    let x130 = (-1.0 + x2 + x30 + x61);
+    let x131 = 0.25 * ixy3;
+    let x132 = ca2 * x2;
+    let x133 = x132 * x44;
+    let x134 = x132 * x47;
+    let x135 = ca2 * x40;
+    let x136 = (x44 - x47);
+    let x137 = (-x135 + x136 + x132 * x40 - x2 * x44 + x2 * x47);
+    let x138 = (x133 - x134 + x137 - x41 + x49);
+    let x139 = x132 * x55;
+    let x140 = x132 * x53;
+    let x141 = ca2 * x50;
+    let x142 = (x53 - x55);
+    let x143 = (-x141 + x142 + x132 * x50 - x2 * x53 + x2 * x55);
+    let x144 = (-x139 + x140 + x143 - x51 + x57);
+    let x145 = d3 * sa2;
+    let x146 = (ixy2 - ixy2 * x2 + a2 * hz3 * sa2 - a2 * x111 * x2 - x105 * x145 * x2 + a2 * d3 * m3 * sa2);
+    let x147 = (x45 - x48);
+    let x148 = (-x133 + x134 + x137 + x147 - x40 + x41);
+    let x149 = (x54 - x56);
+    let x150 = (x139 - x140 + x143 + x149 - x50 + x51);
+    let x151 = (x122 - x123 + x124 - x125 + x128);
+    let x152 = 2.0 * x17;
+    let x153 = (0.5 * ixx3 + 0.5 * iyy3 + x152 - 2.0 * x19 + x21 - 0.5 * x26 - 0.5 * x28 + izz3 * x13 - x13 * x21);
+    let x154 = (izz2 + x153 + x8);
+    let x155 = (x147 + x40);
+    let x156 = (-x149 - x50);
+    let x157 = (x26 - x28 + x65);
+    let x158 = ixy3 * (1.0 - x13);
+    let x159 = 0.25 * x68;
+    let x160 = ixy3 * x68;
+    let x161 = 0.5 * x74;
+    let x162 = 0.5 * x77;
+    let x163 = ca2 * x162;
+    let x164 = x13 * x74;
+    let x165 = (-x164 + x82);
+    let x166 = 0.5 * x81;
+    let x167 = (-x162 + 0.5 * x86 + ca2 * x161 - ca2 * x166 + x67 * x85);
+    let x168 = 0.5 * x90;
+    let x169 = 0.5 * x92;
+    let x170 = x67 * x89;
+    let x171 = 0.5 * x96;
+    let x172 = ca2 * x171;
+    let x173 = x13 * x90;
+    let x174 = (x173 - x99);
+    let x175 = (0.5 * x102 + x171 + ca2 * x169 + x101 * x67 - 0.5 * ca2 * ixz3 * sa1);
+    let x176 = 0.5 * x68;
+    let x177 = ca2 * izz3;
+    let x178 = m3 * x145;
+    let x179 = (x164 - x82);
+    let x180 = (-x173 + x99);
+    let x181 = x121 * x160;
+    let x182 = ca1 * x84;
+    let x183 = ca2 * x77;
+    let x184 = (x182 - x183);
+    let x185 = ca2 * x74;
+    let x186 = ca2 * x81;
+    let x187 = ca1 * x85;
+    let x188 = (-x185 + x186 - x187 + x77 + x86);
+    let x189 = ca2 * x90;
+    let x190 = ca1 * x101;
+    let x191 = ca2 * x92;
+    let x192 = ca1 * x89;
+    let x193 = ca2 * x96;
+    let x194 = (x192 + x193);
+    let x195 = (x92 - ixz3 * sa1);
+    let x196 = (-x182 + x183);
+    let x197 = (-x189 + x190 + x191 + x96);
+    let x198 = (x194 + x197);
+    let x199 = (-0.5 + x22 - x23 + 0.5 * x30);
+    let x200 = x160 * x70;
+    let x201 = (-x157);
+    let x202 = (x185 - x186 + x187 - x77);
+    let x203 = a1 * g0y;
+    let x204 = hz2 * sa1;
+    let x205 = g0x * x76;
+    let x206 = x114 * x34;
+    let x207 = g0x * hy3;
+    let x208 = g0x * hx3;
+    let x209 = g0y * hx3;
+    let x210 = ca2 * x209;
+    let x211 = ca1 * x207;
+    let x212 = (-x209 + ca2 * x211);
+    let x213 = g0y * hy3;
+    let x214 = ca1 * x208;
+    let x215 = (x213 + ca2 * x214);
+    let x216 = g0y * hx2;
+    let x217 = g0y * x105;
+    let x218 = g0x * x111;
+    let x219 = g0x * x178;
+    let x220 = g0y * hy2;
+    let x221 = g0x * hx2;
+    let x222 = g0y * x111;
+    let x223 = g0x * x105;
+    let x224 = g0y * x178;
+    let x225 = ca2 * x213;
+    let x226 = g0y * x76;
+    let x227 = ca1 * x213;
+    let x228 = ca2 * x208;
+    let x229 = (x208 + ca1 * x225);
+    let x230 = ca2 * x207;
+    let x231 = (-x207 + ca1 * x210);
+    let x232 = sa2 * x50;
+    let x233 = x13 * x52;
+    let x234 = sa2 * x40;
+    let x235 = iyz3 * x13;
+    let x236 = x13 * x46;
+    let x237 = g0z * sa1;
+    let x238 = 0.5 * x237;
+    let x239 = x238 * x70;
+    let x240 = x121 * x238;
+    let x241 = ca1 * g0z * sa2;
     [
-        (izz1 - x15 - x18 + x22 + x24 + x27 + x3 + x4 + 2.0 * x5 - x9 + 2.0 * d3 * x19 + izz2 * x0 + izz3 * x7 + m2 * x1 + m3 * x1 - x0 * x3 - x0 * x4 - x10 * x5 + x11 * x12 - x17 * x19 - d2 * x10 * x16),
-        (2.0 * x29 + 2.0 * x31 - 2.0 * x37 - 2.0 * x0 * x29 + 2.0 * x0 * x33),
-        x40,
-        (-2.0 * x42 + 2.0 * x45 - 2.0 * x48 + 2.0 * d2 * hx3 * sa2 - 2.0 * hx3 * x0 * x28),
-        x49 * x50,
-        (2.0 * x51 + 2.0 * x53 + 2.0 * ca1 * x54 - 2.0 * ca1 * x56 + 2.0 * ca1 * x59 + 2.0 * ca1 * x61 + 2.0 * ca1 * x65 + 2.0 * ca1 * x69 - 2.0 * x57 * x63 + 2.0 * x66 * x68),
-        (2.0 * x70 - 2.0 * x72 + 2.0 * x74 - 2.0 * x55 * x75 + 2.0 * x72 * x76 - 2.0 * x74 * x76),
-        x66 * x77,
-        (-2.0 * x78 - 2.0 * ca1 * x79 - 2.0 * x55 * x80 - 2.0 * x64 * x76 * x81 + 2.0 * ca1 * d3 * hx3 * sa1 + 4.0 * ca1 * ixz3 * sa1 * x6),
-        x82 * x84,
-        (-x88),
-        (-2.0 * x90),
-        x94,
-        2.0 * x96,
-        (-x50 * x98),
-        (-2.0 * x102 - 2.0 * x99 - 2.0 * ca1 * x100 - 2.0 * ca1 * x104 - 2.0 * ca1 * x106 - 2.0 * ca1 * x107 + 2.0 * a1 * hz3 * sa2 + 2.0 * ca1 * ixz2 * sa1 + 2.0 * a1 * d3 * m3 * sa2),
-        (-2.0 * x108 - 2.0 * ca1 * x109 - 2.0 * x55 * x81 - 2.0 * x64 * x80 + 2.0 * ca1 * ca2 * ixz3 * sa1),
-        ca1 * x111,
-        (-2.0 * x112 - 2.0 * ca1 * x113 - 2.0 * ca2 * x72 + 2.0 * ca1 * d2 * hy3 * sa1 + 2.0 * ca1 * ca2 * d3 * hy3 * sa1),
-        x114 * x66,
-        2.0 * x115,
-        2.0 * x119,
-        4.0 * x120,
-        2.0 * x124,
-        2.0 * x125,
-        4.0 * x115,
-        4.0 * x119,
-        8.0 * x120,
-        4.0 * x124,
-        4.0 * x125,
-        2.0 * x88,
-        4.0 * x90,
-        (-2.0 * x94),
-        (-4.0 * x96),
-        x110 * x98,
-        x110 * x49,
-        (-2.0 * x40),
-        8.0 * ca1 * x84,
-        ca2 * x126,
-        x126,
-        (-8.0 * x102),
-        ca1 * x127,
-        x128 * x66,
-        ca1 * x129,
-        x130 * x66,
-        ca1 * x132,
-        (x54 - x56 + x59 + x61 + x65 + 2.0 * x68 + x69 + ca1 * x51 + ca1 * x53 - x57 * x62),
-        (x134 + x135 - x71 - x134 * x76 + x71 * x76),
-        x77,
-        (x137 - x138 - x79 - x137 * x76 + 2.0 * ixz3 * sa1 * x6),
-        2.0 * x84,
-        (-x100 - x101 - x104 - x106 - x107 - ca1 * x99 + ixz2 * sa1 + a1 * ca1 * hz3 * sa2 + a1 * ca1 * d3 * m3 * sa2),
-        (-x109 - x140),
-        x50 * x57,
-        (-x113 - x141 + x142 - x143 + x145),
-        x114,
-        ca1 * x146,
-        x147 * x66,
-        4.0 * x84,
-        ca2 * x148,
-        x148,
-        (-x111),
-        x63,
-        (-x35 * x73 - x57 * x70 + ca1 * iyz3 * sa2 + a2 * ca1 * ca2 * hx3),
-        (-ca1 * x116 + ca1 * x43 - x35 * x81 + x57 * x78),
-        (-izz3 * x57),
-        (-x113 + x141 - x142 + x143 - x145),
-        (x109 - x140),
-        (-x137 - x138 + x79),
-        (-x135 - x71 + d3 * hy3 * sa1),
-        x127,
-        2.0 * x128,
-        x129,
-        2.0 * x130,
-        x132,
+        (izz1 + x0 + x1 + x10 - x11 - x12 - x14 + x18 + x19 - 0.75 * x27 - 0.75 * x29 + 1.5 * x31 - 1.5 * x36 + x39 + x5 + x6 + 0.5 * x8 + izz2 * x2 + m2 * x3 + m3 * x3 - x10 * x2 + x13 * x15 + x13 * x16 + x15 * x2 + x16 * x2 - x19 * x32 - x2 * x5 - x2 * x6 + x21 * x22 + x21 * x23 + x24 * x25 + x24 * x35 - x25 * x33 - x33 * x35),
+        (x41 + x43 + x49 - x2 * x43 + x32 * x45 - x32 * x48),
+        (-x51 - x57 - x32 * x54 + 2.0 * d2 * hx3 * sa2 - hx3 * x2 * x42 + 3.0 * ca2 * ixz3 * sa2 * x2),
+        0.25 * x60,
+        0.5 * x62,
+        x66 * x69,
+        x71 * x73,
+        (-x75 - x79 - x83 - x88 + a1 * hx3 + ca1 * d3 * hy3 * sa1 + 2.0 * ca1 * iyz3 * sa1 * x13),
+        (x100 - x103 + x89 + x91 - x93 - x95 + x98),
+        (2.0 * x104 + 2.0 * x106 - hy2 * x108 + x107 * x80 + x108 * x111 + x109 * x72 + x63 * x72 - ca1 * x110 * x24 + 4.0 * ca2 * x17 * x72 + x21 * x24 * x72 + x34 * x72 * x9),
+        (-2.0 * x112 - 2.0 * ca1 * x113 - 2.0 * ca1 * x116 - 2.0 * ca1 * x117 - 2.0 * ca1 * x118 + 2.0 * a1 * hz3 * sa2 + 2.0 * ca1 * ixz2 * sa1 + 2.0 * a1 * d3 * m3 * sa2),
+        (-x75 - x79 - x83 + x84 + x87 + x88 + x75 * x94),
+        (-x100 - x103 - x89 - x91 + x93 + x95 - x98),
+        x120 * x69,
+        x121 * x73,
+        0.125 * x129,
+        x131 * (x130 + x24 - x33),
+        0.5 * x138,
+        0.5 * x144,
+        (0.5 * iyy2 + 0.5 * izz3 - x11 - x12 - x14 - x39 + 0.25 * ixx3 * x13 + 0.25 * ixx3 * x2 + 0.25 * iyy3 * x13 + 0.25 * iyy3 * x2 + 0.5 * m3 * x7 - x15 * x30 - x16 * x30 - x17 * x30 - x30 * x38 + d3 * hz3 * x13 + d3 * hz3 * x2 + 0.5 * izz3 * x13 * x2 + 0.5 * m3 * x13 * x20 + 0.5 * m3 * x2 * x20),
         x146,
-        2.0 * x147,
-        x62,
-        (x121 + x123),
-        (-x116 - x118),
-        izz3,
-        (hx1 + x52 + a1 * m2),
-        x149,
-        hx3,
-        (-hy3),
-        x150,
-        (-x34),
-        (-x46),
-        (hy1 - x103 - hz2 * sa1 - m2 * x55 - m3 * x55 - x151 * x64),
-        (-sa2 * x133),
-        (-sa2 * x136),
-        ca1 * x152,
-        x75,
-        x80,
-        ca1 * x149,
-        x81,
-        (-x73),
-        (hz1 + ca1 * hz2 + ca1 * x16 + m2 * x153 + m3 * x153 + ca1 * d3 * x151),
-        sa2 * x73,
-        sa2 * x81,
-        sa1 * x152,
+        (-0.5 * x148),
+        0.5 * x150,
+        0.125 * x151,
+        x131 * (2.0 * ca2 - x130 - x33),
+        ca1 * x154,
+        x155 * x80,
+        x156 * x80,
+        x157 * x67,
+        ca1 * x158,
+        x159 * x66,
+        0.5 * x160 * x71,
+        (-x161 - x163 - x165 - x167 + 0.5 * a1 * ca1 * hx3 + 0.5 * d3 * hy3 * sa1),
+        (x168 - x169 + x170 + x172 - x174 - x175),
+        (x107 + ca1 * x104 + ca1 * x106 - hy2 * x76 + x109 * x176 + x111 * x76 + x176 * x63 - x177 * x68 + x178 * x76 + ca2 * x21 * x68 + x17 * x24 * x68),
+        (-x113 - x116 - x117 - x118 - ca1 * x112 + ixz2 * sa1 + a1 * ca1 * hz3 * sa2 + a1 * ca1 * d3 * m3 * sa2),
+        (-x161 - x163 + x166 + x167 + x179 + x67 * x84),
+        (-x168 + x169 - x170 - x172 - x175 - x180),
+        x120 * x159,
+        0.5 * x181,
+        ca1 * x177,
+        (-ca1 * x47 - x68 * x84 + ca1 * iyz3 * sa2 + a2 * ca1 * ca2 * hx3),
+        (-ca1 * x141 - ca1 * x53 + ca1 * x55 + x68 * x89),
+        (-0.5 * x184 - 0.5 * x188 - 0.5 * x74 + 0.5 * x81),
+        (-0.5 * x102 - 0.5 * x189 + 0.5 * x190 + 0.5 * x191 - 0.5 * x194 - 0.5 * x195 + 0.5 * x96),
+        (-x110),
+        (-0.5 * x188 - 0.5 * x196 + 0.5 * x74 - 0.5 * x81),
+        (0.5 * x102 - 0.5 * x195 - 0.5 * x198),
+        ixy3 * (ca2 - x132 + x199),
+        (-0.25 * x129),
         x144,
-        x139,
-        sa1 * x149,
-        x136,
-        (-x133),
+        (-x138),
+        2.0 * x146,
+        (ixx2 - iyy2 - izz3 - 0.5 * x126 - 0.5 * x127 + x153 - 2.0 * x18 - x31 + x36 - x8 - ixx2 * x2 + iyy2 * x2 + izz3 * x2 + x152 * x30 - x2 * x21 + x2 * x8 + x22 * x26 + x22 * x28),
+        x150,
+        x148,
+        ixy3 * (ca2 - x132 - x199),
+        (-0.25 * x151),
+        x62,
+        (-0.5 * x60),
+        x200 * x80,
+        x66 * x72,
+        x181 * x80,
+        x119 * x72,
+        x158 * x80,
+        ca1 * x201,
+        x200,
+        x176 * x66,
+        (x174 - x192 - x193 + x197),
+        (-x165 - x196 - x202),
+        (-x180 - x198),
+        (-x179 - x184 - x202),
+        x181,
+        x119 * x176,
+        (g0x * hy1 - g0x * x115 - g0x * x204 - g0x * x206 - g0y * hx1 - m2 * x203 - m2 * x205 - m3 * x203 - m3 * x205),
+        (-x207 * x68),
+        (-x208 * x68),
+        (0.5 * x210 - 0.5 * x211 + 0.5 * x212),
+        (-0.5 * x215 + 0.5 * ca1 * g0x * hx3 + 0.5 * ca2 * g0y * hy3),
+        (-x216 - x217 - ca1 * x218 - ca1 * x219 + ca1 * g0x * hy2),
+        (x220 - x222 - x224 + ca1 * x221 + ca1 * x223),
+        (-0.5 * x210 + 0.5 * x211 + 0.5 * x212),
+        (0.5 * x214 + 0.5 * x215 + 0.5 * x225),
+        (g0x * hx1 + g0y * hy1 - g0y * x115 - g0y * x204 - g0y * x206 - m2 * x226 - m3 * x226 + a1 * g0x * m2 + a1 * g0x * m3),
+        (-x213 * x68),
+        (-x209 * x68),
+        (-0.5 * x227 - 0.5 * x228 + 0.5 * x229),
+        (-0.5 * x230 - 0.5 * x231 + 0.5 * ca1 * g0y * hx3),
+        (x221 + x223 + ca1 * x220 - ca1 * x222 - ca1 * x224),
+        (x218 + x219 + ca1 * x216 + ca1 * x217 - g0x * hy2),
+        (0.5 * x227 + 0.5 * x228 + 0.5 * x229),
+        (-0.5 * x230 + 0.5 * x231 + 0.5 * ca1 * x209),
+        x154,
+        2.0 * x155,
+        2.0 * x156,
+        0.5 * x157,
+        x158,
+        x177,
+        (x135 + x136),
+        (-x141 - x142),
+        sa1 * (-ixz3 + x232 - x233 + x52 + ixz3 * x13),
+        sa1 * (-iyz3 - x234 + x235 - x236 + x46),
+        sa1 * (-ixz3 - x232 - x233 + d3 * hx3 + ixz3 * x13),
+        sa1 * (iyz3 - x234 - x235 + x236 - x46),
+        2.0 * x158,
+        x201,
+        hx3 * x239,
+        hy3 * x239,
+        (-x237 * (hx2 + x105)),
+        x237 * (hy2 - x111 - x178),
+        (-hx3 * x240),
+        hy3 * x240,
+        izz3,
+        (-hx3 * x241),
+        hy3 * x241,
     ]
 }
 
-/// H, C, F (row-major) and G of the 3-joint arm model at (s2, c2, s3, c3),
-/// the gravity vector `g1` in frame 1 [m/s^2].
+/// H, C, F (row-major) and G of the `arm3` variant at `sc = [[s1, c1], [s2, c2], [s3, c3]]`,
+/// the sines and cosines of theta_1..3 (s1, c1 only used with gravity off joint 1's axis).
 #[rustfmt::skip]
 #[inline]
-pub(crate) fn arm3_hcfg(k: &[f64; ARM3_NK], s2: f64, c2: f64, s3: f64, c3: f64, g1: [f64; 3]) -> ([f64; 9], [f64; 9], [f64; 9], [f64; 3]) {
+pub(crate) fn arm3_hcfg(k: &[f64; ARM3_NK], sc: [[f64; 2]; 3]) -> ([f64; 9], [f64; 9], [f64; 9], [f64; 3]) {
     let k0 = k[0];
     let k1 = k[1];
     let k2 = k[2];
@@ -430,73 +532,85 @@ pub(crate) fn arm3_hcfg(k: &[f64; ARM3_NK], s2: f64, c2: f64, s3: f64, c3: f64, 
     let k103 = k[103];
     let k104 = k[104];
     let k105 = k[105];
-    let [g1x, g1y, g1z] = g1;
-    let x0 = c2 * c3;
-    let x1 = c2 * s2;
-    let x2 = c2 * s3;
-    let x3 = c3 * s2;
-    let x4 = c3 * s3;
-    let x5 = s2 * s3;
-    let x6 = (c2 * c2);
-    let x7 = (c3 * c3);
-    let x8 = c3 * k21;
-    let x9 = c2 * k9;
-    let x10 = k23 * s3;
-    let x11 = k19 * s2;
-    let x12 = c2 * x7;
-    let x13 = c3 * x6;
-    let x14 = s3 * x6;
-    let x15 = s2 * x7;
-    let x16 = x0 * x5;
-    let x17 = k22 * x7;
-    let x18 = k14 * x6;
-    let x19 = x6 * x7;
-    let x20 = s3 * x0;
-    let x21 = s2 * x0;
-    let x22 = s3 * x1;
-    let x23 = s3 * x3;
-    let x24 = x1 * x7;
-    let x25 = s3 * x13;
-    let x26 = c2 * k50;
-    let x27 = k55 * s2;
-    let h11 = (k0 + c2 * k5 + c3 * k1 + k10 * x6 + k11 * x13 + k12 * x19 + k13 * x14 + k15 * s2 + k16 * x3 + k17 * x15 + k18 * x5 + k2 * x7 + k20 * x1 + k24 * x16 + k3 * s3 + k4 * x4 + k6 * x0 + k7 * x12 + k8 * x2 + x1 * x10 + x1 * x17 + x1 * x8 + x11 * x4 + x18 * x4 + x4 * x9);
-    let dh2_11 = (-k20 - x10 - x17 - x8 + c2 * k15 + k16 * x0 + k17 * x12 + k18 * x2 + k19 * x20 - k24 * x4 + k25 * x6 + k26 * x13 + k27 * x19 + k28 * x14 + k29 * x25 + k30 * x1 + k31 * x21 + k32 * x24 + k33 * x22 + k34 * x16 - k5 * s2 - k6 * x3 - k7 * x15 - k8 * x5 - k9 * x23);
-    let dh3_11 = (-k4 - x11 - x18 - x9 + c3 * k3 - k1 * s3 - k11 * x14 + k13 * x13 - k16 * x5 + k18 * x3 - k21 * x22 + k23 * x21 - k24 * x1 - k27 * x16 + k29 * x24 + k32 * x25 - k34 * x19 + k35 * x7 + k36 * x4 + k37 * x12 + k38 * x20 + k39 * x15 + k40 * x23 - k6 * x2 + k8 * x0);
-    let h12 = (k41 + c2 * k46 + c3 * k42 + k43 * x7 + k44 * s3 + k45 * x4 + k47 * x0 + k48 * x12 + k49 * x2 + k51 * s2 + k52 * x3 + k53 * x15 + k54 * x5 + x26 * x4 + x27 * x4);
-    let dh2_12 = (c2 * k51 - k46 * s2 - k47 * x3 - k48 * x15 - k49 * x5 - k50 * x23 + k52 * x0 + k53 * x12 + k54 * x2 + k55 * x20);
-    let dh3_12 = (-k45 - x26 - x27 + c3 * k44 - k42 * s3 - k47 * x2 + k49 * x0 - k52 * x5 + k54 * x3 + k56 * x7 + k57 * x4 + k58 * x12 + k59 * x20 + k60 * x15 + k61 * x23);
-    let h13 = (k62 + c2 * k65 + c3 * k63 + k64 * s3 + k66 * x0 + k67 * x2 + k68 * x3 + k69 * x5);
-    let dh2_13 = (-k65 * s2 - k66 * x3 - k67 * x5 + c2 * c3 * k68 + c2 * k69 * s3);
-    let dh3_13 = (c3 * k64 - k63 * s3 - k66 * x2 + k67 * x0 - k68 * x5 + k69 * x3);
-    let h22 = (k70 + c3 * k71 + k72 * x7 + k73 * s3 + k74 * x4);
-    let dh3_22 = (-k74 + c3 * k73 - k71 * s3 + k75 * x7 + k76 * x4);
-    let h23 = (k77 + c3 * k78 + k79 * s3);
-    let dh2_23 = 0.0;
-    let dh3_23 = (c3 * k79 - k78 * s3);
-    let h33 = k80;
-    let dh2_33 = 0.0;
-    let dh3_33 = 0.0;
-    let mx = (k81 + c2 * k82 + k83 * x0 + k84 * x2 + k85 * s2 + k86 * x3 + k87 * x5);
-    let dm2x = (c2 * k85 - k82 * s2 - k83 * x3 - k84 * x5 + k86 * x0 + k87 * x2);
-    let dm3x = (-k83 * x2 + k84 * x0 - k86 * x5 + k87 * x3);
-    let my = (k88 + c2 * k91 + c3 * k89 + k90 * s3 + k92 * x0 + k93 * x2 + k94 * s2 + k95 * x3 + k96 * x5);
-    let dm2y = (c2 * k94 - k91 * s2 - k92 * x3 - k93 * x5 + k95 * x0 + k96 * x2);
-    let dm3y = (c3 * k90 - k89 * s3 - k92 * x2 + k93 * x0 - k95 * x5 + k96 * x3);
-    let mz = (k97 + c2 * k100 + c3 * k98 + k101 * x0 + k102 * x2 + k103 * s2 + k104 * x3 + k105 * x5 + k99 * s3);
-    let dm2z = (c2 * k103 - k100 * s2 - k101 * x3 - k102 * x5 + k104 * x0 + k105 * x2);
-    let dm3z = (c3 * k99 - k101 * x2 + k102 * x0 - k104 * x5 + k105 * x3 - k98 * s3);
-    let y0 = (dh2_13 - dh3_12);
+    let k106 = k[106];
+    let k107 = k[107];
+    let k108 = k[108];
+    let k109 = k[109];
+    let k110 = k[110];
+    let k111 = k[111];
+    let k112 = k[112];
+    let k113 = k[113];
+    let k114 = k[114];
+    let [[s1, c1], [s2, c2], [s3, c3]] = sc;
+    let s_0_2 = 2.0 * c3 * s3;
+    let c_0_2 = (c3 * c3 - s3 * s3);
+    let s_1_m1 = (-c2 * s3 + c3 * s2);
+    let c_1_m1 = (c2 * c3 + s2 * s3);
+    let s_1_1 = (c2 * s3 + c3 * s2);
+    let c_1_1 = (c2 * c3 - s2 * s3);
+    let s_2_0 = 2.0 * c2 * s2;
+    let c_2_0 = (c2 * c2 - s2 * s2);
+    let s_1_m2 = (c3 * s_1_m1 - c_1_m1 * s3);
+    let c_1_m2 = (c3 * c_1_m1 + s3 * s_1_m1);
+    let s_1_2 = (c3 * s_1_1 + c_1_1 * s3);
+    let c_1_2 = (c3 * c_1_1 - s3 * s_1_1);
+    let s_2_m1 = (c3 * s_2_0 - c_2_0 * s3);
+    let c_2_m1 = (c3 * c_2_0 + s3 * s_2_0);
+    let s_2_1 = (c3 * s_2_0 + c_2_0 * s3);
+    let c_2_1 = (c3 * c_2_0 - s3 * s_2_0);
+    let s_2_m2 = 2.0 * c_1_m1 * s_1_m1;
+    let c_2_m2 = (c_1_m1 * c_1_m1 - s_1_m1 * s_1_m1);
+    let s_2_2 = 2.0 * c_1_1 * s_1_1;
+    let c_2_2 = (c_1_1 * c_1_1 - s_1_1 * s_1_1);
+    let x0 = c_1_m1 * k8;
+    let x1 = c_2_m2 * k48;
+    let x2 = k49 * s_2_m2;
+    let x3 = k7 * s_1_m1;
+    let x4 = (c_1_1 * k12 + c_2_2 * k56 - k11 * s_1_1 + k57 * s_2_2);
+    let x5 = k45 * s2;
+    let x6 = (c3 * k27 + c_0_2 * k64 + c_1_2 * k72 + c_1_m2 * k66 - k26 * s3 + k65 * s_0_2 + k67 * s_1_m2 + k73 * s_1_2);
+    let x7 = c_1_m1 * k87;
+    let x8 = k86 * s_1_m1;
+    let x9 = (c_1_1 * k91 - k90 * s_1_1);
+    let x10 = c_1_m1 * k78;
+    let x11 = k77 * s_1_m1;
+    let x12 = (c_1_1 * k82 - k81 * s_1_1);
+    let x13 = c_1_m1 * k106;
+    let x14 = k107 * s_1_m1;
+    let x15 = (c_1_1 * k110 + k111 * s_1_1);
+    let h11 = (k0 + c2 * k9 + c3 * k1 + c_0_2 * k3 + c_1_1 * k11 + c_1_2 * k13 + c_1_m1 * k7 + c_1_m2 * k5 + c_2_0 * k19 + c_2_1 * k21 + c_2_2 * k23 + c_2_m1 * k17 + c_2_m2 * k15 + k10 * s2 + k12 * s_1_1 + k14 * s_1_2 + k16 * s_2_m2 + k18 * s_2_m1 + k2 * s3 + k20 * s_2_0 + k22 * s_2_1 + k24 * s_2_2 + k4 * s_0_2 + k6 * s_1_m2 + k8 * s_1_m1);
+    let h12 = (k25 + c2 * k34 + c3 * k26 + c_0_2 * k28 + c_1_1 * k36 + c_1_2 * k38 + c_1_m1 * k32 + c_1_m2 * k30 + k27 * s3 + k29 * s_0_2 + k31 * s_1_m2 + k33 * s_1_m1 + k35 * s2 + k37 * s_1_1 + k39 * s_1_2);
+    let h13 = (k40 + c2 * k45 + c3 * k41 + c_1_1 * k46 + c_1_m1 * k43 + k42 * s3 + k44 * s_1_m1 + k47 * s_1_1);
+    let c12 = (c2 * k35 + c_1_1 * k37 + c_1_2 * k39 + c_1_m1 * k33 + c_1_m2 * k31 - k30 * s_1_m2 - k32 * s_1_m1 - k34 * s2 - k36 * s_1_1 - k38 * s_1_2);
+    let c13 = (c3 * k42 + c_1_1 * k47 - c_1_m1 * k44 - k41 * s3 + k43 * s_1_m1 - k46 * s_1_1);
+    let f1_12 = (x0 + x1 + x2 - x3 + x4 + c2 * k10 + c_1_2 * k14 + c_1_m2 * k6 + c_2_0 * k52 + c_2_1 * k54 + c_2_m1 * k50 - k13 * s_1_2 - k5 * s_1_m2 + k51 * s_2_m1 + k53 * s_2_0 + k55 * s_2_1 - k9 * s2);
+    let f1_13 = (-x0 - x1 - x2 + x3 + x4 + c3 * k2 + c_0_2 * k58 + c_1_2 * k62 + c_1_m2 * k60 + c_2_1 * k22 - c_2_m1 * k18 - k1 * s3 + k17 * s_2_m1 - k21 * s_2_1 + k59 * s_0_2 + k61 * s_1_m2 + k63 * s_1_2);
+    let f1_23 = (-x5 + x6 + c_1_1 * k70 + c_1_m1 * k68 + k69 * s_1_m1 + k71 * s_1_1);
+    let g1c = (k74 + c2 * k79 + c3 * k75 + c_1_1 * k81 + c_1_m1 * k77 + k76 * s3 + k78 * s_1_m1 + k80 * s2 + k82 * s_1_1);
+    let g1s = (k83 + c2 * k88 + c3 * k84 + c_1_1 * k90 + c_1_m1 * k86 + k85 * s3 + k87 * s_1_m1 + k89 * s2 + k91 * s_1_1);
+    let h22 = (k92 + c3 * k93 + c_0_2 * k95 + k94 * s3 + k96 * s_0_2);
+    let h23 = (k97 + c3 * k98 + k99 * s3);
+    let c23 = (c3 * k99 - k98 * s3);
+    let f2_13 = (x5 + x6 + c_1_1 * k102 + c_1_m1 * k100 + k101 * s_1_m1 + k103 * s_1_1);
+    let f2_23 = (c3 * k94 + c_0_2 * k104 + k105 * s_0_2 - k93 * s3);
+    let g2c = (-x7 + x8 - x9 - c2 * k89 + k88 * s2);
+    let g2s = (x10 - x11 + x12 + c2 * k80 - k79 * s2);
+    let g2 = (x13 + x14 + x15 + c2 * k108 + k109 * s2);
+    let h33 = k112;
+    let g3c = (x7 - x8 - x9 - c3 * k85 + k84 * s3);
+    let g3s = (-x10 + x11 + x12 + c3 * k76 - k75 * s3);
+    let g3 = (-x13 - x14 + x15 + c3 * k113 + k114 * s3);
     let h = [h11, h12, h13, h12, h22, h23, h13, h23, h33];
-    let c = [0.0, dh2_12, dh3_13, (-0.5 * dh2_11), 0.0, (-0.5 * dh2_33 + dh3_23), (-0.5 * dh3_11), (dh2_23 - 0.5 * dh3_22), 0.5 * dh3_33];
-    let f = [dh2_11, dh3_11, (dh2_13 + dh3_12), 0.0, (-y0), dh3_22, y0, 0.0, dh2_33];
-    let g = [(g1x * my - g1y * mx), (-dm2x * g1x - dm2y * g1y - dm2z * g1z), (-dm3x * g1x - dm3y * g1y - dm3z * g1z)];
+    let c = [0.0, c12, c13, (-0.5 * f1_12), 0.0, c23, (-0.5 * f1_13), (-0.5 * f2_23), 0.0];
+    let f = [f1_12, f1_13, f1_23, 0.0, f2_13, f2_23, (-f2_13), 0.0, 0.0];
+    let g = [(c1 * g1c + g1s * s1), (g2 + c1 * g2c + g2s * s1), (g3 + c1 * g3c + g3s * s1)];
     (h, c, f, g)
 }
 
-/// `tau = H qdd + C qd^2 + F qdqd + G` of the 3-joint arm model, without forming C and F.
+/// `tau = H qdd + C qd^2 + F qdqd + G` of the `arm3` variant, without forming C and F.
 #[rustfmt::skip]
 #[inline]
-pub(crate) fn arm3_tau(k: &[f64; ARM3_NK], s2: f64, c2: f64, s3: f64, c3: f64, g1: [f64; 3], qd: [f64; 3], qdd: [f64; 3]) -> [f64; 3] {
+pub(crate) fn arm3_tau(k: &[f64; ARM3_NK], sc: [[f64; 2]; 3], qd: [f64; 3], qdd: [f64; 3]) -> [f64; 3] {
     let k0 = k[0];
     let k1 = k[1];
     let k2 = k[2];
@@ -603,71 +717,311 @@ pub(crate) fn arm3_tau(k: &[f64; ARM3_NK], s2: f64, c2: f64, s3: f64, c3: f64, g
     let k103 = k[103];
     let k104 = k[104];
     let k105 = k[105];
-    let [g1x, g1y, g1z] = g1;
+    let k106 = k[106];
+    let k107 = k[107];
+    let k108 = k[108];
+    let k109 = k[109];
+    let k110 = k[110];
+    let k111 = k[111];
+    let k112 = k[112];
+    let k113 = k[113];
+    let k114 = k[114];
+    let [[s1, c1], [s2, c2], [s3, c3]] = sc;
+    let s_0_2 = 2.0 * c3 * s3;
+    let c_0_2 = (c3 * c3 - s3 * s3);
+    let s_1_m1 = (-c2 * s3 + c3 * s2);
+    let c_1_m1 = (c2 * c3 + s2 * s3);
+    let s_1_1 = (c2 * s3 + c3 * s2);
+    let c_1_1 = (c2 * c3 - s2 * s3);
+    let s_2_0 = 2.0 * c2 * s2;
+    let c_2_0 = (c2 * c2 - s2 * s2);
+    let s_1_m2 = (c3 * s_1_m1 - c_1_m1 * s3);
+    let c_1_m2 = (c3 * c_1_m1 + s3 * s_1_m1);
+    let s_1_2 = (c3 * s_1_1 + c_1_1 * s3);
+    let c_1_2 = (c3 * c_1_1 - s3 * s_1_1);
+    let s_2_m1 = (c3 * s_2_0 - c_2_0 * s3);
+    let c_2_m1 = (c3 * c_2_0 + s3 * s_2_0);
+    let s_2_1 = (c3 * s_2_0 + c_2_0 * s3);
+    let c_2_1 = (c3 * c_2_0 - s3 * s_2_0);
+    let s_2_m2 = 2.0 * c_1_m1 * s_1_m1;
+    let c_2_m2 = (c_1_m1 * c_1_m1 - s_1_m1 * s_1_m1);
+    let s_2_2 = 2.0 * c_1_1 * s_1_1;
+    let c_2_2 = (c_1_1 * c_1_1 - s_1_1 * s_1_1);
+    let x0 = c_1_m1 * k8;
+    let x1 = c_2_m2 * k48;
+    let x2 = k49 * s_2_m2;
+    let x3 = k7 * s_1_m1;
+    let x4 = (c_1_1 * k12 + c_2_2 * k56 - k11 * s_1_1 + k57 * s_2_2);
+    let x5 = k45 * s2;
+    let x6 = (c3 * k27 + c_0_2 * k64 + c_1_2 * k72 + c_1_m2 * k66 - k26 * s3 + k65 * s_0_2 + k67 * s_1_m2 + k73 * s_1_2);
+    let x7 = c_1_m1 * k87;
+    let x8 = k86 * s_1_m1;
+    let x9 = (c_1_1 * k91 - k90 * s_1_1);
+    let x10 = c_1_m1 * k78;
+    let x11 = k77 * s_1_m1;
+    let x12 = (c_1_1 * k82 - k81 * s_1_1);
+    let x13 = c_1_m1 * k106;
+    let x14 = k107 * s_1_m1;
+    let x15 = (c_1_1 * k110 + k111 * s_1_1);
+    let h11 = (k0 + c2 * k9 + c3 * k1 + c_0_2 * k3 + c_1_1 * k11 + c_1_2 * k13 + c_1_m1 * k7 + c_1_m2 * k5 + c_2_0 * k19 + c_2_1 * k21 + c_2_2 * k23 + c_2_m1 * k17 + c_2_m2 * k15 + k10 * s2 + k12 * s_1_1 + k14 * s_1_2 + k16 * s_2_m2 + k18 * s_2_m1 + k2 * s3 + k20 * s_2_0 + k22 * s_2_1 + k24 * s_2_2 + k4 * s_0_2 + k6 * s_1_m2 + k8 * s_1_m1);
+    let h12 = (k25 + c2 * k34 + c3 * k26 + c_0_2 * k28 + c_1_1 * k36 + c_1_2 * k38 + c_1_m1 * k32 + c_1_m2 * k30 + k27 * s3 + k29 * s_0_2 + k31 * s_1_m2 + k33 * s_1_m1 + k35 * s2 + k37 * s_1_1 + k39 * s_1_2);
+    let h13 = (k40 + c2 * k45 + c3 * k41 + c_1_1 * k46 + c_1_m1 * k43 + k42 * s3 + k44 * s_1_m1 + k47 * s_1_1);
+    let c12 = (c2 * k35 + c_1_1 * k37 + c_1_2 * k39 + c_1_m1 * k33 + c_1_m2 * k31 - k30 * s_1_m2 - k32 * s_1_m1 - k34 * s2 - k36 * s_1_1 - k38 * s_1_2);
+    let c13 = (c3 * k42 + c_1_1 * k47 - c_1_m1 * k44 - k41 * s3 + k43 * s_1_m1 - k46 * s_1_1);
+    let f1_12 = (x0 + x1 + x2 - x3 + x4 + c2 * k10 + c_1_2 * k14 + c_1_m2 * k6 + c_2_0 * k52 + c_2_1 * k54 + c_2_m1 * k50 - k13 * s_1_2 - k5 * s_1_m2 + k51 * s_2_m1 + k53 * s_2_0 + k55 * s_2_1 - k9 * s2);
+    let f1_13 = (-x0 - x1 - x2 + x3 + x4 + c3 * k2 + c_0_2 * k58 + c_1_2 * k62 + c_1_m2 * k60 + c_2_1 * k22 - c_2_m1 * k18 - k1 * s3 + k17 * s_2_m1 - k21 * s_2_1 + k59 * s_0_2 + k61 * s_1_m2 + k63 * s_1_2);
+    let f1_23 = (-x5 + x6 + c_1_1 * k70 + c_1_m1 * k68 + k69 * s_1_m1 + k71 * s_1_1);
+    let g1c = (k74 + c2 * k79 + c3 * k75 + c_1_1 * k81 + c_1_m1 * k77 + k76 * s3 + k78 * s_1_m1 + k80 * s2 + k82 * s_1_1);
+    let g1s = (k83 + c2 * k88 + c3 * k84 + c_1_1 * k90 + c_1_m1 * k86 + k85 * s3 + k87 * s_1_m1 + k89 * s2 + k91 * s_1_1);
+    let h22 = (k92 + c3 * k93 + c_0_2 * k95 + k94 * s3 + k96 * s_0_2);
+    let h23 = (k97 + c3 * k98 + k99 * s3);
+    let c23 = (c3 * k99 - k98 * s3);
+    let f2_13 = (x5 + x6 + c_1_1 * k102 + c_1_m1 * k100 + k101 * s_1_m1 + k103 * s_1_1);
+    let f2_23 = (c3 * k94 + c_0_2 * k104 + k105 * s_0_2 - k93 * s3);
+    let g2c = (-x7 + x8 - x9 - c2 * k89 + k88 * s2);
+    let g2s = (x10 - x11 + x12 + c2 * k80 - k79 * s2);
+    let g2 = (x13 + x14 + x15 + c2 * k108 + k109 * s2);
+    let h33 = k112;
+    let g3c = (x7 - x8 - x9 - c3 * k85 + k84 * s3);
+    let g3s = (-x10 + x11 + x12 + c3 * k76 - k75 * s3);
+    let g3 = (-x13 - x14 + x15 + c3 * k113 + k114 * s3);
     let [qd1, qd2, qd3] = qd;
     let [qdd1, qdd2, qdd3] = qdd;
-    let x0 = c2 * c3;
-    let x1 = c2 * s2;
-    let x2 = c2 * s3;
-    let x3 = c3 * s2;
-    let x4 = c3 * s3;
-    let x5 = s2 * s3;
-    let x6 = (c2 * c2);
-    let x7 = (c3 * c3);
-    let x8 = c3 * k21;
-    let x9 = c2 * k9;
-    let x10 = k23 * s3;
-    let x11 = k19 * s2;
-    let x12 = c2 * x7;
-    let x13 = c3 * x6;
-    let x14 = s3 * x6;
-    let x15 = s2 * x7;
-    let x16 = x0 * x5;
-    let x17 = k22 * x7;
-    let x18 = k14 * x6;
-    let x19 = x6 * x7;
-    let x20 = s3 * x0;
-    let x21 = s2 * x0;
-    let x22 = s3 * x1;
-    let x23 = s3 * x3;
-    let x24 = x1 * x7;
-    let x25 = s3 * x13;
-    let x26 = c2 * k50;
-    let x27 = k55 * s2;
-    let h11 = (k0 + c2 * k5 + c3 * k1 + k10 * x6 + k11 * x13 + k12 * x19 + k13 * x14 + k15 * s2 + k16 * x3 + k17 * x15 + k18 * x5 + k2 * x7 + k20 * x1 + k24 * x16 + k3 * s3 + k4 * x4 + k6 * x0 + k7 * x12 + k8 * x2 + x1 * x10 + x1 * x17 + x1 * x8 + x11 * x4 + x18 * x4 + x4 * x9);
-    let dh2_11 = (-k20 - x10 - x17 - x8 + c2 * k15 + k16 * x0 + k17 * x12 + k18 * x2 + k19 * x20 - k24 * x4 + k25 * x6 + k26 * x13 + k27 * x19 + k28 * x14 + k29 * x25 + k30 * x1 + k31 * x21 + k32 * x24 + k33 * x22 + k34 * x16 - k5 * s2 - k6 * x3 - k7 * x15 - k8 * x5 - k9 * x23);
-    let dh3_11 = (-k4 - x11 - x18 - x9 + c3 * k3 - k1 * s3 - k11 * x14 + k13 * x13 - k16 * x5 + k18 * x3 - k21 * x22 + k23 * x21 - k24 * x1 - k27 * x16 + k29 * x24 + k32 * x25 - k34 * x19 + k35 * x7 + k36 * x4 + k37 * x12 + k38 * x20 + k39 * x15 + k40 * x23 - k6 * x2 + k8 * x0);
-    let h12 = (k41 + c2 * k46 + c3 * k42 + k43 * x7 + k44 * s3 + k45 * x4 + k47 * x0 + k48 * x12 + k49 * x2 + k51 * s2 + k52 * x3 + k53 * x15 + k54 * x5 + x26 * x4 + x27 * x4);
-    let dh2_12 = (c2 * k51 - k46 * s2 - k47 * x3 - k48 * x15 - k49 * x5 - k50 * x23 + k52 * x0 + k53 * x12 + k54 * x2 + k55 * x20);
-    let dh3_12 = (-k45 - x26 - x27 + c3 * k44 - k42 * s3 - k47 * x2 + k49 * x0 - k52 * x5 + k54 * x3 + k56 * x7 + k57 * x4 + k58 * x12 + k59 * x20 + k60 * x15 + k61 * x23);
-    let h13 = (k62 + c2 * k65 + c3 * k63 + k64 * s3 + k66 * x0 + k67 * x2 + k68 * x3 + k69 * x5);
-    let dh2_13 = (-k65 * s2 - k66 * x3 - k67 * x5 + c2 * c3 * k68 + c2 * k69 * s3);
-    let dh3_13 = (c3 * k64 - k63 * s3 - k66 * x2 + k67 * x0 - k68 * x5 + k69 * x3);
-    let h22 = (k70 + c3 * k71 + k72 * x7 + k73 * s3 + k74 * x4);
-    let dh3_22 = (-k74 + c3 * k73 - k71 * s3 + k75 * x7 + k76 * x4);
-    let h23 = (k77 + c3 * k78 + k79 * s3);
-    let dh2_23 = 0.0;
-    let dh3_23 = (c3 * k79 - k78 * s3);
-    let h33 = k80;
-    let dh2_33 = 0.0;
-    let dh3_33 = 0.0;
-    let mx = (k81 + c2 * k82 + k83 * x0 + k84 * x2 + k85 * s2 + k86 * x3 + k87 * x5);
-    let dm2x = (c2 * k85 - k82 * s2 - k83 * x3 - k84 * x5 + k86 * x0 + k87 * x2);
-    let dm3x = (-k83 * x2 + k84 * x0 - k86 * x5 + k87 * x3);
-    let my = (k88 + c2 * k91 + c3 * k89 + k90 * s3 + k92 * x0 + k93 * x2 + k94 * s2 + k95 * x3 + k96 * x5);
-    let dm2y = (c2 * k94 - k91 * s2 - k92 * x3 - k93 * x5 + k95 * x0 + k96 * x2);
-    let dm3y = (c3 * k90 - k89 * s3 - k92 * x2 + k93 * x0 - k95 * x5 + k96 * x3);
-    let mz = (k97 + c2 * k100 + c3 * k98 + k101 * x0 + k102 * x2 + k103 * s2 + k104 * x3 + k105 * x5 + k99 * s3);
-    let dm2z = (c2 * k103 - k100 * s2 - k101 * x3 - k102 * x5 + k104 * x0 + k105 * x2);
-    let dm3z = (c3 * k99 - k101 * x2 + k102 * x0 - k104 * x5 + k105 * x3 - k98 * s3);
-    let y0 = qd1 * qd2;
-    let y1 = qd2 * qd3;
-    let y2 = qd1 * qd3;
-    let y3 = (qd2 * qd2);
-    let y4 = (qd3 * qd3);
-    let y5 = 0.5 * qd1 * qd1;
-    let y6 = 0.5 * y4;
-    [(dh2_11 * y0 + dh2_12 * y3 + dh2_13 * y1 + dh3_11 * y2 + dh3_12 * y1 + dh3_13 * y4 + g1x * my - g1y * mx + h11 * qdd1 + h12 * qdd2 + h13 * qdd3), (-dh2_11 * y5 - dh2_13 * y2 - dh2_33 * y6 + dh3_23 * y4 - dm2x * g1x - dm2y * g1y - dm2z * g1z + h12 * qdd1 + h22 * qdd2 + h23 * qdd3 + dh3_12 * qd1 * qd3 + dh3_22 * qd2 * qd3), (dh2_13 * y0 + dh2_23 * y3 + dh2_33 * y1 - dh3_11 * y5 - dh3_12 * y0 - 0.5 * dh3_22 * y3 + dh3_33 * y6 - dm3x * g1x - dm3y * g1y - dm3z * g1z + h13 * qdd1 + h23 * qdd2 + h33 * qdd3)]
+    let w_qd1qd1_1_2 = 0.5 * qd1 * qd1;
+    let w_qd1qd2 = qd1 * qd2;
+    let w_qd1qd3 = qd1 * qd3;
+    let w_qd2qd2 = (qd2 * qd2);
+    let w_qd2qd2_1_2 = 0.5 * qd2 * qd2;
+    let w_qd2qd3 = qd2 * qd3;
+    let w_qd3qd3 = (qd3 * qd3);
+    [(c1 * g1c + c12 * w_qd2qd2 + c13 * w_qd3qd3 + f1_12 * w_qd1qd2 + f1_13 * w_qd1qd3 + f1_23 * w_qd2qd3 + g1s * s1 + h11 * qdd1 + h12 * qdd2 + h13 * qdd3), (g2 + c1 * g2c + c23 * w_qd3qd3 - f1_12 * w_qd1qd1_1_2 + f2_13 * w_qd1qd3 + f2_23 * w_qd2qd3 + g2s * s1 + h12 * qdd1 + h22 * qdd2 + h23 * qdd3), (g3 + c1 * g3c - f1_13 * w_qd1qd1_1_2 - f2_13 * w_qd1qd2 - f2_23 * w_qd2qd2_1_2 + g3s * s1 + h13 * qdd1 + h23 * qdd2 + h33 * qdd3)]
+}
+
+/// Number of derived constants of the `elbow` variant (alpha_1 = +90 deg, alpha_2 = 0 (joints 2 and 3 parallel, perpendicular to joint 1), gravity along joint 1's axis).
+pub(crate) const ELBOW_NK: usize = 27;
+
+/// Derived constants (parameter combinations) of the `elbow` variant
+/// (alpha_1 = +90 deg, alpha_2 = 0 (joints 2 and 3 parallel, perpendicular to joint 1), gravity along joint 1's axis), from the raw parameters `p` (see [`ARM3_NP`]).
+#[rustfmt::skip]
+pub(crate) fn elbow_constants(p: &[f64; ARM3_NP]) -> [f64; ELBOW_NK] {
+    let sa1 = p[0];
+    let ca1 = p[1];
+    let a1 = p[2];
+    let d2 = p[3];
+    let sa2 = p[4];
+    let ca2 = p[5];
+    let a2 = p[6];
+    let d3 = p[7];
+    let g0x = p[8];
+    let g0y = p[9];
+    let g0z = p[10];
+    let m1 = p[11];
+    let hx1 = p[12];
+    let hy1 = p[13];
+    let hz1 = p[14];
+    let ixx1 = p[15];
+    let iyy1 = p[16];
+    let izz1 = p[17];
+    let ixy1 = p[18];
+    let ixz1 = p[19];
+    let iyz1 = p[20];
+    let m2 = p[21];
+    let hx2 = p[22];
+    let hy2 = p[23];
+    let hz2 = p[24];
+    let ixx2 = p[25];
+    let iyy2 = p[26];
+    let izz2 = p[27];
+    let ixy2 = p[28];
+    let ixz2 = p[29];
+    let iyz2 = p[30];
+    let m3 = p[31];
+    let hx3 = p[32];
+    let hy3 = p[33];
+    let hz3 = p[34];
+    let ixx3 = p[35];
+    let iyy3 = p[36];
+    let izz3 = p[37];
+    let ixy3 = p[38];
+    let ixz3 = p[39];
+    let iyz3 = p[40];
+    let x0 = 2.0 * d2;
+    let x1 = (a1 * a1);
+    let x2 = (d2 * d2);
+    let x3 = a2 * a2 * m3;
+    let x4 = a2 * hx3;
+    let x5 = a2 * hy3;
+    let x6 = a2 * m3;
+    let x7 = (hx2 + x6);
+    let x8 = 2.0 * a1;
+    let x9 = (-ixx2 + iyy2 + x3);
+    let x10 = (ixx3 - iyy3);
+    [
+        (0.5 * ixx2 + 0.5 * ixx3 + 0.5 * iyy2 + 0.5 * iyy3 + izz1 + 0.5 * x3 + 2.0 * d3 * hz3 + d3 * d3 * m3 + hz2 * x0 + hz3 * x0 + m2 * x1 + m2 * x2 + m3 * x1 + m3 * x2 + d3 * m3 * x0),
+        x4,
+        (-x5),
+        x7 * x8,
+        (-hy2 * x8),
+        hx3 * x8,
+        (-hy3 * x8),
+        0.5 * x9,
+        ixy2,
+        (-0.5 * x10),
+        ixy3,
+        (iyz2 - d2 * hy2),
+        (ixz2 - a2 * hz3 - d2 * hx2 - d2 * x6 - d3 * x6),
+        (iyz3 - d2 * hy3 - d3 * hy3),
+        (ixz3 - d2 * hx3 - d3 * hx3),
+        2.0 * ixy2,
+        (-x9),
+        (-2.0 * x5),
+        (-2.0 * x4),
+        2.0 * ixy3,
+        x10,
+        (izz2 + izz3 + x3),
+        izz3,
+        (-g0z * x7),
+        g0z * hy2,
+        (-g0z * hx3),
+        g0z * hy3,
+    ]
+}
+
+/// H, C, F (row-major) and G of the `elbow` variant at `sc = [[s1, c1], [s2, c2], [s3, c3]]`,
+/// the sines and cosines of theta_1..3 (s1, c1 only used with gravity off joint 1's axis).
+#[rustfmt::skip]
+#[inline]
+pub(crate) fn elbow_hcfg(k: &[f64; ELBOW_NK], sc: [[f64; 2]; 3]) -> ([f64; 9], [f64; 9], [f64; 9], [f64; 3]) {
+    let k0 = k[0];
+    let k1 = k[1];
+    let k2 = k[2];
+    let k3 = k[3];
+    let k4 = k[4];
+    let k5 = k[5];
+    let k6 = k[6];
+    let k7 = k[7];
+    let k8 = k[8];
+    let k9 = k[9];
+    let k10 = k[10];
+    let k11 = k[11];
+    let k12 = k[12];
+    let k13 = k[13];
+    let k14 = k[14];
+    let k15 = k[15];
+    let k16 = k[16];
+    let k17 = k[17];
+    let k18 = k[18];
+    let k19 = k[19];
+    let k20 = k[20];
+    let k21 = k[21];
+    let k22 = k[22];
+    let k23 = k[23];
+    let k24 = k[24];
+    let k25 = k[25];
+    let k26 = k[26];
+    let [[s1, c1], [s2, c2], [s3, c3]] = sc;
+    let s_1_1 = (c2 * s3 + c3 * s2);
+    let c_1_1 = (c2 * c3 - s2 * s3);
+    let s_2_0 = 2.0 * c2 * s2;
+    let c_2_0 = (c2 * c2 - s2 * s2);
+    let s_2_1 = (c3 * s_2_0 + c_2_0 * s3);
+    let c_2_1 = (c3 * c_2_0 - s3 * s_2_0);
+    let s_2_2 = 2.0 * c_1_1 * s_1_1;
+    let c_2_2 = (c_1_1 * c_1_1 - s_1_1 * s_1_1);
+    let x0 = (c3 * k1 + k2 * s3);
+    let x1 = (c_1_1 * k13 + k14 * s_1_1);
+    let x2 = (c_1_1 * k14 - k13 * s_1_1);
+    let x3 = (c_1_1 * k6 + c_2_2 * k19 + k20 * s_2_2 - k5 * s_1_1);
+    let x4 = (c3 * k2 - k1 * s3);
+    let x5 = (c_1_1 * k25 + k26 * s_1_1);
+    let h11 = (k0 + x0 + c2 * k3 + c_1_1 * k5 + c_2_0 * k7 + c_2_1 * k1 + c_2_2 * k9 + k10 * s_2_2 + k2 * s_2_1 + k4 * s2 + k6 * s_1_1 + k8 * s_2_0);
+    let h12 = (x1 + c2 * k11 + k12 * s2);
+    let h13 = x1;
+    let c12 = (x2 + c2 * k12 - k11 * s2);
+    let c13 = x2;
+    let f1_12 = (x3 + c2 * k4 + c_2_0 * k15 + c_2_1 * k17 + k16 * s_2_0 + k18 * s_2_1 - k3 * s2);
+    let f1_13 = (x3 + x4 + c_2_1 * k2 - k1 * s_2_1);
+    let h22 = (k21 - c3 * k18 + k17 * s3);
+    let h23 = (k22 + x0);
+    let c23 = x4;
+    let g2 = (x5 + c2 * k23 + k24 * s2);
+    let h33 = k22;
+    let g3 = x5;
+    let h = [h11, h12, h13, h12, h22, h23, h13, h23, h33];
+    let c = [0.0, c12, c13, (-0.5 * f1_12), 0.0, c23, (-0.5 * f1_13), (-c23), 0.0];
+    let f = [f1_12, f1_13, 2.0 * c13, 0.0, 0.0, 2.0 * c23, 0.0, 0.0, 0.0];
+    let g = [0.0, g2, g3];
+    (h, c, f, g)
+}
+
+/// `tau = H qdd + C qd^2 + F qdqd + G` of the `elbow` variant, without forming C and F.
+#[rustfmt::skip]
+#[inline]
+pub(crate) fn elbow_tau(k: &[f64; ELBOW_NK], sc: [[f64; 2]; 3], qd: [f64; 3], qdd: [f64; 3]) -> [f64; 3] {
+    let k0 = k[0];
+    let k1 = k[1];
+    let k2 = k[2];
+    let k3 = k[3];
+    let k4 = k[4];
+    let k5 = k[5];
+    let k6 = k[6];
+    let k7 = k[7];
+    let k8 = k[8];
+    let k9 = k[9];
+    let k10 = k[10];
+    let k11 = k[11];
+    let k12 = k[12];
+    let k13 = k[13];
+    let k14 = k[14];
+    let k15 = k[15];
+    let k16 = k[16];
+    let k17 = k[17];
+    let k18 = k[18];
+    let k19 = k[19];
+    let k20 = k[20];
+    let k21 = k[21];
+    let k22 = k[22];
+    let k23 = k[23];
+    let k24 = k[24];
+    let k25 = k[25];
+    let k26 = k[26];
+    let [[s1, c1], [s2, c2], [s3, c3]] = sc;
+    let s_1_1 = (c2 * s3 + c3 * s2);
+    let c_1_1 = (c2 * c3 - s2 * s3);
+    let s_2_0 = 2.0 * c2 * s2;
+    let c_2_0 = (c2 * c2 - s2 * s2);
+    let s_2_1 = (c3 * s_2_0 + c_2_0 * s3);
+    let c_2_1 = (c3 * c_2_0 - s3 * s_2_0);
+    let s_2_2 = 2.0 * c_1_1 * s_1_1;
+    let c_2_2 = (c_1_1 * c_1_1 - s_1_1 * s_1_1);
+    let x0 = (c3 * k1 + k2 * s3);
+    let x1 = (c_1_1 * k13 + k14 * s_1_1);
+    let x2 = (c_1_1 * k14 - k13 * s_1_1);
+    let x3 = (c_1_1 * k6 + c_2_2 * k19 + k20 * s_2_2 - k5 * s_1_1);
+    let x4 = (c3 * k2 - k1 * s3);
+    let x5 = (c_1_1 * k25 + k26 * s_1_1);
+    let h11 = (k0 + x0 + c2 * k3 + c_1_1 * k5 + c_2_0 * k7 + c_2_1 * k1 + c_2_2 * k9 + k10 * s_2_2 + k2 * s_2_1 + k4 * s2 + k6 * s_1_1 + k8 * s_2_0);
+    let h12 = (x1 + c2 * k11 + k12 * s2);
+    let h13 = x1;
+    let c12 = (x2 + c2 * k12 - k11 * s2);
+    let c13 = x2;
+    let f1_12 = (x3 + c2 * k4 + c_2_0 * k15 + c_2_1 * k17 + k16 * s_2_0 + k18 * s_2_1 - k3 * s2);
+    let f1_13 = (x3 + x4 + c_2_1 * k2 - k1 * s_2_1);
+    let h22 = (k21 - c3 * k18 + k17 * s3);
+    let h23 = (k22 + x0);
+    let c23 = x4;
+    let g2 = (x5 + c2 * k23 + k24 * s2);
+    let h33 = k22;
+    let g3 = x5;
+    let [qd1, qd2, qd3] = qd;
+    let [qdd1, qdd2, qdd3] = qdd;
+    let w_qd1qd1_1_2 = 0.5 * qd1 * qd1;
+    let w_qd1qd2 = qd1 * qd2;
+    let w_qd1qd3 = qd1 * qd3;
+    let w_qd2qd2 = (qd2 * qd2);
+    let w_qd2qd3_2_1 = 2.0 * qd2 * qd3;
+    let w_qd3qd3 = (qd3 * qd3);
+    [(c12 * w_qd2qd2 + c13 * w_qd2qd3_2_1 + c13 * w_qd3qd3 + f1_12 * w_qd1qd2 + f1_13 * w_qd1qd3 + h11 * qdd1 + h12 * qdd2 + h13 * qdd3), (g2 + c23 * w_qd2qd3_2_1 + c23 * w_qd3qd3 - f1_12 * w_qd1qd1_1_2 + h12 * qdd1 + h22 * qdd2 + h23 * qdd3), (g3 - c23 * w_qd2qd2 - f1_13 * w_qd1qd1_1_2 + h13 * qdd1 + h23 * qdd2 + h33 * qdd3)]
 }
 
 /// H, C, F (row-major) and G of the paper's planar model, from the sines and
