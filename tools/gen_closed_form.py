@@ -637,16 +637,10 @@ def rs(e):
         return fnum(e) if e >= 0 else f"(-{fnum(-e)})"
     if e.is_Add:
         terms = sorted(e.args, key=sp.default_sort_key)
-        out = ""
-        for i, t in enumerate(terms):
-            coeff, rest = t.as_coeff_Mul()
-            neg = coeff < 0
-            body = rs_mul(-coeff if neg else coeff, rest)
-            if i == 0:
-                out = f"-{body}" if neg else body
-            else:
-                out += f" - {body}" if neg else f" + {body}"
-        return f"({out})"
+        # positive terms first, so that a sum needs no negation unless all are negative
+        terms = [t for t in terms if not t.as_coeff_Mul()[0] < 0] + [t for t in terms if t.as_coeff_Mul()[0] < 0]
+        neg, out = rs_sum(terms)
+        return f"(-{out})" if neg else out
     if e.is_Mul:
         coeff, rest = e.as_coeff_Mul()
         if coeff < 0:
@@ -656,6 +650,21 @@ def rs(e):
         b = rs(e.base)
         return "(" + " * ".join([b] * int(e.exp)) + ")"
     raise SystemExit(f"gen_closed_form: cannot print {e!r} as Rust")
+
+
+def rs_sum(terms):
+    """A sum as a balanced tree of additions: (whether it is negated, Rust).
+
+    Balanced rather than left to right: the depth of dependent additions,
+    and so the latency, grows with log2 of the number of terms.
+    """
+    if len(terms) == 1:
+        coeff, rest = terms[0].as_coeff_Mul()
+        return coeff < 0, rs_mul(abs(coeff), rest)
+    mid = (len(terms) + 1) // 2
+    nl, left = rs_sum(terms[:mid])
+    nr, right = rs_sum(terms[mid:])
+    return nl, f"({left} {'+' if nl == nr else '-'} {right})"
 
 
 def rs_mul(coeff, rest):

@@ -3,7 +3,7 @@
 //! `valgrind --tool=callgrind target/release/examples/closed_form_count tau 100000`
 //! (kernels: `tau`, `hcfg`, `generic-tau`, `generic-hcfg`, `rnea3`).
 use std::hint::black_box;
-use zfd_core::{rnea, ClosedForm3, MdhExtras, MdhJoint, Robot, Workspace};
+use zfd_core::{rnea, ClosedForm3, Eq4, MdhExtras, MdhJoint, Robot, Workspace};
 
 fn generic() -> Robot {
     let j = |name: &str, alpha: f64, a: f64, d: f64| MdhJoint {
@@ -30,6 +30,18 @@ fn generic() -> Robot {
     .expect("valid generic arm")
 }
 
+/// The kernels behind a call boundary, so that their code can be read with
+/// `objdump -d` (symbols `closed_form_count::tau_once`, `hcfg_once`).
+#[inline(never)]
+fn tau_once(cf: &ClosedForm3, q: &[f64; 3], qd: &[f64; 3], qdd: &[f64; 3]) -> [f64; 3] {
+    cf.tau(q, qd, qdd).into()
+}
+
+#[inline(never)]
+fn hcfg_once(cf: &ClosedForm3, q: &[f64; 3]) -> Eq4 {
+    cf.hcfg(q)
+}
+
 fn main() {
     let a: Vec<String> = std::env::args().collect();
     let which = a.get(1).map(String::as_str).unwrap_or("tau");
@@ -47,16 +59,25 @@ fn main() {
     let qd = [0.4, -0.2, 0.9];
     let qdd = [1.5, 0.3, -2.0];
     let mut acc = 0.0;
+    let which = match which {
+        "tau" | "generic-tau" => 0,
+        "hcfg" | "generic-hcfg" => 1,
+        "rnea3" => 2,
+        _ => panic!("unknown kernel {which}"),
+    };
     for _ in 0..n {
         acc += match which {
-            "tau" | "generic-tau" => {
-                black_box(cf.tau(black_box(&q), black_box(&qd), black_box(&qdd)))[0]
-            }
-            "hcfg" | "generic-hcfg" => {
-                let e = black_box(cf.hcfg(black_box(&q)));
+            0 => black_box(tau_once(
+                &cf,
+                black_box(&q),
+                black_box(&qd),
+                black_box(&qdd),
+            ))[0],
+            1 => {
+                let e = black_box(hcfg_once(&cf, black_box(&q)));
                 e.h[(0, 0)] + e.c[(0, 1)] + e.f[(1, 2)] + e.g[1]
             }
-            "rnea3" => {
+            2 => {
                 let t = rnea(
                     &reduced,
                     &mut ws,
@@ -67,7 +88,7 @@ fn main() {
                 .expect("valid state");
                 t[0] + t[1] + t[2]
             }
-            _ => panic!("unknown kernel {which}"),
+            _ => unreachable!(),
         };
     }
     println!("{acc}");
