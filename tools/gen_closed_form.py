@@ -789,12 +789,14 @@ def gen_variant(name, desc, alpha, vertical):
     out.append("")
 
     # tau: sum over the kinematic monomials; a rational factor other than
-    # +-1 goes on the monomial (computed once per distinct scaled monomial)
+    # +-1 goes on the monomial (computed once per distinct scaled monomial),
+    # and monomials with the same polynomial are summed before multiplying
     kin = dict(KIN)
     wdefs = {}
     taus = []
     for i in range(3):
         t = sp.Integer(0)
+        by_poly = {}
         for w, _ in KIN:
             if (i, w) not in uses:
                 continue
@@ -809,7 +811,9 @@ def gen_variant(name, desc, alpha, vertical):
                 wname = w if mag == 1 else f"{w}_{mag.p}_{mag.q}"
                 ws = sp.Symbol(f"w_{wname}")
                 wdefs[ws] = mag * kin[w]
-            t += sign * sym * ws
+            by_poly.setdefault(sym, []).append(sign * ws)
+        for sym, ws in by_poly.items():
+            t += sym * sp.Add(*ws)
         taus.append(t)
     out.append(f"/// `tau = H qdd + C qd^2 + F qdqd + G` of the `{name}` variant, without forming C and F.")
     out.append("#[rustfmt::skip]")

@@ -1021,7 +1021,8 @@ pub(crate) fn elbow_tau(k: &[f64; ELBOW_NK], sc: [[f64; 2]; 3], qd: [f64; 3], qd
     let w_qd2qd2 = (qd2 * qd2);
     let w_qd2qd3_2_1 = 2.0 * qd2 * qd3;
     let w_qd3qd3 = (qd3 * qd3);
-    [(((c12 * w_qd2qd2 + c13 * w_qd2qd3_2_1) + (c13 * w_qd3qd3 + f1_12 * w_qd1qd2)) + ((f1_13 * w_qd1qd3 + h11 * qdd1) + (h12 * qdd2 + h13 * qdd3))), (((g2 + c23 * w_qd2qd3_2_1) + (c23 * w_qd3qd3 + h12 * qdd1)) + ((h22 * qdd2 + h23 * qdd3) - f1_12 * w_qd1qd1_1_2)), (((g3 + h13 * qdd1) + h23 * qdd2) + ((h33 * qdd3 - c23 * w_qd2qd2) - f1_13 * w_qd1qd1_1_2))]
+    let y0 = (w_qd2qd3_2_1 + w_qd3qd3);
+    [(((c12 * w_qd2qd2 + c13 * y0) + (f1_12 * w_qd1qd2 + f1_13 * w_qd1qd3)) + ((h11 * qdd1 + h12 * qdd2) + h13 * qdd3)), (((g2 + c23 * y0) + h12 * qdd1) + ((h22 * qdd2 + h23 * qdd3) - f1_12 * w_qd1qd1_1_2)), (((g3 + h13 * qdd1) + h23 * qdd2) + ((h33 * qdd3 - c23 * w_qd2qd2) - f1_13 * w_qd1qd1_1_2))]
 }
 
 /// H, C, F (row-major) and G of the paper's planar model, from the sines and
