@@ -686,6 +686,15 @@ def rs_mul(coeff, rest):
     return " * ".join(factors)
 
 
+def array_rs(flat):
+    """Rust for a 3 x 3 matrix given row by row (9 entries) as an array of its
+    columns, or for a 3-vector."""
+    if len(flat) == 3:
+        return "[" + ", ".join(rs(e) for e in flat) + "]"
+    cols = [[flat[3 * i + j] for i in range(3)] for j in range(3)]
+    return "[" + ", ".join("[" + ", ".join(rs(e) for e in col) + "]" for col in cols) + "]"
+
+
 def cse_block(exprs, prefix, indent="    "):
     """CSE of a list of expressions: (lines of `let`, list of reduced expressions)."""
     syms = sp.numbered_symbols(prefix)
@@ -705,6 +714,9 @@ HEADER = """\
 //! (see its docstring for the derivation). Internal: the public types in
 //! `closed_form.rs` own the conventions and the checks.
 #![allow(clippy::all, unused_parens, unused_variables, non_snake_case)]
+
+/// A 3 x 3 matrix as an array of its columns (nalgebra's storage order).
+pub(crate) type M3 = [[f64; 3]; 3];
 """
 
 
@@ -768,12 +780,12 @@ def gen_variant(name, desc, alpha, vertical):
         return r * sym
 
     sig_sc = "sc: [[f64; 2]; 3]"
-    out.append(f"/// H, C, F (row-major) and G of the `{name}` variant at `sc = [[s1, c1], [s2, c2], [s3, c3]]`,")
+    out.append(f"/// H, C, F (column by column, nalgebra's order) and G of the `{name}` variant at `sc = [[s1, c1], [s2, c2], [s3, c3]]`,")
     out.append("/// the sines and cosines of theta_1..3 (s1, c1 only used with gravity off joint 1's axis).")
     out.append("#[rustfmt::skip]")
     out.append("#[inline]")
     out.append(
-        f"pub(crate) fn {name}_hcfg(k: &[f64; {up}_NK], {sig_sc}) -> ([f64; 9], [f64; 9], [f64; 9], [f64; 3]) {{"
+        f"pub(crate) fn {name}_hcfg(k: &[f64; {up}_NK], {sig_sc}) -> (M3, M3, M3, [f64; 3]) {{"
     )
     out += pre
     hflat = [entry(i, f"qdd{j + 1}") for i in range(3) for j in range(3)]
@@ -783,7 +795,7 @@ def gen_variant(name, desc, alpha, vertical):
     lines, red = cse_block(hflat + cflat + fflat + g, "y")
     out += lines
     for nm, lo, hi in (("h", 0, 9), ("c", 9, 18), ("f", 18, 27), ("g", 27, 30)):
-        out.append(f"    let {nm} = [{', '.join(rs(e) for e in red[lo:hi])}];")
+        out.append(f"    let {nm} = {array_rs(red[lo:hi])};")
     out.append("    (h, c, f, g)")
     out.append("}")
     out.append("")
@@ -856,7 +868,7 @@ def gen_planar():
     fflat = [conv(f[i][j]) for i in range(3) for j in range(3)]
     gflat = [conv(x) for x in g]
     out = []
-    out.append("/// H, C, F (row-major) and G of the paper's planar model, from the sines and")
+    out.append("/// H, C, F (column by column, nalgebra's order) and G of the paper's planar model, from the sines and")
     out.append("/// cosines of q1, q2, q3, q1+q2, q2+q3, q1+q2+q3.")
     out.append("/// Parameters: `m = [m1..m6]`, `l = [l2..l6]`, `jm = [Jm1..Jm6]`, `g`.")
     out.append("/// Verified formulas (the errata are in docs/paper-errata.md):")
@@ -876,7 +888,7 @@ def gen_planar():
     out.append("#[inline]")
     out.append(
         "pub(crate) fn planar_hcfg(m: &[f64; 6], l: &[f64; 5], jm: &[f64; 6], g: f64, "
-        "sc: [[f64; 2]; 6]) -> ([f64; 9], [f64; 9], [f64; 9], [f64; 3]) {"
+        "sc: [[f64; 2]; 6]) -> (M3, M3, M3, [f64; 3]) {"
     )
     out.append("    let [m1, m2, m3, m4, m5, m6] = *m;")
     out.append("    let [l2, l3, l4, l5, l6] = *l;")
@@ -885,7 +897,7 @@ def gen_planar():
     lines, red = cse_block(hflat + cflat + fflat + gflat, "x")
     out += lines
     for name, lo, hi in (("h", 0, 9), ("c", 9, 18), ("f", 18, 27), ("g", 27, 30)):
-        out.append(f"    let {name} = [{', '.join(rs(e) for e in red[lo:hi])}];")
+        out.append(f"    let {name} = {array_rs(red[lo:hi])};")
     out.append("    (h, c, f, g)")
     out.append("}")
     return out

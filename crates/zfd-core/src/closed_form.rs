@@ -36,7 +36,7 @@
 mod generated;
 mod paper;
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{ArrayStorage, Matrix3, Vector3};
 
 use crate::compensator::Gains;
 use crate::error::{ModelError, Result};
@@ -48,7 +48,7 @@ pub use paper::PaperPlanarModel;
 
 use generated::{
     arm3_constants, arm3_hcfg, arm3_tau, elbow_constants, elbow_hcfg, elbow_tau, ARM3_NK, ARM3_NP,
-    ELBOW_NK,
+    ELBOW_NK, M3,
 };
 
 /// `(sin x, cos x)` of a joint angle (one place to change the implementation).
@@ -103,13 +103,13 @@ impl Eq4 {
         self.c * squares(qd) + self.f * products(qd)
     }
 
+    /// From the matrices as arrays of their columns (nalgebra's storage: no shuffling).
     #[inline]
-    fn from_arrays(h: [f64; 9], c: [f64; 9], f: [f64; 9], g: [f64; 3]) -> Self {
-        let m = |a: [f64; 9]| Matrix3::new(a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], a[8]);
+    fn from_columns(h: M3, c: M3, f: M3, g: [f64; 3]) -> Self {
         Self {
-            h: m(h),
-            c: m(c),
-            f: m(f),
+            h: Matrix3::from_data(ArrayStorage(h)),
+            c: Matrix3::from_data(ArrayStorage(c)),
+            f: Matrix3::from_data(ArrayStorage(f)),
             g: Vector3::from(g),
         }
     }
@@ -347,7 +347,7 @@ impl ClosedForm3 {
             Kernel::Elbow(k) => elbow_hcfg(k, sc),
             Kernel::General(k) => arm3_hcfg(k, sc),
         };
-        Eq4::from_arrays(h, c, f, g)
+        Eq4::from_columns(h, c, f, g)
     }
 
     /// Inverse dynamics `tau = H qdd + C qd^2 + F qdqd + G` \[N*m\], joint

@@ -6,6 +6,9 @@
 //! `closed_form.rs` own the conventions and the checks.
 #![allow(clippy::all, unused_parens, unused_variables, non_snake_case)]
 
+/// A 3 x 3 matrix as an array of its columns (nalgebra's storage order).
+pub(crate) type M3 = [[f64; 3]; 3];
+
 /// Number of raw parameters: `p = [sa1, ca1, a1, d2, sa2, ca2, a2, d3, g0x, g0y, g0z, m1, hx1, hy1, hz1, ixx1, iyy1, izz1, ixy1, ixz1, iyz1, m2, hx2, hy2, hz2, ixx2, iyy2, izz2, ixy2, ixz2, iyz2, m3, hx3, hy3, hz3, ixx3, iyy3, izz3, ixy3, ixz3, iyz3]`:
 /// MDH `sin`/`cos` of alpha_1, `a_1`, `d_2`, `sin`/`cos` of alpha_2, `a_2`, `d_3`; gravity in
 /// frame 1 at theta_1 = 0 `RotX(alpha_0)^T g`; per body: mass, first moment, inertia about the
@@ -421,11 +424,11 @@ pub(crate) fn arm3_constants(p: &[f64; ARM3_NP]) -> [f64; ARM3_NK] {
     ]
 }
 
-/// H, C, F (row-major) and G of the `arm3` variant at `sc = [[s1, c1], [s2, c2], [s3, c3]]`,
+/// H, C, F (column by column, nalgebra's order) and G of the `arm3` variant at `sc = [[s1, c1], [s2, c2], [s3, c3]]`,
 /// the sines and cosines of theta_1..3 (s1, c1 only used with gravity off joint 1's axis).
 #[rustfmt::skip]
 #[inline]
-pub(crate) fn arm3_hcfg(k: &[f64; ARM3_NK], sc: [[f64; 2]; 3]) -> ([f64; 9], [f64; 9], [f64; 9], [f64; 3]) {
+pub(crate) fn arm3_hcfg(k: &[f64; ARM3_NK], sc: [[f64; 2]; 3]) -> (M3, M3, M3, [f64; 3]) {
     let k0 = k[0];
     let k1 = k[1];
     let k2 = k[2];
@@ -600,9 +603,9 @@ pub(crate) fn arm3_hcfg(k: &[f64; ARM3_NK], sc: [[f64; 2]; 3]) -> ([f64; 9], [f6
     let g3c = (((x7 + k84 * s3) - x8) - (x9 + c3 * k85));
     let g3s = (((x11 + x12) + c3 * k76) - (x10 + k75 * s3));
     let g3 = (((x15 + c3 * k113) + k114 * s3) - (x13 + x14));
-    let h = [h11, h12, h13, h12, h22, h23, h13, h23, h33];
-    let c = [0.0, c12, c13, (-0.5 * f1_12), 0.0, c23, (-0.5 * f1_13), (-0.5 * f2_23), 0.0];
-    let f = [f1_12, f1_13, f1_23, 0.0, f2_13, f2_23, (-f2_13), 0.0, 0.0];
+    let h = [[h11, h12, h13], [h12, h22, h23], [h13, h23, h33]];
+    let c = [[0.0, (-0.5 * f1_12), (-0.5 * f1_13)], [c12, 0.0, (-0.5 * f2_23)], [c13, c23, 0.0]];
+    let f = [[f1_12, 0.0, (-f2_13)], [f1_13, f2_13, 0.0], [f1_23, f2_23, 0.0]];
     let g = [(c1 * g1c + g1s * s1), ((g2 + c1 * g2c) + g2s * s1), ((g3 + c1 * g3c) + g3s * s1)];
     (h, c, f, g)
 }
@@ -887,11 +890,11 @@ pub(crate) fn elbow_constants(p: &[f64; ARM3_NP]) -> [f64; ELBOW_NK] {
     ]
 }
 
-/// H, C, F (row-major) and G of the `elbow` variant at `sc = [[s1, c1], [s2, c2], [s3, c3]]`,
+/// H, C, F (column by column, nalgebra's order) and G of the `elbow` variant at `sc = [[s1, c1], [s2, c2], [s3, c3]]`,
 /// the sines and cosines of theta_1..3 (s1, c1 only used with gravity off joint 1's axis).
 #[rustfmt::skip]
 #[inline]
-pub(crate) fn elbow_hcfg(k: &[f64; ELBOW_NK], sc: [[f64; 2]; 3]) -> ([f64; 9], [f64; 9], [f64; 9], [f64; 3]) {
+pub(crate) fn elbow_hcfg(k: &[f64; ELBOW_NK], sc: [[f64; 2]; 3]) -> (M3, M3, M3, [f64; 3]) {
     let k0 = k[0];
     let k1 = k[1];
     let k2 = k[2];
@@ -947,9 +950,9 @@ pub(crate) fn elbow_hcfg(k: &[f64; ELBOW_NK], sc: [[f64; 2]; 3]) -> ([f64; 9], [
     let g2 = ((x5 + c2 * k23) + k24 * s2);
     let h33 = k22;
     let g3 = x5;
-    let h = [h11, h12, h13, h12, h22, h23, h13, h23, h33];
-    let c = [0.0, c12, c13, (-0.5 * f1_12), 0.0, c23, (-0.5 * f1_13), (-c23), 0.0];
-    let f = [f1_12, f1_13, 2.0 * c13, 0.0, 0.0, 2.0 * c23, 0.0, 0.0, 0.0];
+    let h = [[h11, h12, h13], [h12, h22, h23], [h13, h23, h33]];
+    let c = [[0.0, (-0.5 * f1_12), (-0.5 * f1_13)], [c12, 0.0, (-c23)], [c13, c23, 0.0]];
+    let f = [[f1_12, 0.0, 0.0], [f1_13, 0.0, 0.0], [2.0 * c13, 2.0 * c23, 0.0]];
     let g = [0.0, g2, g3];
     (h, c, f, g)
 }
@@ -1025,7 +1028,7 @@ pub(crate) fn elbow_tau(k: &[f64; ELBOW_NK], sc: [[f64; 2]; 3], qd: [f64; 3], qd
     [(((c12 * w_qd2qd2 + c13 * y0) + (f1_12 * w_qd1qd2 + f1_13 * w_qd1qd3)) + ((h11 * qdd1 + h12 * qdd2) + h13 * qdd3)), (((g2 + c23 * y0) + h12 * qdd1) + ((h22 * qdd2 + h23 * qdd3) - f1_12 * w_qd1qd1_1_2)), (((g3 + h13 * qdd1) + h23 * qdd2) + ((h33 * qdd3 - c23 * w_qd2qd2) - f1_13 * w_qd1qd1_1_2))]
 }
 
-/// H, C, F (row-major) and G of the paper's planar model, from the sines and
+/// H, C, F (column by column, nalgebra's order) and G of the paper's planar model, from the sines and
 /// cosines of q1, q2, q3, q1+q2, q2+q3, q1+q2+q3.
 /// Parameters: `m = [m1..m6]`, `l = [l2..l6]`, `jm = [Jm1..Jm6]`, `g`.
 /// Verified formulas (the errata are in docs/paper-errata.md):
@@ -1061,7 +1064,7 @@ pub(crate) fn elbow_tau(k: &[f64; ELBOW_NK], sc: [[f64; 2]; 3], qd: [f64; 3], qd
 /// ```
 #[rustfmt::skip]
 #[inline]
-pub(crate) fn planar_hcfg(m: &[f64; 6], l: &[f64; 5], jm: &[f64; 6], g: f64, sc: [[f64; 2]; 6]) -> ([f64; 9], [f64; 9], [f64; 9], [f64; 3]) {
+pub(crate) fn planar_hcfg(m: &[f64; 6], l: &[f64; 5], jm: &[f64; 6], g: f64, sc: [[f64; 2]; 6]) -> (M3, M3, M3, [f64; 3]) {
     let [m1, m2, m3, m4, m5, m6] = *m;
     let [l2, l3, l4, l5, l6] = *l;
     let [jm1, jm2, jm3, jm4, jm5, jm6] = *jm;
@@ -1094,9 +1097,9 @@ pub(crate) fn planar_hcfg(m: &[f64; 6], l: &[f64; 5], jm: &[f64; 6], g: f64, sc:
     let x25 = c12 * l5;
     let x26 = c123 * x1;
     let x27 = ((c12 * x3 + m5 * x25) + (m6 * x25 - x26));
-    let h = [((((jm1 + jm2) + x13) + ((2.0 * x5 + 2.0 * x7) + 2.0 * x8)) + (((l2 * l2 * m2 + m3 * x0) + m4 * x0) + ((m5 * x0 + m6 * x0) - 2.0 * x2))), x14, x15, x14, x13, x16, x15, x16, x12];
-    let c = [0.0, (-x18), x20, x18, 0.0, x21, (-x20), (-x21), 0.0];
-    let f = [(-2.0 * x18), x22, x22, 0.0, x23, x23, (-x23), 0.0, 0.0];
+    let h = [[((((jm1 + jm2) + x13) + ((2.0 * x5 + 2.0 * x7) + 2.0 * x8)) + (((l2 * l2 * m2 + m3 * x0) + m4 * x0) + ((m5 * x0 + m6 * x0) - 2.0 * x2))), x14, x15], [x14, x13, x16], [x15, x16, x12]];
+    let c = [[0.0, x18, (-x20)], [(-x18), 0.0, (-x21)], [x20, x21, 0.0]];
+    let f = [[(-2.0 * x18), 0.0, (-x23)], [x22, x23, 0.0], [x22, x23, 0.0]];
     let g = [g * (((x27 + m3 * x24) + m4 * x24) + ((m5 * x24 + m6 * x24) + c1 * l2 * m2)), g * x27, (-g * x26)];
     (h, c, f, g)
 }

@@ -162,7 +162,7 @@ impl PaperPlanarModel {
         let l = [self.l2, self.l3, self.l4, self.l5, self.l6];
         let jm = [self.jm1, self.jm2, self.jm3, self.jm4, self.jm5, self.jm6];
         let (h, c, f, g) = planar_hcfg(&m, &l, &jm, self.g, angles.map(sc));
-        Eq4::from_arrays(h, c, f, g)
+        Eq4::from_columns(h, c, f, g)
     }
 
     /// Inverse dynamics `tau = H qdd + C qd^2 + F qdqd + G` \[N*m\].
