@@ -1,7 +1,8 @@
 //! Calls one closed-form kernel many times, for instruction counting under
 //! callgrind:
 //! `valgrind --tool=callgrind target/release/examples/closed_form_count tau 100000`
-//! (kernels: `tau`, `hcfg`, `generic-tau`, `generic-hcfg`, `rnea3`).
+//! (kernels: `tau`, `hcfg`, `generic-tau`, `generic-hcfg`, `rnea3`; `tau-dep`: each
+//! call's angles depend on the previous result, for latency rather than throughput).
 use std::hint::black_box;
 use zfd_core::{rnea, ClosedForm3, Eq4, MdhExtras, MdhJoint, Robot, Workspace};
 
@@ -58,9 +59,38 @@ fn main() {
     let q = [0.3, -0.7, 1.1];
     let qd = [0.4, -0.2, 0.9];
     let qdd = [1.5, 0.3, -2.0];
+    if let Some(kernel) = which.strip_prefix("min-") {
+        // minimum over batches: robust to other processes on a shared machine
+        let batch = 2_000;
+        let mut best = f64::INFINITY;
+        let mut acc = 0.0;
+        for _ in 0..n.div_ceil(batch) {
+            let t0 = std::time::Instant::now();
+            for _ in 0..batch {
+                acc += match kernel {
+                    "tau" => black_box(tau_once(
+                        &cf,
+                        black_box(&q),
+                        black_box(&qd),
+                        black_box(&qdd),
+                    ))[0],
+                    "hcfg" => black_box(hcfg_once(&cf, black_box(&q))).h[(0, 0)],
+                    _ => panic!("unknown kernel {kernel}"),
+                };
+            }
+            best = best.min(t0.elapsed().as_secs_f64() / batch as f64);
+        }
+        println!(
+            "{kernel}: {:.2} ns per call (minimum over batches of {batch}) {acc:e}",
+            best * 1e9
+        );
+        return;
+    }
     let mut acc = 0.0;
+    let mut qq = q;
     let which = match which {
         "tau" | "generic-tau" => 0,
+        "tau-dep" => 3,
         "hcfg" | "generic-hcfg" => 1,
         "rnea3" => 2,
         _ => panic!("unknown kernel {which}"),
@@ -87,6 +117,13 @@ fn main() {
                 )
                 .expect("valid state");
                 t[0] + t[1] + t[2]
+            }
+            3 => {
+                // each call's angles depend on the previous result: latency, not throughput
+                let t = tau_once(&cf, black_box(&qq), black_box(&qd), black_box(&qdd));
+                qq[1] = q[1] + t[0] * 1e-300;
+                qq[2] = q[2] + t[1] * 1e-300;
+                t[0]
             }
             _ => unreachable!(),
         };
