@@ -72,6 +72,7 @@ symbols of the first kind and ``G = dP/dq``.
 
 import argparse
 import functools
+import heapq
 import os
 import sys
 from fractions import Fraction
@@ -479,8 +480,8 @@ def harmonic_lines(freqs, indent="    "):
             s, c = 2 * sa * ca, ca * ca - sa * sa
         else:
             s, c = sa * cb + ca * sb, ca * cb - sa * sb
-        lines.append(f"{indent}let {trig_name(*n, 's')} = {rs(sp.expand(s))};")
-        lines.append(f"{indent}let {trig_name(*n, 'c')} = {rs(sp.expand(c))};")
+        lines.append(let_line(trig_name(*n, "s"), sp.expand(s), indent))
+        lines.append(let_line(trig_name(*n, "c"), sp.expand(c), indent))
         avail.add(n)
 
     def ensure(n):
@@ -629,61 +630,82 @@ def fnum(r):
     return repr(v)
 
 
+# Latency model of the emitted code, to order sums and products: a value is
+# ready LAT_MUL / LAT_ADD cycles after its last operand. READY holds the ready
+# time of each `let` of the function being emitted; the sines and cosines of
+# the joint angles are ready at 0, any other name (inputs, derived constants)
+# at LAT_INPUT, long before (the sines and cosines cost tens of cycles).
+LAT_MUL, LAT_ADD, LAT_INPUT = 4, 3, -40
+READY = {}
+
+
+def start_function(trig_names=()):
+    READY.clear()
+    READY.update({n: 0 for n in trig_names})
+
+
 def rs(e):
     """Rust expression for e (Add, Mul, Pow with positive integer exponents, numbers, symbols)."""
-    if e.is_Symbol:
-        return e.name
-    if e.is_Integer or e.is_Rational:
-        return fnum(e) if e >= 0 else f"(-{fnum(-e)})"
-    if e.is_Add:
-        terms = sorted(e.args, key=sp.default_sort_key)
-        # positive terms first, so that a sum needs no negation unless all are negative
-        terms = [t for t in terms if not t.as_coeff_Mul()[0] < 0] + [t for t in terms if t.as_coeff_Mul()[0] < 0]
-        neg, out = rs_sum(terms)
-        return f"(-{out})" if neg else out
-    if e.is_Mul:
-        coeff, rest = e.as_coeff_Mul()
-        if coeff < 0:
-            return f"(-{rs_mul(-coeff, rest)})"
-        return rs_mul(coeff, rest)
-    if e.is_Pow and e.exp.is_Integer and e.exp > 0:
-        b = rs(e.base)
-        return "(" + " * ".join([b] * int(e.exp)) + ")"
-    raise SystemExit(f"gen_closed_form: cannot print {e!r} as Rust")
+    text, _, neg = rs_timed(e)
+    return f"(-{text})" if neg else text
 
 
-def rs_sum(terms):
-    """A sum as a balanced tree of additions: (whether it is negated, Rust).
+def let_line(name, e, indent="    "):
+    """`let name = e;`, recording when name is ready."""
+    text, t, neg = rs_timed(e)
+    READY[name] = t + (1 if neg else 0)
+    return f"{indent}let {name} = {'-' if neg else ''}{text};"
 
-    Balanced rather than left to right: the depth of dependent additions,
-    and so the latency, grows with log2 of the number of terms.
+
+def rs_timed(e):
+    """(Rust for |e| or e, ready time, whether the text is of -e).
+
+    Sums are built like a Huffman code on ready times: the two operands
+    ready first are added first, so that terms that come late (from a long
+    chain) enter the sum last and the result is ready as early as the model
+    allows; products multiply their earliest factors first.
     """
-    if len(terms) == 1:
-        coeff, rest = terms[0].as_coeff_Mul()
-        return coeff < 0, rs_mul(abs(coeff), rest)
-    mid = (len(terms) + 1) // 2
-    nl, left = rs_sum(terms[:mid])
-    nr, right = rs_sum(terms[mid:])
-    return nl, f"({left} {'+' if nl == nr else '-'} {right})"
-
-
-def rs_mul(coeff, rest):
-    """Rust for coeff * rest with coeff >= 0."""
-    factors = []
-    if rest.is_Mul:
-        args = sorted(rest.args, key=sp.default_sort_key)
-    elif rest == 1:
-        args = []
-    else:
-        args = [rest]
-    for a in args:
-        if a.is_Pow and a.exp.is_Integer and a.exp > 0:
-            factors += [rs(a.base)] * int(a.exp)
-        else:
-            factors.append(rs(a))
-    if coeff != 1 or not factors:
-        factors.insert(0, fnum(coeff))
-    return " * ".join(factors)
+    if e.is_Symbol:
+        return e.name, READY.get(e.name, LAT_INPUT), False
+    if e.is_Integer or e.is_Rational:
+        return fnum(abs(e)), LAT_INPUT, e < 0
+    if e.is_Add:
+        heap = []
+        for i, t in enumerate(sorted(e.args, key=sp.default_sort_key)):
+            text, tt, neg = rs_timed(t)
+            heapq.heappush(heap, (tt, i, text, neg))
+        n = len(heap)
+        while len(heap) > 1:
+            ta, _, a, na = heapq.heappop(heap)
+            tb, _, b, nb = heapq.heappop(heap)
+            if na == nb:
+                text, neg = f"({a} + {b})", na
+            elif na:
+                text, neg = f"({b} - {a})", False
+            else:
+                text, neg = f"({a} - {b})", False
+            heapq.heappush(heap, (max(ta, tb) + LAT_ADD, n, text, neg))
+            n += 1
+        t, _, text, neg = heap[0]
+        return text, t, neg
+    if e.is_Mul or (e.is_Pow and e.exp.is_Integer and e.exp > 0):
+        coeff, rest = e.as_coeff_Mul()
+        neg = coeff < 0
+        factors = []
+        args = rest.args if rest.is_Mul else ([] if rest == 1 else [rest])
+        for a in sorted(args, key=sp.default_sort_key):
+            base, times = (a.base, int(a.exp)) if a.is_Pow and a.exp.is_Integer and a.exp > 0 else (a, 1)
+            text, t, n = rs_timed(base)
+            factors += [(t, text)] * times
+            neg ^= n and times % 2 == 1
+        if abs(coeff) != 1 or not factors:
+            factors.insert(0, (LAT_INPUT, fnum(abs(coeff))))
+        factors.sort(key=lambda f: f[0])
+        t, text = factors[0]
+        for tf, tx in factors[1:]:
+            text, t = f"{text} * {tx}", max(t, tf) + LAT_MUL
+        return text, t, neg
+    raise SystemExit(f"gen_closed_form: cannot print {e!r} as Rust")
 
 
 def array_rs(flat):
@@ -699,7 +721,7 @@ def cse_block(exprs, prefix, indent="    "):
     """CSE of a list of expressions: (lines of `let`, list of reduced expressions)."""
     syms = sp.numbered_symbols(prefix)
     repl, red = sp.cse(exprs, symbols=syms, optimizations="basic", order="canonical")
-    lines = [f"{indent}let {s.name} = {rs(v)};" for s, v in repl]
+    lines = [let_line(s.name, v, indent) for s, v in repl]
     return lines, red
 
 
@@ -768,10 +790,11 @@ def gen_variant(name, desc, alpha, vertical):
     out.append("")
 
     unpack = [f"    let k{n} = k[{n}];" for n in range(nk)]
+    start_function(("s1", "c1", "s2", "c2", "s3", "c3"))
     pre = unpack + ["    let [[s1, c1], [s2, c2], [s3, c3]] = sc;"]
     pre += harmonic_lines(freqs)
     lines, red = cse_block(poly_exprs, "x")
-    pre += lines + [f"    let {sym.name} = {rs(e)};" for (sym, _), e in zip(bases, red)]
+    pre += lines + [let_line(sym.name, e) for (sym, _), e in zip(bases, red)]
 
     def entry(i, w):
         if (i, w) not in uses:
@@ -837,7 +860,7 @@ def gen_variant(name, desc, alpha, vertical):
     out.append("    let [qd1, qd2, qd3] = qd;")
     out.append("    let [qdd1, qdd2, qdd3] = qdd;")
     for ws in sorted(wdefs, key=lambda s: s.name):
-        out.append(f"    let {ws.name} = {rs(wdefs[ws])};")
+        out.append(let_line(ws.name, wdefs[ws]))
     lines, red = cse_block(taus, "y")
     out += lines
     out.append(f"    [{', '.join(rs(e) for e in red)}]")
