@@ -43,6 +43,21 @@ fn hcfg_once(cf: &ClosedForm3, q: &[f64; 3]) -> Eq4 {
     cf.hcfg(q)
 }
 
+const BATCH: usize = 2_000;
+
+/// Minimum time per call of `f` \[ns\] over batches of `BATCH` calls, `n` calls in all.
+fn min_time<T>(n: usize, mut f: impl FnMut() -> T) -> f64 {
+    let mut best = f64::INFINITY;
+    for _ in 0..n.div_ceil(BATCH) {
+        let t0 = std::time::Instant::now();
+        for _ in 0..BATCH {
+            black_box(f());
+        }
+        best = best.min(t0.elapsed().as_secs_f64() / BATCH as f64);
+    }
+    best * 1e9
+}
+
 fn main() {
     let a: Vec<String> = std::env::args().collect();
     let which = a.get(1).map(String::as_str).unwrap_or("tau");
@@ -61,29 +76,17 @@ fn main() {
     let qdd = [1.5, 0.3, -2.0];
     if let Some(kernel) = which.strip_prefix("min-") {
         // minimum over batches: robust to other processes on a shared machine
-        let batch = 2_000;
-        let mut best = f64::INFINITY;
-        let mut acc = 0.0;
-        for _ in 0..n.div_ceil(batch) {
-            let t0 = std::time::Instant::now();
-            for _ in 0..batch {
-                acc += match kernel {
-                    "tau" => black_box(tau_once(
-                        &cf,
-                        black_box(&q),
-                        black_box(&qd),
-                        black_box(&qdd),
-                    ))[0],
-                    "hcfg" => black_box(hcfg_once(&cf, black_box(&q))).h[(0, 0)],
-                    _ => panic!("unknown kernel {kernel}"),
-                };
-            }
-            best = best.min(t0.elapsed().as_secs_f64() / batch as f64);
-        }
-        println!(
-            "{kernel}: {:.2} ns per call (minimum over batches of {batch}) {acc:e}",
-            best * 1e9
-        );
+        let ns = match kernel {
+            "tau" => min_time(n, || {
+                tau_once(&cf, black_box(&q), black_box(&qd), black_box(&qdd))
+            }),
+            "hcfg" => min_time(n, || hcfg_once(&cf, black_box(&q))),
+            // inlined into the loop, as in the criterion benches
+            "tau-inline" => min_time(n, || cf.tau(black_box(&q), black_box(&qd), black_box(&qdd))),
+            "hcfg-inline" => min_time(n, || cf.hcfg(black_box(&q))),
+            _ => panic!("unknown kernel {kernel}"),
+        };
+        println!("{kernel}: {ns:.2} ns per call (minimum over batches of {BATCH})");
         return;
     }
     let mut acc = 0.0;
