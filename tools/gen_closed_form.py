@@ -56,7 +56,9 @@ symbols of the first kind and ``G = dP/dq``.
    once, from the sines and cosines of the few frequencies n it needs
    (angle-addition formulas from s2, c2, s3, c3); ``<variant>_hcfg`` returns
    the matrices, ``<variant>_tau`` the torque, after common-subexpression
-   elimination (``sympy.cse``).
+   elimination (``sympy.cse``). Sums are printed in the order a simple
+   latency model (``LAT_MUL``, ``LAT_ADD``) finds fastest, and in tau,
+   monomials that share a polynomial are added before the multiplication.
 
    Variants (``VARIANTS``): ``arm3`` keeps every twist and the gravity
    direction symbolic; ``elbow`` is the same derivation with the structural

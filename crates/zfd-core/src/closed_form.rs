@@ -140,6 +140,12 @@ pub(crate) fn products(qd: &[f64; 3]) -> Vector3<f64> {
 /// Frames and conventions are the robot's: `q` are the model's joint
 /// coordinates of joints 1-3 (the MDH `theta_offset` is added inside), the
 /// gravity vector the robot's, in the base frame.
+///
+/// Two generated variants: when alpha_1 is exactly +90 deg, alpha_2 exactly
+/// 0 and gravity exactly along joint 1's axis (the paper arm, upright), the
+/// code specialised to that pattern (a fraction of the terms; see
+/// [`ClosedForm3::is_specialised`]); otherwise the general code. Both keep
+/// a, d, gravity and the inertial parameters as constants of the model.
 #[derive(Clone, Debug)]
 pub struct ClosedForm3 {
     kernel: Kernel,
