@@ -71,7 +71,17 @@ fn main() {
     let cf = ClosedForm3::new(&robot, &locked, None).expect("MDH model");
     let reduced = cf.reduced_robot().clone();
     let mut ws = Workspace::new(&reduced);
-    let q = [0.3, -0.7, 1.1];
+    // the benches' state, or `CF_Q=q1,q2,q3`
+    let q: [f64; 3] = std::env::var("CF_Q")
+        .ok()
+        .map(|v| {
+            let x: Vec<f64> = v
+                .split(',')
+                .map(|s| s.parse().expect("CF_Q: 3 numbers"))
+                .collect();
+            [x[0], x[1], x[2]]
+        })
+        .unwrap_or([0.3, -0.7, 1.1]);
     let qd = [0.4, -0.2, 0.9];
     let qdd = [1.5, 0.3, -2.0];
     if let Some(kernel) = which.strip_prefix("min-") {
