@@ -459,11 +459,12 @@ def trig_symbol(key):
     return sp.Integer(1) if (n2, n3) == (0, 0) else sp.Symbol(trig_name(n2, n3, kind))
 
 
-def harmonic_lines(freqs, indent="    "):
+def harmonic_lines(freqs, base, indent="    "):
     """`let` lines computing sin and cos of n2 q2 + n3 q3 for the frequencies
-    `freqs` from s2, c2, s3, c3, by the angle-addition formulas (each from two
-    already available frequencies; double angles from one)."""
-    avail = {(1, 0), (0, 1)}
+    `freqs` from those of the two frequencies `base` (the inputs), by the
+    angle-addition formulas (each from two already available frequencies;
+    double angles from one)."""
+    avail = set(base)
     lines = []
 
     def sc(n):
@@ -486,20 +487,28 @@ def harmonic_lines(freqs, indent="    "):
         lines.append(let_line(trig_name(*n, "c"), sp.expand(c), indent))
         avail.add(n)
 
+    def ready(n):
+        m = n if canonical(*n) else (-n[0], -n[1])
+        return READY.get(trig_name(*m, "c"), LAT_INPUT)
+
     def ensure(n):
         if have(n):
             return
-        parts = sorted(avail)
-        # a double angle, then any sum of two available frequencies
+        # of the double angle and the sums of two available frequencies,
+        # the one ready first (the latency model), the double angle on a tie
+        cands = []
         if n[0] % 2 == 0 and n[1] % 2 == 0 and have((n[0] // 2, n[1] // 2)):
             h = (n[0] // 2, n[1] // 2)
-            return emit(n, h, h)
-        for a in parts:
+            cands.append((ready(h), 0, h, h))
+        for a in sorted(avail):
             for sgn in (1, -1):
                 a2 = (sgn * a[0], sgn * a[1])
                 b = (n[0] - a2[0], n[1] - a2[1])
                 if b != (0, 0) and have(b):
-                    return emit(n, a2, b)
+                    cands.append((max(ready(a2), ready(b)), len(cands) + 1, a2, b))
+        if cands:
+            _, _, a, b = min(cands)
+            return emit(n, a, b)
         # build up from a neighbour one unit closer to the origin
         step = (1, 0) if abs(n[0]) >= abs(n[1]) else (0, 1 if n[1] > 0 else -1)
         ensure((n[0] - step[0], n[1] - step[1]))
@@ -511,18 +520,23 @@ def harmonic_lines(freqs, indent="    "):
 
 
 # Variants: (name, description, (sin, cos) of alpha_1 and alpha_2 or None,
-# gravity along joint 1's axis). ClosedForm3 uses a specialised variant when
-# the robot's twists are exactly these and gravity is exactly along joint 1's
-# axis, the general "arm3" otherwise. Everything else (a, d, the inertial
-# parameters, the magnitude of gravity) stays a runtime constant.
+# gravity along joint 1's axis, the frequency of the third input angle).
+# ClosedForm3 uses a specialised variant when the robot's twists are exactly
+# these and gravity is exactly along joint 1's axis, the general "arm3"
+# otherwise. Everything else (a, d, the inertial parameters, the magnitude of
+# gravity) stays a runtime constant. The inputs are the sines and cosines of
+# theta_1, theta_2 and of theta_3 (frequency (0, 1)) or, with joints 2 and 3
+# parallel, of theta_2 + theta_3 (frequency (1, 1)): the link's absolute
+# angle, on which most terms depend, so that they are not a product away.
 VARIANTS = (
-    ("arm3", "any MDH twists alpha_1, alpha_2 and any gravity direction", None, False),
+    ("arm3", "any MDH twists alpha_1, alpha_2 and any gravity direction", None, False, (0, 1)),
     (
         "elbow",
         "alpha_1 = +90 deg, alpha_2 = 0 (joints 2 and 3 parallel, perpendicular to joint 1), "
         "gravity along joint 1's axis",
         ((1, 0), (0, 1)),
         True,
+        (1, 1),
     ),
 )
 
@@ -744,7 +758,7 @@ pub(crate) type M3 = [[f64; 3]; 3];
 """
 
 
-def gen_variant(name, desc, alpha, vertical):
+def gen_variant(name, desc, alpha, vertical, third):
     forms = coefficient_forms(alpha, vertical)
     # one evaluated polynomial per distinct form up to a rational factor
     bases = []  # (symbol, form)
@@ -792,9 +806,11 @@ def gen_variant(name, desc, alpha, vertical):
     out.append("")
 
     unpack = [f"    let k{n} = k[{n}];" for n in range(nk)]
-    start_function(("s1", "c1", "s2", "c2", "s3", "c3"))
-    pre = unpack + ["    let [[s1, c1], [s2, c2], [s3, c3]] = sc;"]
-    pre += harmonic_lines(freqs)
+    s3n, c3n = trig_name(*third, "s"), trig_name(*third, "c")
+    start_function(("s1", "c1", "s2", "c2", s3n, c3n))
+    pre = unpack + [f"    let [[s1, c1], [s2, c2], [{s3n}, {c3n}]] = sc;"]
+    pre += harmonic_lines(freqs, ((1, 0), third))
+    angle3 = "theta_3" if third == (0, 1) else "theta_2 + theta_3"
     lines, red = cse_block(poly_exprs, "x")
     pre += lines + [let_line(sym.name, e) for (sym, _), e in zip(bases, red)]
 
@@ -805,8 +821,9 @@ def gen_variant(name, desc, alpha, vertical):
         return r * sym
 
     sig_sc = "sc: [[f64; 2]; 3]"
-    out.append(f"/// H, C, F (column by column, nalgebra's order) and G of the `{name}` variant at `sc = [[s1, c1], [s2, c2], [s3, c3]]`,")
-    out.append("/// the sines and cosines of theta_1..3 (s1, c1 only used with gravity off joint 1's axis).")
+    out.append(f"/// H, C, F (column by column, nalgebra's order) and G of the `{name}` variant at")
+    out.append(f"/// `sc = [[s1, c1], [s2, c2], [{s3n}, {c3n}]]`, the sines and cosines of theta_1, theta_2,")
+    out.append(f"/// {angle3} (s1, c1 only used with gravity off joint 1's axis).")
     out.append("#[rustfmt::skip]")
     out.append("#[inline]")
     out.append(

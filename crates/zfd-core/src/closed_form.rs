@@ -330,13 +330,17 @@ impl ClosedForm3 {
         matches!(self.kernel, Kernel::Elbow(_))
     }
 
-    /// `[[s1, c1], [s2, c2], [s3, c3]]` of theta_1..3 (`s1 = c1 = 0` unless
-    /// gravity has a component perpendicular to joint 1's axis: G does not
-    /// depend on q1 otherwise).
+    /// `[[s1, c1], [s2, c2], [s3, c3]]`: sine and cosine of theta_1, theta_2
+    /// and of theta_3, or of theta_2 + theta_3 if `absolute` (the variant
+    /// for parallel joints 2 and 3 takes the absolute angle of link 3). `s1 =
+    /// c1 = 0` unless gravity has a component perpendicular to joint 1's
+    /// axis: G does not depend on q1 otherwise.
     #[inline(always)]
-    fn trig(&self, q: &[f64; 3]) -> [[f64; 2]; 3] {
-        let (s2, c2) = sc(q[1] + self.offset[1]);
-        let (s3, c3) = sc(q[2] + self.offset[2]);
+    fn trig(&self, q: &[f64; 3], absolute: bool) -> [[f64; 2]; 3] {
+        let theta2 = q[1] + self.offset[1];
+        let theta3 = q[2] + self.offset[2];
+        let (s2, c2) = sc(theta2);
+        let (s3, c3) = sc(if absolute { theta2 + theta3 } else { theta3 });
         let (s1, c1) = if self.g_horizontal {
             sc(q[0] + self.offset[0])
         } else {
@@ -348,10 +352,9 @@ impl ClosedForm3 {
     /// `H(q)`, `C(q)`, `F(q)` and `G(q)` of eq (4) at `q` \[rad\] (joints 1-3).
     #[inline]
     pub fn hcfg(&self, q: &[f64; 3]) -> Eq4 {
-        let sc = self.trig(q);
         let (h, c, f, g) = match &self.kernel {
-            Kernel::Elbow(k) => elbow_hcfg(k, sc),
-            Kernel::General(k) => arm3_hcfg(k, sc),
+            Kernel::Elbow(k) => elbow_hcfg(k, self.trig(q, true)),
+            Kernel::General(k) => arm3_hcfg(k, self.trig(q, false)),
         };
         Eq4::from_columns(h, c, f, g)
     }
@@ -361,10 +364,9 @@ impl ClosedForm3 {
     /// \[rad/s^2\] (evaluated directly, without forming the matrices).
     #[inline]
     pub fn tau(&self, q: &[f64; 3], qd: &[f64; 3], qdd: &[f64; 3]) -> Vector3<f64> {
-        let sc = self.trig(q);
         Vector3::from(match &self.kernel {
-            Kernel::Elbow(k) => elbow_tau(k, sc, *qd, *qdd),
-            Kernel::General(k) => arm3_tau(k, sc, *qd, *qdd),
+            Kernel::Elbow(k) => elbow_tau(k, self.trig(q, true), *qd, *qdd),
+            Kernel::General(k) => arm3_tau(k, self.trig(q, false), *qd, *qdd),
         })
     }
 

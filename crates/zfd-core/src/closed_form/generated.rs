@@ -424,8 +424,9 @@ pub(crate) fn arm3_constants(p: &[f64; ARM3_NP]) -> [f64; ARM3_NK] {
     ]
 }
 
-/// H, C, F (column by column, nalgebra's order) and G of the `arm3` variant at `sc = [[s1, c1], [s2, c2], [s3, c3]]`,
-/// the sines and cosines of theta_1..3 (s1, c1 only used with gravity off joint 1's axis).
+/// H, C, F (column by column, nalgebra's order) and G of the `arm3` variant at
+/// `sc = [[s1, c1], [s2, c2], [s3, c3]]`, the sines and cosines of theta_1, theta_2,
+/// theta_3 (s1, c1 only used with gravity off joint 1's axis).
 #[rustfmt::skip]
 #[inline]
 pub(crate) fn arm3_hcfg(k: &[f64; ARM3_NK], sc: [[f64; 2]; 3]) -> (M3, M3, M3, [f64; 3]) {
@@ -890,8 +891,9 @@ pub(crate) fn elbow_constants(p: &[f64; ARM3_NP]) -> [f64; ELBOW_NK] {
     ]
 }
 
-/// H, C, F (column by column, nalgebra's order) and G of the `elbow` variant at `sc = [[s1, c1], [s2, c2], [s3, c3]]`,
-/// the sines and cosines of theta_1..3 (s1, c1 only used with gravity off joint 1's axis).
+/// H, C, F (column by column, nalgebra's order) and G of the `elbow` variant at
+/// `sc = [[s1, c1], [s2, c2], [s_1_1, c_1_1]]`, the sines and cosines of theta_1, theta_2,
+/// theta_2 + theta_3 (s1, c1 only used with gravity off joint 1's axis).
 #[rustfmt::skip]
 #[inline]
 pub(crate) fn elbow_hcfg(k: &[f64; ELBOW_NK], sc: [[f64; 2]; 3]) -> (M3, M3, M3, [f64; 3]) {
@@ -922,13 +924,13 @@ pub(crate) fn elbow_hcfg(k: &[f64; ELBOW_NK], sc: [[f64; 2]; 3]) -> (M3, M3, M3,
     let k24 = k[24];
     let k25 = k[25];
     let k26 = k[26];
-    let [[s1, c1], [s2, c2], [s3, c3]] = sc;
-    let s_1_1 = (c2 * s3 + c3 * s2);
-    let c_1_1 = (c2 * c3 - s2 * s3);
+    let [[s1, c1], [s2, c2], [s_1_1, c_1_1]] = sc;
+    let s3 = (c2 * s_1_1 - c_1_1 * s2);
+    let c3 = (c2 * c_1_1 + s2 * s_1_1);
     let s_2_0 = 2.0 * c2 * s2;
     let c_2_0 = (c2 * c2 - s2 * s2);
-    let s_2_1 = (s3 * c_2_0 + c3 * s_2_0);
-    let c_2_1 = (c3 * c_2_0 - s3 * s_2_0);
+    let s_2_1 = (c2 * s_1_1 + c_1_1 * s2);
+    let c_2_1 = (c2 * c_1_1 - s2 * s_1_1);
     let s_2_2 = 2.0 * c_1_1 * s_1_1;
     let c_2_2 = (c_1_1 * c_1_1 - s_1_1 * s_1_1);
     let x0 = (k1 * c3 + k2 * s3);
@@ -937,17 +939,17 @@ pub(crate) fn elbow_hcfg(k: &[f64; ELBOW_NK], sc: [[f64; 2]; 3]) -> (M3, M3, M3,
     let x3 = (k20 * s_2_2 + ((k6 * c_1_1 - k5 * s_1_1) + k19 * c_2_2));
     let x4 = (k2 * c3 - k1 * s3);
     let x5 = (k25 * c_1_1 + k26 * s_1_1);
-    let h11 = ((k10 * s_2_2 + k2 * s_2_1) + (((k6 * s_1_1 + k8 * s_2_0) + (((k0 + k3 * c2) + (k4 * s2 + x0)) + (k5 * c_1_1 + k7 * c_2_0))) + (k9 * c_2_2 + k1 * c_2_1)));
-    let h12 = ((k11 * c2 + k12 * s2) + x1);
+    let h11 = (((k7 * c_2_0 + k1 * c_2_1) + (k9 * c_2_2 + k2 * s_2_1)) + ((k10 * s_2_2 + k8 * s_2_0) + (((k5 * c_1_1 + k4 * s2) + (k6 * s_1_1 + (k0 + k3 * c2))) + x0)));
+    let h12 = (x1 + (k11 * c2 + k12 * s2));
     let h13 = x1;
-    let c12 = ((k12 * c2 - k11 * s2) + x2);
+    let c12 = (x2 + (k12 * c2 - k11 * s2));
     let c13 = x2;
-    let f1_12 = (x3 + (k18 * s_2_1 + ((k16 * s_2_0 + ((k4 * c2 - k3 * s2) + k15 * c_2_0)) + k17 * c_2_1)));
-    let f1_13 = (x3 + ((x4 + k2 * c_2_1) - k1 * s_2_1));
+    let f1_12 = ((k16 * s_2_0 + ((k4 * c2 - k3 * s2) + k15 * c_2_0)) + ((k17 * c_2_1 + k18 * s_2_1) + x3));
+    let f1_13 = (x3 + (x4 + (k2 * c_2_1 - k1 * s_2_1)));
     let h22 = (k17 * s3 + (k21 - k18 * c3));
     let h23 = (k22 + x0);
     let c23 = x4;
-    let g2 = ((k23 * c2 + k24 * s2) + x5);
+    let g2 = (x5 + (k23 * c2 + k24 * s2));
     let h33 = k22;
     let g3 = x5;
     let h = [[h11, h12, h13], [h12, h22, h23], [h13, h23, h33]];
@@ -988,13 +990,13 @@ pub(crate) fn elbow_tau(k: &[f64; ELBOW_NK], sc: [[f64; 2]; 3], qd: [f64; 3], qd
     let k24 = k[24];
     let k25 = k[25];
     let k26 = k[26];
-    let [[s1, c1], [s2, c2], [s3, c3]] = sc;
-    let s_1_1 = (c2 * s3 + c3 * s2);
-    let c_1_1 = (c2 * c3 - s2 * s3);
+    let [[s1, c1], [s2, c2], [s_1_1, c_1_1]] = sc;
+    let s3 = (c2 * s_1_1 - c_1_1 * s2);
+    let c3 = (c2 * c_1_1 + s2 * s_1_1);
     let s_2_0 = 2.0 * c2 * s2;
     let c_2_0 = (c2 * c2 - s2 * s2);
-    let s_2_1 = (s3 * c_2_0 + c3 * s_2_0);
-    let c_2_1 = (c3 * c_2_0 - s3 * s_2_0);
+    let s_2_1 = (c2 * s_1_1 + c_1_1 * s2);
+    let c_2_1 = (c2 * c_1_1 - s2 * s_1_1);
     let s_2_2 = 2.0 * c_1_1 * s_1_1;
     let c_2_2 = (c_1_1 * c_1_1 - s_1_1 * s_1_1);
     let x0 = (k1 * c3 + k2 * s3);
@@ -1003,17 +1005,17 @@ pub(crate) fn elbow_tau(k: &[f64; ELBOW_NK], sc: [[f64; 2]; 3], qd: [f64; 3], qd
     let x3 = (k20 * s_2_2 + ((k6 * c_1_1 - k5 * s_1_1) + k19 * c_2_2));
     let x4 = (k2 * c3 - k1 * s3);
     let x5 = (k25 * c_1_1 + k26 * s_1_1);
-    let h11 = ((k10 * s_2_2 + k2 * s_2_1) + (((k6 * s_1_1 + k8 * s_2_0) + (((k0 + k3 * c2) + (k4 * s2 + x0)) + (k5 * c_1_1 + k7 * c_2_0))) + (k9 * c_2_2 + k1 * c_2_1)));
-    let h12 = ((k11 * c2 + k12 * s2) + x1);
+    let h11 = (((k7 * c_2_0 + k1 * c_2_1) + (k9 * c_2_2 + k2 * s_2_1)) + ((k10 * s_2_2 + k8 * s_2_0) + (((k5 * c_1_1 + k4 * s2) + (k6 * s_1_1 + (k0 + k3 * c2))) + x0)));
+    let h12 = (x1 + (k11 * c2 + k12 * s2));
     let h13 = x1;
-    let c12 = ((k12 * c2 - k11 * s2) + x2);
+    let c12 = (x2 + (k12 * c2 - k11 * s2));
     let c13 = x2;
-    let f1_12 = (x3 + (k18 * s_2_1 + ((k16 * s_2_0 + ((k4 * c2 - k3 * s2) + k15 * c_2_0)) + k17 * c_2_1)));
-    let f1_13 = (x3 + ((x4 + k2 * c_2_1) - k1 * s_2_1));
+    let f1_12 = ((k16 * s_2_0 + ((k4 * c2 - k3 * s2) + k15 * c_2_0)) + ((k17 * c_2_1 + k18 * s_2_1) + x3));
+    let f1_13 = (x3 + (x4 + (k2 * c_2_1 - k1 * s_2_1)));
     let h22 = (k17 * s3 + (k21 - k18 * c3));
     let h23 = (k22 + x0);
     let c23 = x4;
-    let g2 = ((k23 * c2 + k24 * s2) + x5);
+    let g2 = (x5 + (k23 * c2 + k24 * s2));
     let h33 = k22;
     let g3 = x5;
     let [qd1, qd2, qd3] = qd;
@@ -1025,7 +1027,7 @@ pub(crate) fn elbow_tau(k: &[f64; ELBOW_NK], sc: [[f64; 2]; 3], qd: [f64; 3], qd
     let w_qd2qd3_2_1 = 2.0 * qd2 * qd3;
     let w_qd3qd3 = qd3 * qd3;
     let y0 = (w_qd3qd3 + w_qd2qd3_2_1);
-    [((((y0 * c13 + qdd3 * h13) + (w_qd2qd2 * c12 + qdd2 * h12)) + w_qd1qd2 * f1_12) + (w_qd1qd3 * f1_13 + qdd1 * h11)), ((qdd1 * h12 + ((y0 * c23 + qdd2 * h22) + (qdd3 * h23 + g2))) - w_qd1qd1_1_2 * f1_12), ((qdd1 * h13 + ((h33 * qdd3 - w_qd2qd2 * c23) + (g3 + qdd2 * h23))) - w_qd1qd1_1_2 * f1_13)]
+    [((((y0 * c13 + qdd3 * h13) + (w_qd2qd2 * c12 + qdd2 * h12)) + w_qd1qd3 * f1_13) + (w_qd1qd2 * f1_12 + qdd1 * h11)), ((((g2 + qdd1 * h12) + y0 * c23) + (qdd2 * h22 + qdd3 * h23)) - w_qd1qd1_1_2 * f1_12), ((qdd2 * h23 + (((h33 * qdd3 + g3) + qdd1 * h13) - w_qd2qd2 * c23)) - w_qd1qd1_1_2 * f1_13)]
 }
 
 /// H, C, F (column by column, nalgebra's order) and G of the paper's planar model, from the sines and
@@ -1083,7 +1085,7 @@ pub(crate) fn planar_hcfg(m: &[f64; 6], l: &[f64; 5], jm: &[f64; 6], g: f64, sc:
     let x11 = l6 * l6;
     let x12 = (jm6 + m6 * x11);
     let x13 = (((m5 * x9 + m6 * x9) + (x12 + ((jm5 + (jm3 + jm4)) + l4 * l4 * m4))) - 2.0 * x10);
-    let x14 = ((x7 - x2) + (x8 + (x5 + x13)));
+    let x14 = ((x8 + (x5 + x7)) + (x13 - x2));
     let x15 = (((jm6 + m6 * x11) - x10) - x2);
     let x16 = (x12 - x10);
     let x17 = l5 * s2;
@@ -1097,7 +1099,7 @@ pub(crate) fn planar_hcfg(m: &[f64; 6], l: &[f64; 5], jm: &[f64; 6], g: f64, sc:
     let x25 = l5 * c12;
     let x26 = c123 * x1;
     let x27 = (m6 * x25 + ((x3 * c12 - x26) + m5 * x25));
-    let h = [[((2.0 * x7 - 2.0 * x2) + (2.0 * x8 + (2.0 * x5 + (((m5 * x0 + m6 * x0) + (((jm1 + jm2) + l2 * l2 * m2) + (m3 * x0 + m4 * x0))) + x13)))), x14, x15], [x14, x13, x16], [x15, x16, x12]];
+    let h = [[((((((m5 * x0 + m6 * x0) + (((jm1 + jm2) + l2 * l2 * m2) + (m3 * x0 + m4 * x0))) + 2.0 * x5) + 2.0 * x7) + (2.0 * x8 + x13)) - 2.0 * x2), x14, x15], [x14, x13, x16], [x15, x16, x12]];
     let c = [[0.0, x18, (-x20)], [(-x18), 0.0, (-x21)], [x20, x21, 0.0]];
     let f = [[(-2.0 * x18), 0.0, (-x23)], [x22, x23, 0.0], [x22, x23, 0.0]];
     let g = [g * (((m4 * x24 + m5 * x24) + (m6 * x24 + (l2 * m2 * c1 + m3 * x24))) + x27), g * x27, (-g * x26)];
