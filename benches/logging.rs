@@ -11,12 +11,20 @@
 //!   compression (the JSON + FK part alone).
 //! * `log/record_decimated_10/paper-arm`: decimation 10 (the mean cost per
 //!   tick when one in ten is logged).
+//!
+//! [`McapLogger::log`] only queues the record for the logger's writer
+//! thread, so the timed span runs from [`McapLogger::create`] to the end of
+//! [`McapLogger::finish`] (every queued tick formatted, compressed and
+//! written): the figure is the logger's throughput, not the cost of the
+//! queueing alone. Samples are large (10 per run, thousands of ticks each),
+//! so that a file's creation and closing weigh little.
 
 use std::hint::black_box;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::measurement::WallTime;
+use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion};
 use zfd::{LogOptions, McapLogger, RunInfo, TickRecord};
 use zfd_core::Robot;
 
@@ -65,7 +73,7 @@ fn records(robot: &Robot) -> Vec<TickRecord> {
         .collect()
 }
 
-fn bench_log(c: &mut Criterion, name: &str, robot: &Robot, opts: LogOptions) {
+fn bench_log(c: &mut BenchmarkGroup<'_, WallTime>, name: &str, robot: &Robot, opts: LogOptions) {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("bench-logging");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join(format!("{}.mcap", name.replace('/', "_")));
@@ -81,8 +89,8 @@ fn bench_log(c: &mut Criterion, name: &str, robot: &Robot, opts: LogOptions) {
             let mut done = 0;
             while done < iters {
                 let batch = (iters - done).min(BATCH);
-                let mut log = McapLogger::create(&path, robot, &info, opts).unwrap();
                 let start = Instant::now();
+                let mut log = McapLogger::create(&path, robot, &info, opts).unwrap();
                 for _ in 0..batch {
                     let r = &mut ring[(tick % RING as u64) as usize];
                     r.tick = tick;
@@ -90,8 +98,8 @@ fn bench_log(c: &mut Criterion, name: &str, robot: &Robot, opts: LogOptions) {
                     log.log(black_box(r)).unwrap();
                     tick += 1;
                 }
-                total += start.elapsed();
                 log.finish(None).unwrap();
+                total += start.elapsed();
                 done += batch;
             }
             let _ = std::fs::remove_file(&path);
@@ -102,15 +110,18 @@ fn bench_log(c: &mut Criterion, name: &str, robot: &Robot, opts: LogOptions) {
 
 fn logging(c: &mut Criterion) {
     let robot = Robot::paper_arm();
+    let mut g = c.benchmark_group("log");
+    g.sample_size(10);
+    let c = &mut g;
     bench_log(
         c,
-        "log/record_all_channels/paper-arm",
+        "record_all_channels/paper-arm",
         &robot,
         LogOptions::default(),
     );
     bench_log(
         c,
-        "log/record_all_channels_uncompressed/paper-arm",
+        "record_all_channels_uncompressed/paper-arm",
         &robot,
         LogOptions {
             compression: false,
@@ -119,13 +130,14 @@ fn logging(c: &mut Criterion) {
     );
     bench_log(
         c,
-        "log/record_decimated_10/paper-arm",
+        "record_decimated_10/paper-arm",
         &robot,
         LogOptions {
             decimate: 10,
             ..Default::default()
         },
     );
+    g.finish();
 }
 
 criterion_group!(benches, logging);

@@ -18,6 +18,7 @@
 mod calibrate;
 mod controller;
 mod hardware;
+mod log_ring;
 mod mcap_log;
 mod options;
 mod record;

@@ -6,12 +6,15 @@ use std::ffi::OsString;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::thread::JoinHandle;
 
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Compression, WriteOptions, Writer};
 use nalgebra::Matrix3;
 use zfd_core::{fk, Robot, Workspace};
 
+use crate::log_ring::Ring;
 use crate::record::{JointArray, TickRecord, MAX_JOINTS};
 
 /// Topic of the true joint states.
@@ -182,7 +185,6 @@ struct Inner {
     seq: u32,
     ticks_logged: u64,
     messages: u64,
-    decimate: u64,
     run: BTreeMap<String, String>,
 }
 
@@ -244,14 +246,24 @@ struct Inner {
 /// upstream), the drop completes the file and renames it, so `path` is either
 /// absent or a valid MCAP file.
 ///
-/// # Cost
+/// # Threads and cost
 ///
-/// A logged tick of the paper arm is about 4.6 kB of JSON (1.2 kB after
-/// zstd). On the project's 2-core machine, [`log`](Self::log) at decimation
-/// 1 costs about 14 us per tick (bench `log/record_all_channels/paper-arm`;
-/// 9 us without compression), mostly zstd (level 1, on one worker thread)
-/// and the float formatting; at decimation 10 it is about 1.6 us per tick on
-/// average. Use `decimate` for long runs.
+/// [`log`](Self::log) runs on the caller's thread (the control loop's): it
+/// copies the record into a lock-free queue of 2048 records (about 0.1 us)
+/// and returns. A writer thread, started by [`create`](Self::create), takes
+/// the records in order, computes the `/tf` poses, formats the JSON and
+/// hands the messages to the `mcap` writer; zstd (level 1) compresses the
+/// chunks on one more thread of its own. The output depends only on the
+/// records, never on the timing of the threads. If the writer falls behind,
+/// the queue fills and `log` waits: nothing is dropped.
+///
+/// A logged tick of the paper arm is about 4.4 kB of JSON (1.3 kB after
+/// zstd). The logger's throughput at decimation 1 (bench
+/// `log/record_all_channels/paper-arm`, `create` to the end of `finish`) is
+/// bounded by the two background threads, each about 100 000 instructions
+/// per tick: the writer (half of it the `mcap` crate's per-message work and
+/// its feeding of zstd, a third the float formatting) and zstd. Use
+/// `decimate` for long runs.
 ///
 /// # Example
 ///
@@ -267,18 +279,39 @@ struct Inner {
 /// # Ok::<(), zfd::LogError>(())
 /// ```
 pub struct McapLogger {
-    inner: Option<Inner>,
+    state: State,
+    n: usize,
+    decimate: u64,
+    /// Ticks handed to the writer thread.
+    ticks: u64,
+    /// Names of the `/tf` child frames.
+    tf_names: Vec<String>,
 }
+
+/// Where the logger's file is.
+enum State {
+    /// The writer thread formats and writes what the ring brings.
+    Running {
+        ring: Arc<Ring>,
+        writer: JoinHandle<(Inner, Result<(), LogError>)>,
+    },
+    /// The writer thread has stopped (an error); the file is to be closed.
+    Stopped(Box<Inner>),
+    /// The file is closed (or lost with a panicked writer thread).
+    Done,
+}
+
+/// Records the writer thread's queue holds (about 1.4 kB each): 0.2 s of
+/// the 10 kHz loop, so that a chunk's end (the writer waits for its
+/// compression) does not stall the loop.
+const RING_RECORDS: usize = 2048;
 
 impl std::fmt::Debug for McapLogger {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let mut d = f.debug_struct("McapLogger");
-        if let Some(i) = &self.inner {
-            d.field("path", &i.path)
-                .field("ticks_logged", &i.ticks_logged)
-                .field("messages", &i.messages);
-        }
-        d.finish_non_exhaustive()
+        f.debug_struct("McapLogger")
+            .field("ticks_logged", &self.ticks)
+            .field("messages", &self.messages_written())
+            .finish_non_exhaustive()
     }
 }
 
@@ -408,7 +441,7 @@ impl McapLogger {
         }
         names_json.push(b']');
 
-        let tf = robot
+        let tf: Vec<TfFrame> = robot
             .frames()
             .iter()
             .enumerate()
@@ -438,85 +471,166 @@ impl McapLogger {
         run.insert("zfd_version".into(), env!("CARGO_PKG_VERSION").into());
         run.insert("time_unit".into(), "ns of simulated time".into());
 
+        let tf_names = tf
+            .iter()
+            .map(|f| robot.frames()[f.index].name.clone())
+            .collect();
+        let inner = Inner {
+            writer,
+            partial,
+            path: path.to_path_buf(),
+            robot: robot.clone(),
+            ws: Workspace::new(robot),
+            n,
+            ch,
+            names_json,
+            tf,
+            buf: Vec::with_capacity(4096),
+            seq: 0,
+            ticks_logged: 0,
+            messages: 1,
+            run,
+        };
+        let ring = Arc::new(Ring::new(RING_RECORDS));
+        let queue = Arc::clone(&ring);
+        let spawned = std::thread::Builder::new()
+            .name("zfd-mcap-writer".into())
+            .spawn(move || writer_thread(inner, &queue));
+        let writer = match spawned {
+            Ok(w) => w,
+            Err(source) => {
+                return Err(LogError::Io {
+                    path: partial_path(path),
+                    source,
+                })
+            }
+        };
         Ok(Self {
-            inner: Some(Inner {
-                writer,
-                partial,
-                path: path.to_path_buf(),
-                robot: robot.clone(),
-                ws: Workspace::new(robot),
-                n,
-                ch,
-                names_json,
-                tf,
-                buf: Vec::with_capacity(4096),
-                seq: 0,
-                ticks_logged: 0,
-                messages: 1,
-                decimate: u64::from(opts.decimate),
-                run,
-            }),
+            state: State::Running { ring, writer },
+            n,
+            decimate: u64::from(opts.decimate),
+            ticks: 0,
+            tf_names,
         })
     }
 
-    /// Logs one tick: writes all per-tick channels if `rec.tick % decimate
-    /// == 0`, else does nothing. Allocates nothing once warm.
+    /// Logs one tick: if `rec.tick % decimate == 0`, hands a copy of `rec`
+    /// to the writer thread (which formats and writes all per-tick
+    /// channels), else does nothing. Allocates nothing and takes no lock; it
+    /// waits only while the writer thread's queue is full.
     ///
     /// Errors: [`LogError::DofMismatch`] if `rec.n` is not the robot's
-    /// joint count, [`LogError::Mcap`] on a write failure (the logger is then
-    /// unusable; drop it to close the file as far as it goes).
+    /// joint count; a write failure of the writer thread ([`LogError::Mcap`],
+    /// [`LogError::Io`]) at the first call after it happened (the logger is
+    /// then unusable; drop it to close the file as far as it goes).
     pub fn log(&mut self, rec: &TickRecord) -> Result<(), LogError> {
-        let Some(inner) = self.inner.as_mut() else {
-            return Err(LogError::InvalidOption("logger already finished".into()));
+        let State::Running { ring, writer } = &self.state else {
+            return Err(LogError::InvalidOption(
+                "logger already finished or failed".into(),
+            ));
         };
-        if !rec.tick.is_multiple_of(inner.decimate) {
+        if !rec.tick.is_multiple_of(self.decimate) {
             return Ok(());
         }
-        inner.log(rec)
+        if rec.n != self.n {
+            return Err(LogError::DofMismatch {
+                tick: rec.tick,
+                expected: self.n,
+                found: rec.n,
+            });
+        }
+        if ring.failed() || !ring.push(rec, writer.thread()) {
+            return Err(self
+                .stop()
+                .err()
+                .unwrap_or_else(|| LogError::InvalidOption("log writer thread stopped".into())));
+        }
+        self.ticks += 1;
+        Ok(())
     }
 
-    /// Messages written so far on all channels (the `/robot_description`
-    /// message included).
+    /// Messages logged so far on all channels (the `/robot_description`
+    /// message included; those of ticks still queued for the writer thread
+    /// too).
     pub fn messages_written(&self) -> u64 {
-        self.inner.as_ref().map_or(0, |i| i.messages)
+        1 + self.ticks * (5 + self.tf_names.len() as u64)
     }
 
-    /// Ticks logged so far (after decimation).
+    /// Ticks logged so far (after decimation; those still queued for the
+    /// writer thread included).
     pub fn ticks_logged(&self) -> u64 {
-        self.inner.as_ref().map_or(0, |i| i.ticks_logged)
+        self.ticks
     }
 
     /// Names of the link frames published on `/tf` each logged tick (child
     /// frames; the parent is the base link).
     pub fn tf_frames(&self) -> Vec<&str> {
-        self.inner.as_ref().map_or_else(Vec::new, |i| {
-            i.tf.iter()
-                .map(|f| i.robot.frames()[f.index].name.as_str())
-                .collect()
-        })
+        self.tf_names.iter().map(String::as_str).collect()
     }
 
-    /// Writes the metadata (`zfd.run` with status `complete`, and
-    /// `zfd.summary` with key `json` if `summary_json` is given), finishes
-    /// the MCAP file, and renames `<path>.partial` to `path`.
+    /// Lets the writer thread write everything queued and stop; the file
+    /// stays open (`State::Stopped`). Returns the writer's error, if any.
+    fn stop(&mut self) -> Result<(), LogError> {
+        match std::mem::replace(&mut self.state, State::Done) {
+            State::Running { ring, writer } => {
+                ring.close(writer.thread());
+                match writer.join() {
+                    Ok((inner, result)) => {
+                        self.state = State::Stopped(Box::new(inner));
+                        result
+                    }
+                    Err(_) => Err(LogError::InvalidOption(
+                        "the log writer thread panicked".into(),
+                    )),
+                }
+            }
+            other => {
+                self.state = other;
+                Ok(())
+            }
+        }
+    }
+
+    /// Waits for the writer thread to write every queued tick, writes the
+    /// metadata (`zfd.run` with status `complete`, and `zfd.summary` with key
+    /// `json` if `summary_json` is given), finishes the MCAP file, and renames
+    /// `<path>.partial` to `path`.
     ///
-    /// On error the `.partial` file is left in place and `path` is not
-    /// created.
+    /// On error the `.partial` file is left in place (closed as far as it
+    /// goes, status `incomplete`, if the error was the writer thread's) and
+    /// `path` is not created.
     pub fn finish(mut self, summary_json: Option<&str>) -> Result<LogStats, LogError> {
-        let inner = self
-            .inner
-            .take()
-            .ok_or_else(|| LogError::InvalidOption("logger already finished".into()))?;
-        inner.close("complete", summary_json)
+        if matches!(self.state, State::Done) {
+            return Err(LogError::InvalidOption("logger already finished".into()));
+        }
+        self.stop()?;
+        match std::mem::replace(&mut self.state, State::Done) {
+            State::Stopped(inner) => inner.close("complete", summary_json),
+            _ => Err(LogError::InvalidOption("logger already finished".into())),
+        }
     }
 }
 
 impl Drop for McapLogger {
     fn drop(&mut self) {
-        if let Some(inner) = self.inner.take() {
+        let _ = self.stop();
+        if let State::Stopped(inner) = std::mem::replace(&mut self.state, State::Done) {
             let _ = inner.close("incomplete", None);
         }
     }
+}
+
+/// The writer thread: formats and writes each queued record until the queue
+/// is closed and empty, or a write fails.
+fn writer_thread(mut inner: Inner, ring: &Ring) -> (Inner, Result<(), LogError>) {
+    let mut rec = TickRecord::default();
+    while ring.pop(&mut rec) {
+        if let Err(e) = inner.log(&rec) {
+            ring.fail();
+            return (inner, Err(e));
+        }
+    }
+    (inner, Ok(()))
 }
 
 impl Inner {

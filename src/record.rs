@@ -70,3 +70,136 @@ pub struct TickRecord {
     /// Safety state bits of the tick ([`crate::SafetyFlags`]).
     pub safety: u32,
 }
+
+/// Size of a [`TickRecord`] as 64-bit words (see [`TickRecord::store_words`]).
+pub(crate) const RECORD_WORDS: usize = 4 + 20 * MAX_JOINTS + 3;
+
+impl TickRecord {
+    /// The per-joint arrays in a fixed order (the word layout's).
+    fn arrays(&self) -> [&JointArray; 20] {
+        let t = &self.terms;
+        [
+            &self.q,
+            &self.qd,
+            &self.q_est,
+            &self.qd_est,
+            &self.qdd_est,
+            &self.tau_operator,
+            &self.tau_joint,
+            &self.tau_motor_cmd,
+            &t.gravity,
+            &t.coulomb,
+            &t.viscous,
+            &t.inertial,
+            &t.coriolis,
+            &t.rotor,
+            &self.i_d,
+            &self.i_q,
+            &self.i_d_ref,
+            &self.i_q_ref,
+            &self.u_d,
+            &self.u_q,
+        ]
+    }
+
+    fn arrays_mut(&mut self) -> [&mut JointArray; 20] {
+        let t = &mut self.terms;
+        [
+            &mut self.q,
+            &mut self.qd,
+            &mut self.q_est,
+            &mut self.qd_est,
+            &mut self.qdd_est,
+            &mut self.tau_operator,
+            &mut self.tau_joint,
+            &mut self.tau_motor_cmd,
+            &mut t.gravity,
+            &mut t.coulomb,
+            &mut t.viscous,
+            &mut t.inertial,
+            &mut t.coriolis,
+            &mut t.rotor,
+            &mut self.i_d,
+            &mut self.i_q,
+            &mut self.i_d_ref,
+            &mut self.i_q_ref,
+            &mut self.u_d,
+            &mut self.u_q,
+        ]
+    }
+
+    /// The record as words, every field bit for bit (floats by
+    /// `f64::to_bits`), so that it can cross a queue of atomics.
+    pub(crate) fn store_words(&self, w: &mut [u64; RECORD_WORDS]) {
+        w[0] = self.tick;
+        w[1] = self.t.to_bits();
+        w[2] = self.n as u64;
+        w[3] = u64::from(self.safety);
+        let mut i = 4;
+        for a in self.arrays() {
+            for &x in a {
+                w[i] = x.to_bits();
+                i += 1;
+            }
+        }
+        for &x in &self.force_operator {
+            w[i] = x.to_bits();
+            i += 1;
+        }
+    }
+
+    /// The inverse of [`store_words`](Self::store_words).
+    pub(crate) fn load_words(&mut self, w: &[u64; RECORD_WORDS]) {
+        self.tick = w[0];
+        self.t = f64::from_bits(w[1]);
+        self.n = w[2] as usize;
+        self.safety = w[3] as u32;
+        let mut i = 4;
+        for a in self.arrays_mut() {
+            for x in a.iter_mut() {
+                *x = f64::from_bits(w[i]);
+                i += 1;
+            }
+        }
+        for x in &mut self.force_operator {
+            *x = f64::from_bits(w[i]);
+            i += 1;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn words_round_trip_bit_for_bit() {
+        let mut r = TickRecord {
+            tick: u64::MAX - 3,
+            t: -0.0,
+            n: 6,
+            safety: u32::MAX,
+            force_operator: [1.0, f64::NAN, f64::NEG_INFINITY],
+            ..Default::default()
+        };
+        let mut k = 0.0;
+        for a in r.arrays_mut() {
+            for x in a.iter_mut() {
+                k += 1.0;
+                *x = k * 1.1e-300;
+            }
+        }
+        let mut w = [0; RECORD_WORDS];
+        r.store_words(&mut w);
+        let mut back = TickRecord::default();
+        back.load_words(&w);
+        let mut w2 = [0; RECORD_WORDS];
+        back.store_words(&mut w2);
+        assert_eq!(w, w2);
+        assert!(back.t.is_sign_negative() && back.force_operator[1].is_nan());
+        assert_eq!(back.tick, r.tick);
+        assert_eq!(back.safety, r.safety);
+        assert_eq!(back.q, r.q);
+        assert_eq!(back.u_q, r.u_q);
+    }
+}
