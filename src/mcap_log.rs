@@ -233,8 +233,9 @@ struct Inner {
 ///
 /// # Conventions
 ///
-/// Floats are written with `ryu` (shortest text that parses back to the
-/// same `f64`), so a finite value reads back exactly; NaN and infinities are
+/// Floats are written with `zmij` (shortest text that parses back to the
+/// same `f64`, e.g. `0.1`, `-0.0`, `1e-7`, `1.5e+300`), so a finite value
+/// reads back exactly; NaN and infinities are
 /// written as JSON `null` and read back as NaN. The `/tf` poses are derived
 /// display data and are written in single precision (shortest `f32` text,
 /// about 1e-7 relative), which halves their size and formatting cost.
@@ -674,7 +675,7 @@ impl Inner {
         let buf = &mut self.buf;
         let w = &mut self.writer;
         let r = rec;
-        let mut fmt = ryu::Buffer::new();
+        let mut fmt = zmij::Buffer::new();
         let mut result = Ok(());
         let mut emit = |w: &mut Writer<_>, ch: u16, buf: &Vec<u8>| {
             if result.is_ok() {
@@ -844,22 +845,14 @@ fn time_ns(t: f64) -> u64 {
 
 fn fmt_f64(x: f64) -> String {
     let mut b = Vec::new();
-    push_f64(&mut b, &mut ryu::Buffer::new(), x);
+    push_f64(&mut b, &mut zmij::Buffer::new(), x);
     String::from_utf8(b).unwrap_or_default()
 }
 
 #[inline]
-fn push_f64(buf: &mut Vec<u8>, fmt: &mut ryu::Buffer, x: f64) {
+fn push_f64(buf: &mut Vec<u8>, fmt: &mut zmij::Buffer, x: f64) {
     if x.is_finite() {
-        if x == 0.0 {
-            buf.extend_from_slice(if x.is_sign_negative() {
-                b"-0.0"
-            } else {
-                b"0.0"
-            });
-        } else {
-            buf.extend_from_slice(fmt.format_finite(x).as_bytes());
-        }
+        buf.extend_from_slice(fmt.format_finite(x).as_bytes());
     } else {
         buf.extend_from_slice(b"null");
     }
@@ -868,7 +861,7 @@ fn push_f64(buf: &mut Vec<u8>, fmt: &mut ryu::Buffer, x: f64) {
 /// A derived display value in single precision (shortest `f32` text, about
 /// 7 significant digits): half the text of an `f64`, and cheaper to format.
 #[inline]
-fn push_f32(buf: &mut Vec<u8>, fmt: &mut ryu::Buffer, x: f64) {
+fn push_f32(buf: &mut Vec<u8>, fmt: &mut zmij::Buffer, x: f64) {
     let x = x as f32;
     if x.is_finite() {
         buf.extend_from_slice(fmt.format_finite(x).as_bytes());
@@ -878,7 +871,7 @@ fn push_f32(buf: &mut Vec<u8>, fmt: &mut ryu::Buffer, x: f64) {
 }
 
 #[inline]
-fn push_field(buf: &mut Vec<u8>, fmt: &mut ryu::Buffer, key: &[u8], v: &[f64]) {
+fn push_field(buf: &mut Vec<u8>, fmt: &mut zmij::Buffer, key: &[u8], v: &[f64]) {
     buf.extend_from_slice(b",\"");
     buf.extend_from_slice(key);
     buf.extend_from_slice(b"\":[");
