@@ -81,11 +81,8 @@ impl Ring {
                 std::thread::sleep(FULL_SLEEP);
             }
         }
-        let mut w = [0u64; RECORD_WORDS];
-        rec.store_words(&mut w);
-        for (slot, &x) in self.slot(head).iter().zip(&w) {
-            slot.store(x, Ordering::Relaxed);
-        }
+        let slot = self.slot(head);
+        rec.store_words(|i, x| slot[i].store(x, Ordering::Relaxed));
         self.head.0.store(head + 1, Ordering::Release);
         if self.idle.0.load(Ordering::Relaxed)
             && head + 1 - self.tail.0.load(Ordering::Relaxed) >= WAKE_BATCH
@@ -133,12 +130,9 @@ impl Ring {
             }
             self.idle.0.store(false, Ordering::Relaxed);
         }
-        let mut w = [0u64; RECORD_WORDS];
-        for (x, slot) in w.iter_mut().zip(self.slot(tail)) {
-            *x = slot.load(Ordering::Relaxed);
-        }
+        let slot = self.slot(tail);
+        rec.load_words(|i| slot[i].load(Ordering::Relaxed));
         self.tail.0.store(tail + 1, Ordering::Release);
-        rec.load_words(&w);
         true
     }
 }

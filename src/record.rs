@@ -71,7 +71,7 @@ pub struct TickRecord {
     pub safety: u32,
 }
 
-/// Size of a [`TickRecord`] as 64-bit words (see [`TickRecord::store_words`]).
+/// Size of a [`TickRecord`] as 64-bit words (see `TickRecord::store_words`).
 pub(crate) const RECORD_WORDS: usize = 4 + 20 * MAX_JOINTS + 3;
 
 impl TickRecord {
@@ -128,41 +128,45 @@ impl TickRecord {
         ]
     }
 
-    /// The record as words, every field bit for bit (floats by
-    /// `f64::to_bits`), so that it can cross a queue of atomics.
-    pub(crate) fn store_words(&self, w: &mut [u64; RECORD_WORDS]) {
-        w[0] = self.tick;
-        w[1] = self.t.to_bits();
-        w[2] = self.n as u64;
-        w[3] = u64::from(self.safety);
+    /// Gives the record's words to `put`, every field bit for bit (floats by
+    /// `f64::to_bits`), in a fixed order of [`RECORD_WORDS`] words, so that
+    /// the record can cross a queue of atomics.
+    #[inline]
+    pub(crate) fn store_words(&self, mut put: impl FnMut(usize, u64)) {
+        put(0, self.tick);
+        put(1, self.t.to_bits());
+        put(2, self.n as u64);
+        put(3, u64::from(self.safety));
         let mut i = 4;
         for a in self.arrays() {
             for &x in a {
-                w[i] = x.to_bits();
+                put(i, x.to_bits());
                 i += 1;
             }
         }
         for &x in &self.force_operator {
-            w[i] = x.to_bits();
+            put(i, x.to_bits());
             i += 1;
         }
     }
 
-    /// The inverse of [`store_words`](Self::store_words).
-    pub(crate) fn load_words(&mut self, w: &[u64; RECORD_WORDS]) {
-        self.tick = w[0];
-        self.t = f64::from_bits(w[1]);
-        self.n = w[2] as usize;
-        self.safety = w[3] as u32;
+    /// The inverse of [`store_words`](Self::store_words): `get(i)` is the
+    /// word `i`.
+    #[inline]
+    pub(crate) fn load_words(&mut self, mut get: impl FnMut(usize) -> u64) {
+        self.tick = get(0);
+        self.t = f64::from_bits(get(1));
+        self.n = get(2) as usize;
+        self.safety = get(3) as u32;
         let mut i = 4;
         for a in self.arrays_mut() {
             for x in a.iter_mut() {
-                *x = f64::from_bits(w[i]);
+                *x = f64::from_bits(get(i));
                 i += 1;
             }
         }
         for x in &mut self.force_operator {
-            *x = f64::from_bits(w[i]);
+            *x = f64::from_bits(get(i));
             i += 1;
         }
     }
@@ -190,11 +194,16 @@ mod tests {
             }
         }
         let mut w = [0; RECORD_WORDS];
-        r.store_words(&mut w);
+        let mut count = 0;
+        r.store_words(|i, x| {
+            w[i] = x;
+            count += 1;
+        });
+        assert_eq!(count, RECORD_WORDS);
         let mut back = TickRecord::default();
-        back.load_words(&w);
+        back.load_words(|i| w[i]);
         let mut w2 = [0; RECORD_WORDS];
-        back.store_words(&mut w2);
+        back.store_words(|i, x| w2[i] = x);
         assert_eq!(w, w2);
         assert!(back.t.is_sign_negative() && back.force_operator[1].is_nan());
         assert_eq!(back.tick, r.tick);
