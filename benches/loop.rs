@@ -4,6 +4,11 @@
 //! `loop/tick_logging/paper-arm`. An iteration is one tick: each sample
 //! runs a simulation of exactly that many ticks of drag-j2 (setup, a few
 //! microseconds, is included but spread over thousands of ticks).
+//!
+//! With logging, the span runs from `McapLogger::create` to the end of
+//! `finish`: the logger's writer and zstd threads work beside the loop's, so
+//! on a 2-core machine the figure is bounded by the three threads' total CPU
+//! when the cores are shared.
 
 use std::time::{Duration, Instant};
 

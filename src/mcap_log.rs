@@ -146,12 +146,15 @@ pub struct LogStats {
 const CHUNK_SIZE: u64 = 8 << 20;
 
 /// zstd level: 1, the fastest non-negative level (the library default, 3,
-/// is about 4x slower on these logs for a 15 % smaller file).
+/// is about 4x slower on these logs for a 15 % smaller file). The negative
+/// ("fast") levels drop zstd's entropy coding of literals, which is what
+/// compresses the digits: level -3 saves a third of zstd's instructions
+/// (callgrind) but makes the file 1.7 times larger.
 const ZSTD_LEVEL: u32 = 1;
 
-/// zstd worker threads: 1 moves the compression off the simulation's thread
-/// (zstd's multi-threaded output does not depend on timing, so files stay
-/// deterministic).
+/// zstd worker threads: 1 moves the compression off the writer thread, so
+/// that formatting and compression run side by side (zstd's multi-threaded
+/// output does not depend on timing, so files stay deterministic).
 const ZSTD_WORKERS: u32 = 1;
 
 struct Channels {
@@ -258,13 +261,16 @@ struct Inner {
 /// records, never on the timing of the threads. If the writer falls behind,
 /// the queue fills and `log` waits: nothing is dropped.
 ///
-/// A logged tick of the paper arm is about 4.4 kB of JSON (1.3 kB after
-/// zstd). The logger's throughput at decimation 1 (bench
-/// `log/record_all_channels/paper-arm`, `create` to the end of `finish`) is
-/// bounded by the two background threads, each about 100 000 instructions
-/// per tick: the writer (half of it the `mcap` crate's per-message work and
-/// its feeding of zstd, a third the float formatting) and zstd. Use
-/// `decimate` for long runs.
+/// A logged tick of the paper arm is 11 messages, about 4.4 kB of JSON
+/// (1.3 kB after zstd). Per logged tick, the writer thread executes about
+/// 100 000 instructions (60 % of them in the `mcap` crate: its per-message
+/// bookkeeping and the seven small writes per message into zstd's stream;
+/// 35 % formatting the 124 doubles and 42 singles, the FK and the queue) and
+/// zstd's thread about 110 000; the control loop's thread about 600. On the
+/// project's 2-core machine that is some 20 us of CPU per logged tick: the
+/// bench `log/record_all_channels/paper-arm` (from `create` to the end of
+/// `finish`) is bounded by the slower of the two threads when the cores are
+/// free, by their sum when they are busy. Use `decimate` for long runs.
 ///
 /// # Example
 ///

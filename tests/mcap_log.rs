@@ -497,3 +497,28 @@ fn sample_file_for_other_readers() {
     let stats = write(Path::new(&out), &robot, &recs, opts);
     assert_eq!(stats.ticks_logged, 200);
 }
+
+/// The logger's writer thread is an implementation detail: the logger can
+/// still be created on one thread and fed and finished on another, and a
+/// queue that fills up (more ticks than it holds, written without pause)
+/// loses nothing.
+#[test]
+fn logger_moves_between_threads_and_loses_nothing() {
+    let robot = Robot::paper_arm();
+    let dir = tmp_dir("threads");
+    let path = dir.join("run.mcap");
+    let recs = synth(&robot, 5000);
+    let log = McapLogger::create(&path, &robot, &info(), LogOptions::default()).unwrap();
+    let recs2 = recs.clone();
+    let stats = std::thread::spawn(move || {
+        let mut log = log;
+        for r in &recs2 {
+            log.log(r).unwrap();
+        }
+        log.finish(None).unwrap()
+    })
+    .join()
+    .unwrap();
+    assert_eq!(stats.ticks_logged, 5000);
+    assert_eq!(read_log(&path).unwrap().records, recs);
+}
