@@ -157,83 +157,125 @@ pub struct Pmsm {
     coef: FreeCoef,
 }
 
+/// `2^600`, the `c` of a non-salient motor in [`FreeCoef`].
+const TWO_POW_600: f64 = 4.149_515_568_880_993e180;
+
 /// Coefficients of the state-dependent part of the free-rotor derivative,
 /// `f(x, u) = f_var(x) + f_const(u)` with
-/// `f_var = (d0 id + dw w iq, q0 iq - qp w - qw w id, w1 iq + w2 id iq - wb w, w)`
-/// and `f_const = (ud / Ld, uq / Lq, -TL / J, 0)`; optionally all scaled by a
-/// step length `s` (then `incr` returns `s f_var`).
+///
+/// ```text
+/// f_var   = (d0 id + dw w iq,
+///            q0 iq - qw w (id + r),
+///            m iq (id + c) - wb w,
+///            w)
+/// f_const = (ud / Ld, uq / Lq, -TL / J, 0)
+/// ```
+///
+/// where `qw (id + r) = np (Ld id + psi) / Lq` (`r = psi / Ld`) and
+/// `m iq (id + c)` is the torque term `(k_pm iq + k_rel id iq) / J` written
+/// with one sum and two products: `m = k_rel / J`, `c = psi / (Ld - Lq)` for
+/// a salient motor. With `Ld = Lq` the torque per ampere is constant and the
+/// same form takes `c = 2^600`, `m = k_pm / (J 2^600)`: `id + c` rounds to
+/// `c` for every `|id| < 2^546` A and powers of two scale without rounding,
+/// so the term is `k_pm iq / J` exactly. The fields that scale with the step
+/// length are in [`StageCoef`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct FreeCoef {
+    scaled: StageCoef,
+    r: f64,
+    c: f64,
+}
+
+/// The coefficients of [`FreeCoef`] that scale with the step length.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct StageCoef {
     d0: f64,
     dw: f64,
     q0: f64,
-    qp: f64,
     qw: f64,
-    w1: f64,
-    w2: f64,
+    m: f64,
     wb: f64,
     th: f64,
 }
 
-impl FreeCoef {
+impl StageCoef {
     #[inline(always)]
     fn scaled(&self, s: f64) -> Self {
         Self {
             d0: s * self.d0,
             dw: s * self.dw,
             q0: s * self.q0,
-            qp: s * self.qp,
             qw: s * self.qw,
-            w1: s * self.w1,
-            w2: s * self.w2,
+            m: s * self.m,
             wb: s * self.wb,
             th: s * self.th,
         }
-    }
-
-    /// `s f_var(y)`, associated for a short dependency chain (two products
-    /// deep, one add after the deepest product).
-    #[inline(always)]
-    fn incr(&self, y: &[f64; 4]) -> [f64; 4] {
-        let (id, iq, w) = (y[0], y[1], y[2]);
-        [
-            self.d0 * id + self.dw * (w * iq),
-            (self.q0 * iq - self.qp * w) - self.qw * (w * id),
-            (self.w1 * iq - self.wb * w) + self.w2 * (id * iq),
-            self.th * w,
-        ]
     }
 }
 
 /// Per-period constants of the free-rotor RK4 of one motor.
 #[derive(Debug, Clone, Copy)]
 struct Prepared {
-    c_half: FreeCoef,
-    c_full: FreeCoef,
-    c_sixth: FreeCoef,
+    c_half: StageCoef,
+    c_full: StageCoef,
+    c_sixth: StageCoef,
+    r: f64,
+    c: f64,
     kc_half: [f64; 4],
     kc_full: [f64; 4],
 }
 
 impl Prepared {
+    /// One RK4 stage with step-scaled coefficients `s`: the increment
+    /// `g = s f_var(y)` and the next stage point `base + g`.
+    ///
+    /// The next stage point is not computed as `base + g` but as
+    /// `(base + linear terms) + product`, so that the base joins the sum in
+    /// the shadow of the two-multiplication product instead of after it: two
+    /// multiplications and one addition deep from `y` (plus the
+    /// multiplication-free `id + r`, `id + c`) instead of two
+    /// multiplications and two additions. `g` itself (same products) only
+    /// feeds the final weighted sum, off the dependency chain. Same values to
+    /// rounding.
+    #[inline(always)]
+    fn stage(&self, s: &StageCoef, base: &[f64; 4], y: &[f64; 4]) -> ([f64; 4], [f64; 4]) {
+        let (id, iq, w) = (y[0], y[1], y[2]);
+        let l0 = s.d0 * id;
+        let p0 = (s.dw * w) * iq;
+        let l1 = s.q0 * iq;
+        let p1 = (s.qw * w) * (id + self.r);
+        let l2 = s.wb * w;
+        let p2 = (s.m * iq) * (id + self.c);
+        let l3 = s.th * w;
+        let g = [l0 + p0, l1 - p1, p2 - l2, l3];
+        let next = [
+            (base[0] + l0) + p0,
+            (base[1] + l1) - p1,
+            (base[2] - l2) + p2,
+            base[3] + l3,
+        ];
+        (next, g)
+    }
+
     /// One classic RK4 substep.
     #[inline(always)]
     fn substep(&self, y: &[f64; 4]) -> [f64; 4] {
+        // x + h/2 f_const and x + h f_const: the input part of the derivative
+        // is constant over the step.
         let xa = add4(y, &self.kc_half);
         let xb = add4(y, &self.kc_full);
-        let g1 = self.c_half.incr(y);
-        let y2 = add4(&xa, &g1);
-        let g2 = self.c_half.incr(&y2);
-        let y3 = add4(&xa, &g2);
-        let g3 = self.c_full.incr(&y3);
-        let y4 = add4(&xb, &g3);
-        // x + h f_const + h/6 (k1 + 2 k2 + 2 k3) of the variable part ...
+        let (y2, g1) = self.stage(&self.c_half, &xa, y);
+        let (y3, g2) = self.stage(&self.c_half, &xa, &y2);
+        let (y4, g3) = self.stage(&self.c_full, &xb, &y3);
+        // x + h f_const + h/6 (k1 + 2 k2 + 2 k3) of the variable part (ready
+        // before the last stage's products) ...
         let mut p = [0.0; 4];
         for i in 0..4 {
             p[i] = xb[i] + (g1[i] + 2.0 * g2[i] + g3[i]) * (1.0 / 3.0);
         }
         // ... + h/6 k4.
-        add4(&p, &self.c_sixth.incr(&y4))
+        let (_, g4) = self.stage(&self.c_sixth, &xb, &y4);
+        add4(&p, &g4)
     }
 }
 
@@ -310,16 +352,25 @@ impl Pmsm {
         let (ld, lq, j) = (params.ld, params.lq, params.rotor_inertia);
         let k_pm = 1.5 * np * params.flux_linkage;
         let k_rel = 1.5 * np * (ld - lq);
+        // Torque term of dw/dt as m iq (id + c) (see `FreeCoef`).
+        let c_rel = params.flux_linkage / (ld - lq);
+        let (m, c) = if c_rel.is_finite() && k_rel / j != 0.0 {
+            (k_rel / j, c_rel)
+        } else {
+            (k_pm / j * (1.0 / TWO_POW_600), TWO_POW_600)
+        };
         let coef = FreeCoef {
-            d0: -params.rs / ld,
-            dw: np * lq / ld,
-            q0: -params.rs / lq,
-            qp: np * params.flux_linkage / lq,
-            qw: np * ld / lq,
-            w1: k_pm / j,
-            w2: k_rel / j,
-            wb: params.viscous_loss / j,
-            th: 1.0,
+            scaled: StageCoef {
+                d0: -params.rs / ld,
+                dw: np * lq / ld,
+                q0: -params.rs / lq,
+                qw: np * ld / lq,
+                m,
+                wb: params.viscous_loss / j,
+                th: 1.0,
+            },
+            r: params.flux_linkage / ld,
+            c,
         };
         Ok(Self {
             params,
@@ -399,8 +450,10 @@ impl Pmsm {
     ///
     /// Classic RK4, arranged for a short dependency chain: the
     /// input-dependent part of the derivative is constant over the step and
-    /// is added to the base point once, and the stage coefficients are
-    /// pre-scaled by `h/2`, `h` and `h/6` (same method, different rounding
+    /// is added to the base point once, the stage coefficients are
+    /// pre-scaled by `h/2`, `h` and `h/6`, the derivative is written with
+    /// one sum under each product, and each stage point is summed so that the
+    /// base point joins before the products (same method, different rounding
     /// order than the textbook form, ~1e-16 relative).
     ///
     /// Infallible hot path: non-finite inputs propagate into the state (use
@@ -428,10 +481,13 @@ impl Pmsm {
             u.uq * self.inv_lq,
             -u.load_torque * self.inv_j,
         ];
+        let sc = &self.coef.scaled;
         Prepared {
-            c_half: self.coef.scaled(hh),
-            c_full: self.coef.scaled(h),
-            c_sixth: self.coef.scaled(h * (1.0 / 6.0)),
+            c_half: sc.scaled(hh),
+            c_full: sc.scaled(h),
+            c_sixth: sc.scaled(h * (1.0 / 6.0)),
+            r: self.coef.r,
+            c: self.coef.c,
             kc_half: [hh * kc[0], hh * kc[1], hh * kc[2], 0.0],
             kc_full: [h * kc[0], h * kc[1], h * kc[2], 0.0],
         }
@@ -708,6 +764,34 @@ mod tests {
         }
         assert_eq!(xs, x1);
         assert!(xs.iter().all(|x| x.iq != 0.0));
+    }
+
+    /// The one-sum torque term `m iq (id + c)` of the stage derivative is
+    /// the model's `(k_pm iq + k_rel id iq) / J`: bit for bit `k_pm iq / J`
+    /// on a non-salient motor, to rounding on a salient one.
+    #[test]
+    fn torque_term_form() {
+        assert_eq!(TWO_POW_600, libm::exp2(600.0));
+        let b = Pmsm::new(MotorParams::preset_b()).unwrap();
+        assert!(!b.params.is_salient());
+        let a = Pmsm::new(MotorParams::preset_a()).unwrap();
+        assert!(a.params.is_salient());
+        for (id, iq) in [
+            (0.0, 1.0),
+            (-3.7, 2.9),
+            (12.5, -8.0),
+            (-1e-3, 1e-9),
+            (1e6, -1e6),
+        ] {
+            let sc = &b.coef.scaled;
+            let j = b.params.rotor_inertia;
+            assert_eq!((sc.m * iq) * (id + b.coef.c), b.k_pm / j * iq);
+            let sc = &a.coef.scaled;
+            let j = a.params.rotor_inertia;
+            let want = (a.k_pm * iq + a.k_rel * id * iq) / j;
+            let got = (sc.m * iq) * (id + a.coef.c);
+            assert!((got - want).abs() <= 1e-15 * (a.k_pm * iq).abs().max(want.abs()));
+        }
     }
 
     /// `Rk4` stores `period / substeps`.
