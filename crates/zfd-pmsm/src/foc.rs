@@ -160,7 +160,11 @@ pub struct FocOutput {
 pub struct CurrentController {
     cfg: FocConfig,
     ts: f64,
-    np: u32,
+    /// Pole pairs as `f64`.
+    np: f64,
+    /// `Ki Ts` per axis.
+    ki_ts_d: f64,
+    ki_ts_q: f64,
     ld: f64,
     lq: f64,
     psi: f64,
@@ -168,6 +172,18 @@ pub struct CurrentController {
     v_max: f64,
     x_d: f64,
     x_q: f64,
+}
+
+/// `true` if every value is finite: `x * 0` is NaN for an infinite or NaN
+/// `x` and a zero otherwise, so the sum is zero exactly when all are finite
+/// (one multiply and one add per value instead of a compare and a branch).
+#[inline(always)]
+fn all_finite<const N: usize>(v: [f64; N]) -> bool {
+    let mut s = 0.0;
+    for x in v {
+        s += x * 0.0;
+    }
+    s == 0.0
 }
 
 #[inline(always)]
@@ -202,7 +218,9 @@ impl CurrentController {
         Ok(Self {
             cfg,
             ts: 1.0 / cfg.sample_rate,
-            np: p.pole_pairs,
+            np: p.pole_pairs as f64,
+            ki_ts_d: cfg.ki_d * (1.0 / cfg.sample_rate),
+            ki_ts_q: cfg.ki_q * (1.0 / cfg.sample_rate),
             ld: p.ld,
             lq: p.lq,
             psi: p.flux_linkage,
@@ -259,13 +277,7 @@ impl CurrentController {
     /// reference `i_ref` (A). See the type documentation for the algorithm.
     #[inline]
     pub fn step(&mut self, i_abc: Abc, theta_m: f64, w: f64, i_ref: Dq) -> FocOutput {
-        let ok = i_abc.a.is_finite()
-            && i_abc.b.is_finite()
-            && i_abc.c.is_finite()
-            && theta_m.is_finite()
-            && w.is_finite()
-            && i_ref.is_finite();
-        if !ok {
+        if !all_finite([i_abc.a, i_abc.b, i_abc.c, theta_m, w, i_ref.d, i_ref.q]) {
             return fault(FocFault::NonFiniteInput);
         }
         let (s, c) = self.sincos_e(theta_m);
@@ -278,7 +290,7 @@ impl CurrentController {
     /// for the stationary-frame output voltage.
     #[inline]
     pub fn step_dq(&mut self, i_dq: Dq, theta_m: f64, w: f64, i_ref: Dq) -> FocOutput {
-        if !(i_dq.is_finite() && theta_m.is_finite() && w.is_finite() && i_ref.is_finite()) {
+        if !all_finite([i_dq.d, i_dq.q, theta_m, w, i_ref.d, i_ref.q]) {
             return fault(FocFault::NonFiniteInput);
         }
         let (s, c) = self.sincos_e(theta_m);
@@ -289,14 +301,14 @@ impl CurrentController {
     fn sincos_e(&self, theta_m: f64) -> (f64, f64) {
         // Wrap first (cheap) so that sin/cos take their fast path whatever
         // the number of turns; see `electrical_angle` for the rounding.
-        libm::sincos(wrap_angle(self.np as f64 * theta_m))
+        libm::sincos(wrap_angle(self.np * theta_m))
     }
 
     #[inline(always)]
     fn control(&mut self, i: Dq, s: f64, c: f64, w: f64, i_ref: Dq) -> FocOutput {
         let (r, current_limited) = limit_d_first(i_ref, self.max_current);
         let cfg = &self.cfg;
-        let we = self.np as f64 * w;
+        let we = self.np * w;
         let e_d = r.d - i.d;
         let e_q = r.q - i.q;
 
@@ -317,7 +329,7 @@ impl CurrentController {
         let p_d = ff_d + cfg.kp_d * e_d;
         let p_q = ff_q + cfg.kp_q * e_q;
 
-        let mut x_d = clamp_sym(self.x_d + cfg.ki_d * self.ts * e_d, vm);
+        let mut x_d = clamp_sym(self.x_d + self.ki_ts_d * e_d, vm);
         let mut v_d = p_d + x_d;
         let mut u_d = clamp_sym(v_d, vm);
         if u_d != v_d && e_d * (v_d - u_d) > 0.0 {
@@ -327,7 +339,7 @@ impl CurrentController {
         }
         // d-axis priority: q gets what is left of the circle (the square
         // root only when the pair would leave the circle).
-        let mut x_q = clamp_sym(self.x_q + cfg.ki_q * self.ts * e_q, vm);
+        let mut x_q = clamp_sym(self.x_q + self.ki_ts_q * e_q, vm);
         let mut v_q = p_q + x_q;
         let uq_max = if u_d * u_d + v_q * v_q <= vm * vm {
             vm
@@ -340,7 +352,7 @@ impl CurrentController {
             v_q = p_q + x_q;
             u_q = clamp_sym(v_q, uq_max);
         }
-        if !(u_d.is_finite() && u_q.is_finite() && x_d.is_finite() && x_q.is_finite()) {
+        if !all_finite([u_d, u_q, x_d, x_q]) {
             return fault(FocFault::NonFiniteOutput);
         }
         let voltage_limited = u_d != v_d || u_q != v_q;

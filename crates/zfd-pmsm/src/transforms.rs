@@ -127,7 +127,7 @@ pub(crate) fn inverse_park_sc(x: Dq, s: f64, c: f64) -> AlphaBeta {
 #[inline]
 pub fn wrap_angle(theta: f64) -> f64 {
     const INV_TAU: f64 = 1.0 / TAU;
-    let k = libm::floor((theta + PI) * INV_TAU);
+    let k = floor((theta + PI) * INV_TAU);
     let r = theta - k * TAU;
     // Rounding can leave r a hair outside [-pi, pi).
     if r >= PI {
@@ -136,6 +136,25 @@ pub fn wrap_angle(theta: f64) -> f64 {
         r + TAU
     } else {
         r
+    }
+}
+
+/// `floor(x)` without a call (the baseline x86-64 has no rounding
+/// instruction, and `libm::floor` is not inlined): round to an integer by
+/// adding and subtracting `1.5 2^52` (exact for `|x| < 2^51`), then step
+/// down if that rounded up. Beyond `2^51` (every `f64` from `2^52` on is an
+/// integer), for infinities and NaN, `libm::floor`. Same result as
+/// `libm::floor` except that `floor(-0.0)` is `+0.0`.
+#[inline(always)]
+fn floor(x: f64) -> f64 {
+    const TWO_POW_51: f64 = 2_251_799_813_685_248.0;
+    const TO_INT: f64 = 6_755_399_441_055_744.0; // 1.5 2^52
+    if libm::fabs(x) < TWO_POW_51 {
+        let t = (x + TO_INT) - TO_INT;
+        // A select of constants, which compiles to a compare mask (no branch).
+        t - if t > x { 1.0 } else { 0.0 }
+    } else {
+        libm::floor(x)
     }
 }
 
@@ -148,4 +167,46 @@ pub fn wrap_angle(theta: f64) -> f64 {
 #[inline]
 pub fn electrical_angle(pole_pairs: u32, theta_m: f64) -> f64 {
     wrap_angle(pole_pairs as f64 * theta_m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn floor_is_libm_floor() {
+        let mut x: f64 = -3.0e6;
+        while x < 3.0e6 {
+            for v in [
+                x,
+                x + 0.5,
+                x + 0.25,
+                x - 1e-9,
+                f64::from_bits(x.to_bits() + 1),
+            ] {
+                assert_eq!(floor(v), libm::floor(v), "{v}");
+            }
+            x += 0.997;
+        }
+        for v in [
+            0.0,
+            0.49999999999999994,
+            -0.49999999999999994,
+            -0.5,
+            0.5,
+            -1.0,
+            4.5e15,
+            -4.5e15,
+            2_251_799_813_685_247.5,
+            -2_251_799_813_685_247.5,
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ] {
+            assert_eq!(floor(v), libm::floor(v), "{v}");
+        }
+        assert!(floor(f64::NAN).is_nan());
+        assert_eq!(floor(-0.0), 0.0);
+    }
 }
