@@ -7,7 +7,8 @@ use core::f64::consts::PI;
 use crate::error::{finite, non_negative, positive, PmsmError};
 use crate::model::Pmsm;
 use crate::params::MotorParams;
-use crate::transforms::{clarke, inverse_park_sc, park_sc, wrap_angle, Abc, AlphaBeta, Dq};
+use crate::transforms::{clarke, inverse_park_sc, park_sc, Abc, AlphaBeta, Dq};
+use crate::trig;
 
 const INV_SQRT3: f64 = 0.577_350_269_189_625_8;
 
@@ -299,9 +300,10 @@ impl CurrentController {
 
     #[inline(always)]
     fn sincos_e(&self, theta_m: f64) -> (f64, f64) {
-        // Wrap first (cheap) so that sin/cos take their fast path whatever
-        // the number of turns; see `electrical_angle` for the rounding.
-        libm::sincos(wrap_angle(self.np * theta_m))
+        // Branch-free reduction of np theta_m itself up to 2^20 pi/2 rad
+        // (about 52 000 turns of a 5-pole-pair rotor), wrapped first beyond;
+        // see `trig`.
+        trig::sincos_wrapped(self.np * theta_m)
     }
 
     #[inline(always)]

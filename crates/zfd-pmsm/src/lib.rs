@@ -104,6 +104,7 @@ mod foc;
 mod model;
 mod params;
 mod transforms;
+mod trig;
 
 pub use error::PmsmError;
 pub use foc::{

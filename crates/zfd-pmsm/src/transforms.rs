@@ -90,7 +90,7 @@ pub fn inverse_clarke(x: AlphaBeta) -> Abc {
 /// `d = alpha cos + beta sin`, `q = -alpha sin + beta cos`.
 #[inline]
 pub fn park(x: AlphaBeta, theta_e: f64) -> Dq {
-    let (s, c) = libm::sincos(theta_e);
+    let (s, c) = crate::trig::sincos(theta_e);
     park_sc(x, s, c)
 }
 
@@ -98,7 +98,7 @@ pub fn park(x: AlphaBeta, theta_e: f64) -> Dq {
 /// `alpha = d cos - q sin`, `beta = d sin + q cos`.
 #[inline]
 pub fn inverse_park(x: Dq, theta_e: f64) -> AlphaBeta {
-    let (s, c) = libm::sincos(theta_e);
+    let (s, c) = crate::trig::sincos(theta_e);
     inverse_park_sc(x, s, c)
 }
 
@@ -141,20 +141,20 @@ pub fn wrap_angle(theta: f64) -> f64 {
 
 /// `floor(x)` without a call (the baseline x86-64 has no rounding
 /// instruction, and `libm::floor` is not inlined): round to an integer by
-/// adding and subtracting `1.5 2^52` (exact for `|x| < 2^51`), then step
-/// down if that rounded up. Beyond `2^51` (every `f64` from `2^52` on is an
-/// integer), for infinities and NaN, `libm::floor`. Same result as
-/// `libm::floor` except that `floor(-0.0)` is `+0.0`.
+/// adding and subtracting `2^52` with the sign of `x` (exact for
+/// `|x| < 2^52`, from where on every `f64` is an integer), then step down if
+/// that rounded up. Infinities and NaN are returned as they are. Same result
+/// as `libm::floor` except that `floor(-0.0)` is `+0.0`.
 #[inline(always)]
 fn floor(x: f64) -> f64 {
-    const TWO_POW_51: f64 = 2_251_799_813_685_248.0;
-    const TO_INT: f64 = 6_755_399_441_055_744.0; // 1.5 2^52
-    if libm::fabs(x) < TWO_POW_51 {
-        let t = (x + TO_INT) - TO_INT;
+    const TWO_POW_52: f64 = 4_503_599_627_370_496.0;
+    if libm::fabs(x) < TWO_POW_52 {
+        let big = f64::from_bits(TWO_POW_52.to_bits() | (x.to_bits() & (1 << 63)));
+        let t = (x + big) - big;
         // A select of constants, which compiles to a compare mask (no branch).
         t - if t > x { 1.0 } else { 0.0 }
     } else {
-        libm::floor(x)
+        x
     }
 }
 
@@ -199,6 +199,9 @@ mod tests {
             -4.5e15,
             2_251_799_813_685_247.5,
             -2_251_799_813_685_247.5,
+            4_503_599_627_370_495.5,
+            -4_503_599_627_370_495.5,
+            4_503_599_627_370_497.0,
             1e300,
             -1e300,
             f64::INFINITY,
