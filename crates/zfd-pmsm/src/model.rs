@@ -187,7 +187,7 @@ struct FreeCoef {
 }
 
 /// The coefficients of [`FreeCoef`] that scale with the step length.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 struct StageCoef {
     d0: f64,
     dw: f64,
@@ -214,7 +214,7 @@ impl StageCoef {
 }
 
 /// Per-period constants of the free-rotor RK4 of one motor.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 struct Prepared {
     c_half: StageCoef,
     c_full: StageCoef,
@@ -291,8 +291,14 @@ pub fn step_motors<const N: usize>(
     u: &[MotorInput; N],
     rk4: &Rk4,
 ) {
-    let prep: [Prepared; N] = core::array::from_fn(|k| motors[k].prepare(&u[k], rk4.h));
-    let mut y: [[f64; 4]; N] = core::array::from_fn(|k| [x[k].id, x[k].iq, x[k].w, x[k].theta]);
+    // Filled by plain loops: `core::array::from_fn` was not inlined here and
+    // copied each element through memcpy.
+    let mut prep = [Prepared::default(); N];
+    let mut y = [[0.0; 4]; N];
+    for k in 0..N {
+        prep[k] = motors[k].prepare(&u[k], rk4.h);
+        y[k] = [x[k].id, x[k].iq, x[k].w, x[k].theta];
+    }
     for _ in 0..rk4.substeps {
         for k in 0..N {
             y[k] = prep[k].substep(&y[k]);
