@@ -29,36 +29,14 @@ fn timed(n: usize, mut f: impl FnMut(usize)) -> f64 {
     best
 }
 
-/// The timed loop of `pmsm/rk4_step/A` (out of line so that its code is easy
-/// to find in a disassembly).
+/// Criterion's `Bencher::iter` loop: `n` calls of `routine`, each result
+/// through `black_box`. Monomorphised per closure and kept out of line like
+/// criterion's, so that the timed code is compiled as in `benches/pmsm.rs`
+/// (and is easy to find in a disassembly).
 #[inline(never)]
-fn rk4_loop(a: &Pmsm, x: &mut MotorState, u: &MotorInput, step: &Rk4, n: usize) {
+fn iter<O>(n: usize, mut routine: impl FnMut() -> O) {
     for _ in 0..n {
-        a.step(black_box(&mut *x), black_box(u), step);
-        black_box(x.iq);
-    }
-}
-
-/// The timed loop of `pmsm/foc_step/A` and `pmsm/foc_step_saturated/A`.
-#[inline(never)]
-fn foc_loop(
-    foc: &mut CurrentController,
-    samples: &[(f64, Abc)],
-    k: &mut usize,
-    w: f64,
-    i_ref: Dq,
-    n: usize,
-) {
-    for _ in 0..n {
-        let (theta_m, i_abc) = samples[*k & 63];
-        *k += 1;
-        let out = foc.step(
-            black_box(i_abc),
-            black_box(theta_m),
-            black_box(w),
-            black_box(i_ref),
-        );
-        black_box(out.voltage.q);
+        black_box(routine());
     }
 }
 
@@ -103,24 +81,21 @@ impl Arm {
         }
     }
 
-    #[inline(never)]
-    fn periods(&mut self, rk4: &Rk4, n: usize) {
-        for _ in 0..n {
-            let load_scale = black_box(1.0);
-            let mut next = [Dq::default(); 6];
-            for k in 0..6 {
-                let x = &self.state[k];
-                let th = electrical_angle(self.motors[k].params().pole_pairs, x.theta);
-                let i_abc = inverse_clarke(inverse_park(x.current(), th));
-                next[k] = self.foc[k].step(i_abc, x.theta, x.w, self.i_ref[k]).voltage;
-                self.input[k].load_torque = load_scale * self.load[k];
-            }
-            step_motors(&self.motors, &mut self.state, &self.input, rk4);
-            for k in 0..6 {
-                self.input[k].ud = next[k].d;
-                self.input[k].uq = next[k].q;
-            }
-            black_box(self.state[0].iq);
+    /// One 100 us period: sense, control, then integrate all six motors.
+    #[inline]
+    fn period(&mut self, rk4: &Rk4, load_scale: f64) {
+        let mut next = [Dq::default(); 6];
+        for k in 0..6 {
+            let x = &self.state[k];
+            let th = electrical_angle(self.motors[k].params().pole_pairs, x.theta);
+            let i_abc = inverse_clarke(inverse_park(x.current(), th));
+            next[k] = self.foc[k].step(i_abc, x.theta, x.w, self.i_ref[k]).voltage;
+            self.input[k].load_torque = load_scale * self.load[k];
+        }
+        step_motors(&self.motors, &mut self.state, &self.input, rk4);
+        for k in 0..6 {
+            self.input[k].ud = next[k].d;
+            self.input[k].uq = next[k].q;
         }
     }
 }
@@ -145,7 +120,12 @@ fn main() {
                 w: 50.0,
                 theta: 0.2,
             };
-            timed(n, |m| rk4_loop(&a, &mut x, &u, &step, m))
+            timed(n, |m| {
+                iter(m, || {
+                    a.step(black_box(&mut x), black_box(&u), &step);
+                    x.iq
+                })
+            })
         }
         "foc" | "foc_sat" => {
             let mut foc = CurrentController::new(&a, FocConfig::default_for(&pa).unwrap()).unwrap();
@@ -165,13 +145,30 @@ fn main() {
                     (theta_m, inverse_clarke(inverse_park(i, th)))
                 })
                 .collect();
-            let mut k = 0;
-            timed(n, |m| foc_loop(&mut foc, &samples, &mut k, w, i_ref, m))
+            let mut k = 0usize;
+            timed(n, |m| {
+                iter(m, || {
+                    let (theta_m, i_abc) = samples[k & 63];
+                    k += 1;
+                    let out = foc.step(
+                        black_box(i_abc),
+                        black_box(theta_m),
+                        black_box(w),
+                        black_box(i_ref),
+                    );
+                    out.voltage.q
+                })
+            })
         }
         "period" => {
             let rk4 = Rk4::new(1e-4, 4).unwrap();
             let mut arm = Arm::new();
-            timed(n, |m| arm.periods(&rk4, m))
+            timed(n, |m| {
+                iter(m, || {
+                    arm.period(&rk4, black_box(1.0));
+                    arm.state[0].iq
+                })
+            })
         }
         other => panic!("unknown kernel {other}"),
     };
