@@ -219,6 +219,9 @@ struct Prepared {
     c_half: StageCoef,
     c_full: StageCoef,
     c_sixth: StageCoef,
+    /// `1/3 + (h/6) (d0, q0, -wb)`: the linear coefficients of the last stage
+    /// (see `substep`).
+    k_last: [f64; 3],
     r: f64,
     c: f64,
     kc_half: [f64; 4],
@@ -267,15 +270,35 @@ impl Prepared {
         let (y2, g1) = self.stage(&self.c_half, &xa, y);
         let (y3, g2) = self.stage(&self.c_half, &xa, &y2);
         let (y4, g3) = self.stage(&self.c_full, &xb, &y3);
-        // x + h f_const + h/6 (k1 + 2 k2 + 2 k3) of the variable part (ready
-        // before the last stage's products) ...
-        let mut p = [0.0; 4];
-        for i in 0..4 {
-            p[i] = xb[i] + (g1[i] + 2.0 * g2[i] + g3[i]) * (1.0 / 3.0);
+        // The result x + h f_const + h/6 (k1 + 2 k2 + 2 k3 + k4) of the
+        // variable part is xb + (g1 + 2 g2 + g3)/3 + g4. For the currents and
+        // the speed, with g3 = y4 - xb and g4 = l y4 + (product), l the linear
+        // coefficient h/6 (d0, q0, -wb), it is e + k y4 + (product) with
+        // k = 1/3 + l and e = xb - k xb + l xb + (g1 + 2 g2)/3, ready before
+        // y4: the last stage is then as short as the others instead of one
+        // addition longer. (k xb and k y4 with the same rounded k: its
+        // rounding only scales the increment y4 - xb; 2 xb/3 + y4/3 would
+        // drift by the rounding of 1/3 in every step.)
+        let s = &self.c_sixth;
+        let k = &self.k_last;
+        let l = [s.d0, s.q0, -s.wb];
+        let mut e = [0.0; 3];
+        for i in 0..3 {
+            e[i] = ((xb[i] - k[i] * xb[i]) + l[i] * xb[i]) + (g1[i] + 2.0 * g2[i]) * (1.0 / 3.0);
         }
-        // ... + h/6 k4.
-        let (_, g4) = self.stage(&self.c_sixth, &xb, &y4);
-        add4(&p, &g4)
+        let (id, iq, w) = (y4[0], y4[1], y4[2]);
+        let p0 = (s.dw * w) * iq;
+        let p1 = (s.qw * w) * (id + self.r);
+        let p2 = (s.m * iq) * (id + self.c);
+        // The angle (off the dependency chain, and multi-turn: its rounding
+        // grows with it) in the plain form.
+        let th = xb[3] + (g1[3] + 2.0 * g2[3] + g3[3]) * (1.0 / 3.0);
+        [
+            (e[0] + k[0] * id) + p0,
+            (e[1] + k[1] * iq) - p1,
+            (e[2] + k[2] * w) + p2,
+            th + s.th * w,
+        ]
     }
 }
 
@@ -488,10 +511,16 @@ impl Pmsm {
             -u.load_torque * self.inv_j,
         ];
         let sc = &self.coef.scaled;
+        let c_sixth = sc.scaled(h * (1.0 / 6.0));
         Prepared {
             c_half: sc.scaled(hh),
             c_full: sc.scaled(h),
-            c_sixth: sc.scaled(h * (1.0 / 6.0)),
+            c_sixth,
+            k_last: [
+                1.0 / 3.0 + c_sixth.d0,
+                1.0 / 3.0 + c_sixth.q0,
+                1.0 / 3.0 - c_sixth.wb,
+            ],
             r: self.coef.r,
             c: self.coef.c,
             kc_half: [hh * kc[0], hh * kc[1], hh * kc[2], 0.0],
