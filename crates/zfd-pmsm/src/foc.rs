@@ -180,11 +180,10 @@ pub struct CurrentController {
 /// (one multiply and one add per value instead of a compare and a branch).
 #[inline(always)]
 fn all_finite<const N: usize>(v: [f64; N]) -> bool {
-    let mut s = 0.0;
-    for x in v {
-        s += x * 0.0;
-    }
-    s == 0.0
+    const { assert!(N <= 8) };
+    // Summed pairwise (missing terms are zeros), for a short dependency chain.
+    let z = |i: usize| if i < N { v[i] * 0.0 } else { 0.0 };
+    ((z(0) + z(1)) + (z(2) + z(3))) + ((z(4) + z(5)) + (z(6) + z(7))) == 0.0
 }
 
 #[inline(always)]
