@@ -248,6 +248,9 @@ pub struct Robot {
     pub(crate) control_rate_hz: Option<f64>,
     /// The MDH table, when the model was built from one (for export).
     pub(crate) mdh: Option<Vec<MdhJoint>>,
+    /// A serial chain of revolute joints only (see `revolute_chain`),
+    /// decided once: the unrolled kernels dispatch on it.
+    pub(crate) is_revolute_chain: bool,
 }
 
 /// Everything an MDH-built robot has besides its table.
@@ -493,6 +496,10 @@ impl Robot {
                 frames.push(f);
             }
         }
+        let is_revolute_chain = bodies
+            .iter()
+            .enumerate()
+            .all(|(i, b)| b.kind == JointType::Revolute && b.parent == i.checked_sub(1));
         Ok(Self {
             name,
             gravity,
@@ -508,6 +515,7 @@ impl Robot {
             encoder_counts_per_rev,
             control_rate_hz,
             mdh,
+            is_revolute_chain,
         })
     }
 
@@ -703,10 +711,7 @@ impl Robot {
     /// only: the structure the unrolled kernels exploit.
     #[inline]
     pub(crate) fn revolute_chain(&self) -> bool {
-        self.bodies
-            .iter()
-            .enumerate()
-            .all(|(i, b)| b.kind == JointType::Revolute && b.parent == i.checked_sub(1))
+        self.is_revolute_chain
     }
 
     /// Number of moving joints.
