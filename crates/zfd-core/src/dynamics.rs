@@ -352,7 +352,10 @@ fn crba_revolute_chain<const N: usize>(robot: &Robot, ws: &mut Workspace) {
     let bodies: &[Body; N] = robot.bodies[..N].try_into().expect("N bodies");
     let cs: [(f64, f64); N] = ws.cs[..N].try_into().expect("N joints");
     let pos: [Vector3<f64>; N] = ws.pos[..N].try_into().expect("N joints");
-    let mut h = [[0.0; N]; N];
+    // H written in place: column-major, so h[j][i] = H[i][j]; both
+    // triangles are written as they are found (H is symmetric)
+    let (h, _) = ws.mass.as_mut_slice().as_chunks_mut::<N>();
+    let h: &mut [[f64; N]; N] = (&mut h[..N]).try_into().expect("n x n");
     // composite of the current body: first moment and inertia about the
     // origin (xx, xy, xz, yy, yz, zz), in its own frame
     let b = &bodies[N - 1];
@@ -383,12 +386,12 @@ fn crba_revolute_chain<const N: usize>(robot: &Robot, ws: &mut Workspace) {
             let p = pos[i];
             let b = &bodies[i];
             match b.rot0_kind {
-                Rot0::Identity => move_columns(&mut col, &mut h, i, c, s, p, |x, y, z| (x, y, z)),
-                Rot0::XPos => move_columns(&mut col, &mut h, i, c, s, p, |x, y, z| (x, -z, y)),
-                Rot0::XNeg => move_columns(&mut col, &mut h, i, c, s, p, |x, y, z| (x, z, -y)),
+                Rot0::Identity => move_columns(&mut col, h, i, c, s, p, |x, y, z| (x, y, z)),
+                Rot0::XPos => move_columns(&mut col, h, i, c, s, p, |x, y, z| (x, -z, y)),
+                Rot0::XNeg => move_columns(&mut col, h, i, c, s, p, |x, y, z| (x, z, -y)),
                 Rot0::General => {
                     let r = b.rot0;
-                    move_columns(&mut col, &mut h, i, c, s, p, |x, y, z| {
+                    move_columns(&mut col, h, i, c, s, p, |x, y, z| {
                         let v = r * Vector3::new(x, y, z);
                         (v.x, v.y, v.z)
                     })
@@ -467,13 +470,6 @@ fn crba_revolute_chain<const N: usize>(robot: &Robot, ws: &mut Workspace) {
             hc = hp + bi.crba_moment0;
         }
     }
-    let mass = &mut ws.mass.as_mut_slice()[..N * N];
-    for i in 0..N {
-        for k in 0..=i {
-            mass[i * N + k] = h[i][k];
-            mass[k * N + i] = h[i][k];
-        }
-    }
 }
 
 /// One level of [`crba_revolute_chain`]: the columns of bodies `i..N`, in
@@ -495,7 +491,9 @@ fn move_columns<const N: usize>(
         for k in 1..N {
             let (gx, gy, _) = r0(c * fx[k] - s * fy[k], s * fx[k] + c * fy[k], fz[k]);
             let (_, _, nz) = r0(c * mx[k] - s * my[k], s * mx[k] + c * my[k], mz[k]);
-            h[k][0] = (p.x * gy - p.y * gx) + nz;
+            let hk0 = (p.x * gy - p.y * gx) + nz;
+            h[k][0] = hk0;
+            h[0][k] = hk0;
         }
         return;
     }
@@ -515,6 +513,7 @@ fn move_columns<const N: usize>(
         my[k] = ay + ny;
         mz[k] = az + nz;
         h[k][i - 1] = az + nz;
+        h[i - 1][k] = az + nz;
     }
 }
 
