@@ -22,7 +22,7 @@ use nalgebra::{DVector, Vector3};
 use crate::dynamics::{joint_transforms_local, rot_mul, rot_tr_mul};
 use crate::error::{ModelError, Result};
 use crate::friction::{JointFriction, SignModel};
-use crate::model::{JointType, Robot};
+use crate::model::{Body, JointType, Robot};
 use crate::workspace::{check_input, Workspace};
 
 /// Preset compensation modes.
@@ -309,6 +309,13 @@ impl Compensator {
 /// the arm.
 fn split_rnea(robot: &Robot, ws: &mut Workspace, qd: &[f64], qdd: &[f64]) {
     let n = robot.dof();
+    if robot.revolute_chain() {
+        match n {
+            6 => return split_rnea_chain::<6>(robot, ws, qd, qdd),
+            7 => return split_rnea_chain::<7>(robot, ws, qd, qdd),
+            _ => {}
+        }
+    }
     for i in 0..n {
         let b = &robot.bodies[i];
         let cs = ws.cs[i];
@@ -394,4 +401,83 @@ fn split_rnea(robot: &Robot, ws: &mut Workspace, qd: &[f64], qdd: &[f64]) {
             ws.f3[k] += rf3;
         }
     }
+}
+
+/// [`split_rnea`] for a serial chain of `N` revolute joints: the parent's
+/// velocities and accelerations carried in registers, the base body's zero
+/// parent motion and the base's unused force and moment left out, and the
+/// composite first moment updated from its precomputed constant part
+/// (`crba_moment0`: the parent's own `h` plus the subtree mass times the
+/// offset).
+fn split_rnea_chain<const N: usize>(robot: &Robot, ws: &mut Workspace, qd: &[f64], qdd: &[f64]) {
+    let bodies: &[Body; N] = robot.bodies[..N].try_into().expect("N bodies");
+    let cs: [(f64, f64); N] = ws.cs[..N].try_into().expect("N joints");
+    let pos: [Vector3<f64>; N] = ws.pos[..N].try_into().expect("N joints");
+    let (qd, qdd) = (&qd[..N], &qdd[..N]);
+    let z3 = Vector3::zeros();
+    // forces and moments of the inertial (2) and velocity (3) channels,
+    // gravity in each body frame
+    let (mut f2, mut m2, mut f3, mut m3, mut g) = ([z3; N], [z3; N], [z3; N], [z3; N], [z3; N]);
+    // the base body: its parent, the fixed base, neither turns nor accelerates
+    let b = &bodies[0];
+    let mut w = Vector3::new(0.0, 0.0, qd[0]);
+    let mut wdv = z3;
+    let mut av = z3;
+    let mut wdi = Vector3::new(0.0, 0.0, qdd[0]);
+    let mut ai = z3;
+    g[0] = rot_tr_mul(b, cs[0], &robot.gravity);
+    for i in 0..N {
+        let b = &bodies[i];
+        if i > 0 {
+            let (c, p) = (cs[i], pos[i]);
+            // the parents' accelerations last: they are on the chains from base to tip
+            let avn = rot_tr_mul(b, c, &((wdv.cross(&p) + w.cross(&w.cross(&p))) + av));
+            let ain = rot_tr_mul(b, c, &(wdi.cross(&p) + ai));
+            let we = rot_tr_mul(b, c, &w);
+            let wdv_e = rot_tr_mul(b, c, &wdv);
+            let wdi_e = rot_tr_mul(b, c, &wdi);
+            g[i] = rot_tr_mul(b, c, &g[i - 1]);
+            let v = qd[i];
+            w = Vector3::new(we.x, we.y, we.z + v);
+            wdv = Vector3::new(wdv_e.x + we.y * v, wdv_e.y - we.x * v, wdv_e.z);
+            wdi = Vector3::new(wdi_e.x, wdi_e.y, wdi_e.z + qdd[i]);
+            av = avn;
+            ai = ain;
+        }
+        let h = b.h;
+        let io = &b.inertia_o;
+        f3[i] = av * b.mass + wdv.cross(&h) + w.cross(&w.cross(&h));
+        m3[i] = io * wdv + w.cross(&(io * w)) + h.cross(&av);
+        f2[i] = ai * b.mass + wdi.cross(&h);
+        m2[i] = io * wdi + h.cross(&ai);
+    }
+    let tau2 = &mut ws.tau2.as_mut_slice()[..N];
+    let tau3 = &mut ws.tau3.as_mut_slice()[..N];
+    let gravity = &mut ws.gravity.as_mut_slice()[..N];
+    // composite first moment of the current body
+    let mut hc = bodies[N - 1].h;
+    for i in (1..N).rev() {
+        let b = &bodies[i];
+        let (c, p) = (cs[i], pos[i]);
+        tau2[i] = m2[i].z;
+        tau3[i] = m3[i].z;
+        gravity[i] = -(hc.x * g[i].y - hc.y * g[i].x);
+        let rf2 = rot_mul(b, c, &f2[i]);
+        let rf3 = rot_mul(b, c, &f3[i]);
+        let rm2 = rot_mul(b, c, &m2[i]);
+        let rm3 = rot_mul(b, c, &m3[i]);
+        hc = rot_mul(b, c, &hc) + b.crba_moment0;
+        if i > 1 {
+            // the children's moments last: they are on the chains from tip to base
+            m2[i - 1] = (m2[i - 1] + p.cross(&rf2)) + rm2;
+            f2[i - 1] += rf2;
+            m3[i - 1] = (m3[i - 1] + p.cross(&rf3)) + rm3;
+            f3[i - 1] += rf3;
+        } else {
+            // into the base body: only the torques about its axis are needed
+            tau2[0] = (m2[0].z + (p.x * rf2.y - p.y * rf2.x)) + rm2.z;
+            tau3[0] = (m3[0].z + (p.x * rf3.y - p.y * rf3.x)) + rm3.z;
+        }
+    }
+    gravity[0] = -(hc.x * g[0].y - hc.y * g[0].x);
 }

@@ -275,8 +275,16 @@ fn compensator_terms_split_the_dynamics() {
     let text = include_str!("properties.rs");
     let a = text.find("<?xml").unwrap();
     let b = text.find("</robot>").unwrap() + 8;
+    // the paper arm and the UR5 take the unrolled serial-chain path (twists
+    // of 0 / +-90 degrees, and general rotations), the tree the general one
+    let ur5 = Robot::from_urdf_file(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../tests/data/ur5_robot.urdf"
+    ))
+    .unwrap();
     for robot in [
         Robot::paper_arm(),
+        ur5,
         Robot::from_urdf_str(&text[a..b]).unwrap(),
     ] {
         let n = robot.dof();

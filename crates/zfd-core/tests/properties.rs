@@ -6,7 +6,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use proptest::prelude::*;
 use zfd_core::{
     coriolis_matrix, fk, forward_dynamics, gravity_torque, jacobian, kinetic_energy, mass_matrix,
-    potential_energy, rnea, Robot, Workspace,
+    potential_energy, rnea, Compensator, Mode, Robot, Workspace,
 };
 
 fn ur5() -> Robot {
@@ -117,6 +117,28 @@ fn scaled_err(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// The compensator's breakdown (one split RNEA pass, unrolled for the
+    /// serial chains) is H qdd, C qd and G of the separate algorithms:
+    /// different summation orders, so 1e-12 relative.
+    #[test]
+    fn compensator_terms_are_the_dynamics(seed in prop::collection::vec(-3.0f64..3.0, 7)) {
+        for robot in robots() {
+            let mut ws = Workspace::new(&robot);
+            let (q, qd, qdd) = state(robot.dof(), &seed);
+            let mut comp = Compensator::new(&robot, Mode::Full);
+            let t = comp.compute(&q, &qd, &qdd).unwrap().clone();
+            let h = mass_matrix(&robot, &mut ws, &q).unwrap().clone();
+            let c = coriolis_matrix(&robot, &mut ws, &q, &qd).unwrap().clone();
+            let g = gravity_torque(&robot, &mut ws, &q).unwrap().clone();
+            let hq = &h * DVector::from_column_slice(&qdd);
+            let cq = &c * DVector::from_column_slice(&qd);
+            let tol = |v: &DVector<f64>| 1e-12 * v.amax().max(1.0);
+            prop_assert!((&t.inertial - &hq).amax() < tol(&hq), "{} H qdd", robot.name());
+            prop_assert!((&t.coriolis - &cq).amax() < tol(&cq), "{} C qd", robot.name());
+            prop_assert!((&t.gravity - &g).amax() < tol(&g), "{} G", robot.name());
+        }
+    }
 
     /// H is symmetric and positive definite (kinetic energy is a positive
     /// quadratic form of qd).
