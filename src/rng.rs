@@ -1,11 +1,22 @@
 //! A small deterministic random generator (xorshift64*), so that a seed gives
 //! the same run on every machine.
+//!
+//! Normals come from `rand_distr`'s ziggurat ([`StandardNormal`]): one 64-bit
+//! draw, a table lookup and a compare in 99 % of the samples, where the
+//! polar method needed a rejection loop, a logarithm, a square root and a
+//! division per pair. The virtual hardware draws 18 of them per control
+//! tick (sensor noise), so this is about a tenth of a tick. Its rare tail
+//! uses `libm`'s `exp` and `ln` (`rand_distr` without `std_math`), which
+//! give the same bits on every platform.
 
-/// xorshift64* with Box-Muller normals.
+use core::convert::Infallible;
+
+use rand_distr::{Distribution, StandardNormal};
+
+/// xorshift64* with ziggurat normals.
 #[derive(Clone, Debug)]
 pub struct Rng {
     state: u64,
-    spare: Option<f64>,
 }
 
 impl Rng {
@@ -15,18 +26,21 @@ impl Rng {
         if s == 0 {
             s = 1;
         }
-        Self {
-            state: s,
-            spare: None,
-        }
+        Self { state: s }
+    }
+
+    /// The next 64 random bits.
+    #[inline]
+    pub fn next_bits(&mut self) -> u64 {
+        self.state ^= self.state >> 12;
+        self.state ^= self.state << 25;
+        self.state ^= self.state >> 27;
+        self.state.wrapping_mul(0x2545_F491_4F6C_DD1D)
     }
 
     /// Uniform in [0, 1).
     pub fn next_f64(&mut self) -> f64 {
-        self.state ^= self.state >> 12;
-        self.state ^= self.state << 25;
-        self.state ^= self.state >> 27;
-        (self.state.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
+        (self.next_bits() >> 11) as f64 / (1u64 << 53) as f64
     }
 
     /// Uniform in [lo, hi).
@@ -34,20 +48,72 @@ impl Rng {
         lo + (hi - lo) * self.next_f64()
     }
 
-    /// Standard normal (Marsaglia's polar method: no trigonometry).
+    /// Standard normal (ziggurat, see the module docs).
+    #[inline]
     pub fn normal(&mut self) -> f64 {
-        if let Some(s) = self.spare.take() {
-            return s;
+        StandardNormal.sample(self)
+    }
+}
+
+/// The generator as a `rand` source (for `rand_distr`).
+impl rand_core::TryRng for Rng {
+    type Error = Infallible;
+
+    #[inline]
+    fn try_next_u32(&mut self) -> Result<u32, Infallible> {
+        Ok((self.next_bits() >> 32) as u32)
+    }
+
+    #[inline]
+    fn try_next_u64(&mut self) -> Result<u64, Infallible> {
+        Ok(self.next_bits())
+    }
+
+    fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Infallible> {
+        for chunk in dst.chunks_mut(8) {
+            let b = self.next_bits().to_le_bytes();
+            chunk.copy_from_slice(&b[..chunk.len()]);
         }
-        loop {
-            let u = 2.0 * self.next_f64() - 1.0;
-            let v = 2.0 * self.next_f64() - 1.0;
-            let s = u * u + v * v;
-            if s > 0.0 && s < 1.0 {
-                let k = (-2.0 * s.ln() / s).sqrt();
-                self.spare = Some(v * k);
-                return u * k;
-            }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The normals have the moments and the tail mass of N(0, 1): over 10^6
+    /// samples the standard errors are 1e-3 (mean), 1.4e-3 (variance) and
+    /// 5e-5 (the 0.27 % beyond 3 sigma), so 5 standard errors bound each.
+    #[test]
+    fn normals_are_standard() {
+        let mut rng = Rng::new(7);
+        let n = 1_000_000;
+        let (mut s1, mut s2, mut tail) = (0.0, 0.0, 0usize);
+        for _ in 0..n {
+            let x = rng.normal();
+            s1 += x;
+            s2 += x * x;
+            tail += usize::from(x.abs() > 3.0);
         }
+        let mean = s1 / n as f64;
+        let var = s2 / n as f64 - mean * mean;
+        let p3 = tail as f64 / n as f64;
+        assert!(mean.abs() < 5e-3, "mean {mean}");
+        assert!((var - 1.0).abs() < 7e-3, "variance {var}");
+        assert!((p3 - 0.002_699_8).abs() < 2.5e-4, "P(|x| > 3) = {p3}");
+    }
+
+    /// A seed gives one sequence; another seed another.
+    #[test]
+    fn seeded() {
+        let draw = |seed| {
+            let mut r = Rng::new(seed);
+            (0..8).map(|_| r.normal().to_bits()).collect::<Vec<_>>()
+        };
+        assert_eq!(draw(3), draw(3));
+        assert_ne!(draw(3), draw(4));
+        let mut r = Rng::new(0);
+        assert!((0..1000).all(|_| (0.0..1.0).contains(&r.next_f64())));
     }
 }
