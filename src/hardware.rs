@@ -498,37 +498,46 @@ impl VirtualHardware {
         }
         for _ in 0..self.opts.substeps {
             let y = [self.q, self.qd, self.id, self.iq];
-            let mut k = [[[0.0; MAX_JOINTS]; 4]; 4];
+            // k1 + 2 k2 + 2 k3 + k4, summed in that order as the stages come
+            // (no stage derivative is kept)
+            let mut ksum = [[0.0; MAX_JOINTS]; 4];
             let mut stage = y;
+            let mut d = [[0.0; MAX_JOINTS]; 4];
             for s in 0..4 {
-                let mut d = [[0.0; MAX_JOINTS]; 4];
                 self.derivative(&stage[0], &stage[1], &stage[2], &stage[3], &mut d);
                 if self.braked {
                     d[0] = [0.0; MAX_JOINTS];
                     d[1] = [0.0; MAX_JOINTS];
                 }
-                k[s] = d;
                 if s == 0 {
                     self.qdd_last = d[1];
                 }
-                if s < 3 {
-                    let c = if s == 2 { h } else { 0.5 * h };
-                    for v in 0..4 {
-                        for j in 0..n {
+                let (c, wk) = match s {
+                    0 => (0.5 * h, 1.0),
+                    1 => (0.5 * h, 2.0),
+                    2 => (h, 2.0),
+                    _ => (0.0, 1.0),
+                };
+                for v in 0..4 {
+                    for j in 0..n {
+                        ksum[v][j] = if s == 0 {
+                            d[v][j]
+                        } else {
+                            ksum[v][j] + wk * d[v][j]
+                        };
+                        if s < 3 {
                             stage[v][j] = y[v][j] + c * d[v][j];
                         }
                     }
                 }
             }
             let w = h / 6.0;
-            let mut out = y;
             for v in 0..4 {
                 for j in 0..n {
-                    out[v][j] = y[v][j]
-                        + w * (k[0][v][j] + 2.0 * k[1][v][j] + 2.0 * k[2][v][j] + k[3][v][j]);
+                    ksum[v][j] = y[v][j] + w * ksum[v][j];
                 }
             }
-            [self.q, self.qd, self.id, self.iq] = out;
+            [self.q, self.qd, self.id, self.iq] = ksum;
         }
         self.t += self.opts.period;
     }

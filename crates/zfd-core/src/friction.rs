@@ -38,15 +38,18 @@ pub enum SignModel {
 }
 
 /// `tanh x = (1 - e) / (1 + e)` with `e = exp(-2 |x|)`, the sign of `x`
-/// restored: one `exp` (a fast libm call) instead of `tanh` (an `expm1`
-/// and more), which matters in a plant that evaluates it 24 times per
-/// control tick. `1 - e` is exact (Sterbenz) for `e >= 1/2`, so the absolute
-/// error stays below about 2.5e-16 (the rounding of `e`, then of the
-/// division); the relative error grows as `|x|` falls (1e-13 at
-/// `|x| = 1e-3`), harmless for a friction torque `Fc s(qd)`. NaN gives NaN.
+/// restored: one `exp` (the inlined, table-driven one of `crate::exp`)
+/// instead of `tanh` (an `expm1` and more), which matters in a plant that
+/// evaluates it 24 times per control tick. `1 - e` is exact (Sterbenz) for
+/// `e >= 1/2`, so the absolute error stays below about 4.5e-16: `e` is
+/// within 1 ulp of libm's (so about 1.5 ulp, 2^-53 each, of the truth),
+/// amplified at most 2 times by `d tanh / de = -2 / (1 + e)^2`, plus the
+/// rounding of the division. The relative error grows as `|x|` falls
+/// (1e-13 at `|x| = 1e-3`), harmless for a friction torque `Fc s(qd)`. NaN
+/// gives NaN.
 #[inline]
 fn tanh_by_exp(x: f64) -> f64 {
-    let e = (-2.0 * x.abs()).exp();
+    let e = crate::exp::exp(-2.0 * x.abs());
     ((1.0 - e) / (1.0 + e)).copysign(x)
 }
 
@@ -198,7 +201,7 @@ impl JointFriction {
             let x2 = x * x;
             // exp(-x^2) < 1e-19 past x^2 = 44: below any friction level's rounding
             if x2 < 44.0 {
-                tau += s * (fs - fc) * (-x2).exp();
+                tau += s * (fs - fc) * crate::exp::exp(-x2);
             }
         }
         tau
@@ -241,7 +244,8 @@ mod tests {
         for x in [1e-300, 1e-12, 1e-6, -1e-3, 0.5, -0.55, 19.4] {
             worst = worst.max((tanh_by_exp(x) - x.tanh()).abs());
         }
-        assert!(worst < 2.5e-16, "{worst:e}");
+        // the bound of the doc comment above (3.3e-16 is what this sample finds)
+        assert!(worst < 4.5e-16, "{worst:e}");
         assert_eq!(tanh_by_exp(0.0), 0.0);
         assert!(tanh_by_exp(f64::NAN).is_nan());
         // odd, monotone across zero

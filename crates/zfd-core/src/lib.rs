@@ -51,6 +51,7 @@ mod compensator;
 mod drive;
 mod dynamics;
 mod error;
+mod exp;
 mod friction;
 mod inertial;
 mod io;
