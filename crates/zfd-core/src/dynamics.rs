@@ -343,19 +343,65 @@ pub fn mass_matrix<'w>(
 }
 
 /// [`crba_passes`] for a serial chain of `N` revolute joints (body `i`'s
-/// parent is `i - 1`; the 6- and 7-axis arms): the composite inertia
-/// (symmetric, 6 numbers) stays in registers instead of the workspace, the
-/// sums are ordered so that the chain of dependent operations from the tip
-/// to the base is short, and the last step of each column and the base
-/// body's composite compute only what `H` needs.
+/// parent is `i - 1`; the 6- and 7-axis arms): [`crba_chain`] into `ws.mass`.
 fn crba_revolute_chain<const N: usize>(robot: &Robot, ws: &mut Workspace) {
     let bodies: &[Body; N] = robot.bodies[..N].try_into().expect("N bodies");
     let cs: [(f64, f64); N] = ws.cs[..N].try_into().expect("N joints");
-    let pos: [Vector3<f64>; N] = ws.pos[..N].try_into().expect("N joints");
-    // H written in place: column-major, so h[j][i] = H[i][j]; both
-    // triangles are written as they are found (H is symmetric)
+    // H written in place: column-major, so h[j][i] = H[i][j]
     let (h, _) = ws.mass.as_mut_slice().as_chunks_mut::<N>();
     let h: &mut [[f64; N]; N] = (&mut h[..N]).try_into().expect("n x n");
+    let pos: [Vector3<f64>; N] = ws.pos[..N].try_into().expect("N joints");
+    crba_chain(bodies, &cs, &pos, h, &mut ());
+}
+
+/// Work that rides on the levels of [`crba_chain`]. At level `i` (from
+/// `N - 1`, the tip, down to 1) the chain moves quantities from body `i`'s
+/// frame to its parent's: a force `f` to `f' = R f` and a moment about the
+/// origin `m` to `m' = p x f' + R m`, with `R = R0 Rz(q_i)` (`R0` applied by
+/// `r0`, `Rz` from `(c, s) = (cos q_i, sin q_i)`) and `p` the joint's offset
+/// in the parent's frame. An implementor moves its own wrenches with the
+/// same transform. `()` does nothing (the plain mass matrix).
+trait ChainLevel {
+    fn level<R: Fn(f64, f64, f64) -> (f64, f64, f64)>(
+        &mut self,
+        i: usize,
+        c: f64,
+        s: f64,
+        p: Vector3<f64>,
+        r0: &R,
+    );
+}
+
+impl ChainLevel for () {
+    #[inline(always)]
+    fn level<R: Fn(f64, f64, f64) -> (f64, f64, f64)>(
+        &mut self,
+        _: usize,
+        _: f64,
+        _: f64,
+        _: Vector3<f64>,
+        _: &R,
+    ) {
+    }
+}
+
+/// The composite-rigid-body algorithm for a serial chain of `N` revolute
+/// joints at the joint angles `cs = (cos q, sin q)` and offsets `pos` (the
+/// bodies' `pos0`: a revolute joint does not move its origin): writes `H`
+/// into `h` (column-major, `h[j][i] = H[i][j]`; both triangles are written
+/// as they are found, H is symmetric) and runs `extra` at every level. The
+/// composite inertia (symmetric, 6 numbers) stays in registers instead of
+/// the workspace, the sums are ordered so that the chain of dependent
+/// operations from the tip to the base is short, and the last step of each
+/// column and the base body's composite compute only what `H` needs.
+#[inline(always)]
+fn crba_chain<const N: usize, L: ChainLevel>(
+    bodies: &[Body; N],
+    cs: &[(f64, f64); N],
+    pos: &[Vector3<f64>; N],
+    h: &mut [[f64; N]; N],
+    extra: &mut L,
+) {
     // composite of the current body: first moment and inertia about the
     // origin (xx, xy, xz, yy, yz, zz), in its own frame
     let b = &bodies[N - 1];
@@ -383,18 +429,32 @@ fn crba_revolute_chain<const N: usize>(robot: &Robot, ws: &mut Workspace) {
         h[i][i] = ic[5];
         if i > 0 {
             let (c, s) = cs[i];
-            let p = pos[i];
             let b = &bodies[i];
+            let p = pos[i];
             match b.rot0_kind {
-                Rot0::Identity => move_columns(&mut col, h, i, c, s, p, |x, y, z| (x, y, z)),
-                Rot0::XPos => move_columns(&mut col, h, i, c, s, p, |x, y, z| (x, -z, y)),
-                Rot0::XNeg => move_columns(&mut col, h, i, c, s, p, |x, y, z| (x, z, -y)),
+                Rot0::Identity => {
+                    let r0 = |x: f64, y: f64, z: f64| (x, y, z);
+                    move_columns(&mut col, h, i, c, s, p, r0);
+                    extra.level(i, c, s, p, &r0);
+                }
+                Rot0::XPos => {
+                    let r0 = |x: f64, y: f64, z: f64| (x, -z, y);
+                    move_columns(&mut col, h, i, c, s, p, r0);
+                    extra.level(i, c, s, p, &r0);
+                }
+                Rot0::XNeg => {
+                    let r0 = |x: f64, y: f64, z: f64| (x, z, -y);
+                    move_columns(&mut col, h, i, c, s, p, r0);
+                    extra.level(i, c, s, p, &r0);
+                }
                 Rot0::General => {
                     let r = b.rot0;
-                    move_columns(&mut col, h, i, c, s, p, |x, y, z| {
+                    let r0 = |x: f64, y: f64, z: f64| {
                         let v = r * Vector3::new(x, y, z);
                         (v.x, v.y, v.z)
-                    })
+                    };
+                    move_columns(&mut col, h, i, c, s, p, r0);
+                    extra.level(i, c, s, p, &r0);
                 }
             }
         }
