@@ -749,11 +749,193 @@ fn forward_dynamics_impl<'w>(
     check_input("q", n, q)?;
     check_input("qd", n, qd)?;
     check_input("tau", n, tau)?;
+    if robot.revolute_chain() {
+        match n {
+            6 => {
+                fd_revolute_chain::<6>(robot, ws, q, qd, tau, armature.is_some())?;
+                return Ok(&ws.qdd);
+            }
+            7 => {
+                fd_revolute_chain::<7>(robot, ws, q, qd, tau, armature.is_some())?;
+                return Ok(&ws.qdd);
+            }
+            _ => {}
+        }
+    }
     joint_transforms_local(robot, ws, q);
     rnea_zero_qdd(robot, ws, qd);
     crba_passes(robot, ws);
     solve_with_mass(robot, ws, tau, armature.is_some())?;
     Ok(&ws.qdd)
+}
+
+/// `R^T (0, 0, v)` (child <- parent) for `R = R0 Rz(q)`, see [`rot_tr_mul`]:
+/// the base body's angular velocity seen from its child.
+#[inline(always)]
+fn rot_tr_z(b: &Body, cs: (f64, f64), v: f64) -> Vector3<f64> {
+    let (c, s) = cs;
+    match b.rot0_kind {
+        Rot0::Identity => Vector3::new(0.0, 0.0, v),
+        // R0^T (0, 0, v) = (0, v, 0), then Rz^T
+        Rot0::XPos => Vector3::new(s * v, c * v, 0.0),
+        // R0^T (0, 0, v) = (0, -v, 0), then Rz^T
+        Rot0::XNeg => Vector3::new(-(s * v), -(c * v), 0.0),
+        Rot0::General => rot_tr_mul(b, cs, &Vector3::new(0.0, 0.0, v)),
+    }
+}
+
+/// A body's own bias wrench in its frame, about its origin: the force
+/// `f = m a + wd x h + w x (w x h)` and the moment
+/// `n = I_o wd + w x (I_o w) + h x a` for the body's angular velocity `w`,
+/// angular acceleration `wd` and origin acceleration `a` (gravity included),
+/// as in [`rnea_passes`].
+#[inline(always)]
+fn own_wrench(
+    b: &Body,
+    w: &Vector3<f64>,
+    wd: &Vector3<f64>,
+    a: &Vector3<f64>,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let h = b.h;
+    let io = &b.inertia_o;
+    let f = a * b.mass + wd.cross(&h) + w.cross(&w.cross(&h));
+    let n = io * wd + w.cross(&(io * w)) + h.cross(a);
+    (f, n)
+}
+
+/// The bias wrenches of the RNEA backward pass (`qdd = 0`) as one more
+/// column of [`crba_chain`]: the wrench of bodies `i..N`, accumulated from
+/// the tip, is moved to body `i - 1` with the same transform as the
+/// composite columns, then body `i - 1`'s own wrench is added and its joint
+/// torque is the moment's z. The base body's force and moment are not
+/// needed, only its torque.
+struct ChainBias<const N: usize> {
+    /// Each body's own bias wrench (force, moment about its origin) in its
+    /// frame, from the forward pass; for the base body only the moment's z
+    /// is used.
+    f: [Vector3<f64>; N],
+    m: [Vector3<f64>; N],
+    /// The wrench of bodies `i..N` in body `i`'s frame (the current level).
+    fb: Vector3<f64>,
+    mb: Vector3<f64>,
+    /// `C(q, qd) qd + G(q)`, filled from the tip to the base.
+    nle: [f64; N],
+}
+
+impl<const N: usize> ChainLevel for ChainBias<N> {
+    #[inline(always)]
+    fn level<R: Fn(f64, f64, f64) -> (f64, f64, f64)>(
+        &mut self,
+        i: usize,
+        c: f64,
+        s: f64,
+        p: Vector3<f64>,
+        r0: &R,
+    ) {
+        let (f, m) = (self.fb, self.mb);
+        let (gx, gy, gz) = r0(c * f.x - s * f.y, s * f.x + c * f.y, f.z);
+        let (nx, ny, nz) = r0(c * m.x - s * m.y, s * m.x + c * m.y, m.z);
+        if i == 1 {
+            // into the base body: only the torque about its axis
+            self.nle[0] = (self.m[0].z + (p.x * gy - p.y * gx)) + nz;
+            return;
+        }
+        // f' = R f + f_own, m' = p x f' + R m + m_own (own wrench of body i - 1)
+        let (fo, mo) = (self.f[i - 1], self.m[i - 1]);
+        self.fb = Vector3::new(gx + fo.x, gy + fo.y, gz + fo.z);
+        self.mb = Vector3::new(
+            ((p.y * gz - p.z * gy) + nx) + mo.x,
+            ((p.z * gx - p.x * gz) + ny) + mo.y,
+            ((p.x * gy - p.y * gx) + nz) + mo.z,
+        );
+        self.nle[i - 1] = self.mb.z;
+    }
+}
+
+/// [`forward_dynamics_impl`] for a serial chain of `N` revolute joints
+/// (the 6- and 7-axis arms), in one pass from the base to the tip and one
+/// back: the forward pass of the RNEA with `qdd = 0` (the parent's motion
+/// carried in registers, the base body's zero parent motion left out) gives
+/// each body's own bias wrench; the backward pass is [`crba_chain`] with
+/// the bias wrench as one more column ([`ChainBias`]), so that `H` and
+/// `C qd + G` come out of the same levels; `H` is written into `ws.chol`
+/// and factorised there ([`ldlt_solve_fixed`]), without a copy. Writes
+/// `ws.qdd` and `ws.chol` only (not `ws.mass`, `ws.tau` nor the joint
+/// transforms). Inputs checked by the caller.
+fn fd_revolute_chain<const N: usize>(
+    robot: &Robot,
+    ws: &mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+    tau: &[f64],
+    armature: bool,
+) -> Result<()> {
+    let bodies: &[Body; N] = robot.bodies[..N].try_into().expect("N bodies");
+    let (q, qd, tau) = (&q[..N], &qd[..N], &tau[..N]);
+    let z3 = Vector3::zeros();
+    let mut cs = [(1.0, 0.0); N];
+    let mut pos = [z3; N];
+    for i in 0..N {
+        let (s, c) = libm::sincos(q[i]);
+        cs[i] = (c, s);
+        pos[i] = bodies[i].pos0;
+    }
+    let mut bias = ChainBias {
+        f: [z3; N],
+        m: [z3; N],
+        fb: z3,
+        mb: z3,
+        nle: [0.0; N],
+    };
+    // the base body: its parent, the fixed base, neither turns nor
+    // accelerates (gravity enters as an upward acceleration of the base);
+    // its angular acceleration is zero, and of its moment only the z part,
+    // (h x a).z, is needed
+    let b = &bodies[0];
+    let a0 = rot_tr_mul(b, cs[0], &(-robot.gravity));
+    bias.m[0].z = b.h.x * a0.y - b.h.y * a0.x;
+    // body 1, whose parent turns about its own z at qd[0] and has no
+    // angular acceleration
+    let b = &bodies[1];
+    let (p, v0, v) = (pos[1], qd[0], qd[1]);
+    let acc = Vector3::new(a0.x - (v0 * v0) * p.x, a0.y - (v0 * v0) * p.y, a0.z);
+    let mut a = rot_tr_mul(b, cs[1], &acc);
+    let we = rot_tr_z(b, cs[1], v0);
+    let mut w = Vector3::new(we.x, we.y, we.z + v);
+    let mut wd = Vector3::new(we.y * v, -(we.x * v), 0.0);
+    (bias.f[1], bias.m[1]) = own_wrench(b, &w, &wd, &a);
+    for i in 2..N {
+        let b = &bodies[i];
+        let (c, p, v) = (cs[i], pos[i], qd[i]);
+        // the parent's acceleration last: it is on the chain from base to tip
+        let acc = (wd.cross(&p) + w.cross(&w.cross(&p))) + a;
+        let we = rot_tr_mul(b, c, &w);
+        let wde = rot_tr_mul(b, c, &wd);
+        a = rot_tr_mul(b, c, &acc);
+        w = Vector3::new(we.x, we.y, we.z + v);
+        wd = Vector3::new(wde.x + we.y * v, wde.y - we.x * v, wde.z);
+        (bias.f[i], bias.m[i]) = own_wrench(b, &w, &wd, &a);
+    }
+    bias.fb = bias.f[N - 1];
+    bias.mb = bias.m[N - 1];
+    bias.nle[N - 1] = bias.mb.z;
+    // H into the factor's buffer (column-major, h[j][i] = H[i][j]), where
+    // it is factorised in place
+    let (h, _) = ws.chol.as_mut_slice().as_chunks_mut::<N>();
+    let h: &mut [[f64; N]; N] = (&mut h[..N]).try_into().expect("n x n");
+    crba_chain(bodies, &cs, &pos, h, &mut bias);
+    if armature {
+        for (i, d) in robot.drive[..N].iter().enumerate() {
+            h[i][i] += d.reflected_inertia();
+        }
+    }
+    let mut x = [0.0; N];
+    for i in 0..N {
+        x[i] = tau[i] - bias.nle[i];
+    }
+    ldlt_solve_fixed(h, &mut x)?;
+    ws.qdd.as_mut_slice()[..N].copy_from_slice(&x);
+    Ok(())
 }
 
 /// Given `ws.mass` and `ws.tau` (= nle), writes `ws.qdd = (H \[+ Jm r^2\])^-1 (tau_in - nle)`.
@@ -786,8 +968,7 @@ pub(crate) fn solve_with_mass(
 }
 
 /// [`solve_with_mass`] for `N` joints: the matrix and the right-hand side
-/// in fixed-size arrays (the loops unrolled, no index checks), the same
-/// L D L^T factorisation as [`ldlt_in_place`] and [`ldlt_solve`].
+/// in fixed-size arrays, solved by [`ldlt_solve_fixed`].
 fn solve_with_mass_fixed<const N: usize>(
     robot: &Robot,
     ws: &mut Workspace,
@@ -804,6 +985,18 @@ fn solve_with_mass_fixed<const N: usize>(
     }
     let (tau, nle) = (&tau[..N], &ws.tau.as_slice()[..N]);
     let mut x: [f64; N] = core::array::from_fn(|i| tau[i] - nle[i]);
+    ldlt_solve_fixed(&mut a, &mut x)?;
+    ws.qdd.as_mut_slice()[..N].copy_from_slice(&x);
+    Ok(())
+}
+
+/// Solves `A x = b` in place for a symmetric positive definite `N x N`
+/// matrix `a` (column-major, `a[j][i] = A[i][j]`; only the lower triangle,
+/// `i >= j`, is read) and `x = b`: the same L D L^T factorisation as
+/// [`ldlt_in_place`] and [`ldlt_solve`] (`a` is overwritten by the factor),
+/// on fixed-size arrays so that the loops unroll and carry no index checks.
+#[inline(always)]
+fn ldlt_solve_fixed<const N: usize>(a: &mut [[f64; N]; N], x: &mut [f64; N]) -> Result<()> {
     let mut inv_d = [0.0; N];
     for j in 0..N {
         for k in 0..j {
@@ -838,7 +1031,6 @@ fn solve_with_mass_fixed<const N: usize>(
         }
         x[i] = s;
     }
-    ws.qdd.as_mut_slice()[..N].copy_from_slice(&x);
     Ok(())
 }
 

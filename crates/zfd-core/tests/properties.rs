@@ -5,8 +5,9 @@
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use proptest::prelude::*;
 use zfd_core::{
-    coriolis_matrix, fk, forward_dynamics, gravity_torque, jacobian, kinetic_energy, mass_matrix,
-    potential_energy, rnea, Compensator, Mode, Robot, Workspace,
+    coriolis_matrix, fk, forward_dynamics, forward_dynamics_armature, gravity_torque, jacobian,
+    kinetic_energy, mass_matrix, potential_energy, rnea, Compensator, DriveTrain, Mode, Robot,
+    Workspace,
 };
 
 fn ur5() -> Robot {
@@ -96,6 +97,29 @@ fn arm7() -> Robot {
         MdhExtras::default(),
     )
     .unwrap()
+}
+
+/// The paper arm with other twists, for the serial-chain kernels' cases
+/// that the arms above do not have at the second joint: every twist
+/// negated (RotX(-90 deg) there), and the second axis parallel to the
+/// first, 0.1 m away (no fixed rotation there).
+fn paper_arm_twists() -> Vec<Robot> {
+    use zfd_core::MdhExtras;
+    let arm = Robot::paper_arm();
+    let links = arm.body_inertials();
+    let mut mirrored = arm.mdh().unwrap().to_vec();
+    for j in &mut mirrored {
+        j.alpha = -j.alpha;
+    }
+    let mut parallel = arm.mdh().unwrap().to_vec();
+    parallel[1].alpha = 0.0;
+    parallel[1].a = 0.1;
+    [("mirrored", mirrored), ("parallel", parallel)]
+        .into_iter()
+        .map(|(name, table)| {
+            Robot::from_mdh(name, &table, &links, arm.gravity(), MdhExtras::default()).unwrap()
+        })
+        .collect()
 }
 
 fn robots() -> Vec<Robot> {
@@ -214,6 +238,62 @@ proptest! {
             let back = rnea(&robot, &mut ws, &q, &qd, qdd.as_slice()).unwrap();
             let err = back.iter().zip(&tau).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
             prop_assert!(err <= 1e-9 * tau.iter().fold(1.0f64, |m, x| m.max(x.abs())), "{}: {err:e}", robot.name());
+        }
+    }
+
+    /// Forward dynamics, with and without the rotor inertia, is
+    /// `(H + diag(Jm r^2))^-1 (tau - rnea(q, qd, 0))` from the separate
+    /// algorithms (`mass_matrix`, `rnea`, nalgebra's Cholesky); for the 6-
+    /// and 7-axis serial arms it runs one fused pass, the tree the separate
+    /// ones. Checked on every robot above, two paper-arm variants with the
+    /// second joint's other fixed rotations, and under gravity off the base
+    /// axis. The bias torques differ by summation order only, and both
+    /// solves are backward stable, so `qdd` solves the separate algorithms'
+    /// equations to a residual of a few eps relative to `|H| |qdd| + |b|`,
+    /// and differs from their solution by that amplified by at most
+    /// cond(H) (up to ~1e4 here; seen: below 1e-14 relative); 1e-12 for both.
+    #[test]
+    fn forward_dynamics_is_h_inverse_of_bias(seed in prop::collection::vec(-3.0f64..3.0, 7), t in prop::collection::vec(-20.0f64..20.0, 7)) {
+        for robot in robots().into_iter().chain(paper_arm_twists()) {
+            let n = robot.dof();
+            // rotor inertia on every joint (the UR5's and the 7-axis arm's
+            // models have none): 1e-5..2e-5 kg*m^2 through 50..100:1
+            let drive: Vec<DriveTrain> = (0..n)
+                .map(|i| DriveTrain {
+                    gear_ratio: 50.0 + 10.0 * i as f64,
+                    rotor_inertia: 1e-5 * (1.0 + 0.2 * i as f64),
+                    motor: None,
+                })
+                .collect();
+            let robot = robot.with_drive(&drive).unwrap();
+            // and gravity off the base axis (the base body's own moment
+            // about its axis is zero otherwise)
+            let tilted = robot.with_gravity([1.5, -2.0, -9.5]).unwrap();
+            let (q, qd, _) = state(n, &seed);
+            let tau = DVector::from_column_slice(&t[..n]);
+            for (robot, armature) in [(&robot, false), (&robot, true), (&tilted, true)] {
+                let mut ws = Workspace::new(robot);
+                let qdd = if armature {
+                    forward_dynamics_armature(robot, &mut ws, &q, &qd, tau.as_slice())
+                } else {
+                    forward_dynamics(robot, &mut ws, &q, &qd, tau.as_slice())
+                }
+                .unwrap()
+                .clone();
+                let mut h = mass_matrix(robot, &mut ws, &q).unwrap().clone();
+                if armature {
+                    for (i, a) in robot.armature().iter().enumerate() {
+                        h[(i, i)] += a;
+                    }
+                }
+                let b = &tau - rnea(robot, &mut ws, &q, &qd, &vec![0.0; n]).unwrap();
+                let expected = h.clone().cholesky().unwrap().solve(&b);
+                let scale = (h.abs() * qdd.abs()).amax() + b.amax();
+                let residual = (&h * &qdd - &b).amax();
+                prop_assert!(residual <= 1e-12 * scale, "{} (armature {armature}): residual {residual:e}", robot.name());
+                let err = (&qdd - &expected).amax();
+                prop_assert!(err <= 1e-12 * expected.amax().max(1.0), "{} (armature {armature}): {err:e}", robot.name());
+            }
         }
     }
 
