@@ -746,27 +746,61 @@ fn forward_dynamics_impl<'w>(
 ) -> Result<&'w DVector<f64>> {
     check_ws(robot, ws)?;
     let n = robot.dof();
-    check_input("q", n, q)?;
-    check_input("qd", n, qd)?;
-    check_input("tau", n, tau)?;
     if robot.revolute_chain() {
         match n {
             6 => {
-                fd_revolute_chain::<6>(robot, ws, q, qd, tau, armature.is_some())?;
+                let (q, qd, tau) = checked_inputs::<6>(q, qd, tau)?;
+                fd_revolute_chain(robot, ws, q, qd, tau, armature.is_some())?;
                 return Ok(&ws.qdd);
             }
             7 => {
-                fd_revolute_chain::<7>(robot, ws, q, qd, tau, armature.is_some())?;
+                let (q, qd, tau) = checked_inputs::<7>(q, qd, tau)?;
+                fd_revolute_chain(robot, ws, q, qd, tau, armature.is_some())?;
                 return Ok(&ws.qdd);
             }
             _ => {}
         }
     }
+    check_input("q", n, q)?;
+    check_input("qd", n, qd)?;
+    check_input("tau", n, tau)?;
     joint_transforms_local(robot, ws, q);
     rnea_zero_qdd(robot, ws, qd);
     crba_passes(robot, ws);
     solve_with_mass(robot, ws, tau, armature.is_some())?;
     Ok(&ws.qdd)
+}
+
+/// `(q, qd, tau)` of forward dynamics for `N` joints.
+type FdInputs<'a, const N: usize> = (&'a [f64; N], &'a [f64; N], &'a [f64; N]);
+
+/// The input checks of forward dynamics for `N` joints, with the same
+/// errors in the same order as [`check_input`] on `q`, `qd` and `tau`, and
+/// the inputs as arrays. On the fast path (all three of length `N` and
+/// finite) one unrolled sum of `x * 0` over all of them (0 for finite
+/// values, NaN otherwise).
+#[inline(always)]
+fn checked_inputs<'a, const N: usize>(
+    q: &'a [f64],
+    qd: &'a [f64],
+    tau: &'a [f64],
+) -> Result<FdInputs<'a, N>> {
+    if let (Ok(q), Ok(qd), Ok(tau)) = (q.try_into(), qd.try_into(), tau.try_into()) {
+        let (q, qd, tau): FdInputs<'a, N> = (q, qd, tau);
+        let mut probe = 0.0;
+        for i in 0..N {
+            probe += (q[i] * 0.0 + qd[i] * 0.0) + tau[i] * 0.0;
+        }
+        if probe == 0.0 {
+            return Ok((q, qd, tau));
+        }
+    }
+    // a wrong length or a non-zero probe (a NaN: some value is not finite):
+    // one of the three checks fails
+    check_input("q", N, q)?;
+    check_input("qd", N, qd)?;
+    check_input("tau", N, tau)?;
+    unreachable!("the inputs failed the probe but passed the checks")
 }
 
 /// `R^T (0, 0, v)` (child <- parent) for `R = R0 Rz(q)`, see [`rot_tr_mul`]:
@@ -865,13 +899,12 @@ impl<const N: usize> ChainLevel for ChainBias<N> {
 fn fd_revolute_chain<const N: usize>(
     robot: &Robot,
     ws: &mut Workspace,
-    q: &[f64],
-    qd: &[f64],
-    tau: &[f64],
+    q: &[f64; N],
+    qd: &[f64; N],
+    tau: &[f64; N],
     armature: bool,
 ) -> Result<()> {
     let bodies: &[Body; N] = robot.bodies[..N].try_into().expect("N bodies");
-    let (q, qd, tau) = (&q[..N], &qd[..N], &tau[..N]);
     let z3 = Vector3::zeros();
     let mut cs = [(1.0, 0.0); N];
     let mut pos = [z3; N];

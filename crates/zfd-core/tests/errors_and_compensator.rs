@@ -385,3 +385,64 @@ fn embedded_model_matches_test_data_and_round_trips() {
     assert!((&a - c).amax() < 1e-12);
     assert_eq!(u.friction(), robot.friction());
 }
+
+/// Forward dynamics checks its inputs in order (q, qd, tau; each its
+/// length, then its values) and reports the first bad one, on the unrolled
+/// serial-chain path (the paper arm) as on the general one (a 3-joint arm).
+#[test]
+fn forward_dynamics_inputs_are_checked_in_order() {
+    use zfd_core::{forward_dynamics, forward_dynamics_armature};
+    let arm = Robot::paper_arm();
+    let small = arm
+        .with_locked_joints(&[("joint4", 0.0), ("joint5", 0.0), ("joint6", 0.0)])
+        .unwrap();
+    for robot in [arm, small] {
+        let n = robot.dof();
+        let mut ws = Workspace::new(&robot);
+        let ok = vec![0.1; n];
+        let short = vec![0.1; n - 1];
+        let bad = |i: usize, x: f64| {
+            let mut v = ok.clone();
+            v[i] = x;
+            v
+        };
+        let (nan, inf) = (bad(1, f64::NAN), bad(n - 1, f64::NEG_INFINITY));
+        // (q, qd, tau) and the error expected: (what, Some(index)) for a
+        // non-finite value, (what, None) for a wrong length
+        type Case<'a> = (&'a [f64], &'a [f64], &'a [f64], &'a str, Option<usize>);
+        let cases: [Case<'_>; 9] = [
+            (&short, &ok, &ok, "q", None),
+            (&nan, &short, &ok, "q", Some(1)),
+            (&inf, &nan, &nan, "q", Some(n - 1)),
+            (&ok, &short, &nan, "qd", None),
+            (&ok, &nan, &short, "qd", Some(1)),
+            (&ok, &inf, &inf, "qd", Some(n - 1)),
+            (&ok, &ok, &short, "tau", None),
+            (&ok, &ok, &nan, "tau", Some(1)),
+            (&ok, &ok, &inf, "tau", Some(n - 1)),
+        ];
+        for (q, qd, tau, what, index) in cases {
+            for e in [
+                forward_dynamics(&robot, &mut ws, q, qd, tau).unwrap_err(),
+                forward_dynamics_armature(&robot, &mut ws, q, qd, tau).unwrap_err(),
+            ] {
+                let right = match (&e, index) {
+                    (ModelError::DofMismatch { what: w, .. }, None) => *w == what,
+                    (
+                        ModelError::NonFinite {
+                            what: w, index: i, ..
+                        },
+                        Some(k),
+                    ) => *w == what && *i == k,
+                    _ => false,
+                };
+                assert!(
+                    right,
+                    "{}: expected {what} {index:?}, got {e}",
+                    robot.name()
+                );
+            }
+        }
+        assert!(forward_dynamics(&robot, &mut ws, &ok, &ok, &ok).is_ok());
+    }
+}
