@@ -362,6 +362,9 @@ fn crba_revolute_chain<const N: usize>(robot: &Robot, ws: &mut Workspace) {
 /// in the parent's frame. An implementor moves its own wrenches with the
 /// same transform. `()` does nothing (the plain mass matrix).
 trait ChainLevel {
+    /// Whether `H`'s upper triangle is written too (else only the lower
+    /// one, `h[j][i]` with `i >= j`).
+    const UPPER: bool;
     fn level<R: Fn(f64, f64, f64) -> (f64, f64, f64)>(
         &mut self,
         i: usize,
@@ -373,6 +376,7 @@ trait ChainLevel {
 }
 
 impl ChainLevel for () {
+    const UPPER: bool = true;
     #[inline(always)]
     fn level<R: Fn(f64, f64, f64) -> (f64, f64, f64)>(
         &mut self,
@@ -389,7 +393,8 @@ impl ChainLevel for () {
 /// joints at the joint angles `cs = (cos q, sin q)` and offsets `pos` (the
 /// bodies' `pos0`: a revolute joint does not move its origin): writes `H`
 /// into `h` (column-major, `h[j][i] = H[i][j]`; both triangles are written
-/// as they are found, H is symmetric) and runs `extra` at every level. The
+/// as they are found, H is symmetric, or the lower one, `i >= j`, only if
+/// `L::UPPER` is false) and runs `extra` at every level. The
 /// composite inertia (symmetric, 6 numbers) stays in registers instead of
 /// the workspace, the sums are ordered so that the chain of dependent
 /// operations from the tip to the base is short, and the last step of each
@@ -434,17 +439,17 @@ fn crba_chain<const N: usize, L: ChainLevel>(
             match b.rot0_kind {
                 Rot0::Identity => {
                     let r0 = |x: f64, y: f64, z: f64| (x, y, z);
-                    move_columns(&mut col, h, i, c, s, p, r0);
+                    move_columns(&mut col, h, i, c, s, p, r0, L::UPPER);
                     extra.level(i, c, s, p, &r0);
                 }
                 Rot0::XPos => {
                     let r0 = |x: f64, y: f64, z: f64| (x, -z, y);
-                    move_columns(&mut col, h, i, c, s, p, r0);
+                    move_columns(&mut col, h, i, c, s, p, r0, L::UPPER);
                     extra.level(i, c, s, p, &r0);
                 }
                 Rot0::XNeg => {
                     let r0 = |x: f64, y: f64, z: f64| (x, z, -y);
-                    move_columns(&mut col, h, i, c, s, p, r0);
+                    move_columns(&mut col, h, i, c, s, p, r0, L::UPPER);
                     extra.level(i, c, s, p, &r0);
                 }
                 Rot0::General => {
@@ -453,7 +458,7 @@ fn crba_chain<const N: usize, L: ChainLevel>(
                         let v = r * Vector3::new(x, y, z);
                         (v.x, v.y, v.z)
                     };
-                    move_columns(&mut col, h, i, c, s, p, r0);
+                    move_columns(&mut col, h, i, c, s, p, r0, L::UPPER);
                     extra.level(i, c, s, p, &r0);
                 }
             }
@@ -534,7 +539,8 @@ fn crba_chain<const N: usize, L: ChainLevel>(
 
 /// One level of [`crba_revolute_chain`]: the columns of bodies `i..N`, in
 /// body `i`'s frame, to its parent's (`R = R0 Rz(q)` with `R0` applied by
-/// `r0`, then the moment about the parent's origin), and `H[c][i - 1]`.
+/// `r0`, then the moment about the parent's origin), and `H[c][i - 1]`
+/// (and `H[i - 1][c]` if `upper`).
 #[inline(always)]
 fn move_columns<const N: usize>(
     col: &mut [[f64; N]; 6],
@@ -544,6 +550,7 @@ fn move_columns<const N: usize>(
     s: f64,
     p: Vector3<f64>,
     r0: impl Fn(f64, f64, f64) -> (f64, f64, f64),
+    upper: bool,
 ) {
     let [fx, fy, fz, mx, my, mz] = col;
     if i == 1 {
@@ -552,7 +559,9 @@ fn move_columns<const N: usize>(
             let (gx, gy, _) = r0(c * fx[k] - s * fy[k], s * fx[k] + c * fy[k], fz[k]);
             let (_, _, nz) = r0(c * mx[k] - s * my[k], s * mx[k] + c * my[k], mz[k]);
             let hk0 = (p.x * gy - p.y * gx) + nz;
-            h[k][0] = hk0;
+            if upper {
+                h[k][0] = hk0;
+            }
             h[0][k] = hk0;
         }
         return;
@@ -572,7 +581,9 @@ fn move_columns<const N: usize>(
         mx[k] = ax + nx;
         my[k] = ay + ny;
         mz[k] = az + nz;
-        h[k][i - 1] = az + nz;
+        if upper {
+            h[k][i - 1] = az + nz;
+        }
         h[i - 1][k] = az + nz;
     }
 }
@@ -857,6 +868,8 @@ struct ChainBias<const N: usize> {
 }
 
 impl<const N: usize> ChainLevel for ChainBias<N> {
+    // the L D L^T solve reads the lower triangle only
+    const UPPER: bool = false;
     #[inline(always)]
     fn level<R: Fn(f64, f64, f64) -> (f64, f64, f64)>(
         &mut self,
