@@ -38,6 +38,15 @@ fn main() {
                 black_box(&qd),
             )
             .unwrap()[0],
+            // the plant's call (src/hardware.rs), rotor inertia on H's diagonal
+            "fd-armature" => forward_dynamics_armature(
+                &robot,
+                &mut ws,
+                black_box(&q),
+                black_box(&qd),
+                black_box(&qd),
+            )
+            .unwrap()[0],
             "coriolis" => {
                 coriolis_matrix(&robot, &mut ws, black_box(&q), black_box(&qd)).unwrap()[(0, 0)]
             }
