@@ -971,8 +971,9 @@ fn fd_revolute_chain<const N: usize>(
     let h: &mut [[f64; N]; N] = (&mut h[..N]).try_into().expect("n x n");
     crba_chain(bodies, &cs, &pos, h, &mut bias);
     if armature {
-        for (i, d) in robot.drive[..N].iter().enumerate() {
-            h[i][i] += d.reflected_inertia();
+        let jr2: &[f64; N] = robot.reflected_inertia[..N].try_into().expect("N joints");
+        for i in 0..N {
+            h[i][i] += jr2[i];
         }
     }
     let mut x = [0.0; N];
