@@ -965,8 +965,8 @@ fn fd_revolute_chain<const N: usize>(
     bias.fb = bias.f[N - 1];
     bias.mb = bias.m[N - 1];
     bias.nle[N - 1] = bias.mb.z;
-    // H into the factor's buffer (column-major, h[j][i] = H[i][j]), where
-    // it is factorised in place
+    // H's lower triangle into the factor's buffer (column-major, h[j][i] =
+    // H[i][j]), where it is factorised in place
     let (h, _) = ws.chol.as_mut_slice().as_chunks_mut::<N>();
     let h: &mut [[f64; N]; N] = (&mut h[..N]).try_into().expect("n x n");
     crba_chain(bodies, &cs, &pos, h, &mut bias);
