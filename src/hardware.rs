@@ -4,7 +4,8 @@
 //! the arm, quantised motor encoders and optional sensor noise.
 
 use zfd_core::{
-    forward_dynamics_armature, JointFriction, ModelError, Robot, SignModel, Stribeck, Workspace,
+    forward_dynamics_armature, JointFriction, ModelError, PreparedFriction, Robot, SignModel,
+    Stribeck, Workspace,
 };
 use zfd_pmsm::{inverse_clarke, inverse_park, Abc, Dq, MotorParams, Pmsm};
 
@@ -148,7 +149,8 @@ pub struct VirtualHardware {
     ws: Workspace,
     motors: Vec<Pmsm>,
     friction: Vec<JointFriction>,
-    sign: SignModel,
+    /// `friction` with the sign model, as the RK4 stages evaluate it.
+    friction_eval: Vec<PreparedFriction>,
     opts: PlantOptions,
     rng: Rng,
     n: usize,
@@ -349,14 +351,16 @@ impl VirtualHardware {
         }
         let mut q = [0.0; MAX_JOINTS];
         q[..n].copy_from_slice(q0);
+        let sign = SignModel::Tanh {
+            velocity_scale: opts.coulomb_velocity_scale,
+        };
+        let friction_eval = friction.iter().map(|f| f.prepare(&sign)).collect();
         Ok(Self {
             ws: Workspace::new(&robot),
             robot,
             motors,
             friction,
-            sign: SignModel::Tanh {
-                velocity_scale: opts.coulomb_velocity_scale,
-            },
+            friction_eval,
             rng,
             n,
             counts_per_rev: model.encoder_counts_per_rev().unwrap_or(131_072),
@@ -457,7 +461,7 @@ impl VirtualHardware {
         let mut tau = [0.0; MAX_JOINTS];
         for j in 0..n {
             let r = self.gear[j];
-            let mut t = self.tau_ext[j] - self.friction[j].torque(qd[j], &self.sign);
+            let mut t = self.tau_ext[j] - self.friction_eval[j].torque(qd[j]);
             if self.opts.motors_connected {
                 let m = &self.motors[j];
                 let i = Dq::new(id[j], iq[j]);

@@ -229,6 +229,94 @@ impl JointFriction {
     }
 }
 
+/// A [`JointFriction`] with its sign model, prepared for many evaluations
+/// (a plant evaluates each joint's friction at every RK4 stage): the
+/// divisions by the velocity scales become multiplies by their reciprocals,
+/// and the velocity-dependent choices (direction of the levels, the tanh
+/// saturation, skipping a negligible Stribeck term) are made without
+/// branches, which mispredict when a joint hovers around rest. The model and
+/// its conventions are those of [`JointFriction::torque`]; the result agrees
+/// with it to a few ulp of the friction level (tested): the reciprocal
+/// rounds once more, and the Stribeck excess is evaluated, not skipped,
+/// where it is below `1e-19` of the levels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PreparedFriction {
+    viscous: f64,
+    /// `[Fc(+), Fc(-)]`, `[Fs(+), Fs(-)]` (Fs = Fc without a Stribeck term).
+    coulomb: [f64; 2],
+    static_level: [f64; 2],
+    /// `1 / vs`, 0 without a Stribeck term.
+    inv_stribeck: f64,
+    sign: PreparedSign,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum PreparedSign {
+    Sign,
+    /// `1 / velocity_scale`.
+    Tanh(f64),
+    /// `1 / band`.
+    Linear(f64),
+}
+
+/// `a` if `pick` else `b`, without a branch.
+#[inline(always)]
+fn select(pick: bool, a: f64, b: f64) -> f64 {
+    let m = 0u64.wrapping_sub(u64::from(pick));
+    f64::from_bits((a.to_bits() & m) | (b.to_bits() & !m))
+}
+
+impl JointFriction {
+    /// This friction with the sign model `sign`, prepared for repeated
+    /// evaluation ([`PreparedFriction::torque`]). The parameters are used as
+    /// given (validate them first with [`JointFriction::validate`] and
+    /// [`SignModel::validate`]).
+    pub fn prepare(&self, sign: &SignModel) -> PreparedFriction {
+        let (static_level, inv_stribeck) = match self.stribeck {
+            Some(st) => ([st.static_positive, st.static_negative], 1.0 / st.velocity),
+            None => ([self.coulomb_positive, self.coulomb_negative], 0.0),
+        };
+        PreparedFriction {
+            viscous: self.viscous,
+            coulomb: [self.coulomb_positive, self.coulomb_negative],
+            static_level,
+            inv_stribeck,
+            sign: match *sign {
+                SignModel::Sign => PreparedSign::Sign,
+                SignModel::Tanh { velocity_scale } => PreparedSign::Tanh(1.0 / velocity_scale),
+                SignModel::Linear { band } => PreparedSign::Linear(1.0 / band),
+            },
+        }
+    }
+}
+
+impl PreparedFriction {
+    /// Total friction torque `Fv qd + s Fc + s (Fs - Fc) exp(-(qd/vs)^2)`
+    /// \[N*m\] at `qd` \[rad/s\], as [`JointFriction::torque`].
+    #[inline]
+    pub fn torque(&self, qd: f64) -> f64 {
+        let s = match self.sign {
+            // sign(0) = 0: copysign(1, qd) masked to zero at qd = 0
+            PreparedSign::Sign => select(qd != 0.0, 1.0f64.copysign(qd), 0.0) + qd * 0.0,
+            PreparedSign::Tanh(inv) => {
+                // tanh rounds to +-1 past |x| = 19.1, as the quotient does
+                // (e < 1e-16); the clamp keeps exp on its fast range
+                let x = qd * inv;
+                let e = crate::exp::exp(-2.0 * x.abs().min(40.0));
+                ((1.0 - e) / (1.0 + e)).copysign(x)
+            }
+            PreparedSign::Linear(inv) => (qd * inv).clamp(-1.0, 1.0),
+        };
+        let pos = s >= 0.0;
+        let fc = select(pos, self.coulomb[0], self.coulomb[1]);
+        let fs = select(pos, self.static_level[0], self.static_level[1]);
+        let x = qd * self.inv_stribeck;
+        // exp(-x^2) below 1e-304 past x^2 = 700 instead of exp's slow path
+        let decay = crate::exp::exp(-(x * x).min(700.0));
+        self.viscous * qd + (s * fc + s * (fs - fc) * decay)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -251,6 +339,53 @@ mod tests {
         // odd, monotone across zero
         assert_eq!(tanh_by_exp(-0.3), -tanh_by_exp(0.3));
         assert!(tanh_by_exp(-1e-9) < 0.0 && tanh_by_exp(1e-9) > 0.0);
+    }
+
+    /// The prepared form is the model: within a few ulp of the friction
+    /// level (4e-16 of the largest level, the reciprocal's extra rounding
+    /// amplified by the slope of tanh and of the Stribeck decay) of
+    /// `JointFriction::torque`, for every sign model, with and without a
+    /// Stribeck term, asymmetric levels, across rest, and NaN in, NaN out.
+    #[test]
+    fn prepared_friction_is_the_model() {
+        let st = JointFriction {
+            viscous: 0.8,
+            coulomb_positive: 2.0,
+            coulomb_negative: 1.6,
+            stribeck: Some(Stribeck {
+                static_positive: 2.6,
+                static_negative: 2.1,
+                velocity: 0.013,
+            }),
+        };
+        let plain = JointFriction::new(0.5, 1.2);
+        let signs = [
+            SignModel::Sign,
+            SignModel::Tanh {
+                velocity_scale: 0.002,
+            },
+            SignModel::Linear { band: 0.01 },
+        ];
+        for f in [st, plain] {
+            for sign in signs {
+                let p = f.prepare(&sign);
+                let level = f.coulomb_positive.max(f.coulomb_negative) * 1.5;
+                let mut qd = -1.5;
+                while qd < 1.5 {
+                    for v in [qd, qd * 1e-3, qd * 1e-6] {
+                        let (a, b) = (p.torque(v), f.torque(v, &sign));
+                        assert!(
+                            (a - b).abs() <= 4e-16 * level + 2e-16 * b.abs(),
+                            "{sign:?} qd = {v:e}: {a:e} vs {b:e}"
+                        );
+                    }
+                    qd += 1.3e-3;
+                }
+                assert_eq!(p.torque(0.0), f.torque(0.0, &sign));
+                assert!(p.torque(f64::NAN).is_nan());
+                assert_eq!(p.torque(1e3), f.torque(1e3, &sign));
+            }
+        }
     }
 
     /// The textbook sign has sign(0) = 0; the smooth ones are odd and bounded.

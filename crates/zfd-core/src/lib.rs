@@ -67,7 +67,7 @@ pub use dynamics::{
     kinetic_energy, mass_matrix, nonlinear_effects, potential_energy, rnea,
 };
 pub use error::{ModelError, Result};
-pub use friction::{JointFriction, SignModel, Stribeck};
+pub use friction::{JointFriction, PreparedFriction, SignModel, Stribeck};
 pub use inertial::Inertial;
 pub use io::{
     ControlSpec, DriveSpec, FrictionSpec, LimitsSpec, LinkSpec, ModelFile, PAPER_ARM_JSON,
