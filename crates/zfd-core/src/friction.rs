@@ -239,6 +239,13 @@ impl JointFriction {
 /// with it to a few ulp of the friction level (tested): the reciprocal
 /// rounds once more, and the Stribeck excess is evaluated, not skipped,
 /// where it is below `1e-19` of the levels.
+///
+/// Without branches it evaluates both `exp` at every velocity, where
+/// [`JointFriction::torque`] skips them once the sign saturates: faster for
+/// a plant, whose joints spend most of a drag near rest (the virtual
+/// hardware uses it: 5 % of a tick), slower for a compensator evaluated at
+/// speed (the compensator keeps `JointFriction`, measured on its bench
+/// state: 243 against 304 ns).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PreparedFriction {
     viscous: f64,
@@ -291,13 +298,26 @@ impl JointFriction {
 }
 
 impl PreparedFriction {
+    /// Viscous torque `Fv qd` \[N*m\].
+    #[inline]
+    pub fn viscous_torque(&self, qd: f64) -> f64 {
+        self.viscous * qd
+    }
+
     /// Total friction torque `Fv qd + s Fc + s (Fs - Fc) exp(-(qd/vs)^2)`
     /// \[N*m\] at `qd` \[rad/s\], as [`JointFriction::torque`].
     #[inline]
     pub fn torque(&self, qd: f64) -> f64 {
+        self.viscous_torque(qd) + self.coulomb_torque(qd)
+    }
+
+    /// The Coulomb (plus Stribeck) part `s Fc + s (Fs - Fc) exp(-(qd/vs)^2)`
+    /// \[N*m\], as [`JointFriction::coulomb_torque`].
+    #[inline]
+    pub fn coulomb_torque(&self, qd: f64) -> f64 {
         let s = match self.sign {
             // sign(0) = 0: copysign(1, qd) masked to zero at qd = 0
-            PreparedSign::Sign => select(qd != 0.0, 1.0f64.copysign(qd), 0.0) + qd * 0.0,
+            PreparedSign::Sign => select(qd != 0.0, 1.0f64.copysign(qd), 0.0),
             PreparedSign::Tanh(inv) => {
                 // tanh rounds to +-1 past |x| = 19.1, as the quotient does
                 // (e < 1e-16); the clamp keeps exp on its fast range
@@ -307,13 +327,15 @@ impl PreparedFriction {
             }
             PreparedSign::Linear(inv) => (qd * inv).clamp(-1.0, 1.0),
         };
+        // NaN in, NaN out (`min` and the masks above would drop it)
+        let s = select(qd.is_nan(), f64::NAN, s);
         let pos = s >= 0.0;
         let fc = select(pos, self.coulomb[0], self.coulomb[1]);
         let fs = select(pos, self.static_level[0], self.static_level[1]);
         let x = qd * self.inv_stribeck;
         // exp(-x^2) below 1e-304 past x^2 = 700 instead of exp's slow path
         let decay = crate::exp::exp(-(x * x).min(700.0));
-        self.viscous * qd + (s * fc + s * (fs - fc) * decay)
+        s * fc + s * (fs - fc) * decay
     }
 }
 
@@ -374,6 +396,8 @@ mod tests {
                 while qd < 1.5 {
                     for v in [qd, qd * 1e-3, qd * 1e-6] {
                         let (a, b) = (p.torque(v), f.torque(v, &sign));
+                        let (ca, cb) = (p.coulomb_torque(v), f.coulomb_torque(v, &sign));
+                        assert!((ca - cb).abs() <= 4e-16 * level, "{sign:?} qd = {v:e}");
                         assert!(
                             (a - b).abs() <= 4e-16 * level + 2e-16 * b.abs(),
                             "{sign:?} qd = {v:e}: {a:e} vs {b:e}"
@@ -383,6 +407,10 @@ mod tests {
                 }
                 assert_eq!(p.torque(0.0), f.torque(0.0, &sign));
                 assert!(p.torque(f64::NAN).is_nan());
+                assert!(p.coulomb_torque(f64::NAN).is_nan());
+                for v in [f64::INFINITY, f64::NEG_INFINITY] {
+                    assert_eq!(p.coulomb_torque(v), f.coulomb_torque(v, &sign), "{sign:?}");
+                }
                 assert_eq!(p.torque(1e3), f.torque(1e3, &sign));
             }
         }
