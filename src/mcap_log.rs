@@ -92,6 +92,18 @@ pub enum LogError {
     /// An option or argument is out of range.
     #[error("invalid option: {0}")]
     InvalidOption(String),
+    /// The logger was used after [`McapLogger::finish`] or after its writer
+    /// thread stopped on an error (that error was returned once, by the call
+    /// that found it).
+    #[error("the logger is finished or has failed")]
+    Finished,
+    /// The writer thread panicked (a bug): the file is left as far as it was
+    /// written, under its `.partial` name.
+    #[error("{path}: the log writer thread panicked; the file is left as written")]
+    WriterPanicked {
+        /// The `.partial` file.
+        path: PathBuf,
+    },
 }
 
 /// Options of a log.
@@ -287,6 +299,8 @@ struct Inner {
 /// ```
 pub struct McapLogger {
     state: State,
+    /// The `.partial` file being written.
+    partial: PathBuf,
     n: usize,
     decimate: u64,
     /// Ticks handed to the writer thread.
@@ -514,6 +528,7 @@ impl McapLogger {
         };
         Ok(Self {
             state: State::Running { ring, writer },
+            partial: partial_path(path),
             n,
             decimate: u64::from(opts.decimate),
             ticks: 0,
@@ -532,9 +547,7 @@ impl McapLogger {
     /// then unusable; drop it to close the file as far as it goes).
     pub fn log(&mut self, rec: &TickRecord) -> Result<(), LogError> {
         let State::Running { ring, writer } = &self.state else {
-            return Err(LogError::InvalidOption(
-                "logger already finished or failed".into(),
-            ));
+            return Err(LogError::Finished);
         };
         if !rec.tick.is_multiple_of(self.decimate) {
             return Ok(());
@@ -547,10 +560,7 @@ impl McapLogger {
             });
         }
         if ring.failed() || !ring.push(rec, writer.thread()) {
-            return Err(self
-                .stop()
-                .err()
-                .unwrap_or_else(|| LogError::InvalidOption("log writer thread stopped".into())));
+            return Err(self.stop().err().unwrap_or(LogError::Finished));
         }
         self.ticks += 1;
         Ok(())
@@ -586,9 +596,9 @@ impl McapLogger {
                         self.state = State::Stopped(Box::new(inner));
                         result
                     }
-                    Err(_) => Err(LogError::InvalidOption(
-                        "the log writer thread panicked".into(),
-                    )),
+                    Err(_) => Err(LogError::WriterPanicked {
+                        path: self.partial.clone(),
+                    }),
                 }
             }
             other => {
@@ -608,12 +618,12 @@ impl McapLogger {
     /// `path` is not created.
     pub fn finish(mut self, summary_json: Option<&str>) -> Result<LogStats, LogError> {
         if matches!(self.state, State::Done) {
-            return Err(LogError::InvalidOption("logger already finished".into()));
+            return Err(LogError::Finished);
         }
         self.stop()?;
         match std::mem::replace(&mut self.state, State::Done) {
             State::Stopped(inner) => inner.close("complete", summary_json),
-            _ => Err(LogError::InvalidOption("logger already finished".into())),
+            _ => Err(LogError::Finished),
         }
     }
 }

@@ -522,3 +522,24 @@ fn logger_moves_between_threads_and_loses_nothing() {
     assert_eq!(stats.ticks_logged, 5000);
     assert_eq!(read_log(&path).unwrap().records, recs);
 }
+
+/// A disk that refuses the first writes (`/dev/full` behind the `.partial`
+/// name) gives a typed error naming the file, no panic, and no log file.
+/// (A failure later, on the writer thread, is returned the same way by the
+/// next `log` or by `finish`; the MCAP writer seeks, so a pipe cannot stand
+/// in for a disk that fills up half-way.)
+#[cfg(target_os = "linux")]
+#[test]
+fn a_full_disk_is_a_typed_error() {
+    let dir = tmp_dir("full");
+    let path = dir.join("full.mcap");
+    std::os::unix::fs::symlink("/dev/full", dir.join("full.mcap.partial")).unwrap();
+    let robot = Robot::paper_arm();
+    let e = McapLogger::create(&path, &robot, &info(), LogOptions::default()).unwrap_err();
+    assert!(
+        matches!(e, LogError::Io { .. } | LogError::Mcap { .. }),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("full.mcap"), "{e}");
+    assert!(!path.exists());
+}
