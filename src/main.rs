@@ -284,6 +284,10 @@ impl TickSink for Logger {
             None => Ok(()),
         }
     }
+
+    fn wants(&self, tick: u64) -> bool {
+        self.0.as_ref().is_some_and(|l| l.wants(tick))
+    }
 }
 
 fn simulate(a: SimulateArgs) -> Result<(), String> {

@@ -566,6 +566,12 @@ impl McapLogger {
         Ok(())
     }
 
+    /// Whether [`McapLogger::log`] would keep tick `tick` (decimation), so
+    /// a caller can skip assembling the records it would drop.
+    pub fn wants(&self, tick: u64) -> bool {
+        tick.is_multiple_of(self.decimate)
+    }
+
     /// Messages logged so far on all channels (the `/robot_description`
     /// message included; those of ticks still queued for the writer thread
     /// too).

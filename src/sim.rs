@@ -163,10 +163,18 @@ pub struct RunOutput {
     pub joint_names: Vec<String>,
 }
 
-/// Something that receives every tick (a logger).
+/// Something that receives the ticks of a run (a logger).
 pub trait TickSink {
-    /// Called once per tick; an error aborts the run.
+    /// Called for each tick that [`TickSink::wants`]; an error aborts the run.
     fn tick(&mut self, rec: &TickRecord) -> Result<(), String>;
+
+    /// Whether tick `tick` is wanted (default: every tick). A decimating
+    /// logger says no to the ticks it would drop, so that the run does not
+    /// assemble their 1.4 kB records.
+    fn wants(&self, tick: u64) -> bool {
+        let _ = tick;
+        true
+    }
 }
 
 /// Errors of a run.
@@ -204,7 +212,7 @@ struct Stats {
     replay_max: f64,
 }
 
-/// Runs a scenario to the end. `sink` receives every tick; `progress` is
+/// Runs a scenario to the end. `sink` receives every tick it [`TickSink::wants`]; `progress` is
 /// called every 1000 ticks with the fraction done.
 pub fn run(
     cfg: &SimConfig,
@@ -451,7 +459,9 @@ pub fn run(
         stats.events += (flags & !stats.prev_flags & SafetyFlags::EVENTS).count_ones() as u64;
         stats.prev_flags = flags;
         // the record of this tick
-        if sink.is_some() || (cfg.trace_decimate > 0 && k % cfg.trace_decimate as u64 == 0) {
+        let to_sink = sink.as_ref().is_some_and(|s| s.wants(k));
+        let to_trace = cfg.trace_decimate > 0 && k % cfg.trace_decimate as u64 == 0;
+        if to_sink || to_trace {
             rec.tick = k;
             rec.t = t;
             rec.q = q;
@@ -474,10 +484,10 @@ pub fn run(
             }
             rec.force_operator = force;
             rec.safety = flags;
-            if let Some(s) = sink.as_mut() {
+            if let (true, Some(s)) = (to_sink, sink.as_mut()) {
                 s.tick(&rec).map_err(SimError::Sink)?;
             }
-            if cfg.trace_decimate > 0 && k % cfg.trace_decimate as u64 == 0 {
+            if to_trace {
                 trace.push(rec);
             }
         }
