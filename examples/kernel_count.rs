@@ -30,23 +30,23 @@ fn main() {
             .unwrap()[0],
             "mass" => mass_matrix(&robot, &mut ws, black_box(&q)).unwrap()[(0, 0)],
             "gravity" => gravity_torque(&robot, &mut ws, black_box(&q)).unwrap()[0],
-            "fd" => forward_dynamics(
-                &robot,
-                &mut ws,
-                black_box(&q),
-                black_box(&qd),
-                black_box(&qd),
-            )
-            .unwrap()[0],
-            // the plant's call (src/hardware.rs), rotor inertia on H's diagonal
-            "fd-armature" => forward_dynamics_armature(
-                &robot,
-                &mut ws,
-                black_box(&q),
-                black_box(&qd),
-                black_box(&qd),
-            )
-            .unwrap()[0],
+            // fd-armature: the plant's call (src/hardware.rs), rotor inertia
+            // on H's diagonal
+            "fd" | "fd-armature" => {
+                let fd = if which == "fd" {
+                    forward_dynamics
+                } else {
+                    forward_dynamics_armature
+                };
+                fd(
+                    &robot,
+                    &mut ws,
+                    black_box(&q),
+                    black_box(&qd),
+                    black_box(&qd),
+                )
+                .unwrap()[0]
+            }
             "coriolis" => {
                 coriolis_matrix(&robot, &mut ws, black_box(&q), black_box(&qd)).unwrap()[(0, 0)]
             }

@@ -13,6 +13,20 @@ use crate::error::{ModelError, Result};
 use crate::model::{Body, JointType, Robot, Rot0};
 use crate::workspace::{check_input, check_ws, Pose, Workspace};
 
+/// The six independent entries of a symmetric 3x3 matrix, in the order
+/// `(xx, xy, xz, yy, yz, zz)` of the unrolled kernels.
+#[inline(always)]
+fn sym6(m: &Matrix3<f64>) -> [f64; 6] {
+    [
+        m[(0, 0)],
+        m[(0, 1)],
+        m[(0, 2)],
+        m[(1, 1)],
+        m[(1, 2)],
+        m[(2, 2)],
+    ]
+}
+
 /// `R I R^T` for a symmetric `I`, written out (nalgebra's generic 3x3
 /// products are not fully unrolled).
 #[inline(always)]
@@ -21,14 +35,7 @@ pub(crate) fn sandwich_sym(r: &Matrix3<f64>, i: &Matrix3<f64>) -> Matrix3<f64> {
     let (r00, r01, r02) = (r[(0, 0)], r[(0, 1)], r[(0, 2)]);
     let (r10, r11, r12) = (r[(1, 0)], r[(1, 1)], r[(1, 2)]);
     let (r20, r21, r22) = (r[(2, 0)], r[(2, 1)], r[(2, 2)]);
-    let (i00, i01, i02, i11, i12, i22) = (
-        i[(0, 0)],
-        i[(0, 1)],
-        i[(0, 2)],
-        i[(1, 1)],
-        i[(1, 2)],
-        i[(2, 2)],
-    );
+    let [i00, i01, i02, i11, i12, i22] = sym6(i);
     let a00 = r00 * i00 + r01 * i01 + r02 * i02;
     let a01 = r00 * i01 + r01 * i11 + r02 * i12;
     let a02 = r00 * i02 + r01 * i12 + r02 * i22;
@@ -90,14 +97,7 @@ pub(crate) fn rot_tr_mul(b: &Body, cs: (f64, f64), v: &Vector3<f64>) -> Vector3<
 #[inline(always)]
 pub(crate) fn rot_sandwich(b: &Body, cs: (f64, f64), m: &Matrix3<f64>) -> Matrix3<f64> {
     let (c, s) = cs;
-    let (m00, m01, m02, m11, m12, m22) = (
-        m[(0, 0)],
-        m[(0, 1)],
-        m[(0, 2)],
-        m[(1, 1)],
-        m[(1, 2)],
-        m[(2, 2)],
-    );
+    let [m00, m01, m02, m11, m12, m22] = sym6(m);
     // Rz M Rz^T
     let (cc, ss, cs2) = (c * c, s * s, c * s);
     let a00 = cc * m00 - 2.0 * cs2 * m01 + ss * m11;
@@ -256,9 +256,9 @@ pub(crate) fn rnea_passes(
         ws.w[i] = w;
         ws.wd[i] = wd;
         ws.a[i] = a;
-        let h = b.h;
-        ws.f[i] = a * b.mass + wd.cross(&h) + w.cross(&w.cross(&h));
-        ws.m[i] = b.inertia_o * wd + w.cross(&(b.inertia_o * w)) + h.cross(&a);
+        let (f, m) = own_wrench(b, &w, &wd, &a);
+        ws.f[i] = f;
+        ws.m[i] = m;
     }
     let tau = &mut ws.tau.as_mut_slice()[..n];
     for i in (0..n).rev() {
@@ -411,15 +411,7 @@ fn crba_chain<const N: usize, L: ChainLevel>(
     // origin (xx, xy, xz, yy, yz, zz), in its own frame
     let b = &bodies[N - 1];
     let mut hc = b.h;
-    let io = &b.inertia_o;
-    let mut ic = [
-        io[(0, 0)],
-        io[(0, 1)],
-        io[(0, 2)],
-        io[(1, 1)],
-        io[(1, 2)],
-        io[(2, 2)],
-    ];
+    let mut ic = sym6(&b.inertia_o);
     // the columns F_c = Ic_c S_c (force f, moment m) of every body c >= i,
     // expressed in body i's frame; moved one body towards the base per level,
     // all with the same transform (structure of arrays, independent work)
@@ -500,20 +492,10 @@ fn crba_chain<const N: usize, L: ChainLevel>(
                 Rot0::Identity => [a00, a01, a02, a11, a12, a22],
                 Rot0::XPos => [a00, -a02, a01, a22, -a12, a11],
                 Rot0::XNeg => [a00, a02, -a01, a22, -a12, a11],
-                Rot0::General => {
-                    let g = sandwich_sym(
-                        &bi.rot0,
-                        &Matrix3::new(a00, a01, a02, a01, a11, a12, a02, a12, a22),
-                    );
-                    [
-                        g[(0, 0)],
-                        g[(0, 1)],
-                        g[(0, 2)],
-                        g[(1, 1)],
-                        g[(1, 2)],
-                        g[(2, 2)],
-                    ]
-                }
+                Rot0::General => sym6(&sandwich_sym(
+                    &bi.rot0,
+                    &Matrix3::new(a00, a01, a02, a01, a11, a12, a02, a12, a22),
+                )),
             };
             // parallel-axis shift to the parent's origin,
             // M (|p|^2 1 - p p^T) + 2 (p . h) 1 - p h^T - h p^T: the
@@ -832,8 +814,8 @@ fn rot_tr_z(b: &Body, cs: (f64, f64), v: f64) -> Vector3<f64> {
 /// A body's own bias wrench in its frame, about its origin: the force
 /// `f = m a + wd x h + w x (w x h)` and the moment
 /// `n = I_o wd + w x (I_o w) + h x a` for the body's angular velocity `w`,
-/// angular acceleration `wd` and origin acceleration `a` (gravity included),
-/// as in [`rnea_passes`].
+/// angular acceleration `wd` and origin acceleration `a` (gravity included):
+/// the wrench of the RNEA's forward pass ([`rnea_passes`], [`fd_revolute_chain`]).
 #[inline(always)]
 fn own_wrench(
     b: &Body,
@@ -971,9 +953,8 @@ fn fd_revolute_chain<const N: usize>(
     let h: &mut [[f64; N]; N] = (&mut h[..N]).try_into().expect("n x n");
     crba_chain(bodies, &cs, &pos, h, &mut bias);
     if armature {
-        let jr2: &[f64; N] = robot.reflected_inertia[..N].try_into().expect("N joints");
-        for i in 0..N {
-            h[i][i] += jr2[i];
+        for (i, d) in robot.drive[..N].iter().enumerate() {
+            h[i][i] += d.reflected_inertia();
         }
     }
     let mut x = [0.0; N];

@@ -251,9 +251,6 @@ pub struct Robot {
     /// A serial chain of revolute joints only (see `revolute_chain`),
     /// decided once: the unrolled kernels dispatch on it.
     pub(crate) is_revolute_chain: bool,
-    /// `Jm r^2` of each joint's drive ([`DriveTrain::reflected_inertia`]),
-    /// kept with `drive` for forward dynamics' hot path.
-    pub(crate) reflected_inertia: Vec<f64>,
 }
 
 /// Everything an MDH-built robot has besides its table.
@@ -503,7 +500,6 @@ impl Robot {
             .iter()
             .enumerate()
             .all(|(i, b)| b.kind == JointType::Revolute && b.parent == i.checked_sub(1));
-        let reflected_inertia = drive.iter().map(DriveTrain::reflected_inertia).collect();
         Ok(Self {
             name,
             gravity,
@@ -520,7 +516,6 @@ impl Robot {
             control_rate_hz,
             mdh,
             is_revolute_chain,
-            reflected_inertia,
         })
     }
 
@@ -674,7 +669,6 @@ impl Robot {
         }
         let mut r = self.clone();
         r.drive = drive.to_vec();
-        r.reflected_inertia = drive.iter().map(DriveTrain::reflected_inertia).collect();
         for (k, rj) in r.raw.iter_mut().filter(|rj| rj.kind.is_some()).enumerate() {
             rj.drive = drive[k].clone();
         }
