@@ -43,6 +43,7 @@ use crate::error::{ModelError, Result};
 use crate::friction::{JointFriction, SignModel};
 use crate::inertial::Inertial;
 use crate::model::{JointType, MdhExtras, Robot};
+use crate::trig;
 
 pub use paper::PaperPlanarModel;
 
@@ -50,12 +51,6 @@ use generated::{
     arm3_constants, arm3_hcfg, arm3_tau, elbow_constants, elbow_hcfg, elbow_tau, ARM3_NK, ARM3_NP,
     ELBOW_NK, M3,
 };
-
-/// `(sin x, cos x)` of a joint angle (one place to change the implementation).
-#[inline(always)]
-fn sc(x: f64) -> (f64, f64) {
-    libm::sincos(x)
-}
 
 /// The generated code the model evaluates, with its derived constants.
 ///
@@ -339,10 +334,10 @@ impl ClosedForm3 {
     fn trig(&self, q: &[f64; 3], absolute: bool) -> [[f64; 2]; 3] {
         let theta2 = q[1] + self.offset[1];
         let theta3 = q[2] + self.offset[2];
-        let (s2, c2) = sc(theta2);
-        let (s3, c3) = sc(if absolute { theta2 + theta3 } else { theta3 });
+        let [[s2, c2], [s3, c3]] =
+            trig::sincos2([theta2, if absolute { theta2 + theta3 } else { theta3 }]);
         let (s1, c1) = if self.g_horizontal {
-            sc(q[0] + self.offset[0])
+            libm::sincos(q[0] + self.offset[0])
         } else {
             (0.0, 0.0)
         };

@@ -57,6 +57,7 @@ mod inertial;
 mod io;
 mod model;
 mod regressor;
+mod trig;
 mod workspace;
 
 pub use closed_form::{ClosedForm3, Eq4, PaperPlanarModel};
