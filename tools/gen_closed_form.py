@@ -55,10 +55,14 @@ symbols of the first kind and ``G = dP/dq``.
    a rational factor: H is symmetric, C_21 = -F_11 / 2, ...) is evaluated
    once, from the sines and cosines of the few frequencies n it needs
    (angle-addition formulas from s2, c2, s3, c3); ``<variant>_hcfg`` returns
-   the matrices, ``<variant>_tau`` the torque, after common-subexpression
-   elimination (``sympy.cse``). Sums are printed in the order a simple
-   latency model (``LAT_MUL``, ``LAT_ADD``) finds fastest, and in tau,
-   monomials that share a polynomial are added before the multiplication.
+   the matrices after common-subexpression elimination (``sympy.cse``), its
+   sums printed in the order a simple latency model (``LAT_MUL``,
+   ``LAT_ADD``) finds fastest. ``<variant>_tau`` returns the torque without
+   forming the matrices, motion first, in two-lane form (``pair_tau``):
+   ``tau_i = t_i + sum_n [cos n.q, sin n.q] . M_in`` with the motion pairs
+   ``M_in`` (linear in the monomials, independent of q) formed while the
+   sines and cosines are computed, so that after them come only the angle
+   additions and one sum of products per output.
 
    Variants (``VARIANTS``): ``arm3`` keeps every twist and the gravity
    direction symbolic; ``elbow`` is the same derivation with the structural
@@ -753,6 +757,8 @@ HEADER = """\
 //! `closed_form.rs` own the conventions and the checks.
 #![allow(clippy::all, unused_parens, unused_variables, non_snake_case)]
 
+use wide::f64x2;
+
 /// A 3 x 3 matrix as an array of its columns (nalgebra's storage order).
 pub(crate) type M3 = [[f64; 3]; 3];
 """
@@ -810,6 +816,7 @@ def gen_variant(name, desc, alpha, vertical, third):
     start_function(("s1", "c1", "s2", "c2", s3n, c3n))
     pre = unpack + [f"    let [[s1, c1], [s2, c2], [{s3n}, {c3n}]] = sc;"]
     pre += harmonic_lines(freqs, ((1, 0), third))
+    pre_trig = pre[len(unpack):]
     angle3 = "theta_3" if third == (0, 1) else "theta_2 + theta_3"
     lines, red = cse_block(poly_exprs, "x")
     pre += lines + [let_line(sym.name, e) for (sym, _), e in zip(bases, red)]
@@ -842,47 +849,163 @@ def gen_variant(name, desc, alpha, vertical, third):
     out.append("}")
     out.append("")
 
-    # tau: sum over the kinematic monomials; a rational factor other than
-    # +-1 goes on the monomial (computed once per distinct scaled monomial),
-    # and monomials with the same polynomial are summed before multiplying
+    out += pair_tau(name, up, forms, uses, dict(bases), consts, freqs, third, sig_sc, pre_trig)
+    return out
+
+
+def _pair_ratio(a, b):
+    """The rational r with a = r b for pairs of expressions (b not all zero), or None."""
+    ref = next(i for i in range(2) if b[i] != 0)
+    if a[ref] == 0:
+        return None
+    r = sp.cancel(a[ref] / b[ref])
+    if not r.is_Rational:
+        return None
+    if all(sp.expand(a[i] - r * b[i]) == 0 for i in range(2)):
+        return r
+    return None
+
+
+def pair_tau(name, up, forms, uses, form_of, consts, freqs, third, sig_sc, pre_trig):
+    """`{name}_pair_constants` and `{name}_tau`, the latter in two-lane form.
+
+    tau_i = t_i + sum_n [cos n.q, sin n.q] . M_in (lane-wise product, the
+    two lanes added at the end), over the harmonics n = (n2, n3) of the
+    forms, with the motion pairs M_in = sum_g m_g K_ing linear in the
+    kinematic monomials (K_ing a pair of derived constants, m_g a monomial
+    or a sum of monomials whose pairs are proportional) and t_i the
+    harmonic-free part. The M_in do not depend on the angles and are formed
+    while the sines and cosines are computed; after those come only the
+    harmonics (angle addition) and one sum of products per output. The
+    pairs are `wide::f64x2` (SSE2 on x86_64): the packing is explicit, so
+    the compiler's own vectoriser does not pair the scalar code its way.
+    """
     kin = dict(KIN)
-    wdefs = {}
-    taus = []
+    pairs = []  # pair constants (cos, sin) as expressions of the k
+    pair_index = {}
+
+    def pair_ref(pc, ps):
+        key = (sp.srepr(pc), sp.srepr(ps))
+        if key not in pair_index:
+            pair_index[key] = len(pairs)
+            pairs.append((pc, ps))
+        return pair_index[key]
+
+    motions = []  # distinct motion sums, splatted once each
+    motion_index = {}
+
+    def motion_ref(e):
+        key = sp.srepr(e)
+        if key not in motion_index:
+            motion_index[key] = len(motions)
+            motions.append(e)
+        return motion_index[key]
+
+    harmonics = sorted({k[:2] for f in form_of.values() for k in f if k[:2] != (0, 0)})
+    assert all(canonical(*n) for n in harmonics), harmonics
+    per_output = []  # [(scalar part, [(harmonic, [(motion idx, pair idx)])])]
     for i in range(3):
-        t = sp.Integer(0)
-        by_poly = {}
+        scalar = sp.Integer(0)
+        terms = {}
         for w, _ in KIN:
             if (i, w) not in uses:
                 continue
             sym, r = uses[(i, w)]
-            sign, mag = (-1 if r < 0 else 1), abs(r)
-            if w == "1":
-                t += r * sym
+            f = form_of[sym]
+            for key, c in f.items():
+                if key[:2] == (0, 0):
+                    scalar += r * consts.ref(c) * kin[w]
+            for n in harmonics:
+                pc = r * consts.ref(f[n + ("c",)]) if n + ("c",) in f else sp.Integer(0)
+                ps = r * consts.ref(f[n + ("s",)]) if n + ("s",) in f else sp.Integer(0)
+                if pc == 0 and ps == 0:
+                    continue
+                groups = terms.setdefault(n, [])
+                for g in groups:
+                    rho = _pair_ratio((pc, ps), g[0])
+                    if rho is not None:
+                        g[1].append(rho * kin[w])
+                        break
+                else:
+                    groups.append(((pc, ps), [kin[w]]))
+        hs = []
+        for n in harmonics:
+            if n not in terms:
                 continue
-            if mag == 1 and kin[w].is_Symbol:
-                ws = kin[w]
-            else:
-                wname = w if mag == 1 else f"{w}_{mag.p}_{mag.q}"
-                ws = sp.Symbol(f"w_{wname}")
-                wdefs[ws] = mag * kin[w]
-            by_poly.setdefault(sym, []).append(sign * ws)
-        for sym, ws in by_poly.items():
-            t += sym * sp.Add(*ws)
-        taus.append(t)
-    out.append(f"/// `tau = H qdd + C qd^2 + F qdqd + G` of the `{name}` variant, without forming C and F.")
+            hs.append((n, [(motion_ref(sp.Add(*ms)), pair_ref(*pk)) for pk, ms in terms[n]]))
+        per_output.append((scalar, hs))
+
+    out = []
+    nkp = len(pairs)
+    out.append(f"/// Number of constant pairs of the `{name}` variant's `tau`.")
+    out.append(f"pub(crate) const {up}_NKP: usize = {nkp};")
+    out.append("")
+    out.append(f"/// The `(cos, sin)` coefficient pairs of the `{name}` variant's `tau`, from its constants.")
+    out.append("#[rustfmt::skip]")
+    out.append(f"pub(crate) fn {name}_pair_constants(k: &[f64; {up}_NK]) -> [f64x2; {up}_NKP] {{")
+    ks = {str(x) for pc, ps in pairs for x in (pc + ps).free_symbols}
+    for kname in sorted(ks, key=lambda t: int(t[1:])):
+        out.append(f"    let {kname} = k[{kname[1:]}];")
+    out.append("    [")
+    for pc, ps in pairs:
+        out.append(f"        f64x2::new([{rs(pc) if pc != 0 else '0.0'}, {rs(ps) if ps != 0 else '0.0'}]),")
+    out.append("    ]")
+    out.append("}")
+    out.append("")
+    out.append(f"/// `tau = H qdd + C qd^2 + F qdqd + G` of the `{name}` variant, in two-lane form (see")
+    out.append("/// `tools/gen_closed_form.py`, `pair_tau`), without forming H, C or F.")
     out.append("#[rustfmt::skip]")
     out.append("#[inline]")
     out.append(
-        f"pub(crate) fn {name}_tau(k: &[f64; {up}_NK], {sig_sc}, qd: [f64; 3], qdd: [f64; 3]) -> [f64; 3] {{"
+        f"pub(crate) fn {name}_tau(k: &[f64; {up}_NK], kp: &[f64x2; {up}_NKP], {sig_sc}, "
+        "qd: [f64; 3], qdd: [f64; 3]) -> [f64; 3] {"
     )
-    out += pre
     out.append("    let [qd1, qd2, qd3] = qd;")
     out.append("    let [qdd1, qdd2, qdd3] = qdd;")
-    for ws in sorted(wdefs, key=lambda s: s.name):
-        out.append(let_line(ws.name, wdefs[ws]))
-    lines, red = cse_block(taus, "y")
+    assert pre_trig[0].lstrip().startswith("let [[s1, c1]")
+    out.append(pre_trig[0])
+    # the motion sums, scalar (CSE), then splatted
+    used_k = set()
+    scal = [sc for sc, _ in per_output]
+    for e in scal:
+        used_k |= {str(x) for x in e.free_symbols if str(x).startswith("k")}
+    for kname in sorted(used_k, key=lambda t: int(t[1:])):
+        out.append(f"    let {kname} = k[{kname[1:]}];")
+    lines, red = cse_block(motions + scal, "y")
     out += lines
-    out.append(f"    [{', '.join(rs(e) for e in red)}]")
+    for j, e in enumerate(red[: len(motions)]):
+        if e != 1:
+            out.append(f"    let m{j} = f64x2::splat({rs(e)});")
+    tsc = red[len(motions):]
+    # harmonics: scalars from the angle-addition lines, then packed
+    out += pre_trig[1:]
+    for n in harmonics:
+        out.append(f"    let {trig_name(*n, 'e')} = f64x2::new([{trig_name(*n, 'c')}, {trig_name(*n, 's')}]);")
+
+    def tree(items):
+        while len(items) > 1:
+            nxt = [f"({items[j]} + {items[j + 1]})" for j in range(0, len(items) - 1, 2)]
+            if len(items) % 2:
+                nxt.append(items[-1])
+            items = nxt
+        return items[0]
+
+    one = motion_index.get(sp.srepr(sp.Integer(1)))
+    done = {}  # motion-pair text -> the name it was given
+    for i, (_, hs) in enumerate(per_output):
+        prods = []
+        for n, mps in hs:
+            mp = tree([f"kp[{pk}]" if m == one else f"m{m} * kp[{pk}]" for m, pk in mps])
+            if mp not in done:
+                done[mp] = f"p{i + 1}_{trig_name(*n, '')}"
+                out.append(f"    let {done[mp]} = {mp};")
+            prods.append(f"{trig_name(*n, 'e')} * {done[mp]}")
+        out.append(f"    let [a{i + 1}, b{i + 1}] = ({tree(prods)}).to_array();")
+    outs = []
+    for i, e in enumerate(tsc):
+        t = f"(a{i + 1} + b{i + 1})"
+        outs.append(t if e == 0 else f"({rs(e)} + {t})")
+    out.append(f"    [{', '.join(outs)}]")
     out.append("}")
     return out
 

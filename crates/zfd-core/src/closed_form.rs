@@ -44,12 +44,13 @@ use crate::friction::{JointFriction, SignModel};
 use crate::inertial::Inertial;
 use crate::model::{JointType, MdhExtras, Robot};
 use crate::trig;
+use wide::f64x2;
 
 pub use paper::PaperPlanarModel;
 
 use generated::{
-    arm3_constants, arm3_hcfg, arm3_tau, elbow_constants, elbow_hcfg, elbow_tau, ARM3_NK, ARM3_NP,
-    ELBOW_NK, M3,
+    arm3_constants, arm3_hcfg, arm3_pair_constants, arm3_tau, elbow_constants, elbow_hcfg,
+    elbow_pair_constants, elbow_tau, ARM3_NK, ARM3_NKP, ARM3_NP, ELBOW_NK, ELBOW_NKP, M3,
 };
 
 /// The generated code the model evaluates, with its derived constants.
@@ -61,10 +62,10 @@ use generated::{
 #[allow(clippy::large_enum_variant)] // built once; boxing would add an indirection per call
 enum Kernel {
     /// Any twists alpha_1, alpha_2 and any gravity direction.
-    General([f64; ARM3_NK]),
+    General([f64; ARM3_NK], [f64x2; ARM3_NKP]),
     /// alpha_1 = +90 deg and alpha_2 = 0 exactly (joints 2, 3 parallel and
     /// perpendicular to joint 1, as on the paper arm), gravity along joint 1's axis.
-    Elbow([f64; ELBOW_NK]),
+    Elbow([f64; ELBOW_NK], [f64x2; ELBOW_NKP]),
 }
 
 /// The four coefficient blocks of eq (4) at one configuration.
@@ -130,7 +131,8 @@ pub(crate) fn products(qd: &[f64; 3]) -> Vector3<f64> {
 /// [`mass_matrix`](crate::mass_matrix), ...) run on
 /// [`ClosedForm3::reduced_robot`] (to rounding, ~1e-15 relative), at a
 /// fraction of the cost. Evaluation allocates nothing and cannot fail: the
-/// inputs are fixed-size arrays; a non-finite input gives a non-finite result.
+/// inputs are fixed-size arrays; a non-finite input gives a non-finite result
+/// (except `q1` when gravity is along joint 1's axis: nothing depends on it then).
 ///
 /// Frames and conventions are the robot's: `q` are the model's joint
 /// coordinates of joints 1-3 (the MDH `theta_offset` is added inside), the
@@ -274,9 +276,11 @@ impl ClosedForm3 {
         let elbow =
             table[1].alpha == std::f64::consts::FRAC_PI_2 && table[2].alpha == 0.0 && !g_horizontal;
         let kernel = if elbow {
-            Kernel::Elbow(elbow_constants(&p))
+            let k = elbow_constants(&p);
+            Kernel::Elbow(k, elbow_pair_constants(&k))
         } else {
-            Kernel::General(arm3_constants(&p))
+            let k = arm3_constants(&p);
+            Kernel::General(k, arm3_pair_constants(&k))
         };
         let friction = reduced.friction();
         let drive = reduced.drive();
@@ -322,7 +326,7 @@ impl ClosedForm3 {
     /// (alpha_1 = +90 deg, alpha_2 = 0, gravity along joint 1's axis) is
     /// used; `false`: the general code (any MDH twists and gravity).
     pub fn is_specialised(&self) -> bool {
-        matches!(self.kernel, Kernel::Elbow(_))
+        matches!(self.kernel, Kernel::Elbow(..))
     }
 
     /// `[[s1, c1], [s2, c2], [s3, c3]]`: sine and cosine of theta_1, theta_2
@@ -348,8 +352,8 @@ impl ClosedForm3 {
     #[inline]
     pub fn hcfg(&self, q: &[f64; 3]) -> Eq4 {
         let (h, c, f, g) = match &self.kernel {
-            Kernel::Elbow(k) => elbow_hcfg(k, self.trig(q, true)),
-            Kernel::General(k) => arm3_hcfg(k, self.trig(q, false)),
+            Kernel::Elbow(k, _) => elbow_hcfg(k, self.trig(q, true)),
+            Kernel::General(k, _) => arm3_hcfg(k, self.trig(q, false)),
         };
         Eq4::from_columns(h, c, f, g)
     }
@@ -360,8 +364,8 @@ impl ClosedForm3 {
     #[inline]
     pub fn tau(&self, q: &[f64; 3], qd: &[f64; 3], qdd: &[f64; 3]) -> Vector3<f64> {
         Vector3::from(match &self.kernel {
-            Kernel::Elbow(k) => elbow_tau(k, self.trig(q, true), *qd, *qdd),
-            Kernel::General(k) => arm3_tau(k, self.trig(q, false), *qd, *qdd),
+            Kernel::Elbow(k, kp) => elbow_tau(k, kp, self.trig(q, true), *qd, *qdd),
+            Kernel::General(k, kp) => arm3_tau(k, kp, self.trig(q, false), *qd, *qdd),
         })
     }
 

@@ -127,6 +127,23 @@ fn generic_links() -> [Inertial; 3] {
     ]
 }
 
+/// Three joints with generic twists, offsets and lengths, gravity off every axis.
+fn generic_arm() -> Robot {
+    let table = [
+        mdh("j1", 0.3, 0.05, 0.2, 0.1),
+        mdh("j2", -1.1, 0.12, -0.07, -0.4),
+        mdh("j3", 0.7, 0.31, 0.09, 0.25),
+    ];
+    Robot::from_mdh(
+        "generic",
+        &table,
+        &generic_links(),
+        [1.3, -2.2, -9.4],
+        MdhExtras::default(),
+    )
+    .unwrap()
+}
+
 fn mdh(name: &str, alpha: f64, a: f64, d: f64, off: f64) -> MdhJoint {
     MdhJoint {
         name: name.into(),
@@ -268,20 +285,7 @@ fn locked_wrist_and_payload_match_rnea() {
 /// generated code, which the paper arm (many zeros) does not.
 #[test]
 fn generic_mdh_arm_matches_rnea() {
-    let table = [
-        mdh("j1", 0.3, 0.05, 0.2, 0.1),
-        mdh("j2", -1.1, 0.12, -0.07, -0.4),
-        mdh("j3", 0.7, 0.31, 0.09, 0.25),
-    ];
-    let robot = Robot::from_mdh(
-        "generic",
-        &table,
-        &generic_links(),
-        [1.3, -2.2, -9.4],
-        MdhExtras::default(),
-    )
-    .unwrap();
-    let cf = ClosedForm3::new(&robot, &[], None).unwrap();
+    let cf = ClosedForm3::new(&generic_arm(), &[], None).unwrap();
     assert!(!cf.is_specialised());
     let w = check_against_general(&cf, 500, 42);
     println!("generic MDH arm: worst scaled errors [tau, H, G, Cqd] = {w:?}");
@@ -561,4 +565,41 @@ fn printed_formulas_differ_by_the_errata_only() {
     // The erroneous terms are large enough to matter: the printed h11 is off
     // by m4 l3^2 = 0.09 kg*m^2 at c2 = 0, ~5 % of h11 here.
     assert!(m4 * l3 * l3 > 0.05 * p.hcfg(&[0.0, std::f64::consts::FRAC_PI_2, 0.0]).h[(0, 0)]);
+}
+
+/// The documented behaviour for non-finite input (no panic, no error: a
+/// non-finite torque, unless the torque does not depend on that input), on
+/// both generated variants and on every path of the
+/// sines and cosines (small angles, reduced angles, the libm fallback).
+#[test]
+fn non_finite_input_gives_non_finite_torque() {
+    let elbow = ClosedForm3::new(&Robot::paper_arm(), &[0.0; 3], None).unwrap();
+    let general = ClosedForm3::new(&generic_arm(), &[], None).unwrap();
+    assert!(elbow.is_specialised() && !general.is_specialised());
+    for cf in [&elbow, &general] {
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for base in [[0.1, -0.2, 0.3], [0.3, -2.0, 1.7], [1e7, 2e7, -3e7]] {
+                let ok = cf.tau(&base, &[0.4, -0.2, 0.9], &[1.5, 0.3, -2.0]);
+                assert!(ok.iter().all(|t| t.is_finite()), "{base:?}: {ok:?}");
+                for i in 0..3 {
+                    let mut x = base;
+                    x[i] = bad;
+                    let t = cf.tau(&x, &[0.4, -0.2, 0.9], &[1.5, 0.3, -2.0]);
+                    let h = cf.hcfg(&x).tau(&[0.4, -0.2, 0.9], &[1.5, 0.3, -2.0]);
+                    // with gravity along joint 1's axis nothing depends on q1
+                    let depends = i > 0 || !cf.is_specialised();
+                    for (what, v) in [("tau", t), ("hcfg", h)] {
+                        let finite = v.iter().all(|t| t.is_finite());
+                        assert_eq!(finite, !depends, "{what} q = {x:?}: {v:?}");
+                    }
+                    let mut v = [0.4, -0.2, 0.9];
+                    v[i] = bad;
+                    let t = cf.tau(&base, &v, &[1.5, 0.3, -2.0]);
+                    assert!(!t.iter().all(|t| t.is_finite()), "qd = {v:?}: {t:?}");
+                    let t = cf.tau(&base, &[0.4, -0.2, 0.9], &v);
+                    assert!(!t.iter().all(|t| t.is_finite()), "qdd = {v:?}: {t:?}");
+                }
+            }
+        }
+    }
 }

@@ -6,6 +6,8 @@
 //! `closed_form.rs` own the conventions and the checks.
 #![allow(clippy::all, unused_parens, unused_variables, non_snake_case)]
 
+use wide::f64x2;
+
 /// A 3 x 3 matrix as an array of its columns (nalgebra's storage order).
 pub(crate) type M3 = [[f64; 3]; 3];
 
@@ -611,11 +613,12 @@ pub(crate) fn arm3_hcfg(k: &[f64; ARM3_NK], sc: [[f64; 2]; 3]) -> (M3, M3, M3, [
     (h, c, f, g)
 }
 
-/// `tau = H qdd + C qd^2 + F qdqd + G` of the `arm3` variant, without forming C and F.
+/// Number of constant pairs of the `arm3` variant's `tau`.
+pub(crate) const ARM3_NKP: usize = 112;
+
+/// The `(cos, sin)` coefficient pairs of the `arm3` variant's `tau`, from its constants.
 #[rustfmt::skip]
-#[inline]
-pub(crate) fn arm3_tau(k: &[f64; ARM3_NK], sc: [[f64; 2]; 3], qd: [f64; 3], qdd: [f64; 3]) -> [f64; 3] {
-    let k0 = k[0];
+pub(crate) fn arm3_pair_constants(k: &[f64; ARM3_NK]) -> [f64x2; ARM3_NKP] {
     let k1 = k[1];
     let k2 = k[2];
     let k3 = k[3];
@@ -640,7 +643,6 @@ pub(crate) fn arm3_tau(k: &[f64; ARM3_NK], sc: [[f64; 2]; 3], qd: [f64; 3], qdd:
     let k22 = k[22];
     let k23 = k[23];
     let k24 = k[24];
-    let k25 = k[25];
     let k26 = k[26];
     let k27 = k[27];
     let k28 = k[28];
@@ -655,7 +657,6 @@ pub(crate) fn arm3_tau(k: &[f64; ARM3_NK], sc: [[f64; 2]; 3], qd: [f64; 3], qdd:
     let k37 = k[37];
     let k38 = k[38];
     let k39 = k[39];
-    let k40 = k[40];
     let k41 = k[41];
     let k42 = k[42];
     let k43 = k[43];
@@ -689,7 +690,6 @@ pub(crate) fn arm3_tau(k: &[f64; ARM3_NK], sc: [[f64; 2]; 3], qd: [f64; 3], qdd:
     let k71 = k[71];
     let k72 = k[72];
     let k73 = k[73];
-    let k74 = k[74];
     let k75 = k[75];
     let k76 = k[76];
     let k77 = k[77];
@@ -698,7 +698,6 @@ pub(crate) fn arm3_tau(k: &[f64; ARM3_NK], sc: [[f64; 2]; 3], qd: [f64; 3], qdd:
     let k80 = k[80];
     let k81 = k[81];
     let k82 = k[82];
-    let k83 = k[83];
     let k84 = k[84];
     let k85 = k[85];
     let k86 = k[86];
@@ -707,12 +706,10 @@ pub(crate) fn arm3_tau(k: &[f64; ARM3_NK], sc: [[f64; 2]; 3], qd: [f64; 3], qdd:
     let k89 = k[89];
     let k90 = k[90];
     let k91 = k[91];
-    let k92 = k[92];
     let k93 = k[93];
     let k94 = k[94];
     let k95 = k[95];
     let k96 = k[96];
-    let k97 = k[97];
     let k98 = k[98];
     let k99 = k[99];
     let k100 = k[100];
@@ -727,10 +724,153 @@ pub(crate) fn arm3_tau(k: &[f64; ARM3_NK], sc: [[f64; 2]; 3], qd: [f64; 3], qdd:
     let k109 = k[109];
     let k110 = k[110];
     let k111 = k[111];
-    let k112 = k[112];
     let k113 = k[113];
     let k114 = k[114];
+    [
+        f64x2::new([k1, k2]),
+        f64x2::new([k26, k27]),
+        f64x2::new([k41, k42]),
+        f64x2::new([k42, (-k41)]),
+        f64x2::new([k2, (-k1)]),
+        f64x2::new([k27, (-k26)]),
+        f64x2::new([k75, k76]),
+        f64x2::new([k84, k85]),
+        f64x2::new([k3, k4]),
+        f64x2::new([k28, k29]),
+        f64x2::new([k58, k59]),
+        f64x2::new([k64, k65]),
+        f64x2::new([k5, k6]),
+        f64x2::new([k30, k31]),
+        f64x2::new([k31, (-k30)]),
+        f64x2::new([k6, (-k5)]),
+        f64x2::new([k60, k61]),
+        f64x2::new([k66, k67]),
+        f64x2::new([k7, k8]),
+        f64x2::new([k32, k33]),
+        f64x2::new([k43, k44]),
+        f64x2::new([k33, (-k32)]),
+        f64x2::new([(-k44), k43]),
+        f64x2::new([k8, (-k7)]),
+        f64x2::new([k68, k69]),
+        f64x2::new([k77, k78]),
+        f64x2::new([k86, k87]),
+        f64x2::new([k9, k10]),
+        f64x2::new([k34, k35]),
+        f64x2::new([k45, 0.0]),
+        f64x2::new([k35, (-k34)]),
+        f64x2::new([k10, (-k9)]),
+        f64x2::new([0.0, (-k45)]),
+        f64x2::new([k79, k80]),
+        f64x2::new([k88, k89]),
+        f64x2::new([k11, k12]),
+        f64x2::new([k36, k37]),
+        f64x2::new([k46, k47]),
+        f64x2::new([k37, (-k36)]),
+        f64x2::new([k47, (-k46)]),
+        f64x2::new([k12, (-k11)]),
+        f64x2::new([k70, k71]),
+        f64x2::new([k81, k82]),
+        f64x2::new([k90, k91]),
+        f64x2::new([k13, k14]),
+        f64x2::new([k38, k39]),
+        f64x2::new([k39, (-k38)]),
+        f64x2::new([k14, (-k13)]),
+        f64x2::new([k62, k63]),
+        f64x2::new([k72, k73]),
+        f64x2::new([k15, k16]),
+        f64x2::new([k48, k49]),
+        f64x2::new([k17, k18]),
+        f64x2::new([k50, k51]),
+        f64x2::new([(-k18), k17]),
+        f64x2::new([k19, k20]),
+        f64x2::new([k52, k53]),
+        f64x2::new([k21, k22]),
+        f64x2::new([k54, k55]),
+        f64x2::new([k22, (-k21)]),
+        f64x2::new([k23, k24]),
+        f64x2::new([k56, k57]),
+        f64x2::new([k93, k94]),
+        f64x2::new([k98, k99]),
+        f64x2::new([k99, (-k98)]),
+        f64x2::new([k94, (-k93)]),
+        f64x2::new([k95, k96]),
+        f64x2::new([k104, k105]),
+        f64x2::new([(-0.5 * k6), 0.5 * k5]),
+        f64x2::new([(-0.5 * k8), 0.5 * k7]),
+        f64x2::new([k100, k101]),
+        f64x2::new([(-k87), k86]),
+        f64x2::new([k78, (-k77)]),
+        f64x2::new([k106, k107]),
+        f64x2::new([(-0.5 * k10), 0.5 * k9]),
+        f64x2::new([0.0, k45]),
+        f64x2::new([(-k89), k88]),
+        f64x2::new([k80, (-k79)]),
+        f64x2::new([k108, k109]),
+        f64x2::new([(-0.5 * k12), 0.5 * k11]),
+        f64x2::new([k102, k103]),
+        f64x2::new([(-k91), k90]),
+        f64x2::new([k82, (-k81)]),
+        f64x2::new([k110, k111]),
+        f64x2::new([(-0.5 * k14), 0.5 * k13]),
+        f64x2::new([(-0.5 * k48), (-0.5 * k49)]),
+        f64x2::new([(-0.5 * k50), (-0.5 * k51)]),
+        f64x2::new([(-0.5 * k52), (-0.5 * k53)]),
+        f64x2::new([(-0.5 * k54), (-0.5 * k55)]),
+        f64x2::new([(-0.5 * k56), (-0.5 * k57)]),
+        f64x2::new([(-0.5 * k2), 0.5 * k1]),
+        f64x2::new([(-0.5 * k94), 0.5 * k93]),
+        f64x2::new([(-k27), k26]),
+        f64x2::new([(-k85), k84]),
+        f64x2::new([k76, (-k75)]),
+        f64x2::new([k113, k114]),
+        f64x2::new([(-0.5 * k58), (-0.5 * k59)]),
+        f64x2::new([(-0.5 * k104), (-0.5 * k105)]),
+        f64x2::new([(-k64), (-k65)]),
+        f64x2::new([(-0.5 * k60), (-0.5 * k61)]),
+        f64x2::new([(-k66), (-k67)]),
+        f64x2::new([0.5 * k8, (-0.5 * k7)]),
+        f64x2::new([(-k100), (-k101)]),
+        f64x2::new([k87, (-k86)]),
+        f64x2::new([(-k78), k77]),
+        f64x2::new([(-k106), (-k107)]),
+        f64x2::new([(-k102), (-k103)]),
+        f64x2::new([(-0.5 * k62), (-0.5 * k63)]),
+        f64x2::new([(-k72), (-k73)]),
+        f64x2::new([0.5 * k48, 0.5 * k49]),
+        f64x2::new([0.5 * k18, (-0.5 * k17)]),
+        f64x2::new([(-0.5 * k22), 0.5 * k21]),
+    ]
+}
+
+/// `tau = H qdd + C qd^2 + F qdqd + G` of the `arm3` variant, in two-lane form (see
+/// `tools/gen_closed_form.py`, `pair_tau`), without forming H, C or F.
+#[rustfmt::skip]
+#[inline]
+pub(crate) fn arm3_tau(k: &[f64; ARM3_NK], kp: &[f64x2; ARM3_NKP], sc: [[f64; 2]; 3], qd: [f64; 3], qdd: [f64; 3]) -> [f64; 3] {
+    let [qd1, qd2, qd3] = qd;
+    let [qdd1, qdd2, qdd3] = qdd;
     let [[s1, c1], [s2, c2], [s3, c3]] = sc;
+    let k0 = k[0];
+    let k25 = k[25];
+    let k40 = k[40];
+    let k74 = k[74];
+    let k83 = k[83];
+    let k92 = k[92];
+    let k97 = k[97];
+    let k112 = k[112];
+    let m0 = f64x2::splat(qdd1);
+    let m1 = f64x2::splat(qdd2);
+    let m2 = f64x2::splat(qdd3);
+    let m3 = f64x2::splat(qd3 * qd3);
+    let m4 = f64x2::splat(qd1 * qd3);
+    let m5 = f64x2::splat(qd2 * qd3);
+    let m6 = f64x2::splat(c1);
+    let m7 = f64x2::splat(s1);
+    let m8 = f64x2::splat(qd2 * qd2);
+    let m9 = f64x2::splat(qd1 * qd2);
+    let m10 = f64x2::splat(qd1 * (qd2 - qd3));
+    let m11 = f64x2::splat(qd1 * (qd2 + qd3));
+    let m12 = f64x2::splat(qd1 * qd1);
     let s_0_2 = 2.0 * c3 * s3;
     let c_0_2 = (c3 * c3 - s3 * s3);
     let s_1_m1 = (c3 * s2 - c2 * s3);
@@ -751,54 +891,56 @@ pub(crate) fn arm3_tau(k: &[f64; ARM3_NK], sc: [[f64; 2]; 3], qd: [f64; 3], qdd:
     let c_2_m2 = (c_1_m1 * c_1_m1 - s_1_m1 * s_1_m1);
     let s_2_2 = 2.0 * c_1_1 * s_1_1;
     let c_2_2 = (c_1_1 * c_1_1 - s_1_1 * s_1_1);
-    let x0 = k8 * c_1_m1;
-    let x1 = k48 * c_2_m2;
-    let x2 = k49 * s_2_m2;
-    let x3 = k7 * s_1_m1;
-    let x4 = (k57 * s_2_2 + ((k12 * c_1_1 - k11 * s_1_1) + k56 * c_2_2));
-    let x5 = k45 * s2;
-    let x6 = ((k66 * c_1_m2 + k67 * s_1_m2) + (k73 * s_1_2 + ((k65 * s_0_2 + ((k27 * c3 - k26 * s3) + k64 * c_0_2)) + k72 * c_1_2)));
-    let x7 = k87 * c_1_m1;
-    let x8 = k86 * s_1_m1;
-    let x9 = (k91 * c_1_1 - k90 * s_1_1);
-    let x10 = k78 * c_1_m1;
-    let x11 = k77 * s_1_m1;
-    let x12 = (k82 * c_1_1 - k81 * s_1_1);
-    let x13 = k106 * c_1_m1;
-    let x14 = k107 * s_1_m1;
-    let x15 = (k110 * c_1_1 + k111 * s_1_1);
-    let h11 = (((k24 * s_2_2 + ((k20 * s_2_0 + k4 * s_0_2) + (((k1 * c3 + k10 * s2) + (k2 * s3 + (k0 + k9 * c2))) + (k3 * c_0_2 + k11 * c_1_1)))) + ((((k7 * c_1_m1 + k19 * c_2_0) + (k12 * s_1_1 + k8 * s_1_m1)) + k13 * c_1_2) + (k5 * c_1_m2 + k23 * c_2_2))) + (((k15 * c_2_m2 + k14 * s_1_2) + (k6 * s_1_m2 + k21 * c_2_1)) + ((k17 * c_2_m1 + k16 * s_2_m2) + (k18 * s_2_m1 + k22 * s_2_1))));
-    let h12 = ((k39 * s_1_2 + ((k32 * c_1_m1 + k33 * s_1_m1) + (k37 * s_1_1 + k29 * s_0_2))) + (((((k26 * c3 + k27 * s3) + (k35 * s2 + (k25 + k34 * c2))) + (k28 * c_0_2 + k36 * c_1_1)) + k38 * c_1_2) + (k30 * c_1_m2 + k31 * s_1_m2)));
-    let h13 = ((k43 * c_1_m1 + k44 * s_1_m1) + (k47 * s_1_1 + (((k40 + k45 * c2) + (k41 * c3 + k42 * s3)) + k46 * c_1_1)));
-    let c12 = ((((k33 * c_1_m1 - k32 * s_1_m1) + (((k35 * c2 - k34 * s2) + k37 * c_1_1) - k36 * s_1_1)) + (k39 * c_1_2 + k31 * c_1_m2)) - (k30 * s_1_m2 + k38 * s_1_2));
-    let c13 = ((k43 * s_1_m1 - k44 * c_1_m1) + (((k42 * c3 - k41 * s3) + k47 * c_1_1) - k46 * s_1_1));
-    let f1_12 = ((x4 + (((k52 * c_2_0 - x3) + (k53 * s_2_0 + ((k10 * c2 - k9 * s2) + x0))) + (x1 + k14 * c_1_2))) + (((k6 * c_1_m2 - k13 * s_1_2) + (x2 - k5 * s_1_m2)) + ((k54 * c_2_1 + k50 * c_2_m1) + (k51 * s_2_m1 + k55 * s_2_1))));
-    let f1_13 = ((x4 + (((x3 + k58 * c_0_2) + (k59 * s_0_2 + ((k2 * c3 - k1 * s3) - x0))) + (k62 * c_1_2 - x1))) + (((k60 * c_1_m2 + k61 * s_1_m2) + (k63 * s_1_2 - x2)) + ((k22 * c_2_1 - k18 * c_2_m1) + (k17 * s_2_m1 - k21 * s_2_1))));
-    let f1_23 = (((k68 * c_1_m1 + k69 * s_1_m1) + (k71 * s_1_1 + (k70 * c_1_1 - x5))) + x6);
-    let g1c = ((k78 * s_1_m1 + k82 * s_1_1) + (((k75 * c3 + k76 * s3) + (k80 * s2 + (k74 + k79 * c2))) + (k81 * c_1_1 + k77 * c_1_m1)));
-    let g1s = ((k87 * s_1_m1 + k91 * s_1_1) + (((k84 * c3 + k85 * s3) + (k89 * s2 + (k83 + k88 * c2))) + (k90 * c_1_1 + k86 * c_1_m1)));
-    let h22 = (k96 * s_0_2 + ((k94 * s3 + (k92 + k93 * c3)) + k95 * c_0_2));
-    let h23 = (k99 * s3 + (k97 + k98 * c3));
-    let c23 = (k99 * c3 - k98 * s3);
-    let f2_13 = (((k100 * c_1_m1 + k101 * s_1_m1) + (k103 * s_1_1 + (x5 + k102 * c_1_1))) + x6);
-    let f2_23 = (k105 * s_0_2 + ((k94 * c3 - k93 * s3) + k104 * c_0_2));
-    let g2c = (((k88 * s2 - k89 * c2) - x7) + (x8 - x9));
-    let g2s = (((k80 * c2 - k79 * s2) + x10) + (x12 - x11));
-    let g2 = (((k108 * c2 + k109 * s2) + x13) + (x14 + x15));
-    let h33 = k112;
-    let g3c = (((k84 * s3 - k85 * c3) + x7) - (x8 + x9));
-    let g3s = (((k76 * c3 - k75 * s3) - x10) + (x11 + x12));
-    let g3 = (((k113 * c3 + k114 * s3) - x13) + (x15 - x14));
-    let [qd1, qd2, qd3] = qd;
-    let [qdd1, qdd2, qdd3] = qdd;
-    let w_qd1qd1_1_2 = 0.5 * qd1 * qd1;
-    let w_qd1qd2 = qd1 * qd2;
-    let w_qd1qd3 = qd1 * qd3;
-    let w_qd2qd2 = qd2 * qd2;
-    let w_qd2qd2_1_2 = 0.5 * qd2 * qd2;
-    let w_qd2qd3 = qd2 * qd3;
-    let w_qd3qd3 = qd3 * qd3;
-    [((w_qd1qd3 * f1_13 + qdd1 * h11) + ((qdd2 * h12 + w_qd2qd3 * f1_23) + ((((c1 * g1c + w_qd3qd3 * c13) + (s1 * g1s + qdd3 * h13)) + w_qd2qd2 * c12) + w_qd1qd2 * f1_12))), ((w_qd1qd3 * f2_13 + (((((w_qd3qd3 * c23 + qdd3 * h23) + g2) + c1 * g2c) + (s1 * g2s + (w_qd2qd3 * f2_23 + qdd2 * h22))) + qdd1 * h12)) - w_qd1qd1_1_2 * f1_12), ((((c1 * g3c + s1 * g3s) + (qdd1 * h13 + (((h33 * qdd3 + qdd2 * h23) + g3) - w_qd2qd2_1_2 * f2_23))) - w_qd1qd2 * f2_13) - w_qd1qd1_1_2 * f1_13)]
+    let e3 = f64x2::new([c3, s3]);
+    let e_0_2 = f64x2::new([c_0_2, s_0_2]);
+    let e_1_m2 = f64x2::new([c_1_m2, s_1_m2]);
+    let e_1_m1 = f64x2::new([c_1_m1, s_1_m1]);
+    let e2 = f64x2::new([c2, s2]);
+    let e_1_1 = f64x2::new([c_1_1, s_1_1]);
+    let e_1_2 = f64x2::new([c_1_2, s_1_2]);
+    let e_2_m2 = f64x2::new([c_2_m2, s_2_m2]);
+    let e_2_m1 = f64x2::new([c_2_m1, s_2_m1]);
+    let e_2_0 = f64x2::new([c_2_0, s_2_0]);
+    let e_2_1 = f64x2::new([c_2_1, s_2_1]);
+    let e_2_2 = f64x2::new([c_2_2, s_2_2]);
+    let p1_3 = (((m0 * kp[0] + m1 * kp[1]) + (m2 * kp[2] + m3 * kp[3])) + ((m4 * kp[4] + m5 * kp[5]) + (m6 * kp[6] + m7 * kp[7])));
+    let p1__0_2 = ((m0 * kp[8] + m1 * kp[9]) + (m4 * kp[10] + m5 * kp[11]));
+    let p1__1_m2 = (((m0 * kp[12] + m1 * kp[13]) + (m8 * kp[14] + m9 * kp[15])) + (m4 * kp[16] + m5 * kp[17]));
+    let p1__1_m1 = ((((m0 * kp[18] + m1 * kp[19]) + (m2 * kp[20] + m8 * kp[21])) + ((m3 * kp[22] + m10 * kp[23]) + (m5 * kp[24] + m6 * kp[25]))) + m7 * kp[26]);
+    let p1_2 = (((m0 * kp[27] + m1 * kp[28]) + (m2 * kp[29] + m8 * kp[30])) + ((m9 * kp[31] + m5 * kp[32]) + (m6 * kp[33] + m7 * kp[34])));
+    let p1__1_1 = ((((m0 * kp[35] + m1 * kp[36]) + (m2 * kp[37] + m8 * kp[38])) + ((m3 * kp[39] + m11 * kp[40]) + (m5 * kp[41] + m6 * kp[42]))) + m7 * kp[43]);
+    let p1__1_2 = (((m0 * kp[44] + m1 * kp[45]) + (m8 * kp[46] + m9 * kp[47])) + (m4 * kp[48] + m5 * kp[49]));
+    let p1__2_m2 = (m0 * kp[50] + m10 * kp[51]);
+    let p1__2_m1 = ((m0 * kp[52] + m9 * kp[53]) + m4 * kp[54]);
+    let p1__2_0 = (m0 * kp[55] + m9 * kp[56]);
+    let p1__2_1 = ((m0 * kp[57] + m9 * kp[58]) + m4 * kp[59]);
+    let p1__2_2 = (m0 * kp[60] + m11 * kp[61]);
+    let [a1, b1] = (((((e3 * p1_3 + e_0_2 * p1__0_2) + (e_1_m2 * p1__1_m2 + e_1_m1 * p1__1_m1)) + ((e2 * p1_2 + e_1_1 * p1__1_1) + (e_1_2 * p1__1_2 + e_2_m2 * p1__2_m2))) + ((e_2_m1 * p1__2_m1 + e_2_0 * p1__2_0) + (e_2_1 * p1__2_1 + e_2_2 * p1__2_2)))).to_array();
+    let p2_3 = (((m0 * kp[1] + m1 * kp[62]) + (m2 * kp[63] + m3 * kp[64])) + (m4 * kp[5] + m5 * kp[65]));
+    let p2__0_2 = ((m0 * kp[9] + m1 * kp[66]) + (m4 * kp[11] + m5 * kp[67]));
+    let p2__1_m2 = ((m0 * kp[13] + m12 * kp[68]) + m4 * kp[17]);
+    let p2__1_m1 = (((m0 * kp[19] + m12 * kp[69]) + (m4 * kp[70] + m6 * kp[71])) + (m7 * kp[72] + kp[73]));
+    let p2_2 = (((m0 * kp[28] + m12 * kp[74]) + (m4 * kp[75] + m6 * kp[76])) + (m7 * kp[77] + kp[78]));
+    let p2__1_1 = (((m0 * kp[36] + m12 * kp[79]) + (m4 * kp[80] + m6 * kp[81])) + (m7 * kp[82] + kp[83]));
+    let p2__1_2 = ((m0 * kp[45] + m12 * kp[84]) + m4 * kp[49]);
+    let p2__2_m2 = m12 * kp[85];
+    let p2__2_m1 = m12 * kp[86];
+    let p2__2_0 = m12 * kp[87];
+    let p2__2_1 = m12 * kp[88];
+    let p2__2_2 = m12 * kp[89];
+    let [a2, b2] = (((((e3 * p2_3 + e_0_2 * p2__0_2) + (e_1_m2 * p2__1_m2 + e_1_m1 * p2__1_m1)) + ((e2 * p2_2 + e_1_1 * p2__1_1) + (e_1_2 * p2__1_2 + e_2_m2 * p2__2_m2))) + ((e_2_m1 * p2__2_m1 + e_2_0 * p2__2_0) + (e_2_1 * p2__2_1 + e_2_2 * p2__2_2)))).to_array();
+    let p3_3 = (((m0 * kp[2] + m1 * kp[63]) + (m12 * kp[90] + m8 * kp[91])) + ((m9 * kp[92] + m6 * kp[93]) + (m7 * kp[94] + kp[95])));
+    let p3__0_2 = ((m12 * kp[96] + m8 * kp[97]) + m9 * kp[98]);
+    let p3__1_m2 = (m12 * kp[99] + m9 * kp[100]);
+    let p3__1_m1 = (((m0 * kp[20] + m12 * kp[101]) + (m9 * kp[102] + m6 * kp[103])) + (m7 * kp[104] + kp[105]));
+    let p3_2 = (m0 * kp[29] + m9 * kp[32]);
+    let p3__1_1 = (((m0 * kp[37] + m12 * kp[79]) + (m9 * kp[106] + m6 * kp[81])) + (m7 * kp[82] + kp[83]));
+    let p3__1_2 = (m12 * kp[107] + m9 * kp[108]);
+    let p3__2_m2 = m12 * kp[109];
+    let p3__2_m1 = m12 * kp[110];
+    let p3__2_1 = m12 * kp[111];
+    let [a3, b3] = (((((e3 * p3_3 + e_0_2 * p3__0_2) + (e_1_m2 * p3__1_m2 + e_1_m1 * p3__1_m1)) + ((e2 * p3_2 + e_1_1 * p3__1_1) + (e_1_2 * p3__1_2 + e_2_m2 * p3__2_m2))) + ((e_2_m1 * p3__2_m1 + e_2_1 * p3__2_1) + e_2_2 * p2__2_2))).to_array();
+    [((k83 * s1 + ((k40 * qdd3 + (k0 * qdd1 + k25 * qdd2)) + k74 * c1)) + (a1 + b1)), ((k97 * qdd3 + (k25 * qdd1 + k92 * qdd2)) + (a2 + b2)), ((k97 * qdd2 + (k112 * qdd3 + k40 * qdd1)) + (a3 + b3))]
 }
 
 /// Number of derived constants of the `elbow` variant (alpha_1 = +90 deg, alpha_2 = 0 (joints 2 and 3 parallel, perpendicular to joint 1), gravity along joint 1's axis).
@@ -959,11 +1101,12 @@ pub(crate) fn elbow_hcfg(k: &[f64; ELBOW_NK], sc: [[f64; 2]; 3]) -> (M3, M3, M3,
     (h, c, f, g)
 }
 
-/// `tau = H qdd + C qd^2 + F qdqd + G` of the `elbow` variant, without forming C and F.
+/// Number of constant pairs of the `elbow` variant's `tau`.
+pub(crate) const ELBOW_NKP: usize = 24;
+
+/// The `(cos, sin)` coefficient pairs of the `elbow` variant's `tau`, from its constants.
 #[rustfmt::skip]
-#[inline]
-pub(crate) fn elbow_tau(k: &[f64; ELBOW_NK], sc: [[f64; 2]; 3], qd: [f64; 3], qdd: [f64; 3]) -> [f64; 3] {
-    let k0 = k[0];
+pub(crate) fn elbow_pair_constants(k: &[f64; ELBOW_NK]) -> [f64x2; ELBOW_NKP] {
     let k1 = k[1];
     let k2 = k[2];
     let k3 = k[3];
@@ -984,13 +1127,65 @@ pub(crate) fn elbow_tau(k: &[f64; ELBOW_NK], sc: [[f64; 2]; 3], qd: [f64; 3], qd
     let k18 = k[18];
     let k19 = k[19];
     let k20 = k[20];
-    let k21 = k[21];
-    let k22 = k[22];
     let k23 = k[23];
     let k24 = k[24];
     let k25 = k[25];
     let k26 = k[26];
+    [
+        f64x2::new([k1, k2]),
+        f64x2::new([k2, (-k1)]),
+        f64x2::new([k3, k4]),
+        f64x2::new([k11, k12]),
+        f64x2::new([k12, (-k11)]),
+        f64x2::new([k4, (-k3)]),
+        f64x2::new([k5, k6]),
+        f64x2::new([k13, k14]),
+        f64x2::new([k14, (-k13)]),
+        f64x2::new([k6, (-k5)]),
+        f64x2::new([k7, k8]),
+        f64x2::new([k15, k16]),
+        f64x2::new([k17, k18]),
+        f64x2::new([k9, k10]),
+        f64x2::new([k19, k20]),
+        f64x2::new([(-k18), k17]),
+        f64x2::new([(-0.5 * k4), 0.5 * k3]),
+        f64x2::new([k23, k24]),
+        f64x2::new([(-0.5 * k6), 0.5 * k5]),
+        f64x2::new([k25, k26]),
+        f64x2::new([(-0.5 * k15), (-0.5 * k16)]),
+        f64x2::new([(-0.5 * k17), (-0.5 * k18)]),
+        f64x2::new([(-0.5 * k19), (-0.5 * k20)]),
+        f64x2::new([(-0.5 * k2), 0.5 * k1]),
+    ]
+}
+
+/// `tau = H qdd + C qd^2 + F qdqd + G` of the `elbow` variant, in two-lane form (see
+/// `tools/gen_closed_form.py`, `pair_tau`), without forming H, C or F.
+#[rustfmt::skip]
+#[inline]
+pub(crate) fn elbow_tau(k: &[f64; ELBOW_NK], kp: &[f64x2; ELBOW_NKP], sc: [[f64; 2]; 3], qd: [f64; 3], qdd: [f64; 3]) -> [f64; 3] {
+    let [qd1, qd2, qd3] = qd;
+    let [qdd1, qdd2, qdd3] = qdd;
     let [[s1, c1], [s2, c2], [s_1_1, c_1_1]] = sc;
+    let k0 = k[0];
+    let k21 = k[21];
+    let k22 = k[22];
+    let y0 = qd2 * qd2;
+    let y1 = (qdd2 + qdd3);
+    let y2 = 2.0 * qd2;
+    let y3 = qd1 * qd1;
+    let m0 = f64x2::splat(qdd1);
+    let m1 = f64x2::splat(qd1 * qd3);
+    let m2 = f64x2::splat(qdd2);
+    let m3 = f64x2::splat(y0);
+    let m4 = f64x2::splat(qd1 * qd2);
+    let m5 = f64x2::splat(y1);
+    let m6 = f64x2::splat(((qd3 * qd3 + y0) + qd3 * y2));
+    let m7 = f64x2::splat(qd1 * (qd2 + qd3));
+    let m8 = f64x2::splat(qdd3);
+    let m9 = f64x2::splat(qd3 * (qd3 + y2));
+    let m10 = f64x2::splat(y3);
+    let m12 = f64x2::splat((y3 + 2.0 * y0));
     let s3 = (c2 * s_1_1 - c_1_1 * s2);
     let c3 = (c2 * c_1_1 + s2 * s_1_1);
     let s_2_0 = 2.0 * c2 * s2;
@@ -999,35 +1194,30 @@ pub(crate) fn elbow_tau(k: &[f64; ELBOW_NK], sc: [[f64; 2]; 3], qd: [f64; 3], qd
     let c_2_1 = (c2 * c_1_1 - s2 * s_1_1);
     let s_2_2 = 2.0 * c_1_1 * s_1_1;
     let c_2_2 = (c_1_1 * c_1_1 - s_1_1 * s_1_1);
-    let x0 = (k1 * c3 + k2 * s3);
-    let x1 = (k13 * c_1_1 + k14 * s_1_1);
-    let x2 = (k14 * c_1_1 - k13 * s_1_1);
-    let x3 = (k20 * s_2_2 + ((k6 * c_1_1 - k5 * s_1_1) + k19 * c_2_2));
-    let x4 = (k2 * c3 - k1 * s3);
-    let x5 = (k25 * c_1_1 + k26 * s_1_1);
-    let h11 = (((k7 * c_2_0 + k1 * c_2_1) + (k9 * c_2_2 + k2 * s_2_1)) + ((k10 * s_2_2 + k8 * s_2_0) + (((k5 * c_1_1 + k4 * s2) + (k6 * s_1_1 + (k0 + k3 * c2))) + x0)));
-    let h12 = (x1 + (k11 * c2 + k12 * s2));
-    let h13 = x1;
-    let c12 = (x2 + (k12 * c2 - k11 * s2));
-    let c13 = x2;
-    let f1_12 = ((k16 * s_2_0 + ((k4 * c2 - k3 * s2) + k15 * c_2_0)) + ((k17 * c_2_1 + k18 * s_2_1) + x3));
-    let f1_13 = (x3 + (x4 + (k2 * c_2_1 - k1 * s_2_1)));
-    let h22 = (k17 * s3 + (k21 - k18 * c3));
-    let h23 = (k22 + x0);
-    let c23 = x4;
-    let g2 = (x5 + (k23 * c2 + k24 * s2));
-    let h33 = k22;
-    let g3 = x5;
-    let [qd1, qd2, qd3] = qd;
-    let [qdd1, qdd2, qdd3] = qdd;
-    let w_qd1qd1_1_2 = 0.5 * qd1 * qd1;
-    let w_qd1qd2 = qd1 * qd2;
-    let w_qd1qd3 = qd1 * qd3;
-    let w_qd2qd2 = qd2 * qd2;
-    let w_qd2qd3_2_1 = 2.0 * qd2 * qd3;
-    let w_qd3qd3 = qd3 * qd3;
-    let y0 = (w_qd3qd3 + w_qd2qd3_2_1);
-    [((((y0 * c13 + qdd3 * h13) + (w_qd2qd2 * c12 + qdd2 * h12)) + w_qd1qd3 * f1_13) + (w_qd1qd2 * f1_12 + qdd1 * h11)), ((((g2 + qdd1 * h12) + y0 * c23) + (qdd2 * h22 + qdd3 * h23)) - w_qd1qd1_1_2 * f1_12), ((qdd2 * h23 + (((h33 * qdd3 + g3) + qdd1 * h13) - w_qd2qd2 * c23)) - w_qd1qd1_1_2 * f1_13)]
+    let e3 = f64x2::new([c3, s3]);
+    let e2 = f64x2::new([c2, s2]);
+    let e_1_1 = f64x2::new([c_1_1, s_1_1]);
+    let e_2_0 = f64x2::new([c_2_0, s_2_0]);
+    let e_2_1 = f64x2::new([c_2_1, s_2_1]);
+    let e_2_2 = f64x2::new([c_2_2, s_2_2]);
+    let p1_3 = (m0 * kp[0] + m1 * kp[1]);
+    let p1_2 = ((m0 * kp[2] + m2 * kp[3]) + (m3 * kp[4] + m4 * kp[5]));
+    let p1__1_1 = ((m0 * kp[6] + m5 * kp[7]) + (m6 * kp[8] + m7 * kp[9]));
+    let p1__2_0 = (m0 * kp[10] + m4 * kp[11]);
+    let p1__2_1 = ((m0 * kp[0] + m4 * kp[12]) + m1 * kp[1]);
+    let p1__2_2 = (m0 * kp[13] + m7 * kp[14]);
+    let [a1, b1] = ((((e3 * p1_3 + e2 * p1_2) + (e_1_1 * p1__1_1 + e_2_0 * p1__2_0)) + (e_2_1 * p1__2_1 + e_2_2 * p1__2_2))).to_array();
+    let p2_3 = ((m2 * kp[15] + m8 * kp[0]) + m9 * kp[1]);
+    let p2_2 = ((m0 * kp[3] + m10 * kp[16]) + kp[17]);
+    let p2__1_1 = ((m0 * kp[7] + m10 * kp[18]) + kp[19]);
+    let p2__2_0 = m10 * kp[20];
+    let p2__2_1 = m10 * kp[21];
+    let p2__2_2 = m10 * kp[22];
+    let [a2, b2] = ((((e3 * p2_3 + e2 * p2_2) + (e_1_1 * p2__1_1 + e_2_0 * p2__2_0)) + (e_2_1 * p2__2_1 + e_2_2 * p2__2_2))).to_array();
+    let p3_3 = (m2 * kp[0] + m12 * kp[23]);
+    let p3__2_1 = m10 * kp[23];
+    let [a3, b3] = (((e3 * p3_3 + e_1_1 * p2__1_1) + (e_2_1 * p3__2_1 + e_2_2 * p2__2_2))).to_array();
+    [(k0 * qdd1 + (a1 + b1)), ((k21 * qdd2 + k22 * qdd3) + (a2 + b2)), (k22 * y1 + (a3 + b3))]
 }
 
 /// H, C, F (column by column, nalgebra's order) and G of the paper's planar model, from the sines and
