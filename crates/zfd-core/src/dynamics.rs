@@ -124,11 +124,11 @@ pub(crate) fn rot_sandwich(b: &Body, cs: (f64, f64), m: &Matrix3<f64>) -> Matrix
 /// structured products), exploiting the internal z axis: R = R0 Rz(q).
 #[inline(always)]
 pub(crate) fn joint_transforms(robot: &Robot, ws: &mut Workspace, q: &[f64]) {
+    crate::trig::cos_sin_all(&q[..robot.bodies.len()], &mut ws.cs);
     for (i, b) in robot.bodies.iter().enumerate() {
         match b.kind {
             JointType::Revolute => {
-                let (s, c) = libm::sincos(q[i]);
-                ws.cs[i] = (c, s);
+                let (c, s) = ws.cs[i];
                 let c0 = b.rot0.column(0);
                 let c1 = b.rot0.column(1);
                 let r = &mut ws.rot[i];
@@ -151,11 +151,10 @@ pub(crate) fn joint_transforms(robot: &Robot, ws: &mut Workspace, q: &[f64]) {
 /// compensator) need.
 #[inline(always)]
 pub(crate) fn joint_transforms_local(robot: &Robot, ws: &mut Workspace, q: &[f64]) {
+    crate::trig::cos_sin_all(&q[..robot.bodies.len()], &mut ws.cs);
     for (i, b) in robot.bodies.iter().enumerate() {
         match b.kind {
             JointType::Revolute => {
-                let (s, c) = libm::sincos(q[i]);
-                ws.cs[i] = (c, s);
                 ws.pos[i] = b.pos0;
             }
             JointType::Prismatic => {
@@ -903,9 +902,8 @@ fn fd_revolute_chain<const N: usize>(
     let z3 = Vector3::zeros();
     let mut cs = [(1.0, 0.0); N];
     let mut pos = [z3; N];
+    crate::trig::cos_sin_all(q, &mut cs);
     for i in 0..N {
-        let (s, c) = libm::sincos(q[i]);
-        cs[i] = (c, s);
         pos[i] = bodies[i].pos0;
     }
     let mut bias = ChainBias {

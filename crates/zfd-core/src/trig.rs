@@ -1,10 +1,11 @@
 //! Sine and cosine of two joint angles at once, in the two lanes of an
 //! [`f64x2`] (SSE2 on x86_64, NEON on aarch64, scalar code elsewhere).
 //!
-//! The closed-form model needs `sin` and `cos` of two angles before anything
-//! else can start, and on a modern core its time is set by that chain, not by
-//! its count of operations: two `libm::sincos` calls after each other were a
-//! third of its time. Here both run in one instruction stream, with the
+//! Every algorithm here starts from the sines and cosines of the joint
+//! angles, and nothing else can start before them: in the closed-form model
+//! two `libm::sincos` calls were a third of its time, in the gravity torque
+//! of the 6-axis arm a fifth. Here two angles run in one instruction stream
+//! (the closed form's two, the recursions' joints in pairs), with the
 //! FreeBSD msun kernel polynomials on `[-pi/4, pi/4]` that `libm` uses
 //! (the same constants as `zfd-pmsm`'s `trig`; the two crates do not depend
 //! on each other), evaluated in Estrin's scheme for a shorter chain:
@@ -73,6 +74,24 @@ pub(crate) fn sincos2(x: [f64; 2]) -> [[f64; 2]; 2] {
     };
     let [s, c] = [s.to_array(), c.to_array()];
     [[s[0], c[0]], [s[1], c[1]]]
+}
+
+/// `(cos q_i, sin q_i)` of every angle of `q` into `cs` (the first
+/// `q.len()` entries), two angles at a time with [`sincos2`].
+#[inline(always)]
+pub(crate) fn cos_sin_all(q: &[f64], cs: &mut [(f64, f64)]) {
+    let n = q.len();
+    let mut i = 0;
+    while i + 1 < n {
+        let [[sa, ca], [sb, cb]] = sincos2([q[i], q[i + 1]]);
+        cs[i] = (ca, sa);
+        cs[i + 1] = (cb, sb);
+        i += 2;
+    }
+    if i < n {
+        let (s, c) = libm::sincos(q[i]);
+        cs[i] = (c, s);
+    }
 }
 
 /// `(sin r, cos r)` for `|r| <= pi/4` (lane-wise).
