@@ -3,8 +3,9 @@
 //!
 //! Every algorithm here starts from the sines and cosines of the joint
 //! angles, and nothing else can start before them: in the closed-form model
-//! two `libm::sincos` calls were a third of its time, in the gravity torque
-//! of the 6-axis arm a fifth. Here two angles run in one instruction stream
+//! two `libm::sincos` calls were a third of its time, and pairing the six of
+//! the 6-axis arm's gravity torque saves a fifth of it. Here two angles run
+//! in one instruction stream
 //! (the closed form's two, the recursions' joints in pairs), with the
 //! FreeBSD msun kernel polynomials on `[-pi/4, pi/4]` that `libm` uses
 //! (the same constants as `zfd-pmsm`'s `trig`; the two crates do not depend
