@@ -849,24 +849,11 @@ def gen_variant(name, desc, alpha, vertical, third):
     out.append("}")
     out.append("")
 
-    out += pair_tau(name, up, forms, uses, dict(bases), consts, freqs, third, sig_sc, pre_trig)
+    out += pair_tau(name, up, uses, dict(bases), consts, sig_sc, pre_trig)
     return out
 
 
-def _pair_ratio(a, b):
-    """The rational r with a = r b for pairs of expressions (b not all zero), or None."""
-    ref = next(i for i in range(2) if b[i] != 0)
-    if a[ref] == 0:
-        return None
-    r = sp.cancel(a[ref] / b[ref])
-    if not r.is_Rational:
-        return None
-    if all(sp.expand(a[i] - r * b[i]) == 0 for i in range(2)):
-        return r
-    return None
-
-
-def pair_tau(name, up, forms, uses, form_of, consts, freqs, third, sig_sc, pre_trig):
+def pair_tau(name, up, uses, form_of, consts, sig_sc, pre_trig):
     """`{name}_pair_constants` and `{name}_tau`, the latter in two-lane form.
 
     tau_i = t_i + sum_n [cos n.q, sin n.q] . M_in (lane-wise product, the
@@ -890,6 +877,10 @@ def pair_tau(name, up, forms, uses, form_of, consts, freqs, third, sig_sc, pre_t
             pair_index[key] = len(pairs)
             pairs.append((pc, ps))
         return pair_index[key]
+
+    def nonzero(pair):
+        """A pair as a form (its non-zero entries by index), for `ratio`."""
+        return {j: x for j, x in enumerate(pair) if x != 0}
 
     motions = []  # distinct motion sums, splatted once each
     motion_index = {}
@@ -922,7 +913,7 @@ def pair_tau(name, up, forms, uses, form_of, consts, freqs, third, sig_sc, pre_t
                     continue
                 groups = terms.setdefault(n, [])
                 for g in groups:
-                    rho = _pair_ratio((pc, ps), g[0])
+                    rho = ratio(nonzero((pc, ps)), nonzero(g[0]))
                     if rho is not None:
                         g[1].append(rho * kin[w])
                         break

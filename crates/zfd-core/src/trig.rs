@@ -105,7 +105,7 @@ fn kernels(r: f64x2) -> (f64x2, f64x2) {
     let pc = pair(C1, C2) + w * (pair(C3, C4) + w * pair(C5, C6));
     let s = r + (r * z) * ps;
     // cos r = (1 - z/2) + w pc, with the rounding error of 1 - z/2 added back
-    // (msun's k_cos): 1 - hz is within an ulp of 1 and the error is exact.
+    // (msun's k_cos): with hz <= 0.31, (1 - one_hz) - hz is that error exactly.
     let one = f64x2::splat(1.0);
     let hz = f64x2::splat(0.5) * z;
     let one_hz = one - hz;
