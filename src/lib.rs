@@ -23,6 +23,7 @@ mod mcap_log;
 mod options;
 mod record;
 mod rng;
+mod robot_spec;
 mod rt;
 mod scenario;
 mod sim;
@@ -45,6 +46,7 @@ pub use mcap_log::{read_log, LogError, LogOptions, LogStats, LoggedRun, McapLogg
 pub use options::SimOptions;
 pub use record::{JointArray, TermsRecord, TickRecord, MAX_JOINTS};
 pub use rng::Rng;
+pub use robot_spec::{load_robot, parse_lock, RobotSpec};
 pub use scenario::FourierTrajectory;
 pub use scenario::{min_jerk, move_between, Hand, Scenario, ScenarioKind, TeachPhase};
 pub use sim::{run, JitterStats, RunOutput, SimConfig, SimError, Summary, TickSink};

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
+use zfd::RobotSpec;
 use zfd::{
     run, LogOptions, McapLogger, RunInfo, ScenarioKind, SensorNoise, SimOptions, Summary,
     TickRecord, TickSink,
@@ -168,16 +169,13 @@ struct CheckArgs {
 enum ModelAction {
     /// Print the model: joints, limits, friction, drive trains, mass.
     Show {
-        /// `paper-arm` (built in), or a model file: `*.json` (schema of
-        /// paper-arm.json) or `*.urdf`.
-        #[arg(long, default_value = "paper-arm")]
-        robot: String,
+        #[command(flatten)]
+        robot: RobotArgs,
     },
     /// Write the model as URDF (stdout, or --out FILE).
     ExportUrdf {
-        /// `paper-arm`, or a `.json` / `.urdf` model file.
-        #[arg(long, default_value = "paper-arm")]
-        robot: String,
+        #[command(flatten)]
+        robot: RobotArgs,
         /// Output file (default: stdout).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -211,10 +209,8 @@ struct SimulateArgs {
     /// Seed of sensor noise and random mismatch.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// The controller's model: `paper-arm` (built in), or a `.json` / `.urdf`
-    /// model file (e.g. one written by `zfd calibrate identify`).
-    #[arg(long, default_value = "paper-arm")]
-    robot: String,
+    #[command(flatten)]
+    robot: RobotArgs,
     /// The true arm's friction from this model instead of --robot's (to
     /// drag the true arm with an identified or deliberately wrong model).
     #[arg(long, value_name = "MODEL")]
@@ -253,26 +249,44 @@ fn fail(msg: impl std::fmt::Display) -> ExitCode {
     ExitCode::from(2)
 }
 
-fn load_robot(spec: &str) -> Result<Robot, String> {
-    if spec == "paper-arm" {
-        return Ok(Robot::paper_arm());
-    }
-    let path = std::path::Path::new(spec);
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
-    let r = match ext.as_str() {
-        "json" => Robot::from_json_file(path),
-        "urdf" | "xml" => Robot::from_urdf_file(path),
-        _ => {
-            return Err(format!(
-                "--robot {spec:?}: expected paper-arm, a .json model file or a .urdf"
-            ))
+/// The robot options shared by `simulate` and `model`.
+#[derive(Args, Debug, Clone)]
+struct RobotArgs {
+    /// The controller's model: `paper-arm` (built in), or a `.json` / `.urdf`
+    /// model file (e.g. one written by `zfd calibrate identify`).
+    #[arg(long, default_value = "paper-arm")]
+    robot: String,
+    /// Drive data (gear ratio, rotor inertia, friction, motor, limits) per
+    /// joint: a drives file (JSON keyed by joint name), or `auto` to size
+    /// each joint's drive from the robot itself.
+    #[arg(long, value_name = "FILE|auto")]
+    drives: Option<String>,
+    /// Joints fixed at a position, e.g. `--lock finger1=0,finger2=0.01`
+    /// (rad or m), applied before the joint-count limit.
+    #[arg(long, value_name = "NAME=VALUE,...", value_parser = parse_locks)]
+    lock: Option<Locks>,
+}
+
+/// `--lock`'s parsed list (a newtype: clap reads `Vec` fields as repeated flags).
+#[derive(Clone, Debug)]
+struct Locks(Vec<(String, f64)>);
+
+fn parse_locks(s: &str) -> Result<Locks, String> {
+    zfd::parse_lock(s).map(Locks)
+}
+
+impl RobotArgs {
+    fn spec(&self) -> RobotSpec {
+        RobotSpec {
+            model: self.robot.clone(),
+            drives: self.drives.clone(),
+            lock: self.lock.clone().map(|l| l.0).unwrap_or_default(),
         }
-    };
-    r.map_err(|e| format!("--robot {spec}: {e}"))
+    }
+}
+
+fn load_robot(spec: &str) -> Result<Robot, String> {
+    zfd::load_robot(&RobotSpec::new(spec))
 }
 
 struct Logger(Option<McapLogger>);
@@ -308,7 +322,7 @@ fn simulate(a: SimulateArgs) -> Result<(), String> {
         realtime: a.realtime,
         decimate: a.decimate,
     };
-    let robot = load_robot(&a.robot)?;
+    let robot = zfd::load_robot(&a.robot.spec())?;
     zfd::check_model(&robot).map_err(|e| e.to_string())?;
     let plant = match &a.plant {
         Some(p) => {
@@ -336,7 +350,7 @@ fn simulate(a: SimulateArgs) -> Result<(), String> {
             mode: mode.name().into(),
             seed: a.seed,
             duration_s: cfg.duration,
-            options_json: opts.options_json(&cfg, &a.robot),
+            options_json: opts.options_json(&cfg, &a.robot.robot),
         };
         let opts = LogOptions {
             decimate: a.decimate,
@@ -482,7 +496,7 @@ fn print_summary(s: &Summary, names: &[String], out: Option<&std::path::Path>) {
 fn model(action: ModelAction) -> Result<(), String> {
     match action {
         ModelAction::Show { robot } => {
-            let r = load_robot(&robot)?;
+            let r = zfd::load_robot(&robot.spec())?;
             println!(
                 "model {} : {} joints, moving mass {:.3} kg, gravity {:?} m/s^2",
                 r.name(),
@@ -523,7 +537,7 @@ fn model(action: ModelAction) -> Result<(), String> {
             Ok(())
         }
         ModelAction::ExportUrdf { robot, out } => {
-            let r = load_robot(&robot)?;
+            let r = zfd::load_robot(&robot.spec())?;
             let text = r.to_urdf();
             match out {
                 None => print!("{text}"),

@@ -10,6 +10,38 @@
 
 use crate::error::{ModelError, Result};
 
+/// Where a joint's drive data came from, highest precedence first: what a
+/// user of the model sees in `zfd model show`, and what decides whether the
+/// loop may run it (a [`DriveSource::Placeholder`] drive that cannot hold
+/// the arm is refused, never silently simulated).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DriveSource {
+    /// A drives file (`--drives FILE`), keyed by joint name.
+    DrivesFile,
+    /// The model file itself: a JSON model's `drive` section.
+    Model,
+    /// The URDF: a ROS `<transmission>` or Drake's `drake:gear_ratio` /
+    /// `drake:rotor_inertia`.
+    Urdf,
+    /// Sized by `--drives auto` from the robot's limits and gravity load.
+    Auto,
+    /// Nothing gave one: r = 1, Jm = 0 (what most URDFs in the wild carry).
+    Placeholder,
+}
+
+impl DriveSource {
+    /// Short name, as `zfd model show` prints it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            DriveSource::DrivesFile => "drives-file",
+            DriveSource::Model => "model",
+            DriveSource::Urdf => "urdf",
+            DriveSource::Auto => "auto",
+            DriveSource::Placeholder => "placeholder",
+        }
+    }
+}
+
 /// Gear ratio and rotor inertia of one joint's drive.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DriveTrain {

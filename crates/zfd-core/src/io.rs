@@ -7,7 +7,7 @@ use std::path::Path;
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
-use crate::drive::DriveTrain;
+use crate::drive::{DriveSource, DriveTrain};
 use crate::error::{ModelError, Result};
 use crate::friction::{JointFriction, Stribeck};
 use crate::inertial::Inertial;
@@ -503,12 +503,14 @@ impl Robot {
                 parent_link: j.parent.link.clone(),
                 child_link: j.child.link.clone(),
                 rot: rpy_to_matrix(j.origin.rpy.0),
+                origin_rpy: Some(j.origin.rpy.0),
                 pos: Vector3::from(j.origin.xyz.0),
                 axis: Vector3::from(j.axis.xyz.0),
                 inertial,
                 limits,
                 friction,
                 drive: DriveTrain::default(),
+                drive_source: DriveSource::Placeholder,
             });
         }
         Self::from_raw(

@@ -62,7 +62,7 @@ mod workspace;
 
 pub use closed_form::{ClosedForm3, Eq4, PaperPlanarModel};
 pub use compensator::{Compensator, Gains, Mode, Terms};
-pub use drive::DriveTrain;
+pub use drive::{DriveSource, DriveTrain};
 pub use dynamics::{
     coriolis_matrix, fk, forward_dynamics, forward_dynamics_armature, gravity_torque, jacobian,
     kinetic_energy, mass_matrix, nonlinear_effects, potential_energy, rnea,

@@ -19,7 +19,7 @@ use std::collections::BTreeMap;
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
-use crate::drive::DriveTrain;
+use crate::drive::{DriveSource, DriveTrain};
 use crate::error::{ModelError, Result};
 use crate::friction::JointFriction;
 use crate::inertial::Inertial;
@@ -73,6 +73,10 @@ pub(crate) struct RawJoint {
     pub child_link: String,
     /// Joint origin in the parent link frame: x_parent = rot * x_joint + pos.
     pub rot: Matrix3<f64>,
+    /// The roll-pitch-yaw `rot` was built from, when the model gave one (a
+    /// URDF origin): written back as it was, so that exports round-trip
+    /// bit for bit.
+    pub origin_rpy: Option<[f64; 3]>,
     pub pos: Vector3<f64>,
     /// Unit axis in the joint frame.
     pub axis: Vector3<f64>,
@@ -81,6 +85,8 @@ pub(crate) struct RawJoint {
     pub limits: JointLimits,
     pub friction: JointFriction,
     pub drive: DriveTrain,
+    /// Where `drive` came from.
+    pub drive_source: DriveSource,
 }
 
 /// One moving body, in its internal frame (z = joint axis).
@@ -242,6 +248,7 @@ pub struct Robot {
     pub(crate) limits: Vec<JointLimits>,
     pub(crate) friction: Vec<JointFriction>,
     pub(crate) drive: Vec<DriveTrain>,
+    pub(crate) drive_source: Vec<DriveSource>,
     pub(crate) frames: Vec<Frame>,
     pub(crate) motors: BTreeMap<String, MotorSpec>,
     pub(crate) encoder_counts_per_rev: Option<u64>,
@@ -335,6 +342,7 @@ impl Robot {
         let mut limits = Vec::new();
         let mut friction = Vec::new();
         let mut drive = Vec::new();
+        let mut drive_source = Vec::new();
         let mut frames: Vec<Frame> = Vec::new();
         let mut link_frames: Vec<Frame> = vec![Frame {
             name: base_link.clone(),
@@ -435,6 +443,7 @@ impl Robot {
                     limits.push(lim);
                     friction.push(rj.friction);
                     drive.push(rj.drive.clone());
+                    drive_source.push(rj.drive_source);
                     frames.push(Frame {
                         name: rj.name.clone(),
                         body: Some(b),
@@ -510,6 +519,7 @@ impl Robot {
             limits,
             friction,
             drive,
+            drive_source,
             frames,
             motors,
             encoder_counts_per_rev,
@@ -570,6 +580,7 @@ impl Robot {
                 },
                 child_link: format!("link{}", i + 1),
                 rot,
+                origin_rpy: None,
                 pos: Vector3::new(jt.a, -jt.d * sa, jt.d * ca),
                 axis: Vector3::z(),
                 inertial: links[i],
@@ -585,6 +596,11 @@ impl Robot {
                     .drive
                     .as_ref()
                     .map_or_else(DriveTrain::default, |d| d[i].clone()),
+                drive_source: if extras.drive.is_some() {
+                    DriveSource::Model
+                } else {
+                    DriveSource::Placeholder
+                },
             });
         }
         Self::from_raw(
@@ -621,6 +637,7 @@ impl Robot {
                 Some(JointType::Revolute) => {
                     let r = Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(axis), value);
                     rj.rot *= r.matrix();
+                    rj.origin_rpy = None;
                 }
                 Some(JointType::Prismatic) => rj.pos += rj.rot * axis * value,
                 None => unreachable!(),
@@ -661,16 +678,24 @@ impl Robot {
         Ok(r)
     }
 
-    /// The same robot with other drive trains (one per joint).
+    /// The same robot with other drive trains (one per joint), marked as
+    /// the model's own ([`DriveSource::Model`]).
     pub fn with_drive(&self, drive: &[DriveTrain]) -> Result<Self> {
+        self.with_drive_from(drive, DriveSource::Model)
+    }
+
+    /// The same robot with other drive trains (one per joint) from `source`.
+    pub fn with_drive_from(&self, drive: &[DriveTrain], source: DriveSource) -> Result<Self> {
         check_len("drive", self.dof(), drive.len())?;
         for (d, n) in drive.iter().zip(&self.joint_names) {
             d.validate(n)?;
         }
         let mut r = self.clone();
         r.drive = drive.to_vec();
+        r.drive_source = vec![source; drive.len()];
         for (k, rj) in r.raw.iter_mut().filter(|rj| rj.kind.is_some()).enumerate() {
             rj.drive = drive[k].clone();
+            rj.drive_source = source;
         }
         Ok(r)
     }
@@ -756,6 +781,11 @@ impl Robot {
     /// Drive trains, one per joint.
     pub fn drive(&self) -> &[DriveTrain] {
         &self.drive
+    }
+
+    /// Where each joint's drive data came from.
+    pub fn drive_source(&self) -> &[DriveSource] {
+        &self.drive_source
     }
 
     /// Motor types by name, as the model file lists them.
