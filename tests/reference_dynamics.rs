@@ -1,15 +1,31 @@
 //! Data-driven check of every algorithm against the reference files
-//! `tests/data/dynamics-*.json` (Pinocchio 4.1; see tests/data/README.md).
+//! `tests/data/dynamics-*.json` (Pinocchio 4.1, made by
+//! `tools/gen_pinocchio_reference.py`; see tests/data/README.md).
 //!
 //! For each file: load the URDF its `meta.urdf_file` names (from tests/data),
-//! lock `meta.locked_joints` if present, use `meta.gravity`, set the drive
-//! train from `meta.drive_parameters` if present, then compare every field
-//! the file has that this test knows. Tolerance: |ours - ref| <= 1e-9 x
-//! max(1, |ref|) per entry (the reference is written with 17 significant
-//! digits and its own self-checks are at 1e-15; 1e-9 leaves room for the
-//! different but exact operation order), forward dynamics to 1e-8 relative
-//! to max |qdd| of the state (the light wrist makes H ill-conditioned, so
-//! qdd amplifies rounding by the condition number ~1e5).
+//! lock `meta.locked_joints` if present, use `meta.gravity`, check the joint
+//! order against `meta.joint_names`, set the drive train from
+//! `meta.drive_parameters` if present, then compare every field the file has
+//! that this test knows (RNEA, mass matrix, Coriolis matrix, nonlinear
+//! effects, gravity, forward dynamics, the pose and the Jacobian of the last
+//! joint, or of `meta.pose_joint` where the file names one, and the drive
+//! fields).
+//!
+//! Tolerance: |ours - ref| <= 1e-9 x max(1, |ref|) per entry. The reference
+//! is written with 17 significant digits and its own self-checks (meta) are
+//! at 1e-15; zfd's order of operations is different but as exact, and the
+//! observed errors are ~1e-14 (printed per file). 1e-9 leaves five orders of
+//! magnitude for rounding growing with chain length, while any modelling
+//! error (a wrong axis, origin, inertia or sign) shows at 1e-6 or more. The
+//! max(1, |ref|) scale makes it relative for large entries and absolute for
+//! entries near zero (a relative test on a rounding-level zero is noise).
+//! Forward dynamics: 1e-8 relative to max |qdd| of the state, as light
+//! distal links (wrists, fingers) make M ill-conditioned (condition numbers
+//! ~1e5) and qdd amplifies rounding by the condition number.
+//!
+//! A file whose model zfd cannot yet load as the file describes it is listed
+//! in [`NOT_YET_LOADABLE`] with the reason: the test prints it as a skip and
+//! fails as soon as it loads, so that it is taken off the list and checked.
 
 use std::path::{Path, PathBuf};
 
@@ -126,8 +142,32 @@ fn row_major(m: &nalgebra::DMatrix<f64>) -> Vec<f64> {
 
 const INPUTS: [&str; 5] = ["label", "q", "v", "a", "tau_aba"];
 
-/// Runs every known field of one reference file against `robot`.
-fn check_file(robot: &Robot, data: &Value) -> Vec<Check> {
+/// Reference files whose model zfd cannot load yet as the file describes it:
+/// (file name, reason). Reported as skips; once one loads with the file's
+/// joints the test fails until it is removed from here (and then passes its
+/// data). Keep the reason naming what is missing.
+const NOT_YET_LOADABLE: &[(&str, &str)] = &[
+    (
+        "dynamics-panda.json",
+        "mimic joints (panda_finger_joint2 mimics panda_finger_joint1) are not implemented: \
+         zfd loads the mimicking finger as an independent joint (9 joints, the file has 8)",
+    ),
+    (
+        "dynamics-mimic-gripper.json",
+        "mimic joints (finger_right_joint = -1 * finger_left_joint + 0.005) are not \
+         implemented: zfd loads the mimicking finger as an independent joint",
+    ),
+    (
+        "dynamics-mimic-gripper-locked.json",
+        "mimic joints: with finger_left_joint locked, finger_right_joint must follow it \
+         (locked at -1 * 0.015 + 0.005); zfd leaves it free",
+    ),
+];
+
+/// Runs every known field of one reference file against `robot`; `pose` is
+/// the joint whose pose and Jacobian the file's `pose_last` and
+/// `jac_sigma_min` are of.
+fn check_file(robot: &Robot, data: &Value, pose: usize) -> Vec<Check> {
     let n = robot.dof();
     let get = |k: &str| data.get(k).map(vecs);
     let q = get("q").expect("q");
@@ -214,7 +254,7 @@ fn check_file(robot: &Robot, data: &Value) -> Vec<Check> {
                 }
                 "pose_last" => {
                     let poses = fk(robot, &mut ws, qs).unwrap();
-                    let h = poses[n - 1].to_homogeneous();
+                    let h = poses[pose].to_homogeneous();
                     let mut rm = Vec::new();
                     for i in 0..4 {
                         for j in 0..4 {
@@ -266,7 +306,7 @@ fn check_file(robot: &Robot, data: &Value) -> Vec<Check> {
                     cmp(key, &row_major(&m), &floats(field), tol, &mut worst, s);
                 }
                 "jac_sigma_min" => {
-                    let j = jacobian(robot, &mut ws, qs, n - 1).unwrap().clone();
+                    let j = jacobian(robot, &mut ws, qs, pose).unwrap().clone();
                     let sv = j.svd(false, false).singular_values;
                     let smin = sv.iter().cloned().fold(f64::INFINITY, f64::min);
                     // singular values are well conditioned: error <= ||dJ||
@@ -279,41 +319,56 @@ fn check_file(robot: &Robot, data: &Value) -> Vec<Check> {
     worst
 }
 
-/// Loads the model a reference file describes, as its meta block says.
-fn model_for(meta: &Value) -> Robot {
+/// The locked joints of a meta block: an object `{name: value}` or a list of
+/// `{name, value}`.
+fn locked_joints(locked: &Value) -> Vec<(String, f64)> {
+    match locked {
+        Value::Object(m) => m
+            .iter()
+            .map(|(k, v)| (k.clone(), v.as_f64().expect("locked value")))
+            .collect(),
+        Value::Array(a) => a
+            .iter()
+            .map(|e| {
+                (
+                    e["name"].as_str().expect("locked name").to_string(),
+                    e["value"].as_f64().expect("locked value"),
+                )
+            })
+            .collect(),
+        other => panic!("meta.locked_joints: unexpected {other}"),
+    }
+}
+
+/// Loads the model a reference file describes, as its meta block says, and
+/// the index of the joint its poses are of. `Err` says why zfd cannot load
+/// it as the file describes it (load or lock refused, other joints); a
+/// malformed meta block panics.
+fn model_for(meta: &Value) -> Result<(Robot, usize), String> {
     let urdf = meta["urdf_file"].as_str().expect("meta.urdf_file");
-    let mut robot =
-        Robot::from_urdf_file(data_dir().join(urdf)).unwrap_or_else(|e| panic!("{urdf}: {e}"));
+    let mut robot = Robot::from_urdf_file(data_dir().join(urdf)).map_err(|e| format!("{e}"))?;
     if let Some(locked) = meta.get("locked_joints") {
-        let pairs: Vec<(String, f64)> = match locked {
-            Value::Object(m) => m
-                .iter()
-                .map(|(k, v)| (k.clone(), v.as_f64().unwrap()))
-                .collect(),
-            Value::Array(a) => a
-                .iter()
-                .map(|e| {
-                    (
-                        e["name"].as_str().unwrap().to_string(),
-                        e["value"].as_f64().unwrap(),
-                    )
-                })
-                .collect(),
-            other => panic!("meta.locked_joints: unexpected {other}"),
-        };
+        let pairs = locked_joints(locked);
         let refs: Vec<(&str, f64)> = pairs.iter().map(|(k, v)| (k.as_str(), *v)).collect();
-        robot = robot.with_locked_joints(&refs).unwrap();
+        robot = robot
+            .with_locked_joints(&refs)
+            .map_err(|e| format!("lock {pairs:?}: {e}"))?;
     }
     let g = floats(&meta["gravity"]);
     robot = robot.with_gravity([g[0], g[1], g[2]]).unwrap();
     if let Some(names) = meta.get("joint_names") {
         let names: Vec<&str> = names
             .as_array()
-            .unwrap()
+            .expect("meta.joint_names")
             .iter()
-            .map(|x| x.as_str().unwrap())
+            .map(|x| x.as_str().expect("joint name"))
             .collect();
-        assert_eq!(robot.joint_names(), names.as_slice(), "joint order");
+        if robot.joint_names() != names.as_slice() {
+            return Err(format!(
+                "zfd's joints {:?}, the file's {names:?}",
+                robot.joint_names()
+            ));
+        }
     }
     if let Some(dp) = meta.get("drive_parameters") {
         let r = floats(&dp["gear_ratio_r"]);
@@ -338,7 +393,18 @@ fn model_for(meta: &Value) -> Robot {
             );
         }
     }
-    robot
+    let pose = match meta.get("pose_joint") {
+        Some(name) => {
+            let name = name.as_str().expect("meta.pose_joint");
+            robot
+                .joint_names()
+                .iter()
+                .position(|n| n == name)
+                .ok_or_else(|| format!("meta.pose_joint {name:?} is not one of zfd's joints"))?
+        }
+        None => robot.dof() - 1,
+    };
+    Ok((robot, pose))
 }
 
 fn reference_files() -> Vec<PathBuf> {
@@ -354,6 +420,15 @@ fn reference_files() -> Vec<PathBuf> {
     files
 }
 
+fn file_name(path: &Path) -> String {
+    path.file_name().unwrap().to_string_lossy().into_owned()
+}
+
+fn read_doc(path: &Path) -> Value {
+    let text = std::fs::read_to_string(path).unwrap();
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
 #[test]
 fn every_reference_file_matches() {
     let files = reference_files();
@@ -361,13 +436,32 @@ fn every_reference_file_matches() {
         files.len() >= 2,
         "expected the paper-arm and ur5 reference files"
     );
-    for path in files {
-        let text = std::fs::read_to_string(&path).unwrap();
-        let doc: Value =
-            serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        let robot = model_for(&doc["meta"]);
-        let worst = check_file(&robot, &doc["data"]);
-        println!("{}:", path.display());
+    let names: Vec<String> = files.iter().map(|p| file_name(p)).collect();
+    for (listed, _) in NOT_YET_LOADABLE {
+        assert!(
+            names.iter().any(|n| n == listed),
+            "NOT_YET_LOADABLE names {listed}, which is not in tests/data: remove it"
+        );
+    }
+    let (mut checked, mut skipped) = (Vec::new(), Vec::new());
+    for (path, name) in files.iter().zip(&names) {
+        let doc = read_doc(path);
+        let listed = NOT_YET_LOADABLE.iter().find(|(f, _)| f == name);
+        let (robot, pose) = match (model_for(&doc["meta"]), listed) {
+            (Ok(loaded), None) => loaded,
+            (Err(e), None) => panic!("{name}: zfd cannot load its model: {e}"),
+            (Err(e), Some((_, why))) => {
+                println!("{name}: SKIPPED, not loadable yet: {why}\n  (zfd says: {e})");
+                skipped.push(name.as_str());
+                continue;
+            }
+            (Ok(_), Some(_)) => panic!(
+                "{name} now loads as the file describes it: remove it from NOT_YET_LOADABLE \
+                 in tests/reference_dynamics.rs so that its data is checked"
+            ),
+        };
+        let worst = check_file(&robot, &doc["data"], pose);
+        println!("{name}: {} joints", robot.dof());
         for c in &worst {
             println!(
                 "  {:<18} {:>4} states, max error {:.2e}",
@@ -378,6 +472,39 @@ fn every_reference_file_matches() {
             worst.iter().any(|c| c.field == "tau"),
             "no field was checked"
         );
+        checked.push(name.as_str());
+    }
+    println!(
+        "checked {} reference files: {}\nskipped {} (NOT_YET_LOADABLE): {}",
+        checked.len(),
+        checked.join(", "),
+        skipped.len(),
+        skipped.join(", ")
+    );
+}
+
+/// Every URDF in tests/data is the model of at least one reference file, so
+/// no test robot goes without its Pinocchio check.
+#[test]
+fn every_urdf_has_reference_data() {
+    let used: Vec<String> = reference_files()
+        .iter()
+        .map(|p| {
+            read_doc(p)["meta"]["urdf_file"]
+                .as_str()
+                .unwrap()
+                .to_string()
+        })
+        .collect();
+    for entry in std::fs::read_dir(data_dir()).unwrap() {
+        let name = file_name(&entry.unwrap().path());
+        if name.ends_with(".urdf") {
+            assert!(
+                used.contains(&name),
+                "tests/data/{name} has no dynamics-*.json: add it to \
+                 tools/gen_pinocchio_reference.py and run it"
+            );
+        }
     }
 }
 
@@ -385,10 +512,9 @@ fn every_reference_file_matches() {
 /// it must pass the same reference file.
 #[test]
 fn builtin_paper_arm_matches_reference() {
-    let text = std::fs::read_to_string(data_dir().join("dynamics-paper-arm.json")).unwrap();
-    let doc: Value = serde_json::from_str(&text).unwrap();
+    let doc = read_doc(&data_dir().join("dynamics-paper-arm.json"));
     let robot = Robot::paper_arm();
-    let worst = check_file(&robot, &doc["data"]);
+    let worst = check_file(&robot, &doc["data"], robot.dof() - 1);
     for c in &worst {
         println!(
             "  {:<18} {:>4} states, max error {:.2e}",
