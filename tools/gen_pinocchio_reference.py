@@ -593,7 +593,7 @@ def meta_block(name, spec, model, gravity, gnote, drive, checks, last_name, mimi
             else "joint name -> the value it is locked at [rad or m]; the model is built without "
             "the <mimic> tags, so a mimicking joint is listed with the value its mimic gives"
         )
-    if mimic:
+    if mimic or mimic_locked:
         meta["mimic_joints"] = tags
         meta["mimic_joints_note"] = (
             "q(name) = multiplier * q(master) + offset; the mimicking joint carries no "
