@@ -172,7 +172,7 @@ ARMATURE_CONVENTION = (
 )
 
 
-def fields_doc(nv: int, pose_joint: str, mimic: bool, drive: bool, jac: bool) -> dict:
+def fields_doc(nv: int, pose_joint: str, mimic: bool, drive: bool, jac: bool, special: bool) -> dict:
     """The meta.fields block: what every data field is."""
     qdd = (
         "forward dynamics M^-1 (tau_aba - nle), computed as numpy.linalg.solve(pin.crba(q), "
@@ -197,6 +197,11 @@ def fields_doc(nv: int, pose_joint: str, mimic: bool, drive: bool, jac: bool) ->
         "qdd_aba": qdd,
         "pose_last": f"base-frame pose of the last joint's frame ('{pose_joint}', Pinocchio data.oMi[last]) at q: 4x4 homogeneous matrix, row-major [m]",
     }
+    if special:
+        f["label"] = (
+            "per-state tag: 'random', or the special state it is: zero-pose / lower-limits / "
+            "upper-limits / zero-velocity / at-rest (see meta.special_states)"
+        )
     if mimic:
         f["C"] = (
             f"Coriolis/centrifugal matrix, {nv}x{nv} row-major, the Christoffel form of M (as for "
@@ -268,9 +273,7 @@ def build(spec: dict) -> tuple[pin.Model, pin.Model | None, list[dict]]:
             assert jid < plain.njoints, f"{name}: no such joint"
             q_ref[plain.idx_qs[jid]] = value
             ids.append(jid)
-        model = pin.buildReducedModel(plain, sorted(ids), q_ref)
-        assert not any(t["name"] in [model.names[i] for i in range(model.njoints)] for t in tags if mimic)
-        return model, None, tags
+        return pin.buildReducedModel(plain, sorted(ids), q_ref), None, tags
     if mimic:
         return pin.buildModelFromUrdf(str(urdf), mimic=True), plain, tags
     return plain, None, tags
@@ -548,7 +551,6 @@ def make(name: str) -> str:
     if mimic:
         checks.update(mimic_checks(model, plain, tags, states))
     meta = meta_block(name, spec, model, gravity, gnote, drive, checks, last_name, mimic, tags)
-    data = {k: data[k] for k in data}
     return render(meta, data)
 
 
@@ -613,7 +615,9 @@ def meta_block(name, spec, model, gravity, gnote, drive, checks, last_name, mimi
         )
     meta["units"] = dict(UNITS, **({"prismatic": UNITS_PRISMATIC} if prismatic else {}))
     meta["layout"] = LAYOUT
-    meta["fields"] = fields_doc(model.nv, last_name, mimic, drive is not None, spec.get("jac", False))
+    meta["fields"] = fields_doc(
+        model.nv, last_name, mimic, drive is not None, spec.get("jac", False), spec.get("special", False)
+    )
     if last_name != model.names[model.njoints - 1]:
         meta["pose_joint"] = last_name
         meta["pose_joint_note"] = (

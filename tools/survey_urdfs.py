@@ -112,12 +112,19 @@ def try_pinocchio(python: str, urdf: Path) -> tuple[bool | None, str]:
 
 
 def pattern(reason: str) -> str:
-    """A refusal with its names and numbers replaced, for grouping."""
+    """A refusal with its names and numbers replaced, for grouping (numbers
+    keep their sign class: 0, <x> positive, <-x> negative)."""
     s = re.sub(r"\b(link|joint|element|material|frame) [\w./-]+:", r"\1 <name>:", reason)
     s = re.sub(r"\b(of) [\w./-]+ =", r"\1 <name> =", s)
     s = re.sub(r"[\"'`][^\"'`]*[\"'`]", "<name>", s)
-    s = re.sub(r"(?<![\w^.])[-+]?\d+(\.\d+)?([eE][-+]?\d+)?", "<x>", s)
-    return s
+    return re.sub(r"(?<![\w^.])[-+]?\d+(\.\d+)?([eE][-+]?\d+)?", _number, s)
+
+
+def _number(m: re.Match) -> str:
+    """Zero stays 0 and a negative number is <-x>: both tell refusals apart
+    (a zero moment from a negative one, no joints from too many)."""
+    x = float(m.group(0))
+    return "0" if x == 0 else "<-x>" if x < 0 else "<x>"
 
 
 def main() -> int:

@@ -44,13 +44,39 @@ def close(ours, ref, tol=TOL):
     assert err.max() <= tol, f"max scaled error {err.max():e}"
 
 
-CASES = ["paper-arm", "ur5"]
+# The reference files whose model zfd cannot load yet as the file describes
+# it, with the reason (the same list as NOT_YET_LOADABLE in
+# tests/reference_dynamics.rs): skipped, and a test fails once one loads.
+NOT_YET_LOADABLE = {
+    "panda": "mimic joints are not implemented: the mimicking finger loads as an independent joint",
+    "mimic-gripper": "mimic joints are not implemented: the mimicking finger loads as an independent joint",
+    "mimic-gripper-locked": "mimic joints: the finger that mimics the locked master stays free",
+}
+ALL_CASES = sorted(p.name[len("dynamics-") : -len(".json")] for p in DATA.glob("dynamics-*.json"))
+CASES = [c for c in ALL_CASES if c not in NOT_YET_LOADABLE]
 
 
 @pytest.fixture(scope="module", params=CASES)
 def case(request):
     meta, arr = load(request.param)
     return request.param, robot_for(meta), meta, arr
+
+
+def loads_as_described(name):
+    meta, _ = load(name)
+    try:
+        r = robot_for(meta)
+    except (zfd.ZfdError, ValueError):  # refused (ValueError: a lock the bindings reject)
+        return False
+    return r.joint_names == meta["joint_names"]
+
+
+@pytest.mark.parametrize("name", sorted(NOT_YET_LOADABLE))
+def test_not_yet_loadable_is_still_not(name):
+    assert name in ALL_CASES, f"NOT_YET_LOADABLE names {name}, which has no reference file"
+    if loads_as_described(name):
+        pytest.fail(f"dynamics-{name}.json now loads as described: remove it from NOT_YET_LOADABLE")
+    pytest.skip(NOT_YET_LOADABLE[name])
 
 
 def test_model_matches_meta(case):
@@ -62,17 +88,18 @@ def test_model_matches_meta(case):
 
 def test_batch_against_reference(case):
     """Every field the file has that the bindings compute (rigid bodies)."""
-    _, r, _, a = case
+    _, r, meta, a = case
     q, v, acc = a["q"], a["v"], a["a"]
+    pose = meta.get("pose_joint", -1)
     checks = {
         "tau": lambda: r.rnea(q, v, acc),
         "M": lambda: r.mass_matrix(q),
         "C": lambda: r.coriolis_matrix(q, v),
         "g": lambda: r.gravity_torque(q),
         "nle": lambda: r.nonlinear_effects(q, v),
-        "pose_last": lambda: r.fk(q),
+        "pose_last": lambda: r.fk(q, frame=pose),
         # the Jacobian's smallest singular value (frame-independent)
-        "jac_sigma_min": lambda: np.linalg.svd(r.jacobian(q), compute_uv=False).min(axis=1),
+        "jac_sigma_min": lambda: np.linalg.svd(r.jacobian(q, frame=pose), compute_uv=False).min(axis=1),
     }
     done = []
     for field, f in checks.items():
