@@ -148,6 +148,21 @@ const INPUTS: [&str; 5] = ["label", "q", "v", "a", "tau_aba"];
 /// data). Keep the reason naming what is missing.
 const NOT_YET_LOADABLE: &[(&str, &str)] = &[
     (
+        "dynamics-hyq.json",
+        "a link with a rounding-level negative principal moment (lf_foot: -2.5e-22 of \
+         3e-6 kg*m^2) is refused as not positive definite",
+    ),
+    (
+        "dynamics-so101.json",
+        "a link with zero rotational inertia (gripper_frame_link, a 1e-9 kg point mass) \
+         is refused as not positive definite",
+    ),
+    (
+        "dynamics-talos-left-arm.json",
+        "a link with zero rotational inertia (wrist_left_ft_link, a 0.1 kg F/T sensor as \
+         a point mass) is refused as not positive definite",
+    ),
+    (
         "dynamics-panda.json",
         "mimic joints (panda_finger_joint2 mimics panda_finger_joint1) are not implemented: \
          zfd loads the mimicking finger as an independent joint (9 joints, the file has 8)",

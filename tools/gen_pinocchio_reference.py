@@ -115,6 +115,31 @@ ROBOTS: dict[str, dict] = {
         "jac": True,
         "special": True,
     },
+    "so101": {
+        "urdf": "so101.urdf",
+        "seed": 1011,
+        "erd": "so_arm_description/urdf/so101.urdf",
+        "jac": True,
+        "special": True,
+    },
+    "talos-left-arm": {
+        "urdf": "talos_left_arm.urdf",
+        "note": "its six <mimic> tags are on fixed joints (the gripper's fingers), which stay "
+        "fixed: Pinocchio gives the same 7-joint model with mimic=True",
+        "seed": 1012,
+        "erd": "talos_data/robots/talos_left_arm.urdf",
+        "jac": True,
+        "special": True,
+    },
+    "hyq": {
+        "urdf": "hyq_no_sensors.urdf",
+        "note": "a quadruped on a fixed base (no root joint: the four legs are branches of the "
+        "trunk, as zfd loads a tree)",
+        "seed": 1013,
+        "erd": "hyq_description/robots/hyq_no_sensors.urdf",
+        "jac": True,
+        "special": True,
+    },
     "mimic-gripper": {
         "urdf": "mimic-gripper.urdf",
         "seed": 1009,
@@ -563,6 +588,8 @@ def meta_block(name, spec, model, gravity, gnote, drive, checks, last_name, mimi
         source = f"{spec['urdf']} -- unchanged copy of {ERD.format(spec['erd'])}, loaded with {how}"
     else:
         source = spec["source"] + (", loaded with pin.buildModelFromUrdf(..., mimic=True)" if mimic else "")
+    if "note" in spec:
+        source += "; " + spec["note"]
     locked = spec.get("locked")
     mimic_locked = bool(locked and spec.get("mimic") and tags)
     if locked:

@@ -48,6 +48,9 @@ def close(ours, ref, tol=TOL):
 # it, with the reason (the same list as NOT_YET_LOADABLE in
 # tests/reference_dynamics.rs): skipped, and a test fails once one loads.
 NOT_YET_LOADABLE = {
+    "hyq": "a link with a rounding-level negative principal moment is refused",
+    "so101": "a link with zero rotational inertia (a point mass) is refused",
+    "talos-left-arm": "a link with zero rotational inertia (the F/T sensor, a point mass) is refused",
     "panda": "mimic joints are not implemented: the mimicking finger loads as an independent joint",
     "mimic-gripper": "mimic joints are not implemented: the mimicking finger loads as an independent joint",
     "mimic-gripper-locked": "mimic joints: the finger that mimics the locked master stays free",
