@@ -47,6 +47,7 @@ pub use options::SimOptions;
 pub use record::{JointArray, TermsRecord, TickRecord, MAX_JOINTS};
 pub use rng::Rng;
 pub use robot_spec::{load_robot, parse_lock, RobotSpec};
+pub use rt::{jitter_rows, FIFO_PRIORITY};
 pub use scenario::FourierTrajectory;
 pub use scenario::{min_jerk, move_between, Hand, Scenario, ScenarioKind, TeachPhase};
 pub use sim::{run, JitterStats, RunOutput, SimConfig, SimError, Summary, TickSink};

@@ -13,6 +13,12 @@ use zfd::{
 };
 use zfd_core::{Mode, Robot};
 
+// The doc comments of the CLI's types are its help texts, which clap prints
+// as written: no rustdoc escapes in them (`\[s\]` would print the
+// backslashes). Units go in brackets when rustdoc cannot take them for an
+// intra-doc link (`[rad/s]`, `[N*m]`), in words otherwise ("in seconds");
+// tests/cli_help.rs checks every --help for backslashes.
+
 /// Zero-force drag (hand-guiding) of a collaborative arm, simulated at 10 kHz:
 /// arm dynamics, friction, gearbox, PMSM current loops and an operator's hand.
 #[derive(Parser, Debug)]
@@ -113,13 +119,13 @@ struct IdentifyArgs {
     /// Parameters: auto | friction | full.
     #[arg(long, default_value = "auto")]
     params: String,
-    /// Smallest joint speed used \[rad/s\].
+    /// Smallest joint speed used [rad/s].
     #[arg(long, default_value_t = 0.04, value_name = "RAD_S")]
     min_speed: f64,
     /// One Coulomb level for both directions.
     #[arg(long)]
     symmetric: bool,
-    /// Also fit a Stribeck excess with this Stribeck velocity \[rad/s\].
+    /// Also fit a Stribeck excess with this Stribeck velocity [rad/s].
     #[arg(long, value_name = "RAD_S")]
     stribeck_velocity: Option<f64>,
     /// Predict the torques of another run's log with the identified model.
@@ -191,10 +197,11 @@ struct SimulateArgs {
     /// Compensation mode: gravity | gravity-friction | full.
     #[arg(long, default_value = "full")]
     mode: String,
-    /// Simulated duration \[s\] (default: the scenario's).
-    #[arg(long)]
+    /// Simulated duration in seconds (default: the scenario's).
+    #[arg(long, value_name = "SECONDS")]
     duration: Option<f64>,
-    /// Write an MCAP log (Foxglove opens it) to FILE.mcap.
+    /// Write an MCAP log (Foxglove opens it) to FILE.mcap (the name must end
+    /// in .mcap, in a directory that exists).
     #[arg(long, value_name = "FILE.mcap")]
     out: Option<PathBuf>,
     /// Log every K-th tick.
@@ -322,6 +329,9 @@ fn simulate(a: SimulateArgs) -> Result<(), String> {
         realtime: a.realtime,
         decimate: a.decimate,
     };
+    if let Some(path) = &a.out {
+        check_log_path(path)?;
+    }
     let robot = zfd::load_robot(&a.robot.spec())?;
     zfd::check_model(&robot).map_err(|e| e.to_string())?;
     let plant = match &a.plant {
@@ -394,13 +404,10 @@ fn simulate(a: SimulateArgs) -> Result<(), String> {
         }
     };
     if let Some(l) = logger.0.take() {
-        // the log's summary leaves out wall-clock figures, so that the same
-        // seed gives the same file byte for byte
-        let mut s = out.summary.clone();
-        s.wall_time_s = 0.0;
-        s.realtime_factor = 0.0;
-        s.realtime = None;
-        let js = serde_json::to_string(&s).map_err(|e| e.to_string())?;
+        // the log's summary is the one printed (`--json`), wall-clock figures
+        // included: the same seed gives the same messages, and the same
+        // metadata but for the wall time, real-time factor and jitter
+        let js = serde_json::to_string(&out.summary).map_err(|e| e.to_string())?;
         l.finish(Some(&js)).map_err(|e| e.to_string())?;
     }
     if a.json {
@@ -410,6 +417,36 @@ fn simulate(a: SimulateArgs) -> Result<(), String> {
         );
     } else {
         print_summary(&out.summary, &out.joint_names, a.out.as_deref());
+    }
+    Ok(())
+}
+
+/// `simulate --out`'s checks before the run: the log is MCAP, so its name
+/// ends in `.mcap` (a `run.txt` would hold binary MCAP under a text name),
+/// and its directory exists (said under the user's path, before a long run).
+fn check_log_path(path: &std::path::Path) -> Result<(), String> {
+    let is_mcap = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
+    if !is_mcap {
+        let stem = path
+            .file_stem()
+            .map_or_else(|| "run".into(), |s| s.to_string_lossy().into_owned());
+        return Err(format!(
+            "--out {}: the log is an MCAP file and its name must end in .mcap (e.g. {stem}.mcap)",
+            path.display()
+        ));
+    }
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => std::path::Path::new("."),
+    };
+    if !dir.is_dir() {
+        return Err(format!(
+            "--out {}: the directory {} does not exist",
+            path.display(),
+            dir.display()
+        ));
     }
     Ok(())
 }
@@ -474,6 +511,12 @@ fn print_summary(s: &Summary, names: &[String], out: Option<&std::path::Path>) {
             if rt.sched_fifo { "yes" } else { "no" },
             if rt.memory_locked { "yes" } else { "no" }
         );
+        if let Some(why) = &rt.sched_fifo_refused {
+            println!("    SCHED_FIFO refused: {why}");
+        }
+        if let Some(why) = &rt.memory_lock_refused {
+            println!("    memory locking refused: {why}");
+        }
         let f = |v: &[f64; 4]| {
             format!(
                 "p50 {:.1}  p99 {:.1}  p99.9 {:.1}  max {:.1} us",
@@ -482,10 +525,13 @@ fn print_summary(s: &Summary, names: &[String], out: Option<&std::path::Path>) {
         };
         println!("  compute per tick      {}", f(&rt.compute_us));
         println!("  period jitter         {}", f(&rt.period_jitter_us));
-        let total: u64 = rt.jitter_histogram.iter().map(|(_, c)| c).sum();
-        for (edge, c) in &rt.jitter_histogram {
+        let rows = zfd::jitter_rows(&rt.jitter_histogram, rt.period_jitter_us[3]);
+        let total: u64 = rows.iter().map(|(_, c)| c).sum();
+        let width = rows.iter().map(|(l, _)| l.len()).max().unwrap_or(0);
+        println!("  period jitter histogram (ticks per bin)");
+        for (label, c) in &rows {
             let w = (*c as f64 / total.max(1) as f64 * 40.0).ceil() as usize;
-            println!("    <= {:>9.1} us {:>8} {}", edge, c, "#".repeat(w));
+            println!("    {label:>width$} {c:>8} {}", "#".repeat(w));
         }
     }
     if let Some(p) = out {

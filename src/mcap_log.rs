@@ -367,8 +367,10 @@ impl McapLogger {
             )));
         }
         let partial = partial_path(path);
+        // reported under the caller's path: `<path>.partial` is our detail,
+        // and what fails (a missing directory, no permission) is the same
         let file = File::create(&partial).map_err(|source| LogError::Io {
-            path: partial.clone(),
+            path: path.to_path_buf(),
             source,
         })?;
         let mcap_err = |source| LogError::Mcap {

@@ -93,6 +93,12 @@ pub struct JitterStats {
     pub sched_fifo: bool,
     /// Whether memory locking succeeded.
     pub memory_locked: bool,
+    /// Why SCHED_FIFO was refused (errno, limit) and how to grant it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sched_fifo_refused: Option<String>,
+    /// Why memory locking was refused (errno, limit) and how to grant it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub memory_lock_refused: Option<String>,
 }
 
 /// The metrics of a run (the CLI's `--json`).
@@ -648,8 +654,8 @@ struct Realtime {
     compute: Histogram,
     jitter: Histogram,
     misses: u64,
-    fifo: bool,
-    locked: bool,
+    fifo: crate::rt::Grant,
+    locked: crate::rt::Grant,
 }
 
 impl Realtime {
@@ -703,8 +709,10 @@ impl Realtime {
             compute_us: self.compute.stats(),
             period_jitter_us: self.jitter.stats(),
             jitter_histogram: hist,
-            sched_fifo: self.fifo,
-            memory_locked: self.locked,
+            sched_fifo: self.fifo.is_ok(),
+            memory_locked: self.locked.is_ok(),
+            sched_fifo_refused: self.fifo.err(),
+            memory_lock_refused: self.locked.err(),
         }
     }
 }

@@ -1,5 +1,5 @@
 //! The `zfd` command line: the README's main job, JSON output, bad input,
-//! byte-identical logs for a seed, the real-time mode.
+//! the same log for a seed, the real-time mode, `--out`'s checks.
 
 use std::process::Command;
 
@@ -101,8 +101,40 @@ fn bad_input_gives_one_line_and_exit_2() {
     assert!(!std::path::Path::new("/nonexistent/dir/x.mcap").exists());
 }
 
+/// The records of a log that a seed decides, as text: every record but the
+/// summary section's indexes and offsets (they move with the metadata's
+/// length), with the `zfd.summary` metadata's wall-clock figures (the wall
+/// time, the real-time factor, the jitter statistics) taken out.
+fn seeded_records(bytes: &[u8]) -> Vec<String> {
+    let mut out = Vec::new();
+    for r in mcap::read::LinearReader::new(bytes).unwrap() {
+        match r.unwrap() {
+            mcap::records::Record::Metadata(m) if m.name == "zfd.summary" => {
+                let mut v: serde_json::Value = serde_json::from_str(&m.metadata["json"]).unwrap();
+                let o = v.as_object_mut().unwrap();
+                for k in ["wall_time_s", "realtime_factor", "realtime"] {
+                    o.remove(k);
+                }
+                out.push(format!("summary {v}"));
+            }
+            mcap::records::Record::MetadataIndex(_)
+            | mcap::records::Record::SummaryOffset(_)
+            | mcap::records::Record::ChunkIndex(_)
+            | mcap::records::Record::MessageIndex(_)
+            | mcap::records::Record::AttachmentIndex(_)
+            | mcap::records::Record::DataEnd(_)
+            | mcap::records::Record::Footer(_) => {}
+            r => out.push(format!("{r:?}")),
+        }
+    }
+    out
+}
+
+/// The same seed gives the same log: the same messages, schemas, channels,
+/// attachment and statistics, and the same metadata but for the wall-clock
+/// figures (which the log records as measured); another seed another log.
 #[test]
-fn same_seed_same_log_bytes() {
+fn same_seed_same_log() {
     let dir = std::env::temp_dir().join(format!("zfd-seed-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let a = dir.join("a.mcap");
@@ -134,8 +166,72 @@ fn same_seed_same_log_bytes() {
         std::fs::read(&c).unwrap(),
     );
     assert!(ba.len() > 1000);
-    assert_eq!(ba, bb, "same seed, different bytes");
-    assert_ne!(ba, bc, "different seed with noise, same bytes");
+    let (ra, rb, rc) = (
+        seeded_records(&ba),
+        seeded_records(&bb),
+        seeded_records(&bc),
+    );
+    assert!(ra.len() > 10, "{} records", ra.len());
+    assert!(ra.iter().any(|r| r.starts_with("summary ")));
+    assert_eq!(ra, rb, "same seed, different records");
+    assert_ne!(ra, rc, "different seed with noise, same records");
+}
+
+/// The log's `zfd.summary` metadata is the summary the CLI printed: the
+/// wall time and the real-time factor as measured (not 0), and in
+/// `--realtime` runs the jitter statistics.
+#[test]
+fn log_summary_has_the_measured_wall_clock_figures() {
+    let dir = std::env::temp_dir().join(format!("zfd-wall-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for realtime in [false, true] {
+        let path = dir.join(format!("run-{realtime}.mcap"));
+        let mut args = vec![
+            "simulate",
+            "--scenario",
+            "hold",
+            "--duration",
+            "0.2",
+            "--json",
+            "--out",
+            path.to_str().unwrap(),
+        ];
+        if realtime {
+            args.push("--realtime");
+        }
+        let out = zfd(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let printed: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let summary = mcap::Summary::read(&bytes)
+            .unwrap()
+            .expect("summary section");
+        let index = summary
+            .metadata_indexes
+            .iter()
+            .find(|m| m.name == "zfd.summary")
+            .expect("zfd.summary metadata");
+        let meta = mcap::read::metadata(&bytes, index).unwrap();
+        let logged: serde_json::Value = serde_json::from_str(&meta.metadata["json"]).unwrap();
+        for key in ["wall_time_s", "realtime_factor"] {
+            let v = logged[key].as_f64().unwrap();
+            assert!(v > 0.0 && v.is_finite(), "{key} = {v}");
+        }
+        if realtime {
+            assert!(
+                logged["realtime"]["period_jitter_us"].is_array(),
+                "{logged}"
+            );
+            // paced to the wall clock: about 1x real time
+            let f = logged["realtime_factor"].as_f64().unwrap();
+            assert!(f < 1.5, "realtime_factor {f}");
+        }
+        assert_eq!(logged, printed, "the log's summary is the printed one");
+    }
 }
 
 #[test]
@@ -180,6 +276,62 @@ fn realtime_mode_reports_jitter() {
     assert_eq!(rt["period_jitter_us"].as_array().unwrap().len(), 4);
     assert!(rt["sched_fifo"].is_boolean() && rt["memory_locked"].is_boolean());
     assert!(v["wall_time_s"].as_f64().unwrap() >= 0.9);
+    // a refusal says why and how to grant it
+    for (got, why) in [
+        ("sched_fifo", "sched_fifo_refused"),
+        ("memory_locked", "memory_lock_refused"),
+    ] {
+        if rt[got] == false {
+            let text = rt[why].as_str().unwrap_or_default();
+            assert!(
+                text.contains("ulimit") && text.contains("setcap"),
+                "{why}: {text}"
+            );
+        } else {
+            assert!(rt.get(why).is_none());
+        }
+    }
+}
+
+/// The printed jitter histogram: a few rows with distinct labels (half
+/// decades), and a line saying why for each real-time request refused.
+#[test]
+fn realtime_histogram_rows_are_distinct() {
+    let out = zfd(&[
+        "simulate",
+        "--scenario",
+        "hold",
+        "--duration",
+        "0.3",
+        "--realtime",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let rows: Vec<&str> = text
+        .lines()
+        .skip_while(|l| !l.contains("period jitter histogram"))
+        .skip(1)
+        .take_while(|l| l.starts_with("    ") && l.contains(" us "))
+        .collect();
+    assert!(!rows.is_empty() && rows.len() <= 14, "{text}");
+    let labels: Vec<&str> = rows
+        .iter()
+        .map(|r| r.split(" us ").next().unwrap().trim())
+        .collect();
+    let mut distinct = labels.clone();
+    distinct.sort_unstable();
+    distinct.dedup();
+    assert_eq!(distinct.len(), labels.len(), "{text}");
+    if text.contains("SCHED_FIFO no") {
+        assert!(text.contains("SCHED_FIFO refused: "), "{text}");
+    }
+    if text.contains("memory locked no") {
+        assert!(text.contains("memory locking refused: "), "{text}");
+    }
 }
 
 /// A log written by the CLI reads back with the `mcap` crate: the expected
@@ -249,4 +401,50 @@ fn cli_log_has_the_expected_channels_and_counts() {
         .summary_json
         .unwrap()
         .contains("\"scenario\":\"drag-j2\""));
+}
+
+/// `--out` must name an MCAP file (`.mcap`, any case) in a directory that
+/// exists; both are refused before the run, in one line under the user's
+/// path, and nothing is written.
+#[test]
+fn out_must_be_an_mcap_name_in_an_existing_directory() {
+    let dir = std::env::temp_dir().join(format!("zfd-out-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let txt = dir.join("run.txt");
+    let missing = dir.join("no-such-dir").join("x.mcap");
+    let cases = [
+        (txt.clone(), "must end in .mcap (e.g. run.mcap)"),
+        (dir.join("run"), "must end in .mcap (e.g. run.mcap)"),
+        (missing.clone(), "does not exist"),
+    ];
+    for (path, why) in &cases {
+        let p = path.to_str().unwrap();
+        let out = zfd(&["simulate", "--duration", "0.1", "--out", p]);
+        assert_eq!(out.status.code(), Some(2), "{p}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(
+            err.starts_with(&format!("zfd: error: --out {p}: ")) && err.contains(why),
+            "{err}"
+        );
+        assert!(!err.contains(".partial"), "{err}");
+        assert!(out.stdout.is_empty());
+    }
+    assert!(!txt.exists() && !dir.join("run.txt.partial").exists());
+    assert!(!missing.parent().unwrap().exists());
+    // an upper-case extension is an MCAP name too
+    let upper = dir.join("RUN.MCAP");
+    let out = zfd(&[
+        "simulate",
+        "--duration",
+        "0.05",
+        "--out",
+        upper.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(upper.exists());
 }

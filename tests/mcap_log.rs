@@ -543,3 +543,24 @@ fn a_full_disk_is_a_typed_error() {
     assert!(e.to_string().contains("full.mcap"), "{e}");
     assert!(!path.exists());
 }
+
+/// A log that cannot be created (here: its directory is missing) is reported
+/// under the path the caller gave, not under the `.partial` name written first.
+#[test]
+fn create_error_names_the_callers_path() {
+    let robot = Robot::paper_arm();
+    let path = tmp_dir("missing").join("no-such-dir").join("x.mcap");
+    let err = McapLogger::create(&path, &robot, &info(), LogOptions::default()).unwrap_err();
+    match &err {
+        LogError::Io { path: p, source } => {
+            assert_eq!(p, &path);
+            assert_eq!(source.kind(), std::io::ErrorKind::NotFound);
+        }
+        other => panic!("expected LogError::Io, got {other:?}"),
+    }
+    let text = err.to_string();
+    assert!(
+        text.starts_with(&path.display().to_string()) && !text.contains(".partial"),
+        "{text}"
+    );
+}
