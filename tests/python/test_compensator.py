@@ -71,3 +71,21 @@ def test_modes_gains_and_sign():
     out = np.empty((2, 6))
     c.motor_torque(np.tile(q, (2, 1)), np.tile(v, (2, 1)), np.tile(a, (2, 1)), out=out)
     np.testing.assert_array_equal(out[1], c.motor_torque(q, v, a))
+
+
+def test_full_mode_inertia_gain_differs_from_the_loops():
+    """Compensator's "full" is the paper's (inertia gain 1); the simulation's
+    full mode runs at FULL_MODE_INERTIA_GAIN. With that gain, the terms
+    recomputed from a trace's estimated state are the trace's own, exactly;
+    with the default they differ, as the docstring says."""
+    assert zfd.FULL_MODE_INERTIA_GAIN == 0.6
+    r = zfd.Robot.paper_arm()
+    assert zfd.Compensator(r, "full").gains["inertia"] == 1.0
+    assert "FULL_MODE_INERTIA_GAIN" in zfd.Compensator.__doc__
+    tr = zfd.simulate("drag-j2", mode="full", duration=1.2, decimate=10)
+    loop = zfd.Compensator(r, "full", inertia_gain=zfd.FULL_MODE_INERTIA_GAIN)
+    t = loop.terms(tr.q_est, tr.qd_est, tr.qdd_est)
+    for k in tr.terms:
+        np.testing.assert_array_equal(t[k], tr.terms[k], err_msg=k)
+    paper = zfd.Compensator(r, "full").terms(tr.q_est, tr.qd_est, tr.qdd_est)
+    assert np.abs(paper["inertial"] - tr.terms["inertial"]).max() > 0.1

@@ -120,7 +120,9 @@ def test_mcap_round_trip(tmp_path):
     back = zfd.read_mcap(p)
     compare_traces(tr, back)
     s = dict(back.summary)
-    assert s["wall_time_s"] == 0.0 and s["realtime_factor"] == 0.0
+    # the log's summary is the run's, wall-clock figures as measured
+    for k in WALL:
+        assert s[k] == tr.summary[k] and s[k] > 0, k
     same_summary(tr.summary, s)
     assert back.run["scenario"] == "drag-release"
     assert back.robot is not None and back.robot.dof == 6

@@ -858,10 +858,19 @@ impl PyRobot {
 ///     tau_m = T (kg G + ki (H qdd + C qd) + kv Fv qd + kc Fc s(qd)) + ki Jm r qdd,  T = diag(1/r)
 ///
 /// mode: "gravity" (gains 1, 0, 0, 0), "gravity-friction" (1, 1, 1, 0) or
-/// "full" (1, 1, 1, 1); a gain given overrides the mode's. sign: "tanh"
-/// (tanh(qd / velocity_scale), the default, velocity_scale 0.01 rad/s),
-/// "sign" (exact, sign(0) = 0) or "linear" (saturated outside
-/// |qd| < velocity_scale).
+/// "full" (1, 1, 1, 1: the paper's model); a gain given overrides the
+/// mode's. sign: "tanh" (tanh(qd / velocity_scale), the default,
+/// velocity_scale 0.01 rad/s), "sign" (exact, sign(0) = 0) or "linear"
+/// (saturated outside |qd| < velocity_scale).
+///
+/// NOTE the inertia gain of "full" differs from the simulation's: here
+/// ki = 1 (the paper's), while ``zfd.simulate(mode="full")`` and ``zfd
+/// simulate`` run the 10 kHz loop with ki = ``zfd.FULL_MODE_INERTIA_GAIN``
+/// (0.6: the estimated acceleration lags the true one, and ki = 1 leaves
+/// the arm with almost no apparent inertia). To reproduce a trace's
+/// ``terms`` from its ``q_est``, ``qd_est``, ``qdd_est``, pass
+/// ``inertia_gain=zfd.FULL_MODE_INERTIA_GAIN``; with the default, the
+/// inertial and rotor terms differ (by up to 1.24 N*m on joint 2 in drag-j2).
 #[pyclass(name = "Compensator", module = "zfd", frozen)]
 pub struct PyCompensator {
     comp: Mutex<Compensator>,
@@ -1326,10 +1335,9 @@ impl PyPmsm {
 pub struct PyRawTrace {
     records: Vec<TickRecord>,
     joint_names: Vec<String>,
+    /// The run's summary (the CLI's `--json`), or a log's own, verbatim; a
+    /// log of this trace gets it as it is, wall-clock figures included.
     summary_json: Option<String>,
-    /// The summary a log of this trace gets: wall-clock figures zeroed (as
-    /// the CLI's logs), or a log's own, verbatim.
-    log_summary_json: Option<String>,
     run: BTreeMap<String, String>,
     robot: Option<Robot>,
     info: RunInfo,
@@ -1486,13 +1494,13 @@ impl PyRawTrace {
 
     /// Writes the ticks as an MCAP log (Foxglove opens it; `zfd.read_mcap`
     /// reads it back), with the robot's URDF, the run's description and its
-    /// summary (wall-clock figures zeroed, as the CLI's logs).
+    /// summary (as measured, wall-clock figures included, as the CLI's logs).
     fn to_mcap(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
         let robot = self
             .robot
             .as_ref()
             .ok_or_else(|| LogError::new_err("to_mcap: this trace has no robot model"))?;
-        let summary = self.log_summary_json.clone();
+        let summary = self.summary_json.clone();
         let records = &self.records;
         let info = &self.info;
         py.detach(|| -> Result<(), RsLogError> {
@@ -1595,12 +1603,6 @@ fn simulate(
         serde_json::to_string(s).map_err(|e| SimulationError::new_err(e.to_string()))
     };
     let summary_json = to_json(&out.summary)?;
-    // a log's summary leaves out wall-clock figures (as the CLI's)
-    let mut quiet = out.summary.clone();
-    quiet.wall_time_s = 0.0;
-    quiet.realtime_factor = 0.0;
-    quiet.realtime = None;
-    let log_summary_json = to_json(&quiet)?;
     let mut run = BTreeMap::new();
     run.insert("scenario".into(), info.scenario.clone());
     run.insert("mode".into(), info.mode.clone());
@@ -1611,7 +1613,6 @@ fn simulate(
         records: out.trace,
         joint_names: out.joint_names,
         summary_json: Some(summary_json),
-        log_summary_json: Some(log_summary_json),
         run,
         robot: Some(cfg.robot),
         info,
@@ -1636,7 +1637,6 @@ fn read_mcap(py: Python<'_>, path: PathBuf) -> PyResult<PyRawTrace> {
     Ok(PyRawTrace {
         records: l.records,
         joint_names: l.joint_names,
-        log_summary_json: l.summary_json.clone(),
         summary_json: l.summary_json,
         run: l.run,
         robot,

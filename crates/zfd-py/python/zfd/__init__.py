@@ -43,6 +43,7 @@ __all__ = [
     "Compensator",
     "Pmsm",
     "Trace",
+    "SimulatedTrace",
     "simulate",
     "read_mcap",
     "identify",
@@ -135,13 +136,26 @@ class Trace:
         self._raw.to_mcap(os.fspath(path))
 
 
+class SimulatedTrace(Trace):
+    """The Trace of a run of ``simulate``: it always has its ``summary``
+    (typed ``Dict[str, Any]``, not Optional, so ``trace.summary["effort_rms"]``
+    type-checks). A Trace of ``read_mcap`` may lack one (a log cut short)."""
+
+    summary: Dict[str, Any]
+
+    def __init__(self, raw: _zfd.RawTrace) -> None:
+        super().__init__(raw)
+        if self.summary is None:  # the native simulate always gives one
+            raise SimulationError("simulate returned no summary")
+
+
 def simulate(
     scenario: str = "drag-j2",
     mode: str = "full",
     duration: Optional[float] = None,
     seed: int = 0,
     **options: Any,
-) -> Trace:
+) -> SimulatedTrace:
     """Runs a scenario on the 10 kHz virtual hardware; the same run as
     ``zfd simulate --scenario SCENARIO --mode MODE ...`` with the same options.
 
@@ -157,14 +171,15 @@ def simulate(
     another model, same forms), decimate (keep every k-th tick in
     the trace, default 1), realtime (pace to the wall clock).
 
-    Returns a Trace; ``trace.summary`` is the CLI's ``--json``. Releases the GIL.
+    Returns a SimulatedTrace (a Trace); ``trace.summary`` is the CLI's
+    ``--json``. Releases the GIL.
     """
     for key in ("robot", "plant"):
         r = options.get(key)
         if r is not None and not isinstance(r, Robot):
             options[key] = os.fspath(r)
     raw = _zfd.simulate(scenario, mode, duration, seed, **options)
-    return Trace(raw)
+    return SimulatedTrace(raw)
 
 
 def read_mcap(path: Union[str, "os.PathLike[str]"]) -> Trace:

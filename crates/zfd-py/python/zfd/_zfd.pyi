@@ -131,6 +131,11 @@ class Compensator:
     Gains default to the mode's (gravity: 1,0,0,0; gravity-friction: 1,1,1,0; full: 1,1,1,1).
     sign: "tanh" (tanh(qd / velocity_scale), default scale 0.01 rad/s), "sign" (sign(0) = 0),
     or "linear" (saturated outside |qd| < velocity_scale).
+
+    NOTE the inertia gain of "full" differs from the simulation's: here ki = 1 (the paper's),
+    while simulate(mode="full") runs the 10 kHz loop with ki = FULL_MODE_INERTIA_GAIN (0.6).
+    To reproduce a trace's terms from its q_est, qd_est, qdd_est, pass
+    inertia_gain=zfd.FULL_MODE_INERTIA_GAIN.
     """
 
     def __init__(
