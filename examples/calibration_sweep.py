@@ -6,11 +6,14 @@ away after release (the runaway detector fires: cells marked with an X).
 
     python examples/calibration_sweep.py [--out DIR] [--mode gravity-friction] [--n 5] [--lo 0.5] [--hi 1.5]
 
-Writes DIR/calibration_sweep.png (default docs/). The runs release the GIL,
-so they go two at a time.
+Writes DIR/calibration_sweep.png (default: the current directory). The
+README's figure is docs/calibration_sweep.png: maintainers regenerate it with
+`python tools/figures.py`. The runs release the GIL, so they go two at a time.
 """
 
 import argparse
+import datetime
+import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -22,12 +25,18 @@ import numpy as np  # noqa: E402
 
 import zfd  # noqa: E402
 
-REPO = Path(__file__).resolve().parents[1]
+
+def stamp(fig) -> None:
+    """The command, zfd's version and the date (UTC), bottom right: the
+    README's figures say what produced them."""
+    cmd = " ".join(["python", f"examples/{Path(__file__).name}", *sys.argv[1:]])
+    day = datetime.datetime.now(datetime.timezone.utc).date().isoformat()
+    fig.text(0.995, 0.004, f"{cmd}  |  zfd {zfd.__version__}  |  {day}", ha="right", va="bottom", fontsize=6, color="0.45")
 
 
 def main() -> Path:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=REPO / "docs", help="output folder (default docs/)")
+    ap.add_argument("--out", type=Path, default=Path("."), help="output folder (default: the current directory)")
     ap.add_argument("--mode", default="gravity-friction")
     ap.add_argument("--n", type=int, default=5, help="grid points per gain")
     ap.add_argument("--lo", type=float, default=0.5)
@@ -73,7 +82,8 @@ def main() -> Path:
     ax.set_xticks(kc)
     ax.set_yticks(kv)
     ax.set_title(f"drag-release, {a.mode} mode: operator effort over the gains")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.02, 1, 1))
+    stamp(fig)
     path = a.out / "calibration_sweep.png"
     fig.savefig(path)
     print(path)

@@ -8,10 +8,13 @@ joint side [N*m], with the joint angle on a second axis.
 
     python examples/fig7.py [--out DIR] [--mode full] [--seed 0]
 
-Writes DIR/fig7.png (default docs/).
+Writes DIR/fig7.png (default: the current directory). The README's
+figure is docs/fig7.png: maintainers regenerate it with `python tools/figures.py`.
 """
 
 import argparse
+import datetime
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -22,12 +25,18 @@ import numpy as np  # noqa: E402
 
 import zfd  # noqa: E402
 
-REPO = Path(__file__).resolve().parents[1]
+
+def stamp(fig) -> None:
+    """The command, zfd's version and the date (UTC), bottom right: the
+    README's figures say what produced them."""
+    cmd = " ".join(["python", f"examples/{Path(__file__).name}", *sys.argv[1:]])
+    day = datetime.datetime.now(datetime.timezone.utc).date().isoformat()
+    fig.text(0.995, 0.004, f"{cmd}  |  zfd {zfd.__version__}  |  {day}", ha="right", va="bottom", fontsize=6, color="0.45")
 
 
 def main() -> Path:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=REPO / "docs", help="output folder (default docs/)")
+    ap.add_argument("--out", type=Path, default=Path("."), help="output folder (default: the current directory)")
     ap.add_argument("--mode", default="full")
     ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args()
@@ -63,7 +72,8 @@ def main() -> Path:
         f"Fig. 7: joint 2 dragged 0 -> 30 deg ({s['mode']} mode), operator effort rms {s['effort_rms']:.2f} N*m",
         fontsize=10,
     )
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.02, 1, 1))
+    stamp(fig)
     path = a.out / "fig7.png"
     fig.savefig(path)
     print(path)

@@ -3,15 +3,76 @@
 //! or, with `min` as the third argument, prints the fastest of 2000 batches
 //! in ns per call (a load-tolerant figure for a busy machine; the criterion
 //! benches in benches/ are the reference).
+//!
+//! ```text
+//! kernel_count [KERNEL] [N] [min]
+//!   KERNEL  rnea (default) | mass | gravity | fd | fd-armature | coriolis | comp
+//!   N       calls per batch (default 10000)
+//!   min     time 2000 batches and print the fastest, in ns per call
+//! ```
+//!
+//! Every run ends with a checksum line (the sum of one output of every call:
+//! it keeps the calls from being optimised away, and its value means nothing).
 use std::hint::black_box;
+use std::process::ExitCode;
 use std::time::Instant;
 use zfd_core::*;
 
-fn main() {
+const KERNELS: [&str; 7] = [
+    "rnea",
+    "mass",
+    "gravity",
+    "fd",
+    "fd-armature",
+    "coriolis",
+    "comp",
+];
+
+/// What a kernel computes, for the printed label.
+fn describe(which: &str) -> &'static str {
+    match which {
+        "rnea" => "inverse dynamics tau(q, qd, qdd) by RNEA",
+        "mass" => "mass matrix H(q) by CRBA",
+        "gravity" => "gravity torque G(q)",
+        "fd" => "forward dynamics qdd = H^-1 (tau - C qd - G)",
+        "fd-armature" => {
+            "forward dynamics with the rotor inertia on H's diagonal, the plant's call"
+        }
+        "coriolis" => "Coriolis matrix C(q, qd), Christoffel form",
+        _ => "full-mode compensator, motor-side command",
+    }
+}
+
+fn main() -> ExitCode {
     let a: Vec<String> = std::env::args().collect();
+    let usage = "usage: kernel_count [rnea|mass|gravity|fd|fd-armature|coriolis|comp] [N] [min]";
     let which = a.get(1).map(String::as_str).unwrap_or("rnea");
-    let n: usize = a.get(2).and_then(|s| s.parse().ok()).unwrap_or(10000);
-    let timed = a.get(3).map(String::as_str) == Some("min");
+    if !KERNELS.contains(&which) {
+        eprintln!(
+            "kernel_count: error: unknown kernel {which:?} (one of: {}); {usage}",
+            KERNELS.join(", ")
+        );
+        return ExitCode::from(2);
+    }
+    let n: usize = match a.get(2).map(|s| s.parse::<usize>()) {
+        None => 10000,
+        Some(Ok(n)) if n > 0 => n,
+        Some(_) => {
+            eprintln!(
+                "kernel_count: error: N must be a positive whole number, not {:?}; {usage}",
+                a[2]
+            );
+            return ExitCode::from(2);
+        }
+    };
+    let timed = match a.get(3).map(String::as_str) {
+        None => false,
+        Some("min") => true,
+        Some(other) => {
+            eprintln!("kernel_count: error: unknown third argument {other:?}; {usage}");
+            return ExitCode::from(2);
+        }
+    };
     let robot = Robot::paper_arm();
     let mut ws = Workspace::new(&robot);
     // the state of benches/dynamics.rs is random; this one is fixed
@@ -50,12 +111,11 @@ fn main() {
             "coriolis" => {
                 coriolis_matrix(&robot, &mut ws, black_box(&q), black_box(&qd)).unwrap()[(0, 0)]
             }
-            "comp" => {
+            _ => {
                 comp.compute(black_box(&q), black_box(&qd), black_box(&qd))
                     .unwrap()
                     .tau_motor[0]
             }
-            _ => panic!("unknown kernel"),
         }
     };
     let mut acc = 0.0;
@@ -68,11 +128,17 @@ fn main() {
             }
             best = best.min(t.elapsed().as_secs_f64() / n as f64);
         }
-        println!("{which}: {:.1} ns/call (fastest batch of {n})", best * 1e9);
+        println!(
+            "{which}: {}, paper arm: {:.1} ns per call (the fastest of 2000 batches of {n} calls)",
+            describe(which),
+            best * 1e9
+        );
     } else {
         for _ in 0..n {
             acc += kernel();
         }
+        println!("{which}: {}, paper arm: {n} calls", describe(which));
     }
-    println!("{acc}");
+    println!("checksum {acc} (keeps the calls from being optimised away; no meaning)");
+    ExitCode::SUCCESS
 }

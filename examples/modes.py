@@ -8,10 +8,13 @@ friction, inertia, Coriolis, rotor).
 
     python examples/modes.py [--out DIR] [--seed 0]
 
-Writes DIR/modes.png (default docs/).
+Writes DIR/modes.png (default: the current directory). The README's
+figure is docs/modes.png: maintainers regenerate it with `python tools/figures.py`.
 """
 
 import argparse
+import datetime
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -22,13 +25,21 @@ import numpy as np  # noqa: E402
 
 import zfd  # noqa: E402
 
-REPO = Path(__file__).resolve().parents[1]
+
+def stamp(fig) -> None:
+    """The command, zfd's version and the date (UTC), bottom right: the
+    README's figures say what produced them."""
+    cmd = " ".join(["python", f"examples/{Path(__file__).name}", *sys.argv[1:]])
+    day = datetime.datetime.now(datetime.timezone.utc).date().isoformat()
+    fig.text(0.995, 0.004, f"{cmd}  |  zfd {zfd.__version__}  |  {day}", ha="right", va="bottom", fontsize=6, color="0.45")
+
+
 MODES = ("gravity", "gravity-friction", "full")
 
 
 def main() -> Path:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=REPO / "docs", help="output folder (default docs/)")
+    ap.add_argument("--out", type=Path, default=Path("."), help="output folder (default: the current directory)")
     ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args()
     a.out.mkdir(parents=True, exist_ok=True)
@@ -51,7 +62,8 @@ def main() -> Path:
             ax2.set_yticklabels([])
     axes[0].set_ylabel("operator torque on joint 2 [N*m]")
     fig.suptitle("Dragging joint 2 from 0 to 30 deg under the three compensation modes", fontsize=11)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.02, 1, 1))
+    stamp(fig)
     path = a.out / "modes.png"
     fig.savefig(path)
     print(path)

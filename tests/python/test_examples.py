@@ -1,4 +1,5 @@
-"""The examples run and write their figures (into a temporary folder)."""
+"""The examples run and write their figures (into a temporary folder, or
+where they run when no --out is given)."""
 
 import subprocess
 import sys
@@ -26,3 +27,21 @@ def test_example_writes_png(script, png, tmp_path):
     out = tmp_path / png
     assert out.exists() and out.stat().st_size > 10_000
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_example_writes_into_the_current_directory_by_default(tmp_path):
+    """Without --out an example writes where it runs, never the tracked
+    docs/*.png (those are the maintainers', `python tools/figures.py`)."""
+    docs = REPO / "docs" / "fig7.png"
+    before = docs.read_bytes()
+    p = subprocess.run(
+        [sys.executable, str(REPO / "examples" / "fig7.py")],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "fig7.png").stat().st_size > 10_000
+    assert p.stdout.strip() == "fig7.png"
+    assert docs.read_bytes() == before
