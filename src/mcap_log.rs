@@ -350,7 +350,8 @@ impl McapLogger {
     ///
     /// Errors: [`LogError::InvalidOption`] for `decimate == 0`,
     /// [`LogError::Io`] if the file cannot be created (e.g. a missing
-    /// directory), [`LogError::Mcap`] if writing the header fails.
+    /// directory; reported under `path`, not the `.partial` name),
+    /// [`LogError::Mcap`] if writing the header fails.
     pub fn create(
         path: &Path,
         robot: &Robot,
