@@ -350,7 +350,8 @@ impl McapLogger {
     ///
     /// Errors: [`LogError::InvalidOption`] for `decimate == 0`,
     /// [`LogError::Io`] if the file cannot be created (e.g. a missing
-    /// directory), [`LogError::Mcap`] if writing the header fails.
+    /// directory; reported under `path`, not the `.partial` name),
+    /// [`LogError::Mcap`] if writing the header fails.
     pub fn create(
         path: &Path,
         robot: &Robot,
@@ -367,8 +368,10 @@ impl McapLogger {
             )));
         }
         let partial = partial_path(path);
+        // reported under the caller's path: `<path>.partial` is our detail,
+        // and what fails (a missing directory, no permission) is the same
         let file = File::create(&partial).map_err(|source| LogError::Io {
-            path: partial.clone(),
+            path: path.to_path_buf(),
             source,
         })?;
         let mcap_err = |source| LogError::Mcap {
