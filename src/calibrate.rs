@@ -358,7 +358,7 @@ impl Layout {
         let mut rotor_loss = Vec::with_capacity(n);
         for j in 0..n {
             let r = robot.drive()[j].gear_ratio;
-            rotor_loss.push(r * r * motor_params_for(robot, j).viscous_loss);
+            rotor_loss.push(r * r * motor_params_for(robot, j)?.viscous_loss);
         }
         Ok(Self {
             n,
@@ -1034,11 +1034,11 @@ impl Identification {
 
     /// The identified model as a JSON model file (schema of
     /// `paper-arm.json`; asymmetric Coulomb levels in `coulomb_negative`).
-    /// `None` for a model without an MDH table (URDF).
-    pub fn model_file(&self, robot: &Robot) -> Result<Option<ModelFile>, CalibError> {
+    /// Any robot has one (the tree form for a URDF model).
+    pub fn model_file(&self, robot: &Robot) -> Result<ModelFile, CalibError> {
         let r = self.identified_robot(robot)?;
-        Ok(r.to_model_file().map(|mut m| {
-            m.description = Some(format!(
+        let mut m = r.to_model_file();
+        m.description = Some(format!(
                 "{}: friction identified by zfd calibrate identify ({} parameters, {} equations, condition number {:.1}, state {})",
                 robot.name(),
                 self.fitted.name(),
@@ -1046,8 +1046,7 @@ impl Identification {
                 self.condition_number,
                 self.options.state.name()
             ));
-            m
-        }))
+        Ok(m)
     }
 
     /// Predicts the joint torques of another run with the identified

@@ -279,7 +279,7 @@ impl Controller {
         let mut strategy = Vec::with_capacity(n);
         let fs = 1.0 / cfg.period;
         for j in 0..n {
-            let p = motor_params_for(model, j);
+            let p = motor_params_for(model, j)?;
             let m = Pmsm::new(p).map_err(|source| HardwareError::Motor { joint: j, source })?;
             let wc = core::f64::consts::TAU * fs / zfd_pmsm::DEFAULT_BANDWIDTH_DIVISOR;
             let fc = FocConfig::from_bandwidth(&p, fs, wc)
@@ -586,7 +586,9 @@ impl Controller {
     }
 }
 
-/// Checks a model can be driven by the loop (used by the CLI before a run).
+/// Checks a model can be driven by the loop (used by the CLI before a run):
+/// the joint count, the encoder, and [`Robot::check_drives`] (a motor for
+/// every joint; no placeholder drive that cannot hold the arm).
 pub fn check_model(robot: &Robot) -> Result<(), HardwareError> {
     if robot.dof() > MAX_JOINTS {
         return Err(HardwareError::TooManyJoints {
@@ -603,5 +605,8 @@ pub fn check_model(robot: &Robot) -> Result<(), HardwareError> {
         }
         .into());
     }
+    // every joint has its motor, and no placeholder drive too weak to hold
+    // the arm (a run that saturates on every tick is refused, not run)
+    robot.check_drives()?;
     Ok(())
 }

@@ -167,35 +167,45 @@ pub struct VirtualHardware {
     qdd_last: JointArray,
 }
 
-/// Motor parameters of a joint from the model file (or preset A/B by name).
-pub fn motor_params_for(robot: &Robot, joint: usize) -> MotorParams {
+/// Motor parameters of a joint: its motor type from the model's `motors`
+/// (the rotor inertia from its drive; the viscous loss
+/// [`zfd_pmsm::PRESET_VISCOUS_LOSS`] where the motor gives none).
+///
+/// # Errors
+/// [`ModelError::NoMotor`] when the joint has no motor or names one the
+/// model does not list: never a silent stand-in.
+pub fn motor_params_for(robot: &Robot, joint: usize) -> Result<MotorParams, ModelError> {
     let d = &robot.drive()[joint];
-    let base = match d.motor.as_deref().and_then(|m| robot.motors().get(m)) {
-        Some(s) => MotorParams {
-            pole_pairs: s.pole_pairs,
-            rs: s.rs,
-            ld: s.ld,
-            lq: s.lq,
-            flux_linkage: s.flux_linkage,
-            rotor_inertia: d.rotor_inertia,
-            viscous_loss: s.viscous_damping.unwrap_or(zfd_pmsm::PRESET_VISCOUS_LOSS),
-            rated_current: s.rated_current,
-            max_current: s.max_current,
-            dc_bus_voltage: s.dc_bus_voltage,
-        },
-        None => {
-            if d.motor.as_deref() == Some("B") {
-                MotorParams::preset_b()
-            } else {
-                MotorParams::preset_a()
-            }
-        }
+    let no_motor = |detail: String| ModelError::NoMotor {
+        joint: robot.joint_names()[joint].clone(),
+        detail,
+        drive_source: robot.drive_source()[joint].name(),
+        gear_ratio: d.gear_ratio,
     };
-    if d.rotor_inertia > 0.0 {
+    let s = match d.motor.as_deref() {
+        None => return Err(no_motor(String::new())),
+        Some(m) => robot
+            .motors()
+            .get(m)
+            .ok_or_else(|| no_motor(format!(" (motor type {m:?} is not in the model's motors)")))?,
+    };
+    let base = MotorParams {
+        pole_pairs: s.pole_pairs,
+        rs: s.rs,
+        ld: s.ld,
+        lq: s.lq,
+        flux_linkage: s.flux_linkage,
+        rotor_inertia: d.rotor_inertia,
+        viscous_loss: s.viscous_damping.unwrap_or(zfd_pmsm::PRESET_VISCOUS_LOSS),
+        rated_current: s.rated_current,
+        max_current: s.max_current,
+        dc_bus_voltage: s.dc_bus_voltage,
+    };
+    Ok(if d.rotor_inertia > 0.0 {
         base.with_rotor_inertia(d.rotor_inertia)
     } else {
         base
-    }
+    })
 }
 
 /// Errors of building the virtual hardware or the loop.
@@ -341,7 +351,7 @@ impl VirtualHardware {
         let mut motors = Vec::with_capacity(n);
         for j in 0..n {
             motors.push(
-                Pmsm::new(motor_params_for(model, j))
+                Pmsm::new(motor_params_for(model, j)?)
                     .map_err(|source| HardwareError::Motor { joint: j, source })?,
             );
         }

@@ -46,7 +46,7 @@ pub use mcap_log::{read_log, LogError, LogOptions, LogStats, LoggedRun, McapLogg
 pub use options::SimOptions;
 pub use record::{JointArray, TermsRecord, TickRecord, MAX_JOINTS};
 pub use rng::Rng;
-pub use robot_spec::{load_robot, parse_lock, RobotSpec};
+pub use robot_spec::{load_robot, load_robot_with_report, parse_lock, RobotSpec};
 pub use scenario::FourierTrajectory;
 pub use scenario::{min_jerk, move_between, Hand, Scenario, ScenarioKind, TeachPhase};
 pub use sim::{run, JitterStats, RunOutput, SimConfig, SimError, Summary, TickSink};

@@ -6,6 +6,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
+
+mod cli_model;
+use cli_model::ModelAction;
 use zfd::RobotSpec;
 use zfd::{
     run, LogOptions, McapLogger, RunInfo, ScenarioKind, SensorNoise, SimOptions, Summary,
@@ -165,23 +168,6 @@ struct CheckArgs {
     seed: u64,
 }
 
-#[derive(Subcommand, Debug)]
-enum ModelAction {
-    /// Print the model: joints, limits, friction, drive trains, mass.
-    Show {
-        #[command(flatten)]
-        robot: RobotArgs,
-    },
-    /// Write the model as URDF (stdout, or --out FILE).
-    ExportUrdf {
-        #[command(flatten)]
-        robot: RobotArgs,
-        /// Output file (default: stdout).
-        #[arg(long)]
-        out: Option<PathBuf>,
-    },
-}
-
 #[derive(Args, Debug)]
 #[command(allow_negative_numbers = true)]
 struct SimulateArgs {
@@ -251,14 +237,15 @@ fn fail(msg: impl std::fmt::Display) -> ExitCode {
 
 /// The robot options shared by `simulate` and `model`.
 #[derive(Args, Debug, Clone)]
-struct RobotArgs {
+pub(crate) struct RobotArgs {
     /// The controller's model: `paper-arm` (built in), or a `.json` / `.urdf`
     /// model file (e.g. one written by `zfd calibrate identify`).
     #[arg(long, default_value = "paper-arm")]
     robot: String,
     /// Drive data (gear ratio, rotor inertia, friction, motor, limits) per
-    /// joint: a drives file (JSON keyed by joint name), or `auto` to size
-    /// each joint's drive from the robot itself.
+    /// joint: a drives file (JSON keyed by joint name; it overrides the
+    /// model), or `auto` to size each joint that has none from the robot
+    /// itself (its table goes to stderr). See docs/drives.md.
     #[arg(long, value_name = "FILE|auto")]
     drives: Option<String>,
     /// Joints fixed at a position, e.g. `--lock finger1=0,finger2=0.01`
@@ -276,7 +263,7 @@ fn parse_locks(s: &str) -> Result<Locks, String> {
 }
 
 impl RobotArgs {
-    fn spec(&self) -> RobotSpec {
+    pub(crate) fn spec(&self) -> RobotSpec {
         RobotSpec {
             model: self.robot.clone(),
             drives: self.drives.clone(),
@@ -322,7 +309,7 @@ fn simulate(a: SimulateArgs) -> Result<(), String> {
         realtime: a.realtime,
         decimate: a.decimate,
     };
-    let robot = zfd::load_robot(&a.robot.spec())?;
+    let robot = cli_model::load(&a.robot)?;
     zfd::check_model(&robot).map_err(|e| e.to_string())?;
     let plant = match &a.plant {
         Some(p) => {
@@ -493,61 +480,6 @@ fn print_summary(s: &Summary, names: &[String], out: Option<&std::path::Path>) {
     }
 }
 
-fn model(action: ModelAction) -> Result<(), String> {
-    match action {
-        ModelAction::Show { robot } => {
-            let r = zfd::load_robot(&robot.spec())?;
-            println!(
-                "model {} : {} joints, moving mass {:.3} kg, gravity {:?} m/s^2",
-                r.name(),
-                r.dof(),
-                r.total_mass(),
-                r.gravity()
-            );
-            println!(
-                "  {:<10} {:>9} {:>17} {:>8} {:>8} {:>8} {:>8} {:>9} {:>6}",
-                "joint", "type", "limits [rad]", "v [r/s]", "tau[Nm]", "Fv", "Fc", "r", "Jm"
-            );
-            let types = r.joint_types();
-            for (j, name) in r.joint_names().iter().enumerate() {
-                let l = r.limits()[j];
-                let f = r.friction()[j];
-                let d = &r.drive()[j];
-                println!(
-                    "  {:<10} {:>9} {:>8.3} {:>8.3} {:>8.2} {:>8.1} {:>8.3} {:>8.3} {:>9.1} {:>6.1e} {}",
-                    name,
-                    format!("{:?}", types[j]).to_lowercase(),
-                    l.lower,
-                    l.upper,
-                    l.velocity,
-                    l.effort,
-                    f.viscous,
-                    f.coulomb_positive,
-                    d.gear_ratio,
-                    d.rotor_inertia,
-                    d.motor.as_deref().unwrap_or("-")
-                );
-            }
-            for (name, m) in r.motors() {
-                println!(
-                    "  motor {name}: {} pole pairs, Rs {} ohm, Ld {} H, Lq {} H, psi {} Wb, rated {} A, max {} A, bus {} V",
-                    m.pole_pairs, m.rs, m.ld, m.lq, m.flux_linkage, m.rated_current, m.max_current, m.dc_bus_voltage
-                );
-            }
-            Ok(())
-        }
-        ModelAction::ExportUrdf { robot, out } => {
-            let r = zfd::load_robot(&robot.spec())?;
-            let text = r.to_urdf();
-            match out {
-                None => print!("{text}"),
-                Some(p) => write_atomically(&p, text.as_bytes())?,
-            }
-            Ok(())
-        }
-    }
-}
-
 fn parse_mode(s: &str) -> Result<Mode, String> {
     s.parse()
         .map_err(|_| format!("unknown mode {s:?} (one of: gravity, gravity-friction, full)"))
@@ -654,15 +586,7 @@ fn calibrate(action: CalibrateAction) -> Result<(), String> {
                 None => None,
             };
             if let Some(out) = &a.out {
-                let mf = ident
-                    .model_file(&robot)
-                    .map_err(|e| e.to_string())?
-                    .ok_or_else(|| {
-                        format!(
-                            "--out: the model {} has no MDH table, so it has no JSON model file",
-                            a.robot
-                        )
-                    })?;
+                let mf = ident.model_file(&robot).map_err(|e| e.to_string())?;
                 zfd::write_atomically(out, mf.to_json_string().as_bytes())
                     .map_err(|e| e.to_string())?;
             }
@@ -836,7 +760,7 @@ fn main() -> ExitCode {
             }
             Ok(())
         }
-        Command::Model { action } => model(action),
+        Command::Model { action } => cli_model::model(action),
         Command::Calibrate { action } => calibrate(action),
     };
     match r {

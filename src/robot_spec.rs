@@ -3,7 +3,7 @@
 //! where the drives come from. One loader for every command, so that
 //! `zfd simulate`, `zfd model ...` and `zfd.simulate(...)` build the same arm.
 
-use zfd_core::Robot;
+use zfd_core::{AutoDriveReport, DrivesFile, Robot};
 
 /// A robot as the user named it.
 #[derive(Clone, Debug, PartialEq)]
@@ -58,9 +58,19 @@ pub fn parse_lock(s: &str) -> Result<Vec<(String, f64)>, String> {
     Ok(out)
 }
 
-/// Loads the robot `spec` names: the model, then the locked joints, then
-/// the drives.
+/// Loads the robot `spec` names (see [`load_robot_with_report`]).
 pub fn load_robot(spec: &RobotSpec) -> Result<Robot, String> {
+    load_robot_with_report(spec).map(|(r, _)| r)
+}
+
+/// Loads the robot `spec` names, in this order: the model; a drives file's
+/// data (`--drives FILE`, highest precedence); the locked joints; then
+/// `--drives auto` (or a drives file's `"auto": true`) sizes the joints
+/// whose drive is still a placeholder or has no motor (the lowest
+/// precedence). Returns what `auto` chose, if it ran, for the CLI's table.
+pub fn load_robot_with_report(
+    spec: &RobotSpec,
+) -> Result<(Robot, Option<AutoDriveReport>), String> {
     let name = &spec.model;
     let robot = if name == "paper-arm" {
         Robot::paper_arm()
@@ -82,6 +92,17 @@ pub fn load_robot(spec: &RobotSpec) -> Result<Robot, String> {
         };
         r.map_err(|e| format!("--robot {name}: {e}"))?
     };
+    let (robot, auto) = match spec.drives.as_deref() {
+        None => (robot, false),
+        Some("auto") => (robot, true),
+        Some(path) => {
+            let file = DrivesFile::from_file(path).map_err(|e| format!("--drives {path}: {e}"))?;
+            let r = robot
+                .with_drives_file(&file)
+                .map_err(|e| format!("--drives {path}: {e}"))?;
+            (r, file.auto)
+        }
+    };
     let robot = if spec.lock.is_empty() {
         robot
     } else {
@@ -90,8 +111,11 @@ pub fn load_robot(spec: &RobotSpec) -> Result<Robot, String> {
             .with_locked_joints(&lock)
             .map_err(|e| format!("--lock: {e}"))?
     };
-    if let Some(d) = &spec.drives {
-        return Err(format!("--drives {d}: drive files are not implemented yet"));
+    if !auto {
+        return Ok((robot, None));
     }
-    Ok(robot)
+    let (robot, report) = robot
+        .with_auto_drives()
+        .map_err(|e| format!("--drives auto: {e}"))?;
+    Ok((robot, Some(report)))
 }

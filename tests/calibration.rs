@@ -214,7 +214,7 @@ fn identified_model_file_round_trips() {
         &opts(StateSource::True, ParameterSet::Friction),
     )
     .unwrap();
-    let mf = ident.model_file(&robot).unwrap().unwrap();
+    let mf = ident.model_file(&robot).unwrap();
     let fr = mf.friction.as_ref().unwrap();
     assert!(fr.coulomb_negative.is_some());
     let back = Robot::from_json_str(&mf.to_json_string()).unwrap();

@@ -120,6 +120,39 @@ pub enum ModelError {
     /// A JSON model file could not be read or parsed (unknown fields included).
     #[error("model file: {0}")]
     Json(String),
+    /// A drives file (`--drives FILE`) was refused: an unknown joint or
+    /// motor, a bad value; the message names it.
+    #[error("drives file: {0}")]
+    DrivesFile(String),
+    /// A joint has no motor (or names a motor the model does not list):
+    /// the loop cannot drive it.
+    #[error("joint {joint} has no motor{detail} (its drive: {drive_source}, r = {gear_ratio}): give its drive data with --drives FILE, or size one with --drives auto (docs/drives.md)")]
+    NoMotor {
+        /// Joint name.
+        joint: String,
+        /// `""`, or what is wrong with the motor named.
+        detail: String,
+        /// Where the joint's drive came from ([`DriveSource::name`](crate::DriveSource::name)).
+        drive_source: &'static str,
+        /// Its gear ratio.
+        gear_ratio: f64,
+    },
+    /// A placeholder drive (r = 1, no rotor: nothing gave one) whose motor
+    /// cannot hold the arm.
+    #[error("joint {joint}: its drive is a placeholder (r = {gear_ratio}, nothing gave one) whose motor gives at most {peak_torque:.3} N*m, less than the arm's gravity load of up to {gravity_bound:.2} N*m over its range: give its drive data with --drives FILE, or --drives auto (docs/drives.md)")]
+    PlaceholderDrive {
+        /// Joint name.
+        joint: String,
+        /// Its gear ratio.
+        gear_ratio: f64,
+        /// Joint-side torque at the motor's maximum current \[N*m\].
+        peak_torque: f64,
+        /// Bound of its gravity torque over the range \[N*m\].
+        gravity_bound: f64,
+    },
+    /// `--drives auto` could not size a joint's drive (the message says why).
+    #[error("auto drive sizing: {0}")]
+    AutoDrive(String),
     /// A file could not be read.
     #[error("{path}: {message}")]
     Io {

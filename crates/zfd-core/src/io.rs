@@ -14,6 +14,7 @@ use crate::inertial::Inertial;
 use crate::model::{
     rpy_to_matrix, JointLimits, JointType, MdhExtras, MdhJoint, MotorSpec, RawJoint, Robot,
 };
+use crate::model_json::TreeSpec;
 
 /// The built-in paper arm's model file, `paper-arm.json`.
 ///
@@ -41,10 +42,16 @@ pub struct ModelFile {
     pub convention: Option<BTreeMap<String, String>>,
     /// Gravity in the base frame \[m/s^2\].
     pub gravity: [f64; 3],
-    /// The modified-DH table.
+    /// The modified-DH table (empty in the tree form).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub joints: Vec<MdhJoint>,
-    /// Link inertials (link i in MDH frame i).
+    /// Link inertials (link i in MDH frame i; empty in the tree form).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub links: Vec<LinkSpec>,
+    /// The tree form: any robot's kinematic tree and link inertials, in
+    /// place of `joints` and `links` (see [`TreeSpec`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tree: Option<TreeSpec>,
     /// Joint limits.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub limits: Option<LimitsSpec>,
@@ -74,16 +81,63 @@ pub struct LinkSpec {
     pub inertia: [f64; 6],
 }
 
-/// Joint limits in a model file.
+/// Joint limits in a model file. JSON has no infinity: `null` stands for
+/// "no limit" (a lower position bound of `-inf`, an upper one, a velocity
+/// or a torque of `+inf`), and is written for every unlimited value.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LimitsSpec {
-    /// `[lower, upper]` per joint \[rad\].
+    /// `[lower, upper]` per joint \[rad or m\].
+    #[serde(with = "null_is_unbounded::pairs")]
     pub position: Vec<[f64; 2]>,
-    /// Velocity limit per joint \[rad/s\].
+    /// Velocity limit per joint \[rad/s or m/s\].
+    #[serde(with = "null_is_unbounded::values")]
     pub velocity: Vec<f64>,
-    /// Torque limit per joint, joint side \[N*m\].
+    /// Torque (force) limit per joint, joint side \[N*m or N\].
+    #[serde(with = "null_is_unbounded::values")]
     pub torque: Vec<f64>,
+}
+
+/// Serde adapters: a non-finite limit is written as `null`, and `null` is
+/// read as the unbounded value (`-inf` for a lower bound, `+inf` otherwise).
+pub(crate) mod null_is_unbounded {
+    fn opt(x: f64) -> Option<f64> {
+        x.is_finite().then_some(x)
+    }
+
+    /// `Vec<f64>` of upper limits.
+    pub mod values {
+        use serde::{Deserialize, Deserializer, Serializer};
+
+        /// Writes `null` for a non-finite value.
+        pub fn serialize<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
+            s.collect_seq(v.iter().map(|x| super::opt(*x)))
+        }
+
+        /// Reads `null` as `+inf`.
+        pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+            let v: Vec<Option<f64>> = Vec::deserialize(d)?;
+            Ok(v.into_iter().map(|x| x.unwrap_or(f64::INFINITY)).collect())
+        }
+    }
+
+    /// `Vec<[lower, upper]>`.
+    pub mod pairs {
+        use serde::{Deserialize, Deserializer, Serializer};
+
+        /// Writes `null` for a non-finite bound.
+        pub fn serialize<S: Serializer>(v: &[[f64; 2]], s: S) -> Result<S::Ok, S::Error> {
+            s.collect_seq(v.iter().map(|p| [super::opt(p[0]), super::opt(p[1])]))
+        }
+
+        /// Reads a `null` lower bound as `-inf`, an upper one as `+inf`.
+        pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<[f64; 2]>, D::Error> {
+            let v: Vec<[Option<f64>; 2]> = Vec::deserialize(d)?;
+            Ok(v.into_iter()
+                .map(|[l, u]| [l.unwrap_or(f64::NEG_INFINITY), u.unwrap_or(f64::INFINITY)])
+                .collect())
+        }
+    }
 }
 
 /// Friction in a model file: `viscous * qd + coulomb * sign(qd)`, joint side.
@@ -122,12 +176,17 @@ pub struct DriveSpec {
     pub gear_ratio: Vec<f64>,
     /// Rotor inertias, motor side \[kg*m^2\].
     pub rotor_inertia: Vec<f64>,
-    /// Motor type of each joint (keys of `motors`).
+    /// Motor type of each joint (keys of `motors`; `null`: none given).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub motor: Option<Vec<String>>,
+    pub motor: Option<Vec<Option<String>>>,
     /// Motor encoder counts per motor revolution.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub motor_encoder_counts_per_rev: Option<u64>,
+    /// Per joint, `"model"` (the default) or `"placeholder"`: a drive that
+    /// no source gave (r = 1, no rotor), kept as such so that the loop still
+    /// refuses it after an export.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<Vec<String>>,
 }
 
 /// Control settings in a model file.
@@ -160,8 +219,11 @@ impl ModelFile {
         serde_json::to_string_pretty(self).expect("a model file always serialises")
     }
 
-    /// Builds the robot.
+    /// Builds the robot (MDH form or tree form).
     pub fn to_robot(&self) -> Result<Robot> {
+        if let Some(tree) = &self.tree {
+            return self.tree_to_robot(tree);
+        }
         let n = self.joints.len();
         len_ok("links", n, &self.links)?;
         let links: Vec<Inertial> = self
@@ -169,7 +231,23 @@ impl ModelFile {
             .iter()
             .map(|l| Inertial::new(l.mass, l.com, l.inertia))
             .collect();
+        let s = self.sections(n)?;
+        let sources = s.drive_sources(n);
+        let has_drive = s.extras.drive.is_some();
+        let robot = Robot::from_mdh(&self.name, &self.joints, &links, self.gravity, s.extras)?;
+        if has_drive && sources.contains(&DriveSource::Placeholder) {
+            let mut r = robot;
+            r.set_drive_sources(&sources);
+            return Ok(r);
+        }
+        Ok(robot)
+    }
+
+    /// The limits, friction, drive, motor and control sections for `n`
+    /// moving joints, checked.
+    pub(crate) fn sections(&self, n: usize) -> Result<Sections> {
         let mut extras = MdhExtras::default();
+        let mut sources = None;
         if let Some(l) = &self.limits {
             len_ok("limits.position", n, &l.position)?;
             len_ok("limits.velocity", n, &l.velocity)?;
@@ -235,7 +313,7 @@ impl ModelFile {
             len_ok("drive.rotor_inertia", n, &d.rotor_inertia)?;
             if let Some(m) = &d.motor {
                 len_ok("drive.motor", n, m)?;
-                for name in m {
+                for name in m.iter().flatten() {
                     if !self.motors.as_ref().is_some_and(|ms| ms.contains_key(name)) {
                         return Err(ModelError::Json(format!(
                             "drive.motor names motor type {name:?}, which `motors` does not list"
@@ -248,15 +326,48 @@ impl ModelFile {
                     .map(|i| DriveTrain {
                         gear_ratio: d.gear_ratio[i],
                         rotor_inertia: d.rotor_inertia[i],
-                        motor: d.motor.as_ref().map(|m| m[i].clone()),
+                        motor: d.motor.as_ref().and_then(|m| m[i].clone()),
                     })
                     .collect(),
             );
             extras.encoder_counts_per_rev = d.motor_encoder_counts_per_rev;
+            if let Some(src) = &d.source {
+                len_ok("drive.source", n, src)?;
+                sources = Some(
+                    src.iter()
+                        .map(|x| match x.as_str() {
+                            "model" => Ok(DriveSource::Model),
+                            "placeholder" => Ok(DriveSource::Placeholder),
+                            other => Err(ModelError::Json(format!(
+                                "drive.source: {other:?} is not \"model\" or \"placeholder\""
+                            ))),
+                        })
+                        .collect::<Result<Vec<_>>>()?,
+                );
+            }
         }
         extras.motors = self.motors.clone().unwrap_or_default();
         extras.control_rate_hz = self.control.as_ref().map(|c| c.rate_hz);
-        Robot::from_mdh(&self.name, &self.joints, &links, self.gravity, extras)
+        Ok(Sections { extras, sources })
+    }
+}
+
+/// A model file's sections, checked: what [`Robot::from_mdh`] takes, and
+/// the drive sources the file states.
+pub(crate) struct Sections {
+    pub extras: MdhExtras,
+    pub sources: Option<Vec<DriveSource>>,
+}
+
+impl Sections {
+    /// The drive source of each of the `n` joints: the file's, or `Model`
+    /// for every joint when the file has a drive section (else placeholders).
+    pub fn drive_sources(&self, n: usize) -> Vec<DriveSource> {
+        match (&self.sources, &self.extras.drive) {
+            (Some(s), _) => s.clone(),
+            (None, Some(_)) => vec![DriveSource::Model; n],
+            (None, None) => vec![DriveSource::Placeholder; n],
+        }
     }
 }
 
@@ -284,71 +395,80 @@ impl Robot {
         Self::from_json_str(&read_text(path.as_ref())?)
     }
 
-    /// The model file of an MDH-built robot (`None` for a URDF model, which
-    /// has no MDH table).
-    pub fn to_model_file(&self) -> Option<ModelFile> {
-        let table = self.mdh.clone()?;
-        let inertials = self.body_inertials();
-        let n = self.dof();
-        let motors: Vec<String> = self.drive.iter().filter_map(|d| d.motor.clone()).collect();
-        let asym = self
-            .friction
-            .iter()
-            .any(|f| f.coulomb_negative != f.coulomb_positive);
-        let strib = self.friction.iter().any(|f| f.stribeck.is_some());
-        Some(ModelFile {
+    /// The model as a JSON model file, for every robot: the MDH form for a
+    /// robot built from an MDH table (and not reduced since), the tree form
+    /// ([`TreeSpec`]) otherwise. [`ModelFile::to_robot`] reads it back to
+    /// the same model bit for bit.
+    pub fn to_model_file(&self) -> ModelFile {
+        let (joints, links, tree) = match &self.mdh {
+            Some(table) => (
+                table.clone(),
+                self.body_inertials()
+                    .iter()
+                    .map(|i| LinkSpec {
+                        mass: i.mass,
+                        com: i.com.into(),
+                        inertia: i.inertia_entries(),
+                    })
+                    .collect(),
+                None,
+            ),
+            None => (Vec::new(), Vec::new(), Some(TreeSpec::of(self))),
+        };
+        let any_motor = self.drive.iter().any(|d| d.motor.is_some());
+        let placeholder = self.drive_source.contains(&DriveSource::Placeholder);
+        ModelFile {
             name: self.name.clone(),
             description: None,
             units: Some("SI: m, kg, kg*m^2, rad, s, N*m, N*m*s/rad".into()),
             convention: None,
             gravity: self.gravity(),
-            joints: table,
-            links: inertials
-                .iter()
-                .map(|i| LinkSpec {
-                    mass: i.mass,
-                    com: i.com.into(),
-                    inertia: i.inertia_entries(),
-                })
-                .collect(),
+            joints,
+            links,
+            tree,
             limits: Some(LimitsSpec {
                 position: self.limits.iter().map(|l| [l.lower, l.upper]).collect(),
                 velocity: self.limits.iter().map(|l| l.velocity).collect(),
                 torque: self.limits.iter().map(|l| l.effort).collect(),
             }),
-            friction: Some(FrictionSpec {
-                viscous: self.friction.iter().map(|f| f.viscous).collect(),
-                coulomb: self.friction.iter().map(|f| f.coulomb_positive).collect(),
-                coulomb_negative: asym
-                    .then(|| self.friction.iter().map(|f| f.coulomb_negative).collect()),
-                stribeck_static: strib.then(|| {
-                    self.friction
-                        .iter()
-                        .map(|f| f.stribeck.map_or(f.coulomb_positive, |s| s.static_positive))
-                        .collect()
-                }),
-                stribeck_static_negative: strib.then(|| {
-                    self.friction
-                        .iter()
-                        .map(|f| f.stribeck.map_or(f.coulomb_negative, |s| s.static_negative))
-                        .collect()
-                }),
-                stribeck_velocity: strib.then(|| {
-                    self.friction
-                        .iter()
-                        .map(|f| f.stribeck.map_or(1.0, |s| s.velocity))
-                        .collect()
-                }),
-            }),
+            friction: Some(self.friction_spec()),
             drive: Some(DriveSpec {
                 gear_ratio: self.drive.iter().map(|d| d.gear_ratio).collect(),
                 rotor_inertia: self.drive.iter().map(|d| d.rotor_inertia).collect(),
-                motor: (motors.len() == n).then_some(motors),
+                motor: any_motor.then(|| self.drive.iter().map(|d| d.motor.clone()).collect()),
                 motor_encoder_counts_per_rev: self.encoder_counts_per_rev,
+                source: placeholder.then(|| {
+                    self.drive_source
+                        .iter()
+                        .map(|s| match s {
+                            DriveSource::Placeholder => "placeholder".to_string(),
+                            _ => "model".to_string(),
+                        })
+                        .collect()
+                }),
             }),
             motors: (!self.motors.is_empty()).then(|| self.motors.clone()),
             control: self.control_rate_hz.map(|rate_hz| ControlSpec { rate_hz }),
-        })
+        }
+    }
+
+    fn friction_spec(&self) -> FrictionSpec {
+        let asym = self
+            .friction
+            .iter()
+            .any(|f| f.coulomb_negative != f.coulomb_positive);
+        let strib = self.friction.iter().any(|f| f.stribeck.is_some());
+        let col = |g: &dyn Fn(&JointFriction) -> f64| self.friction.iter().map(g).collect();
+        FrictionSpec {
+            viscous: col(&|f| f.viscous),
+            coulomb: col(&|f| f.coulomb_positive),
+            coulomb_negative: asym.then(|| col(&|f| f.coulomb_negative)),
+            stribeck_static: strib
+                .then(|| col(&|f| f.stribeck.map_or(f.coulomb_positive, |s| s.static_positive))),
+            stribeck_static_negative: strib
+                .then(|| col(&|f| f.stribeck.map_or(f.coulomb_negative, |s| s.static_negative))),
+            stribeck_velocity: strib.then(|| col(&|f| f.stribeck.map_or(1.0, |s| s.velocity))),
+        }
     }
 
     /// Builds a robot from URDF text. Revolute, continuous and prismatic

@@ -46,9 +46,11 @@
 //! [`Workspace`] made once for it, and allocates nothing.
 #![deny(missing_docs)]
 
+mod auto_drive;
 mod closed_form;
 mod compensator;
 mod drive;
+mod drives_file;
 mod dynamics;
 mod error;
 mod exp;
@@ -56,13 +58,16 @@ mod friction;
 mod inertial;
 mod io;
 mod model;
+mod model_json;
 mod regressor;
 mod trig;
 mod workspace;
 
+pub use auto_drive::{gravity_torque_bounds, AutoDriveChoice, AutoDriveReport, AutoDriveRule};
 pub use closed_form::{ClosedForm3, Eq4, PaperPlanarModel};
 pub use compensator::{Compensator, Gains, Mode, Terms};
 pub use drive::{DriveSource, DriveTrain};
+pub use drives_file::{DrivesFile, JointDriveSpec, JointFrictionSpec, JointLimitsSpec};
 pub use dynamics::{
     coriolis_matrix, fk, forward_dynamics, forward_dynamics_armature, gravity_torque, jacobian,
     kinetic_energy, mass_matrix, nonlinear_effects, potential_energy, rnea,
@@ -74,6 +79,7 @@ pub use io::{
     ControlSpec, DriveSpec, FrictionSpec, LimitsSpec, LinkSpec, ModelFile, PAPER_ARM_JSON,
 };
 pub use model::{Frame, JointLimits, JointType, MdhExtras, MdhJoint, MotorSpec, Robot, MAX_DOF};
+pub use model_json::{InertiaSpec, OriginSpec, TreeInertial, TreeJoint, TreeSpec};
 pub use regressor::{
     regressor, BaseParameters, RegressorWorkspace, PARAMETER_NAMES, PARAMETER_UNITS,
     PARAMS_PER_BODY,

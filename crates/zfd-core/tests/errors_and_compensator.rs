@@ -370,7 +370,7 @@ fn embedded_model_matches_test_data_and_round_trips() {
     .unwrap();
     assert_eq!(on_disk, zfd_core::PAPER_ARM_JSON);
     let robot = Robot::paper_arm();
-    let file = robot.to_model_file().unwrap();
+    let file = robot.to_model_file();
     let again = Robot::from_json_str(&file.to_json_string()).unwrap();
     let mut wa = Workspace::new(&robot);
     let mut wb = Workspace::new(&again);

@@ -504,6 +504,59 @@ fn lock_joints(robot: Robot, locked: Option<&Bound<'_, PyDict>>) -> PyResult<Rob
     }
 }
 
+/// `locked_joints` and `lock` are the same argument: at most one of them.
+fn lock_arg<'a, 'py>(
+    locked_joints: Option<&'a Bound<'py, PyDict>>,
+    lock: Option<&'a Bound<'py, PyDict>>,
+) -> PyResult<Option<&'a Bound<'py, PyDict>>> {
+    match (locked_joints, lock) {
+        (Some(_), Some(_)) => Err(PyValueError::new_err(
+            "give the locked joints as lock= or as locked_joints=, not both",
+        )),
+        (a, b) => Ok(a.or(b)),
+    }
+}
+
+/// Drive data and locked joints, in the CLI's order: the drives file
+/// (`drives`: a path, a dict with its content, or "auto"), the locked
+/// joints, then the auto sizing (for "auto" or a file's `"auto": true`).
+fn with_drives(
+    robot: Robot,
+    drives: Option<&Bound<'_, PyAny>>,
+    lock: Option<&Bound<'_, PyDict>>,
+) -> PyResult<Robot> {
+    let (robot, auto) = match drives {
+        None => (robot, false),
+        Some(d) => {
+            let file = if let Ok(dict) = d.cast::<PyDict>() {
+                let json = d.py().import("json")?.call_method1("dumps", (dict,))?;
+                let text: String = json.extract()?;
+                Some(zfd_core::DrivesFile::from_json_str(&text).map_err(model_err)?)
+            } else {
+                let (text, path) = text_or_path(d).map_err(|_| {
+                    PyTypeError::new_err("drives: expected a path, a dict or \"auto\"")
+                })?;
+                if text.as_deref() == Some("auto") {
+                    None
+                } else {
+                    require_file(&path)?;
+                    Some(zfd_core::DrivesFile::from_file(&path).map_err(model_err)?)
+                }
+            };
+            match file {
+                None => (robot, true),
+                Some(f) => (robot.with_drives_file(&f).map_err(model_err)?, f.auto),
+            }
+        }
+    };
+    let robot = lock_joints(robot, lock)?;
+    if auto {
+        Ok(robot.with_auto_drives().map_err(model_err)?.0)
+    } else {
+        Ok(robot)
+    }
+}
+
 /// A str or os.PathLike as a path; a str is returned as text too.
 fn text_or_path(obj: &Bound<'_, PyAny>) -> PyResult<(Option<String>, PathBuf)> {
     if let Ok(s) = obj.cast::<PyString>() {
@@ -553,18 +606,23 @@ impl PyRobot {
     }
 
     /// A robot from a URDF: a file path, or the XML text itself (a str that
-    /// starts with "<" after whitespace). `locked_joints` ({name: value [rad
-    /// or m]}) locks those joints and merges their bodies into the parents.
-    /// Gravity is (0, 0, -9.81) m/s^2 in the root link's frame.
+    /// starts with "<" after whitespace). `locked_joints` (or `lock`,
+    /// {name: value [rad or m]}) locks those joints and merges their bodies
+    /// into the parents. `drives`: drive data (a drives file's path, a dict
+    /// with its content, or "auto"; see docs/drives.md). Gravity is
+    /// (0, 0, -9.81) m/s^2 in the root link's frame.
     ///
     /// Raises FileNotFoundError, UrdfError (parse or structure), ModelError
-    /// (bad parameters), ValueError (unknown locked joint).
+    /// (bad parameters, a bad drives file), ValueError (unknown locked joint).
     #[staticmethod]
-    #[pyo3(signature = (path_or_xml, locked_joints = None))]
+    #[pyo3(signature = (path_or_xml, locked_joints = None, *, drives = None, lock = None))]
     fn from_urdf(
         path_or_xml: &Bound<'_, PyAny>,
         locked_joints: Option<&Bound<'_, PyDict>>,
+        drives: Option<&Bound<'_, PyAny>>,
+        lock: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
+        let locked_joints = lock_arg(locked_joints, lock)?;
         let (text, path) = text_or_path(path_or_xml)?;
         let robot = match text {
             Some(t) if t.trim_start().starts_with('<') => {
@@ -575,15 +633,20 @@ impl PyRobot {
                 Robot::from_urdf_file(&path).map_err(model_err)?
             }
         };
-        let robot = lock_joints(robot, locked_joints)?;
-        Ok(Self::new(robot))
+        Ok(Self::new(with_drives(robot, drives, locked_joints)?))
     }
 
     /// A robot from a JSON model file (the schema of paper-arm.json: MDH
-    /// table, inertials, friction, drive trains, motors), or the JSON text
-    /// itself (a str that starts with "{"). Unknown fields are an error.
+    /// table or tree, inertials, friction, drive trains, motors), or the
+    /// JSON text itself (a str that starts with "{"). Unknown fields are an
+    /// error. `drives` and `lock` as for from_urdf().
     #[staticmethod]
-    fn from_json(path: &Bound<'_, PyAny>) -> PyResult<Self> {
+    #[pyo3(signature = (path, *, drives = None, lock = None))]
+    fn from_json(
+        path: &Bound<'_, PyAny>,
+        drives: Option<&Bound<'_, PyAny>>,
+        lock: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
         let (text, p) = text_or_path(path)?;
         let robot = match text {
             Some(t) if t.trim_start().starts_with('{') => {
@@ -594,7 +657,30 @@ impl PyRobot {
                 Robot::from_json_file(&p).map_err(model_err)?
             }
         };
-        Ok(Self::new(robot))
+        Ok(Self::new(with_drives(robot, drives, lock)?))
+    }
+
+    /// The same robot with drive data: a drives file's path, a dict with
+    /// its content, or "auto" (see docs/drives.md).
+    fn with_drives(&self, drives: &Bound<'_, PyAny>) -> PyResult<Self> {
+        Ok(Self::new(with_drives(
+            self.robot.clone(),
+            Some(drives),
+            None,
+        )?))
+    }
+
+    /// Where each joint's drive data came from: "drives-file", "model",
+    /// "urdf", "auto" or "placeholder" (nothing gave one: r = 1, no motor).
+    #[getter]
+    fn drive_sources(&self) -> Vec<&'static str> {
+        self.robot.drive_source().iter().map(|s| s.name()).collect()
+    }
+
+    /// The motor type of each joint (a key of the model's motors; None: none).
+    #[getter]
+    fn motor_names(&self) -> Vec<Option<String>> {
+        self.robot.drive().iter().map(|d| d.motor.clone()).collect()
     }
 
     /// The model as URDF text (inertials, limits, friction as <dynamics>).
@@ -602,15 +688,11 @@ impl PyRobot {
         self.robot.to_urdf()
     }
 
-    /// The model as JSON model-file text (only for models built from an MDH
-    /// table, e.g. paper_arm() or from_json()). Raises ModelError otherwise.
-    fn to_json(&self) -> PyResult<String> {
-        self.robot
-            .to_model_file()
-            .map(|m| m.to_json_string())
-            .ok_or_else(|| {
-                ModelError::new_err("to_json: only a model built from an MDH table has a JSON form")
-            })
+    /// The model as JSON model-file text, for every robot: the MDH form for
+    /// an MDH arm, the tree form otherwise (URDF-built or with locked
+    /// joints). from_json() reads it back to the same model, bit for bit.
+    fn to_json(&self) -> String {
+        self.robot.to_model_file().to_json_string()
     }
 
     /// The same robot with the named joints locked ({name: value}).
@@ -1524,7 +1606,7 @@ fn robot_arg(what: &str, r: &Bound<'_, PyAny>) -> PyResult<(Robot, String)> {
 /// does with the same options (the CLI's flags in snake_case). Returns the
 /// raw trace (every `decimate`-th tick). Releases the GIL.
 #[pyfunction]
-#[pyo3(signature = (scenario = "drag-j2", mode = "full", duration = None, seed = 0, *, ideal_sensors = false, coulomb_gain = None, viscous_gain = None, gravity_gain = None, inertia_gain = None, mass_scale = 1.0, friction_scale = 1.0, friction_spread = 0.0, substeps = 1, robot = None, plant = None, decimate = 1, realtime = false))]
+#[pyo3(signature = (scenario = "drag-j2", mode = "full", duration = None, seed = 0, *, ideal_sensors = false, coulomb_gain = None, viscous_gain = None, gravity_gain = None, inertia_gain = None, mass_scale = 1.0, friction_scale = 1.0, friction_spread = 0.0, substeps = 1, robot = None, plant = None, decimate = 1, realtime = false, drives = None, lock = None))]
 fn simulate(
     py: Python<'_>,
     scenario: &str,
@@ -1544,11 +1626,14 @@ fn simulate(
     plant: Option<&Bound<'_, PyAny>>,
     decimate: u32,
     realtime: bool,
+    drives: Option<&Bound<'_, PyAny>>,
+    lock: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<PyRawTrace> {
     let (robot, spec) = match robot {
         None => (Robot::paper_arm(), "paper-arm".to_string()),
         Some(r) => robot_arg("robot", r)?,
     };
+    let robot = with_drives(robot, drives, lock)?;
     let plant_friction = match plant {
         None => None,
         Some(p) => {
@@ -1712,7 +1797,7 @@ fn identify(
         })
         .map_err(calib_err)?;
     let json = serde_json::to_string(&id).map_err(|e| PyValueError::new_err(e.to_string()))?;
-    Ok((json, file.map(|f| f.to_json_string()), id.report()))
+    Ok((json, Some(file.to_json_string()), id.report()))
 }
 
 /// The scenarios: [(name, default duration [s], description)].

@@ -154,8 +154,11 @@ def simulate(
     the mode's loop gains), mass_scale, friction_scale, friction_spread
     (plant mismatch), substeps (RK4 substeps per 100 us), robot (a Robot,
     "paper-arm" or a .json / .urdf path), plant (the true arm's friction from
-    another model, same forms), decimate (keep every k-th tick in
-    the trace, default 1), realtime (pace to the wall clock).
+    another model, same forms), drives (drive data for the robot: a drives
+    file's path, a dict with its content, or "auto"; see docs/drives.md),
+    lock ({joint: value [rad or m]}, joints locked before auto sizing),
+    decimate (keep every k-th tick in the trace, default 1), realtime (pace
+    to the wall clock).
 
     Returns a Trace; ``trace.summary`` is the CLI's ``--json``. Releases the GIL.
     """
@@ -163,6 +166,9 @@ def simulate(
         r = options.get(key)
         if r is not None and not isinstance(r, Robot):
             options[key] = os.fspath(r)
+    d = options.get("drives")
+    if d is not None and not isinstance(d, (str, dict)):
+        options["drives"] = os.fspath(d)
     raw = _zfd.simulate(scenario, mode, duration, seed, **options)
     return Trace(raw)
 

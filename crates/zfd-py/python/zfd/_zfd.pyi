@@ -50,15 +50,31 @@ class Robot:
     def from_urdf(
         path_or_xml: Union[str, "os.PathLike[str]"],
         locked_joints: Optional[Dict[str, float]] = None,
+        *,
+        drives: Union[str, "os.PathLike[str]", Dict[str, Any], None] = None,
+        lock: Optional[Dict[str, float]] = None,
     ) -> Robot:
-        """From a URDF path, or URDF text (a str starting with "<"); locked_joints {name: value [rad or m]}."""
+        """From a URDF path, or URDF text (a str starting with "<"); locked_joints (or lock) {name: value [rad or m]}; drives: a drives file's path, a dict with its content, or "auto" (docs/drives.md)."""
     @staticmethod
-    def from_json(path: Union[str, "os.PathLike[str]"]) -> Robot:
-        """From a JSON model file (schema of paper-arm.json), or JSON text (a str starting with "{")."""
+    def from_json(
+        path: Union[str, "os.PathLike[str]"],
+        *,
+        drives: Union[str, "os.PathLike[str]", Dict[str, Any], None] = None,
+        lock: Optional[Dict[str, float]] = None,
+    ) -> Robot:
+        """From a JSON model file (MDH or tree form), or JSON text (a str starting with "{"); drives and lock as for from_urdf."""
+    def with_drives(self, drives: Union[str, "os.PathLike[str]", Dict[str, Any]]) -> Robot:
+        """The same robot with drive data: a drives file's path, a dict with its content, or "auto"."""
+    @property
+    def drive_sources(self) -> List[str]:
+        """Per joint: "drives-file", "model", "urdf", "auto" or "placeholder"."""
+    @property
+    def motor_names(self) -> List[Optional[str]]:
+        """Per joint: its motor type (a key of the model's motors), or None."""
     def to_urdf(self) -> str:
         """The model as URDF text."""
     def to_json(self) -> str:
-        """The model as JSON model-file text (MDH-built models only; else ModelError)."""
+        """The model as JSON model-file text, for every robot (MDH form or tree form); from_json reads it back bit for bit."""
     def with_locked_joints(self, locked_joints: Dict[str, float]) -> Robot:
         """The same robot with the named joints locked at the given values [rad or m]."""
     def with_gravity(self, gravity: Sequence[float]) -> Robot:
@@ -233,6 +249,8 @@ def simulate(
     plant: Union[Robot, str, None] = None,
     decimate: int = 1,
     realtime: bool = False,
+    drives: Union[str, Dict[str, Any], None] = None,
+    lock: Optional[Dict[str, float]] = None,
 ) -> RawTrace: ...
 def read_mcap(path: PathLike) -> RawTrace: ...
 def scenarios() -> List[Tuple[str, float, str]]:
