@@ -1419,7 +1419,7 @@ pub fn optimise_excitation(
     let q0 = opts
         .q0
         .clone()
-        .unwrap_or_else(|| ScenarioKind::Excitation.initial_q(n));
+        .unwrap_or_else(|| ScenarioKind::Excitation.initial_q(robot));
     if q0.len() != n {
         return Err(CalibError::Invalid(format!(
             "excitation: start pose has {} joints, the model {n}",

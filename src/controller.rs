@@ -66,7 +66,9 @@ impl Default for Estimator {
 /// Safety settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SafetyConfig {
-    /// Margin inside the position limits where the virtual wall starts \[rad\].
+    /// Margin inside the position limits where the virtual wall starts
+    /// \[rad or m\]; a joint whose range is shorter than 4 margins gets a
+    /// quarter of its range instead (a gripper finger's 0.04 m).
     pub wall_margin: f64,
     /// Wall stiffness \[N*m/rad\] and damping \[N*m*s/rad\].
     pub wall_stiffness: f64,
@@ -224,6 +226,7 @@ pub struct Controller {
     gear: JointArray,
     lower: JointArray,
     upper: JointArray,
+    wall_margin: JointArray,
     vmax: JointArray,
     tau_max_motor: JointArray,
     coulomb: JointArray,
@@ -299,6 +302,7 @@ impl Controller {
         let mut lower = [f64::NEG_INFINITY; MAX_JOINTS];
         let mut upper = [f64::INFINITY; MAX_JOINTS];
         let mut vmax = [f64::INFINITY; MAX_JOINTS];
+        let mut wall_margin = [0.0; MAX_JOINTS];
         let mut tau_max_motor = [f64::INFINITY; MAX_JOINTS];
         let mut coulomb = [0.0; MAX_JOINTS];
         for j in 0..n {
@@ -306,6 +310,7 @@ impl Controller {
             let l = model.limits()[j];
             lower[j] = l.lower;
             upper[j] = l.upper;
+            wall_margin[j] = cfg.safety.wall_margin.min(0.25 * (l.upper - l.lower));
             vmax[j] = l.velocity;
             tau_max_motor[j] = l.effort / gear[j];
             let f = model.friction()[j];
@@ -321,6 +326,7 @@ impl Controller {
             gear,
             lower,
             upper,
+            wall_margin,
             vmax,
             tau_max_motor,
             coulomb,
@@ -474,8 +480,8 @@ impl Controller {
         let sc = self.cfg.safety;
         if !tracking && self.phase == Phase::Normal {
             for j in 0..n {
-                let lo = self.lower[j] + sc.wall_margin;
-                let hi = self.upper[j] - sc.wall_margin;
+                let lo = self.lower[j] + self.wall_margin[j];
+                let hi = self.upper[j] - self.wall_margin[j];
                 if q[j] < lo {
                     tau_joint[j] +=
                         sc.wall_stiffness * (lo - q[j]) - sc.wall_damping * qd[j].min(0.0);
@@ -586,7 +592,10 @@ impl Controller {
     }
 }
 
-/// Checks a model can be driven by the loop (used by the CLI before a run).
+/// Checks a model can be driven by the loop (used by the CLI before a run):
+/// its joint count, that it has mass, its encoder resolution. [`crate::run`]
+/// also checks the mass matrix at the scenario's start pose
+/// ([`crate::check_start`]).
 pub fn check_model(robot: &Robot) -> Result<(), HardwareError> {
     if robot.dof() > MAX_JOINTS {
         return Err(HardwareError::TooManyJoints {
@@ -594,6 +603,7 @@ pub fn check_model(robot: &Robot) -> Result<(), HardwareError> {
             max: MAX_JOINTS,
         });
     }
+    crate::preflight::check_has_mass(robot)?;
     if robot.encoder_counts_per_rev() == Some(0) {
         return Err(ModelError::InvalidParameter {
             what: "encoder counts per revolution",

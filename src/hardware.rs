@@ -4,8 +4,8 @@
 //! the arm, quantised motor encoders and optional sensor noise.
 
 use zfd_core::{
-    forward_dynamics_armature, JointFriction, ModelError, PreparedFriction, Robot, SignModel,
-    Stribeck, Workspace,
+    forward_dynamics_armature, mass_matrix, JointFriction, ModelError, PreparedFriction, Robot,
+    SignModel, Stribeck, Workspace,
 };
 use zfd_pmsm::{inverse_clarke, inverse_park, Abc, Dq, MotorParams, Pmsm};
 
@@ -93,7 +93,9 @@ impl Default for Mismatch {
 pub struct PlantOptions {
     /// Control period \[s\].
     pub period: f64,
-    /// RK4 substeps per period for the coupled arm + motor-current state.
+    /// RK4 substeps per period for the coupled arm + motor-current state:
+    /// the least the plant takes; it takes more when the arm's friction is
+    /// too stiff for RK4 at this step ([`stiff_substeps`]).
     pub substeps: u32,
     /// Sensor noise (`None`: ideal sensors, encoders still quantised).
     pub noise: Option<SensorNoise>,
@@ -167,6 +169,57 @@ pub struct VirtualHardware {
     qdd_last: JointArray,
 }
 
+/// Largest `h * lambda` the plant lets one RK4 step take, `lambda` the
+/// fastest decay rate of the arm at rest under its friction: 2.5, 10 %
+/// inside RK4's stability limit on the negative real axis (2.785). Past
+/// it the integration of the stiff regularised Coulomb friction is
+/// unstable and settles into a limit cycle that creeps (a stock UR10's
+/// wrists drift 1.6 mrad in 5 s with one substep, 2e-6 rad with three).
+pub const STIFF_STEP_LIMIT: f64 = 2.5;
+
+/// The RK4 substeps per `period` the plant needs for its friction, at the
+/// start pose `q0`: `ceil(lambda_max * period / STIFF_STEP_LIMIT)`, with
+/// `lambda_max` the largest eigenvalue of `M^-1 B`, `M = H(q0) +
+/// diag(Jm r^2)` and `B` the friction's slope at rest per joint (static
+/// friction over the Coulomb velocity scale, plus viscous friction, plus
+/// the rotor's viscous loss `r^2 b`). The paper arm needs 1.
+pub fn stiff_substeps(
+    robot: &Robot,
+    friction: &[JointFriction],
+    motor_loss: &[f64],
+    q0: &[f64],
+    opts: &PlantOptions,
+) -> Result<u32, ModelError> {
+    let n = robot.dof();
+    let mut ws = Workspace::new(robot);
+    let mut m = mass_matrix(robot, &mut ws, q0)?.clone();
+    for (j, a) in robot.armature().iter().enumerate() {
+        m[(j, j)] += a;
+    }
+    let Some(chol) = m.cholesky() else {
+        return Err(ModelError::SingularMassMatrix);
+    };
+    let mi = chol.inverse();
+    let mut root_b = nalgebra::DVector::zeros(n);
+    for j in 0..n {
+        let f = &friction[j];
+        let fs = match f.stribeck {
+            Some(s) => s.static_positive.max(s.static_negative),
+            None => f.coulomb_positive.max(f.coulomb_negative),
+        };
+        let b = fs / opts.coulomb_velocity_scale + f.viscous + motor_loss[j];
+        root_b[j] = b.max(0.0).sqrt();
+    }
+    let s = nalgebra::DMatrix::from_fn(n, n, |i, k| root_b[i] * mi[(i, k)] * root_b[k]);
+    let lambda = s.symmetric_eigenvalues().max();
+    let need = (lambda * opts.period / STIFF_STEP_LIMIT).ceil();
+    Ok(if need.is_finite() && need >= 1.0 {
+        need.min(1000.0) as u32
+    } else {
+        1
+    })
+}
+
 /// Motor parameters of a joint from the model file (or preset A/B by name).
 pub fn motor_params_for(robot: &Robot, joint: usize) -> MotorParams {
     let d = &robot.drive()[joint];
@@ -220,6 +273,14 @@ pub enum HardwareError {
         found: usize,
         /// The limit.
         max: usize,
+    },
+    /// The model has no mass at all.
+    #[error("robot {model}: no link has mass (all {joints} moving bodies are massless, a kinematics-only model?): the loop cannot simulate it; add <inertial> elements (URDF) or link masses")]
+    NoMass {
+        /// Model name.
+        model: String,
+        /// Its moving joints.
+        joints: usize,
     },
     /// A setting out of range.
     #[error("{what} = {value} is invalid: {reason}")]
@@ -349,6 +410,22 @@ impl VirtualHardware {
         for (j, d) in model.drive().iter().enumerate() {
             gear[j] = d.gear_ratio;
         }
+        let loss: Vec<f64> = (0..n)
+            .map(|j| {
+                let b = motors[j].params().viscous_loss;
+                if opts.motors_connected {
+                    gear[j] * gear[j] * b
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let mut opts = opts;
+        if opts.friction {
+            opts.substeps = opts
+                .substeps
+                .max(stiff_substeps(&robot, &friction, &loss, q0, &opts)?);
+        }
         let mut q = [0.0; MAX_JOINTS];
         q[..n].copy_from_slice(q0);
         let sign = SignModel::Tanh {
@@ -386,6 +463,12 @@ impl VirtualHardware {
     /// The true friction of each joint.
     pub fn true_friction(&self) -> &[JointFriction] {
         &self.friction
+    }
+
+    /// RK4 substeps per period the plant takes: the options' or more, as
+    /// [`stiff_substeps`] asks.
+    pub fn substeps(&self) -> u32 {
+        self.opts.substeps
     }
 
     /// The motors.

@@ -17,10 +17,12 @@
 
 mod calibrate;
 mod controller;
+pub mod fit;
 mod hardware;
 mod log_ring;
 mod mcap_log;
 mod options;
+mod preflight;
 mod record;
 mod rng;
 mod robot_spec;
@@ -44,9 +46,12 @@ pub use hardware::{
 };
 pub use mcap_log::{read_log, LogError, LogOptions, LogStats, LoggedRun, McapLogger, RunInfo};
 pub use options::SimOptions;
+pub use preflight::{check_has_mass, check_inertia_at, PIVOT_TOLERANCE};
 pub use record::{JointArray, TermsRecord, TickRecord, MAX_JOINTS};
 pub use rng::Rng;
 pub use robot_spec::{load_robot, parse_lock, RobotSpec};
 pub use scenario::FourierTrajectory;
-pub use scenario::{min_jerk, move_between, Hand, Scenario, ScenarioKind, TeachPhase};
-pub use sim::{run, JitterStats, RunOutput, SimConfig, SimError, Summary, TickSink};
+pub use scenario::{
+    min_jerk, move_between, Hand, Scenario, ScenarioError, ScenarioKind, TeachPhase,
+};
+pub use sim::{check_start, run, JitterStats, RunOutput, SimConfig, SimError, Summary, TickSink};

@@ -342,6 +342,7 @@ fn simulate(a: SimulateArgs) -> Result<(), String> {
     // the CLI keeps no trace in memory: the log (if any) gets every tick
     cfg.trace_decimate = 0;
     cfg.plant_friction = plant;
+    zfd::check_start(&cfg).map_err(|e| e.to_string())?;
     let (scenario, mode) = (cfg.scenario, cfg.mode);
     let mut logger = Logger(None);
     if let Some(path) = &a.out {

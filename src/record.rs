@@ -1,8 +1,9 @@
 //! What the control loop records each tick: a fixed-size, `Copy` value, so
 //! that recording allocates nothing and a logger can serialise it elsewhere.
 
-/// Largest number of joints the control loop handles.
-pub const MAX_JOINTS: usize = 8;
+/// Largest number of joints the control loop handles: the model's limit
+/// ([`zfd_core::MAX_DOF`]), so that every model zfd builds can be simulated.
+pub const MAX_JOINTS: usize = zfd_core::MAX_DOF;
 
 /// A per-joint vector of the loop (only the first `n` entries are used).
 pub type JointArray = [f64; MAX_JOINTS];

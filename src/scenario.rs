@@ -2,7 +2,9 @@
 //! controller follows) over a run.
 
 use nalgebra::Vector3;
+use zfd_core::{ModelError, Robot};
 
+use crate::fit;
 use crate::record::MAX_JOINTS;
 
 /// A scenario by name.
@@ -83,17 +85,23 @@ impl ScenarioKind {
         }
     }
 
-    /// The pose the run starts from \[rad\] (first `n` used).
-    pub fn initial_q(&self, n: usize) -> Vec<f64> {
-        let base: [f64; MAX_JOINTS] = match self {
-            ScenarioKind::DragJ2 | ScenarioKind::DragRelease => [0.0; MAX_JOINTS],
-            ScenarioKind::Hold => [0.3, 0.6, -0.9, 0.3, 1.2, 0.4, 0.0, 0.0],
-            ScenarioKind::CartesianDrag => [0.2, 0.6, -1.2, 0.4, 1.3, 0.0, 0.0, 0.0],
+    /// The pose the run starts from on `robot` \[rad or m\]: the paper
+    /// arm's pose of the scenario fitted to the arm's ranges
+    /// ([`crate::fit::fitted_pose`]; docs/scenarios.md).
+    pub fn initial_q(&self, robot: &Robot) -> Vec<f64> {
+        fit::fitted_pose(robot, self.nominal_pose())
+    }
+
+    /// The paper arm's start pose of the scenario (joints 1-6) \[rad\].
+    pub fn nominal_pose(&self) -> &'static [f64; 6] {
+        match self {
+            ScenarioKind::DragJ2 | ScenarioKind::DragRelease => &fit::DRAG_POSE,
+            ScenarioKind::Hold => &fit::HOLD_POSE,
+            ScenarioKind::CartesianDrag => &fit::CARTESIAN_POSE,
             ScenarioKind::FrictionSweep | ScenarioKind::TeachReplay | ScenarioKind::Excitation => {
-                [0.0, 0.5, -0.8, 0.3, 1.0, 0.0, 0.0, 0.0]
+                &fit::TRACKING_POSE
             }
-        };
-        base[..n].to_vec()
+        }
     }
 }
 
@@ -169,21 +177,104 @@ pub enum Hand {
     },
 }
 
-/// A scenario instance for a robot: initial pose, hand, targets.
+/// A scenario instance for a robot: initial pose, hand, targets, all
+/// fitted to the arm ([`Scenario::for_robot`]).
 #[derive(Clone, Debug)]
 pub struct Scenario {
     /// Which one.
     pub kind: ScenarioKind,
     /// Number of joints.
     pub n: usize,
-    /// Initial pose.
+    /// Initial pose \[rad or m\].
     pub q0: Vec<f64>,
     /// The hand.
     pub hand: Hand,
     /// Flange start position (Cartesian), set by the runner from FK.
     pub x0: Vector3<f64>,
-    /// Flange displacement of the Cartesian drag \[m\].
+    /// Flange displacement of the Cartesian drag \[m\] (zero for the others).
     pub dx: Vector3<f64>,
+    /// The joint `drag-j2` and `drag-release` drag: the second moving joint
+    /// (the first on a one-joint arm).
+    pub drag_joint: usize,
+    /// Signed move of the dragged joint \[rad or m\] ([`fit::drag_move`]).
+    pub drag_move: f64,
+    /// Teach-replay's waypoints for joints 1-3 (first: the start pose).
+    pub waypoints: [[f64; 3]; TEACH_SEGMENTS + 1],
+    /// Per joint, the factor on [`SWEEP_LEVELS`] (1 unless the joint's
+    /// velocity limit or range is too small for the paper's speeds).
+    pub sweep_scale: Vec<f64>,
+}
+
+/// The paper arm's figures the hand and the line are scaled from.
+struct PaperReference {
+    drag_inertia: f64,
+    teach_inertia: f64,
+    cartesian_mass: f64,
+    reach: f64,
+}
+
+impl PaperReference {
+    fn get() -> Result<Self, ModelError> {
+        let p = Robot::paper_arm();
+        let qd = ScenarioKind::DragJ2.initial_q(&p);
+        let qt = ScenarioKind::TeachReplay.initial_q(&p);
+        let qc = ScenarioKind::CartesianDrag.initial_q(&p);
+        Ok(Self {
+            drag_inertia: fit::apparent_inertia(&p, &qd, 1)?,
+            teach_inertia: teach_inertia(&p, &qt)?,
+            cartesian_mass: fit::apparent_mass(&p, &qc, &Vector3::y())?,
+            reach: fit::reach(&p, &qc)?,
+        })
+    }
+}
+
+/// Largest apparent inertia of the joints teach-replay's hand drags.
+fn teach_inertia(robot: &Robot, q0: &[f64]) -> Result<f64, ModelError> {
+    let mut m = 0.0f64;
+    for j in 0..robot.dof().min(3) {
+        m = m.max(fit::apparent_inertia(robot, q0, j)?);
+    }
+    Ok(m)
+}
+
+/// A joint hand: the paper's stiffness and damping times `ratio` (the arm's
+/// inertia over the paper arm's), two significant digits.
+fn joint_hand(joints: Vec<usize>, ratio: f64, release: Option<f64>) -> Hand {
+    Hand::Joint {
+        joints,
+        stiffness: fit::round2(fit::JOINT_HAND.0 * ratio),
+        damping: fit::round2(fit::JOINT_HAND.1 * ratio),
+        release,
+    }
+}
+
+/// Why a scenario does not fit an arm.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ScenarioError {
+    /// The dynamics refused the model at the start pose.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// The dragged joints have no inertia to scale the hand by.
+    #[error(
+        "{scenario}: joint {joint} has no inertia at the start pose (apparent inertia {value:e})"
+    )]
+    NoInertia {
+        /// Scenario name.
+        scenario: &'static str,
+        /// Joint name.
+        joint: String,
+        /// Its apparent inertia.
+        value: f64,
+    },
+    /// The flange can follow no base axis from the start pose.
+    #[error("cartesian-drag: from the start pose the flange ({joint}) cannot follow a {length} m line along any base axis inside the joint limits")]
+    NoCartesianLine {
+        /// The flange's joint.
+        joint: String,
+        /// The line's length \[m\].
+        length: f64,
+    },
 }
 
 /// Phases of teach-replay.
@@ -202,44 +293,86 @@ pub enum TeachPhase {
 }
 
 impl Scenario {
-    /// The scenario for an `n`-joint arm.
-    pub fn new(kind: ScenarioKind, n: usize) -> Self {
-        let joint2 = 1.min(n - 1);
+    /// The scenario fitted to `robot`: its start pose, the dragged joint
+    /// and how far, teach-replay's waypoints, the sweep's speeds, the
+    /// Cartesian line and the hand, from the arm's limits, reach and
+    /// inertia; the paper arm gets the paper's numbers exactly (the rule:
+    /// docs/scenarios.md and the `fit` functions it names).
+    pub fn for_robot(kind: ScenarioKind, robot: &Robot) -> Result<Self, ScenarioError> {
+        let n = robot.dof();
+        let q0 = kind.initial_q(robot);
+        let drag_joint = 1.min(n - 1);
+        let limits = robot.limits();
+        let name = |j: usize| robot.joint_names()[j].clone();
+        let ratio = |value: f64, reference: f64, joint: usize| {
+            if value.is_finite() && value > 0.0 {
+                Ok(value / reference)
+            } else {
+                Err(ScenarioError::NoInertia {
+                    scenario: kind.name(),
+                    joint: name(joint),
+                    value,
+                })
+            }
+        };
+        let mut dx = Vector3::zeros();
         let hand = match kind {
-            ScenarioKind::DragJ2 => Hand::Joint {
-                joints: vec![joint2],
-                stiffness: 300.0,
-                damping: 20.0,
-                release: None,
-            },
-            ScenarioKind::DragRelease => Hand::Joint {
-                joints: vec![joint2],
-                stiffness: 300.0,
-                damping: 20.0,
-                release: Some(2.5),
-            },
-            ScenarioKind::TeachReplay => Hand::Joint {
-                joints: (0..n.min(3)).collect(),
-                stiffness: 300.0,
-                damping: 20.0,
-                release: Some(Self::teach_end()),
-            },
-            ScenarioKind::CartesianDrag => Hand::Cartesian {
-                stiffness: 3000.0,
-                damping: 100.0,
-            },
+            ScenarioKind::DragJ2 | ScenarioKind::DragRelease => {
+                let i = fit::apparent_inertia(robot, &q0, drag_joint)?;
+                let r = ratio(i, PaperReference::get()?.drag_inertia, drag_joint)?;
+                let release = (kind == ScenarioKind::DragRelease).then_some(2.5);
+                joint_hand(vec![drag_joint], r, release)
+            }
+            ScenarioKind::TeachReplay => {
+                let reference = PaperReference::get()?.teach_inertia;
+                let r = ratio(teach_inertia(robot, &q0)?, reference, 0)?;
+                joint_hand((0..n.min(3)).collect(), r, Some(Self::teach_end()))
+            }
+            ScenarioKind::CartesianDrag => {
+                let p = PaperReference::get()?;
+                let Some(line) = fit::cartesian_line(robot, &q0, p.reach)? else {
+                    let len = fit::CARTESIAN_LENGTH * fit::reach(robot, &q0)? / p.reach;
+                    return Err(ScenarioError::NoCartesianLine {
+                        joint: name(n - 1),
+                        length: fit::round2(len),
+                    });
+                };
+                let m = fit::apparent_mass(robot, &q0, &line.normalize())?;
+                let r = ratio(m, p.cartesian_mass, n - 1)?;
+                dx = line;
+                Hand::Cartesian {
+                    stiffness: fit::round2(fit::CARTESIAN_HAND.0 * r),
+                    damping: fit::round2(fit::CARTESIAN_HAND.1 * r),
+                }
+            }
             ScenarioKind::Hold | ScenarioKind::FrictionSweep | ScenarioKind::Excitation => {
                 Hand::None
             }
         };
-        Self {
+        let drag_move = fit::drag_move(robot, drag_joint, q0[drag_joint]);
+        let mut waypoints = Self::paper_waypoints(&q0);
+        for w in waypoints.iter_mut() {
+            for (j, x) in w.iter_mut().enumerate().take(n) {
+                *x = fit::clamp_in(&limits[j], *x);
+            }
+        }
+        let sweep_scale = limits
+            .iter()
+            .zip(&q0)
+            .map(|(l, &q)| sweep_scale(l, q))
+            .collect();
+        Ok(Self {
             kind,
             n,
-            q0: kind.initial_q(n),
+            q0,
             hand,
             x0: Vector3::zeros(),
-            dx: Vector3::new(0.0, 0.2, 0.0),
-        }
+            dx,
+            drag_joint,
+            drag_move,
+            waypoints,
+            sweep_scale,
+        })
     }
 
     /// End of the teach phase \[s\].
@@ -283,19 +416,18 @@ impl Scenario {
         q[..self.n].copy_from_slice(&self.q0);
         match self.kind {
             ScenarioKind::DragJ2 | ScenarioKind::DragRelease => {
-                let j = 1.min(self.n - 1);
+                let j = self.drag_joint;
                 let t1 = if self.kind == ScenarioKind::DragJ2 {
                     2.5
                 } else {
                     2.0
                 };
-                let (p, v, _) =
-                    move_between(self.q0[j], self.q0[j] + 30f64.to_radians(), 0.5, t1, t);
+                let (p, v, _) = move_between(self.q0[j], self.q0[j] + self.drag_move, 0.5, t1, t);
                 q[j] = p;
                 qd[j] = v;
             }
             ScenarioKind::TeachReplay => {
-                let w = Self::waypoints(&self.q0);
+                let w = &self.waypoints;
                 let k = (((t - TEACH_START) / TEACH_SEGMENT).floor().max(0.0) as usize)
                     .min(TEACH_SEGMENTS - 1);
                 let t0 = TEACH_START + k as f64 * TEACH_SEGMENT;
@@ -310,8 +442,9 @@ impl Scenario {
         (q, qd)
     }
 
-    /// Waypoints of the teach phase (joints 1-3), starting at q0.
-    fn waypoints(q0: &[f64]) -> [[f64; 3]; TEACH_SEGMENTS + 1] {
+    /// The paper's waypoints of the teach phase (joints 1-3), starting at
+    /// q0 (before they are fitted into the joints' ranges).
+    fn paper_waypoints(q0: &[f64]) -> [[f64; 3]; TEACH_SEGMENTS + 1] {
         let b = [
             q0[0],
             q0.get(1).copied().unwrap_or(0.0),
@@ -348,7 +481,7 @@ impl Scenario {
         }
         let tj = t - j as f64 * per_joint;
         let seg = (tj / SWEEP_SEGMENT).floor() as usize;
-        let level = SWEEP_LEVELS[(seg / 2).min(SWEEP_LEVELS.len() - 1)];
+        let level = SWEEP_LEVELS[(seg / 2).min(SWEEP_LEVELS.len() - 1)] * self.sweep_scale[j];
         let dir = if seg.is_multiple_of(2) { 1.0 } else { -1.0 };
         let ts = tj - seg as f64 * SWEEP_SEGMENT;
         // velocity: min-jerk ramps of SWEEP_RAMP at both ends; the out and
@@ -363,6 +496,17 @@ impl Scenario {
         q[j] += level * if dir > 0.0 { part } else { full - part };
         (q, qd, qdd)
     }
+}
+
+/// The factor on [`SWEEP_LEVELS`] for a joint starting at `q0`: 1, or less
+/// so that the fastest level stays within 80 % of the velocity limit (the
+/// controller's damping threshold) and its outward move within the range
+/// with [`fit::pose_margin`].
+fn sweep_scale(l: &zfd_core::JointLimits, q0: f64) -> f64 {
+    let top = SWEEP_LEVELS[SWEEP_LEVELS.len() - 1];
+    let travel = top * ramped_integral(SWEEP_SEGMENT, SWEEP_SEGMENT, SWEEP_RAMP);
+    let room = (l.upper - fit::pose_margin(l)) - q0;
+    (0.8 * l.velocity / top).min(room / travel).clamp(0.0, 1.0)
 }
 
 /// Unit velocity profile with min-jerk ramps: value and derivative at `t` in \[0, len\].
@@ -519,6 +663,42 @@ impl FourierTrajectory {
         (e * f, ed * f + e * fd, edd * f + 2.0 * ed * fd + e * fdd)
     }
 
+    /// The trajectory fitted to `robot` starting at `q0`: each joint's
+    /// coefficients scaled down (never up) so that its excursion stays
+    /// inside the range with [`fit::pose_margin`] on both sides and its
+    /// speed within 1.25 times the velocity limit (peaks found on 2000
+    /// samples over the run, plus 2 % for what falls between them). Rows
+    /// past the arm's joints are dropped. The speed bound is loose because
+    /// the built-in trajectory itself reaches 3.81 rad/s on the paper arm's
+    /// joint 2, 1.21 times its 3.14 rad/s limit (tracking applies no
+    /// velocity damping), and the paper arm's run must stay as it is.
+    pub fn fitted(&self, robot: &Robot, q0: &[f64]) -> Self {
+        let mut out = self.clone();
+        out.a.truncate(robot.dof());
+        out.b.truncate(robot.dof());
+        let samples = 2000;
+        for j in 0..out.a.len() {
+            let (mut p, mut v) = (0.0f64, 0.0f64);
+            for k in 0..=samples {
+                let (dp, dv, _) = self.eval_joint(j, self.duration() * k as f64 / samples as f64);
+                p = p.max(dp.abs());
+                v = v.max(dv.abs());
+            }
+            let l = robot.limits()[j];
+            let m = fit::pose_margin(&l);
+            let room = ((l.upper - m) - q0[j]).min(q0[j] - (l.lower + m));
+            let s = (room / (1.02 * p))
+                .min(1.25 * l.velocity / (1.02 * v))
+                .clamp(0.0, 1.0);
+            if s < 1.0 {
+                for c in out.a[j].iter_mut().chain(out.b[j].iter_mut()) {
+                    *c *= s;
+                }
+            }
+        }
+        out
+    }
+
     /// The tracking reference at `t` for an `n`-joint arm starting at `q0`:
     /// (q, qd, qdd).
     pub fn reference(
@@ -547,7 +727,7 @@ mod tests {
     /// returns to the start.
     #[test]
     fn sweep_reference_is_consistent() {
-        let s = Scenario::new(ScenarioKind::FrictionSweep, 6);
+        let s = Scenario::for_robot(ScenarioKind::FrictionSweep, &Robot::paper_arm()).unwrap();
         let dt = 1e-5;
         let mut q = s.q0[0];
         let per_joint = SWEEP_LEVELS.len() as f64 * 2.0 * SWEEP_SEGMENT;

@@ -11,8 +11,9 @@ use crate::controller::{Controller, ControllerConfig, Reference, SafetyFlags};
 use crate::hardware::{
     Hardware, HardwareError, Mismatch, PlantOptions, SensorNoise, Sensors, VirtualHardware,
 };
+use crate::preflight::{check_has_mass, check_inertia_at, first_non_finite};
 use crate::record::{JointArray, TickRecord, MAX_JOINTS};
-use crate::scenario::{FourierTrajectory, Hand, Scenario, ScenarioKind, TeachPhase};
+use crate::scenario::{FourierTrajectory, Hand, Scenario, ScenarioError, ScenarioKind, TeachPhase};
 
 /// Everything a run needs. `SimConfig::new(scenario)` gives the defaults.
 #[derive(Clone, Debug)]
@@ -190,6 +191,31 @@ pub enum SimError {
     /// The sink (logger) failed.
     #[error("log: {0}")]
     Sink(String),
+    /// The scenario does not fit the arm.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// The plant's inertia is singular at the start pose.
+    #[error("the mass matrix (with rotor inertia) is not positive definite at the start pose: joint {joint} has no inertia of its own (Cholesky pivot {pivot:e}, largest diagonal {scale:e}); give the links after it mass or its drive a rotor inertia")]
+    NotPositiveDefinite {
+        /// The joint whose pivot failed.
+        joint: String,
+        /// The pivot \[kg*m^2 or kg\].
+        pivot: f64,
+        /// The largest diagonal entry it is compared with.
+        scale: f64,
+    },
+    /// The simulated state became NaN or infinite.
+    #[error("the simulation diverged at t = {t:.4} s: joint {joint}'s position or velocity is not finite (q = {q}, qd = {qd}); the run is stopped")]
+    NonFinite {
+        /// Simulated time \[s\].
+        t: f64,
+        /// The first joint with a non-finite value.
+        joint: String,
+        /// Its position.
+        q: f64,
+        /// Its velocity.
+        qd: f64,
+    },
 }
 
 struct Stats {
@@ -210,6 +236,21 @@ struct Stats {
     replay_sq: f64,
     replay_n: u64,
     replay_max: f64,
+}
+
+/// Checks, before a run, that `cfg`'s robot can be simulated: it has
+/// mass, its scenario fits it ([`Scenario::for_robot`]) and its mass matrix
+/// with rotor inertia is positive definite at the start pose. [`run`] does
+/// the same; the CLI calls it before it creates a log file.
+pub fn check_start(cfg: &SimConfig) -> Result<(), SimError> {
+    start(cfg).map(|_| ())
+}
+
+fn start(cfg: &SimConfig) -> Result<Scenario, SimError> {
+    check_has_mass(&cfg.robot)?;
+    let scen = Scenario::for_robot(cfg.scenario, &cfg.robot)?;
+    check_inertia_at(&cfg.robot, &scen.q0)?;
+    Ok(scen)
 }
 
 /// Runs a scenario to the end. `sink` receives every tick it [`TickSink::wants`]; `progress` is
@@ -242,7 +283,7 @@ pub fn run(
     }
     let dt = 1.0 / cfg.rate_hz;
     let ticks = (cfg.duration * cfg.rate_hz).round() as u64;
-    let mut scen = Scenario::new(cfg.scenario, n);
+    let mut scen = start(cfg)?;
     let plant_opts = PlantOptions {
         period: dt,
         substeps: cfg.substeps,
@@ -288,7 +329,8 @@ pub fn run(
             ))
         }
         (Some(f), _) => f.clone(),
-        (None, _) => FourierTrajectory::paper_arm(),
+        (None, true) => FourierTrajectory::paper_arm().fitted(robot, &scen.q0),
+        (None, false) => FourierTrajectory::paper_arm(),
     };
     let mut recording: Vec<(JointArray, JointArray, JointArray)> = Vec::new();
     if teach {
@@ -376,6 +418,14 @@ pub fn run(
         // the hand acts on the true arm
         let q = hw.q().to_vec_array();
         let qd = hw.qd().to_vec_array();
+        if let Some(j) = first_non_finite(&q[..n], &qd[..n]) {
+            return Err(SimError::NonFinite {
+                t,
+                joint: robot.joint_names()[j].clone(),
+                q: q[j],
+                qd: qd[j],
+            });
+        }
         let mut tau_op = [0.0; MAX_JOINTS];
         let mut force = [0.0; 3];
         let active =
@@ -503,6 +553,14 @@ pub fn run(
         }
     }
     let wall = wall0.elapsed().as_secs_f64();
+    if let Some(j) = first_non_finite(hw.q(), hw.qd()) {
+        return Err(SimError::NonFinite {
+            t: ticks as f64 * dt,
+            joint: robot.joint_names()[j].clone(),
+            q: hw.q()[j],
+            qd: hw.qd()[j],
+        });
+    }
     let final_q = hw.q().to_vec();
     let (effort_rms, target_rms) = (
         (stats.effort_sq / stats.effort_n.max(1) as f64).sqrt(),
@@ -511,8 +569,12 @@ pub fn run(
     let replay_rms = (stats.replay_sq / stats.replay_n.max(1) as f64).sqrt();
     let reached = match cfg.scenario {
         ScenarioKind::DragJ2 | ScenarioKind::DragRelease => {
-            let j = 1.min(n - 1);
-            ((final_q[j] - scen.q0[j]) - 30f64.to_radians()).abs() <= 1f64.to_radians()
+            let j = scen.drag_joint;
+            let tol = match robot.joint_types()[j] {
+                zfd_core::JointType::Revolute => 1f64.to_radians(),
+                zfd_core::JointType::Prismatic => 0.01,
+            };
+            ((final_q[j] - scen.q0[j]) - scen.drag_move).abs() <= tol
         }
         ScenarioKind::Hold => stats.hold_err <= 1e-3,
         ScenarioKind::CartesianDrag => {

@@ -236,7 +236,7 @@ fn identified_model_file_round_trips() {
 #[test]
 fn excitation_is_well_conditioned() {
     let robot = Robot::paper_arm();
-    let q0 = ScenarioKind::Excitation.initial_q(6);
+    let q0 = ScenarioKind::Excitation.initial_q(&robot);
     let c = excitation_condition(&robot, &FourierTrajectory::paper_arm(), &q0, 200).unwrap();
     println!("built-in excitation: condition number {c:.1}");
     assert!(c < 50.0, "{c}");

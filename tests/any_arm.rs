@@ -1,0 +1,284 @@
+//! The loop on arms other than the paper arm (issue 14, item 3): the stock
+//! UR5, UR10 and Panda of example-robot-data (Panda with its fingers locked,
+//! 7 joints, and with them free, 9 joints, two of them prismatic), a 12-joint
+//! chain, a small arm with a prismatic joint, and the refusals (a
+//! kinematics-only URDF, a singular mass matrix).
+//!
+//! The URDFs carry no drive data (reduction-1 placeholders), so each test
+//! gives the arm drives by one stated rule ([`with_test_drives`]) until
+//! drives files exist: per joint the paper's motor A (for an effort limit
+//! of at least 50 N*m or N) or B, the gear ratio that makes the motor's
+//! peak torque (1.5 np psi i_max: A 1.32 N*m, B 0.250 N*m) equal the
+//! joint's effort limit, the motor's rotor inertia (A 3.3e-5, B 5e-6
+//! kg*m^2), and friction like the paper arm's relative to its effort limit
+//! (Coulomb 5 %, viscous 6 % per rad/s of the limit).
+
+use std::path::{Path, PathBuf};
+
+use zfd::{check_start, run, ScenarioKind, SimConfig, SimError, Summary};
+use zfd_core::{DriveSource, DriveTrain, JointFriction, JointType, Mode, Robot};
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
+}
+
+/// The drives of the module doc's rule on `robot`.
+fn with_test_drives(robot: &Robot) -> Robot {
+    let peak = |motor: &str| {
+        let p = if motor == "A" {
+            zfd_pmsm::MotorParams::preset_a()
+        } else {
+            zfd_pmsm::MotorParams::preset_b()
+        };
+        1.5 * p.pole_pairs as f64 * p.flux_linkage * p.max_current
+    };
+    let drives: Vec<DriveTrain> = robot
+        .limits()
+        .iter()
+        .map(|l| {
+            let motor = if l.effort >= 50.0 { "A" } else { "B" };
+            DriveTrain {
+                gear_ratio: l.effort / peak(motor),
+                rotor_inertia: if motor == "A" { 3.3e-5 } else { 5e-6 },
+                motor: Some(motor.into()),
+            }
+        })
+        .collect();
+    let friction: Vec<JointFriction> = robot
+        .limits()
+        .iter()
+        .map(|l| JointFriction::new(0.06 * l.effort, 0.05 * l.effort))
+        .collect();
+    robot
+        .with_drive_from(&drives, DriveSource::DrivesFile)
+        .unwrap()
+        .with_friction(&friction)
+        .unwrap()
+}
+
+fn urdf_arm(file: &str, lock: &[(&str, f64)]) -> Robot {
+    let r = Robot::from_urdf_file(data(file)).unwrap();
+    let r = if lock.is_empty() {
+        r
+    } else {
+        r.with_locked_joints(lock).unwrap()
+    };
+    with_test_drives(&r)
+}
+
+fn sim(robot: &Robot, scenario: ScenarioKind, mode: Mode) -> Summary {
+    let mut cfg = SimConfig::new(scenario).with_mode(mode);
+    cfg.robot = robot.clone();
+    match run(&cfg, None, None) {
+        Ok(o) => o.summary,
+        Err(e) => panic!("{} {}: {e}", robot.name(), scenario.name()),
+    }
+}
+
+/// The issue's checks on one arm: `hold` within 1e-3 rad over 5 s;
+/// `drag-j2` reaches its target in every mode with no saturated tick, the
+/// effort ordered full < gravity-friction < gravity; `drag-release` drifts
+/// less than 1 mrad in the second after release.
+fn check_arm(label: &str, robot: &Robot) {
+    let hold = sim(robot, ScenarioKind::Hold, Mode::Full);
+    println!(
+        "{label}: hold max error {:.2e} rad, saturated ticks {}",
+        hold.max_hold_error, hold.saturations
+    );
+    assert!(hold.max_hold_error < 1e-3, "{label} hold: {hold:?}");
+    assert!(hold.reached_target && !hold.runaway, "{label}: {hold:?}");
+    let mut effort = Vec::new();
+    for mode in Mode::ALL {
+        let s = sim(robot, ScenarioKind::DragJ2, mode);
+        println!(
+            "{label}: drag-j2 {:<17} effort rms {:.3} N*m, target error max {:.2e}, saturated ticks {}, final q2 {:.4}",
+            mode.name(),
+            s.effort_rms,
+            s.target_error_max,
+            s.saturations,
+            s.final_q[1]
+        );
+        assert!(s.reached_target, "{label} drag-j2 {}: {s:?}", mode.name());
+        assert_eq!(s.saturations, 0, "{label} drag-j2 {}", mode.name());
+        assert!(!s.runaway && s.safety_events == 0, "{label}: {s:?}");
+        effort.push(s.effort_rms);
+    }
+    let (g, gf, full) = (effort[0], effort[1], effort[2]);
+    assert!(full < gf && gf < g, "{label}: effort {effort:?}");
+    let rel = sim(robot, ScenarioKind::DragRelease, Mode::Full);
+    println!(
+        "{label}: drag-release drift {:.2e} rad, speed {:.2e} rad/s",
+        rel.drift_displacement, rel.drift_speed
+    );
+    assert!(rel.drift_displacement < 1e-3, "{label}: {rel:?}");
+    assert!(rel.reached_target, "{label}: {rel:?}");
+}
+
+#[test]
+fn ur5_holds_drags_and_stops() {
+    check_arm("ur5", &urdf_arm("ur5_robot.urdf", &[]));
+}
+
+#[test]
+fn ur10_holds_drags_and_stops() {
+    check_arm("ur10", &urdf_arm("ur10_robot.urdf", &[]));
+}
+
+/// Panda with its fingers locked: 7 joints.
+#[test]
+fn panda_with_locked_fingers_holds_drags_and_stops() {
+    let lock = [("panda_finger_joint1", 0.0), ("panda_finger_joint2", 0.0)];
+    let r = urdf_arm("panda.urdf", &lock);
+    assert_eq!(r.dof(), 7);
+    check_arm("panda-7", &r);
+}
+
+/// Panda with its fingers free: 9 joints (more than the loop's old limit
+/// of 8), two of them prismatic; the fingers start in the middle of their
+/// 0..0.04 m range (0 is at the limit).
+#[test]
+fn panda_with_free_fingers_runs() {
+    let r = urdf_arm("panda.urdf", &[]);
+    assert_eq!(r.dof(), 9);
+    let s = sim(&r, ScenarioKind::Hold, Mode::Full);
+    println!("panda-9 hold: {:?}", s.final_q);
+    assert!((s.final_q[7] - 0.02).abs() < 1e-3, "{:?}", s.final_q);
+    assert!(s.max_hold_error < 1e-3, "{s:?}");
+    let s = sim(&r, ScenarioKind::DragJ2, Mode::Full);
+    assert!(s.reached_target && s.saturations == 0, "{s:?}");
+}
+
+/// A URDF chain of `n` revolute joints (alternating y and z axes), links of
+/// `mass` kg and 0.1 m, each with a small inertia.
+fn chain_urdf(n: usize, mass: f64) -> String {
+    let mut s = String::from("<robot name=\"chain\">\n<link name=\"l0\"/>\n");
+    for i in 1..=n {
+        s += &format!(
+            "<link name=\"l{i}\"><inertial><origin xyz=\"0 0 0.05\"/><mass value=\"{mass}\"/>\
+             <inertia ixx=\"0.001\" iyy=\"0.001\" izz=\"0.0005\" ixy=\"0\" ixz=\"0\" iyz=\"0\"/></inertial></link>\n"
+        );
+        let axis = if i % 2 == 0 { "0 1 0" } else { "0 0 1" };
+        s += &format!(
+            "<joint name=\"j{i}\" type=\"revolute\"><parent link=\"l{}\"/><child link=\"l{i}\"/>\
+             <origin xyz=\"0 0 0.1\"/><axis xyz=\"{axis}\"/>\
+             <limit lower=\"-3\" upper=\"3\" effort=\"60\" velocity=\"3\"/></joint>\n",
+            i - 1
+        );
+    }
+    s + "</robot>\n"
+}
+
+/// 12 and 16 joints (the model's and the loop's one limit) run; 17 are
+/// refused by the model with its limit named.
+#[test]
+fn long_chains_run_up_to_16_joints() {
+    for n in [12, 16] {
+        let r = with_test_drives(&Robot::from_urdf_str(&chain_urdf(n, 0.5)).unwrap());
+        assert_eq!(r.dof(), n);
+        for k in [ScenarioKind::Hold, ScenarioKind::DragJ2] {
+            let s = sim(&r, k, Mode::Full);
+            println!(
+                "chain-{n} {}: reached {}, hold error {:.2e}, final q2 {:.4}",
+                k.name(),
+                s.reached_target,
+                s.max_hold_error,
+                s.final_q[1]
+            );
+            assert!(s.reached_target, "chain-{n} {}: {s:?}", k.name());
+            assert!(s.final_q.iter().all(|q| q.is_finite()));
+        }
+    }
+    let e = Robot::from_urdf_str(&chain_urdf(17, 0.5)).unwrap_err();
+    assert!(e.to_string().contains("16"), "{e}");
+}
+
+/// A three-joint arm whose second joint is a linear axis along the base z
+/// (a lift): the loop drives it through a drive whose "gear ratio" is
+/// motor rad per m, holds it against gravity and drags it 0.1 m.
+#[test]
+fn prismatic_arm_holds_and_drags() {
+    let urdf = r#"<robot name="lift">
+      <link name="base"/>
+      <link name="column"><inertial><origin xyz="0 0 0.2"/><mass value="3"/>
+        <inertia ixx="0.05" iyy="0.05" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+      <link name="carriage"><inertial><origin xyz="0 0 0"/><mass value="2"/>
+        <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+      <link name="arm"><inertial><origin xyz="0.15 0 0"/><mass value="1"/>
+        <inertia ixx="0.001" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+      <joint name="turn" type="revolute"><parent link="base"/><child link="column"/>
+        <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="60" velocity="2"/></joint>
+      <joint name="lift" type="prismatic"><parent link="column"/><child link="carriage"/>
+        <origin xyz="0 0 0.1"/><axis xyz="0 0 1"/><limit lower="0" upper="0.5" effort="200" velocity="0.5"/></joint>
+      <joint name="wrist" type="revolute"><parent link="carriage"/><child link="arm"/>
+        <origin xyz="0.05 0 0"/><axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="20" velocity="3"/></joint>
+    </robot>"#;
+    let r = with_test_drives(&Robot::from_urdf_str(urdf).unwrap());
+    assert_eq!(r.joint_types()[1], JointType::Prismatic);
+    let hold = sim(&r, ScenarioKind::Hold, Mode::Full);
+    println!(
+        "lift hold: {:?}, error {:.2e}",
+        hold.final_q, hold.max_hold_error
+    );
+    // the lift starts in the middle of 0..0.5 m (0 is at its limit)
+    assert!((hold.final_q[1] - 0.25).abs() < 1e-3, "{hold:?}");
+    assert!(hold.max_hold_error < 1e-3, "{hold:?}");
+    let drag = sim(&r, ScenarioKind::DragJ2, Mode::Full);
+    println!("lift drag-j2: {:?}", drag.final_q);
+    assert!(drag.reached_target && drag.saturations == 0, "{drag:?}");
+    assert!((drag.final_q[1] - 0.35).abs() < 0.01, "{drag:?}");
+}
+
+/// A kinematics-only URDF (no `<inertial>`) is refused before the run,
+/// in one line that says why.
+#[test]
+fn kinematics_only_urdf_is_refused() {
+    let urdf = r#"<robot name="bare">
+      <link name="a"/><link name="b"/><link name="c"/>
+      <joint name="j1" type="revolute"><parent link="a"/><child link="b"/>
+        <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="60" velocity="2"/></joint>
+      <joint name="j2" type="revolute"><parent link="b"/><child link="c"/>
+        <origin xyz="0 0 0.3"/><axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="60" velocity="2"/></joint>
+    </robot>"#;
+    let r = Robot::from_urdf_str(urdf).unwrap();
+    let mut cfg = SimConfig::new(ScenarioKind::Hold);
+    cfg.robot = r;
+    let e = check_start(&cfg).unwrap_err();
+    let msg = e.to_string();
+    println!("{msg}");
+    assert!(msg.contains("bare") && msg.contains("mass"), "{msg}");
+    assert!(!msg.contains('\n'));
+    let e = run(&cfg, None, None).unwrap_err();
+    assert!(e.to_string().contains("mass"), "{e}");
+}
+
+/// A last link without mass or inertia and a drive without rotor: the
+/// last joint has no inertia of its own, so the mass matrix is singular
+/// at every pose; refused naming that joint.
+#[test]
+fn singular_mass_matrix_is_refused_naming_the_joint() {
+    let urdf = r#"<robot name="tip">
+      <link name="a"/>
+      <link name="b"><inertial><origin xyz="0 0 0.1"/><mass value="2"/>
+        <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+      <link name="c"/>
+      <joint name="j1" type="revolute"><parent link="a"/><child link="b"/>
+        <axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="60" velocity="2"/></joint>
+      <joint name="j2" type="revolute"><parent link="b"/><child link="c"/>
+        <origin xyz="0 0 0.3"/><axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="60" velocity="2"/></joint>
+    </robot>"#;
+    let r = Robot::from_urdf_str(urdf).unwrap();
+    let mut cfg = SimConfig::new(ScenarioKind::Hold);
+    cfg.robot = r.clone();
+    let e = check_start(&cfg).unwrap_err();
+    println!("{e}");
+    assert!(
+        matches!(e, SimError::NotPositiveDefinite { ref joint, .. } if joint == "j2"),
+        "{e}"
+    );
+    // with a rotor on j2 the plant's inertia is positive definite again
+    let with_rotor = with_test_drives(&r);
+    cfg.robot = with_rotor;
+    check_start(&cfg).unwrap();
+}
