@@ -149,8 +149,10 @@ const INPUTS: [&str; 5] = ["label", "q", "v", "a", "tau_aba"];
 const NOT_YET_LOADABLE: &[(&str, &str)] = &[
     (
         "dynamics-hyq.json",
-        "a link with a rounding-level negative principal moment (lf_foot: -2.5e-22 of \
-         3e-6 kg*m^2) is refused as not positive definite",
+        "the feet (1e-6 kg) have principal moments [~0, ~0, 3e-6] kg*m^2: refused as not \
+         positive definite (lf_foot: -2.5e-22, rounding), and they break the triangle \
+         inequality by 100 % (not physical; Pinocchio loads them): loads only if zfd \
+         accepts such a negligible-mass link",
     ),
     (
         "dynamics-so101.json",

@@ -48,7 +48,7 @@ def close(ours, ref, tol=TOL):
 # it, with the reason (the same list as NOT_YET_LOADABLE in
 # tests/reference_dynamics.rs): skipped, and a test fails once one loads.
 NOT_YET_LOADABLE = {
-    "hyq": "a link with a rounding-level negative principal moment is refused",
+    "hyq": "its 1e-6 kg feet have moments [~0, ~0, 3e-6]: not positive definite by rounding, and 100 % off the triangle inequality",
     "so101": "a link with zero rotational inertia (a point mass) is refused",
     "talos-left-arm": "a link with zero rotational inertia (the F/T sensor, a point mass) is refused",
     "panda": "mimic joints are not implemented: the mimicking finger loads as an independent joint",
