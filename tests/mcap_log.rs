@@ -406,10 +406,10 @@ fn drop_without_finish_leaves_a_readable_file() {
 fn errors_not_panics() {
     let robot = Robot::paper_arm();
     let dir = tmp_dir("errors");
-    // Missing directory.
+    // Missing directory: reported under the caller's path (not `.partial`).
     let bad = dir.join("no/such/dir/run.mcap");
     match McapLogger::create(&bad, &robot, &info(), LogOptions::default()) {
-        Err(LogError::Io { path, .. }) => assert!(path.ends_with("run.mcap.partial")),
+        Err(LogError::Io { path, .. }) => assert_eq!(path, bad),
         other => panic!("expected an I/O error, got {other:?}"),
     }
     // Decimation 0.
