@@ -4,19 +4,15 @@
 //! chain, a small arm with a prismatic joint, and the refusals (a
 //! kinematics-only URDF, a singular mass matrix).
 //!
-//! The URDFs carry no drive data (reduction-1 placeholders), so each test
-//! gives the arm drives by one stated rule ([`with_test_drives`]) until
-//! drives files exist: per joint the paper's motor A (for an effort limit
-//! of at least 50 N*m or N) or B, the gear ratio that makes the motor's
-//! peak torque (1.5 np psi i_max: A 1.32 N*m, B 0.250 N*m) equal the
-//! joint's effort limit, the motor's rotor inertia (A 3.3e-5, B 5e-6
-//! kg*m^2), and friction like the paper arm's relative to its effort limit
-//! (Coulomb 5 %, viscous 6 % per rad/s of the limit).
+//! The URDFs carry no drive data (reduction-1 placeholders), so each arm
+//! gets its drives as a user gives them: the UR10 from its drives file
+//! (`tests/data/ur10.drives.json`, `--drives FILE`), every other arm sized
+//! by `--drives auto` (`Robot::with_auto_drives`, docs/drives.md).
 
 use std::path::{Path, PathBuf};
 
 use zfd::{check_start, run, ScenarioKind, SimConfig, SimError, Summary};
-use zfd_core::{DriveSource, DriveTrain, JointFriction, JointType, Mode, Robot};
+use zfd_core::{DrivesFile, JointType, Mode, Robot};
 
 fn data(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -24,38 +20,9 @@ fn data(name: &str) -> PathBuf {
         .join(name)
 }
 
-/// The drives of the module doc's rule on `robot`.
+/// `--drives auto` on `robot`: every placeholder drive sized from the arm.
 fn with_test_drives(robot: &Robot) -> Robot {
-    let peak = |motor: &str| {
-        let p = if motor == "A" {
-            zfd_pmsm::MotorParams::preset_a()
-        } else {
-            zfd_pmsm::MotorParams::preset_b()
-        };
-        1.5 * p.pole_pairs as f64 * p.flux_linkage * p.max_current
-    };
-    let drives: Vec<DriveTrain> = robot
-        .limits()
-        .iter()
-        .map(|l| {
-            let motor = if l.effort >= 50.0 { "A" } else { "B" };
-            DriveTrain {
-                gear_ratio: l.effort / peak(motor),
-                rotor_inertia: if motor == "A" { 3.3e-5 } else { 5e-6 },
-                motor: Some(motor.into()),
-            }
-        })
-        .collect();
-    let friction: Vec<JointFriction> = robot
-        .limits()
-        .iter()
-        .map(|l| JointFriction::new(0.06 * l.effort, 0.05 * l.effort))
-        .collect();
-    robot
-        .with_drive_from(&drives, DriveSource::DrivesFile)
-        .unwrap()
-        .with_friction(&friction)
-        .unwrap()
+    robot.with_auto_drives().unwrap().0
 }
 
 fn urdf_arm(file: &str, lock: &[(&str, f64)]) -> Robot {
@@ -123,7 +90,9 @@ fn ur5_holds_drags_and_stops() {
 
 #[test]
 fn ur10_holds_drags_and_stops() {
-    check_arm("ur10", &urdf_arm("ur10_robot.urdf", &[]));
+    let r = Robot::from_urdf_file(data("ur10_robot.urdf")).unwrap();
+    let drives = DrivesFile::from_file(data("ur10.drives.json")).unwrap();
+    check_arm("ur10", &r.with_drives_file(&drives).unwrap());
 }
 
 /// Panda with its fingers locked: 7 joints.
@@ -281,4 +250,10 @@ fn singular_mass_matrix_is_refused_naming_the_joint() {
     let with_rotor = with_test_drives(&r);
     cfg.robot = with_rotor;
     check_start(&cfg).unwrap();
+}
+
+/// The xArm7 (7 revolute joints) with `--drives auto`.
+#[test]
+fn xarm7_holds_drags_and_stops() {
+    check_arm("xarm7", &urdf_arm("xarm7.urdf", &[]));
 }

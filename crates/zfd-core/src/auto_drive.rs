@@ -296,7 +296,8 @@ impl Robot {
     /// drive is a [`DriveSource::Placeholder`] (gear, motor, rotor inertia;
     /// source [`DriveSource::Auto`]) or that has no motor (a motor for its
     /// gear ratio; its source kept), and friction by the rule where the
-    /// model gives none. Joints with a drive and a motor are untouched.
+    /// model gives no Coulomb friction (viscous and Coulomb both from the
+    /// rule then: a lone URDF `damping` is a simulator's numerical damping). Joints with a drive and a motor are untouched.
     ///
     /// # Errors
     /// [`ModelError::AutoDrive`] when a joint's gravity load cannot be
@@ -391,11 +392,12 @@ impl Robot {
             if placeholder {
                 rj.drive_source = DriveSource::Auto;
             }
+            // No Coulomb friction means the model gives none: every geared
+            // joint has it. A URDF's lone `damping` (Panda's 0.003) is a
+            // simulator's numerical damping, not a joint's friction.
             let f = &rj.friction;
-            let frictionless = f.viscous == 0.0
-                && f.coulomb_positive == 0.0
-                && f.coulomb_negative == 0.0
-                && f.stribeck.is_none();
+            let frictionless =
+                f.coulomb_positive == 0.0 && f.coulomb_negative == 0.0 && f.stribeck.is_none();
             let friction = frictionless.then(|| {
                 JointFriction::new(
                     rule.viscous_per_torque * t_peak,
