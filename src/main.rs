@@ -286,7 +286,17 @@ impl RobotArgs {
 }
 
 fn load_robot(spec: &str) -> Result<Robot, String> {
-    zfd::load_robot(&RobotSpec::new(spec))
+    load(&RobotSpec::new(spec))
+}
+
+/// [`zfd::load_robot`], printing what the loader accepted with a remark as
+/// `zfd: warning: ...` lines on stderr.
+fn load(spec: &RobotSpec) -> Result<Robot, String> {
+    let robot = zfd::load_robot(spec)?;
+    for w in robot.warnings() {
+        eprintln!("zfd: warning: {}: {w}", spec.model);
+    }
+    Ok(robot)
 }
 
 struct Logger(Option<McapLogger>);
@@ -322,7 +332,7 @@ fn simulate(a: SimulateArgs) -> Result<(), String> {
         realtime: a.realtime,
         decimate: a.decimate,
     };
-    let robot = zfd::load_robot(&a.robot.spec())?;
+    let robot = load(&a.robot.spec())?;
     zfd::check_model(&robot).map_err(|e| e.to_string())?;
     let plant = match &a.plant {
         Some(p) => {
@@ -496,7 +506,7 @@ fn print_summary(s: &Summary, names: &[String], out: Option<&std::path::Path>) {
 fn model(action: ModelAction) -> Result<(), String> {
     match action {
         ModelAction::Show { robot } => {
-            let r = zfd::load_robot(&robot.spec())?;
+            let r = load(&robot.spec())?;
             println!(
                 "model {} : {} joints, moving mass {:.3} kg, gravity {:?} m/s^2",
                 r.name(),
@@ -537,7 +547,7 @@ fn model(action: ModelAction) -> Result<(), String> {
             Ok(())
         }
         ModelAction::ExportUrdf { robot, out } => {
-            let r = zfd::load_robot(&robot.spec())?;
+            let r = load(&robot.spec())?;
             let text = r.to_urdf();
             match out {
                 None => print!("{text}"),

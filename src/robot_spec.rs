@@ -73,7 +73,16 @@ pub fn load_robot(spec: &RobotSpec) -> Result<Robot, String> {
             .to_ascii_lowercase();
         let r = match ext.as_str() {
             "json" => Robot::from_json_file(path),
-            "urdf" | "xml" => Robot::from_urdf_file(path),
+            // locks on the raw tree, before the joint-count limit
+            "urdf" | "xml" => {
+                let lock: Vec<(&str, f64)> =
+                    spec.lock.iter().map(|(n, v)| (n.as_str(), *v)).collect();
+                return finish(
+                    spec,
+                    Robot::from_urdf_file_locked(path, &lock)
+                        .map_err(|e| format!("--robot {name}: {e}"))?,
+                );
+            }
             _ => {
                 return Err(format!(
                     "--robot {name:?}: expected paper-arm, a .json model file or a .urdf"
@@ -90,6 +99,11 @@ pub fn load_robot(spec: &RobotSpec) -> Result<Robot, String> {
             .with_locked_joints(&lock)
             .map_err(|e| format!("--lock: {e}"))?
     };
+    finish(spec, robot)
+}
+
+/// The steps after the model and its locks: the drives.
+fn finish(spec: &RobotSpec, robot: Robot) -> Result<Robot, String> {
     if let Some(d) = &spec.drives {
         return Err(format!("--drives {d}: drive files are not implemented yet"));
     }

@@ -109,7 +109,7 @@ def test_bad_models(tmp_path):
     text = zfd.Robot.paper_arm().to_json().replace('"mass": ', '"mass": -', 1)
     with pytest.raises(zfd.ModelError, match="negative"):
         zfd.Robot.from_json(text)
-    with pytest.raises(ValueError, match="no joint named"):
+    with pytest.raises(ValueError, match='cannot lock joint "nope"'):
         zfd.Robot.from_urdf(zfd.Robot.paper_arm().to_urdf(), locked_joints={"nope": 0.0})
     with pytest.raises(zfd.ModelError):
         zfd.Pmsm(pole_pairs=4, rs=-1.0, ld=1e-3, lq=1e-3, flux_linkage=0.01, rotor_inertia=1e-5)

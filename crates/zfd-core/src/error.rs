@@ -46,8 +46,9 @@ pub enum ModelError {
         /// The mass given.
         mass: f64,
     },
-    /// A link's inertia tensor (about its centre of mass) is not positive definite.
-    #[error("link {link}: inertia tensor is not positive definite (smallest principal moment {min_eigenvalue:e} kg*m^2)")]
+    /// A link's inertia tensor (about its centre of mass) is not positive
+    /// semi-definite, beyond the rounding tolerance.
+    #[error("link {link}: inertia tensor is not positive semi-definite (smallest principal moment {min_eigenvalue:e} kg*m^2, beyond the rounding tolerance)")]
     InertiaNotPositiveDefinite {
         /// Link name.
         link: String,
@@ -56,7 +57,7 @@ pub enum ModelError {
     },
     /// A link's principal moments of inertia violate the triangle inequality
     /// (no real mass distribution has them).
-    #[error("link {link}: principal moments {moments:?} kg*m^2 violate the triangle inequality")]
+    #[error("link {link}: principal moments {moments:?} kg*m^2 violate the triangle inequality I1 + I2 >= I3 beyond the rounding tolerance (no mass distribution has them)")]
     InertiaTriangleInequality {
         /// Link name.
         link: String,
@@ -84,11 +85,67 @@ pub enum ModelError {
         /// Upper limit supported.
         max: usize,
     },
-    /// A URDF could not be read or parsed.
-    #[error("URDF: {0}")]
-    Urdf(String),
+    /// A URDF is larger than [`MAX_URDF_BYTES`](crate::MAX_URDF_BYTES).
+    #[error("URDF: {bytes} bytes is larger than the limit of {limit} bytes")]
+    UrdfTooLarge {
+        /// Size of the text given.
+        bytes: usize,
+        /// The limit.
+        limit: usize,
+    },
+    /// A URDF is not well-formed XML (or hits one of the XML reader's
+    /// limits: nodes, entity expansion).
+    #[error("URDF line {line}, column {column}: {message}")]
+    UrdfXml {
+        /// 1-based line of the fault.
+        line: u32,
+        /// 1-based column.
+        column: u32,
+        /// What the XML reader said.
+        message: String,
+    },
+    /// A URDF nests elements deeper than [`MAX_URDF_DEPTH`](crate::MAX_URDF_DEPTH).
+    #[error("URDF line {line}: elements nested more than {limit} deep")]
+    UrdfTooDeep {
+        /// Line of the first element past the limit.
+        line: u32,
+        /// The limit.
+        limit: usize,
+    },
+    /// A URDF element is missing something or holds a bad value.
+    #[error("URDF line {line}, {element}: {message}")]
+    UrdfInvalid {
+        /// The element, with the link or joint it belongs to
+        /// (e.g. `joint "j2" <limit>`).
+        element: String,
+        /// 1-based line of the element.
+        line: u32,
+        /// What is wrong (the attribute, the value given, what it must be).
+        message: String,
+    },
+    /// A mimic joint whose master moves: zfd does not model the constraint.
+    #[error("URDF line {line}: joint {joint:?} mimics joint {master:?}, which zfd does not model; lock {master:?} (its follower is then locked at multiplier * value + offset) or remove the <mimic> element")]
+    MimicJoint {
+        /// The mimicking joint.
+        joint: String,
+        /// The joint it follows.
+        master: String,
+        /// Line of its `<mimic>` element.
+        line: u32,
+    },
+    /// A `<transmission>` zfd cannot read (an unknown joint, a zero or
+    /// conflicting reduction).
+    #[error("URDF line {line}, transmission {transmission:?}: {message}")]
+    Transmission {
+        /// Transmission name.
+        transmission: String,
+        /// Line of the `<transmission>` element.
+        line: u32,
+        /// What is wrong.
+        message: String,
+    },
     /// A URDF joint names a link that does not exist.
-    #[error("URDF joint {joint}: {role} link {link:?} does not exist")]
+    #[error("URDF line {line}, joint {joint:?}: {role} link {link:?} does not exist")]
     MissingLink {
         /// Joint name.
         joint: String,
@@ -96,6 +153,8 @@ pub enum ModelError {
         role: &'static str,
         /// The missing link name.
         link: String,
+        /// Line of the joint.
+        line: u32,
     },
     /// The URDF's links do not form a tree (a cycle, two parents, or no single root).
     #[error("URDF kinematic structure is not a tree: {0}")]
@@ -117,6 +176,14 @@ pub enum ModelError {
     /// A joint named (to lock it, or as a frame) that the model does not have.
     #[error("no joint named {0:?}")]
     UnknownJoint(String),
+    /// A joint to lock that the model does not have (or that is fixed).
+    #[error("cannot lock joint {joint:?}: the model has no moving joint of that name (its moving joints: {known})")]
+    UnknownLock {
+        /// The name given.
+        joint: String,
+        /// A few of the model's moving joints (a capped list).
+        known: String,
+    },
     /// A JSON model file could not be read or parsed (unknown fields included).
     #[error("model file: {0}")]
     Json(String),

@@ -3,6 +3,29 @@
 use nalgebra::{Matrix3, Vector3};
 
 use crate::error::{ModelError, Result};
+use crate::warning::ModelWarning;
+
+/// Relative tolerance on a link's principal moments, as a fraction of the
+/// largest: moments off a physical inertia (a negative moment, or
+/// `I1 + I2 < I3`) by at most this much (plus [`INERTIA_ABS_TOL_M2`] times
+/// the mass) are accepted with a warning.
+///
+/// Why 1e-3: URDF exporters print inertias with 5 to 6 significant digits
+/// (`%g`). Rounding each of the six entries by half a unit in the 5th digit
+/// (5e-5 relative) moves each principal moment by at most the spectral norm
+/// of the rounding, `<= 3 * 5e-5 I3`, and the triangle sum `I1 + I2 - I3` by
+/// at most 3 times that, `4.5e-4 I3`: 1e-3 covers it with a factor 2. It
+/// refuses every real violation in example-robot-data 6.0.0: the smallest
+/// there is 1.8e-3 (romeo_laas_small's `LShoulderYaw_link`, a model that
+/// also has principal moments of -5 % of the largest), the next 8.8e-2.
+pub const INERTIA_REL_TOL: f64 = 1e-3;
+
+/// Absolute tolerance on a link's principal moments, per kg of its mass
+/// \[m^2\]: `(1 um)^2`. A body whose moments are this small has a radius of
+/// gyration of a micrometre: a point mass, whatever the sign of the digits
+/// a CAD export left there (iCub's URDF has moments of 1e-20 kg*m^2 of
+/// either sign on 1 kg links).
+pub const INERTIA_ABS_TOL_M2: f64 = 1e-12;
 
 /// Mass, centre of mass and rotational inertia of one rigid body, in the
 /// frame of the link it belongs to.
@@ -63,9 +86,27 @@ impl Inertial {
     }
 
     /// Checks physical consistency: finite values, mass >= 0, a positive
-    /// definite tensor satisfying the triangle inequality of principal
-    /// moments (a massless body must have a zero tensor).
+    /// semi-definite tensor (zero rotational inertia is a point mass)
+    /// whose principal moments satisfy the triangle inequality
+    /// `I1 + I2 >= I3` (a massless body must have a zero tensor).
+    ///
+    /// Moments that miss by at most the rounding tolerance (see
+    /// [`INERTIA_REL_TOL`]) are accepted: [`Inertial::check`] says so with a
+    /// warning, this function silently.
     pub fn validate(&self, link: &str) -> Result<()> {
+        self.check(link).map(|_| ())
+    }
+
+    /// [`Inertial::validate`], returning the warning for moments accepted
+    /// within the rounding tolerance.
+    ///
+    /// With principal moments `I1 <= I2 <= I3`, the *excess* is
+    /// `max(-I1, I3 - I1 - I2, 0)`: how far they are from a real mass
+    /// distribution. Up to `1e-9 I3` it is the eigen-solver's rounding
+    /// (silently accepted); up to `INERTIA_REL_TOL * I3 +
+    /// INERTIA_ABS_TOL_M2 * mass` it is accepted with
+    /// [`ModelWarning::InertiaRounding`]; beyond, it is an error.
+    pub fn check(&self, link: &str) -> Result<Option<ModelWarning>> {
         let finite = self.mass.is_finite()
             && self.com.iter().all(|v| v.is_finite())
             && self.inertia.iter().all(|v| v.is_finite());
@@ -99,25 +140,32 @@ impl Inertial {
                     reason: "a massless link cannot have rotational inertia",
                 });
             }
-            return Ok(());
+            return Ok(None);
         }
         let mut ev: [f64; 3] = sym.symmetric_eigenvalues().into();
         ev.sort_by(f64::total_cmp);
-        if ev[0] <= 0.0 {
+        let scale = ev[2].max(0.0);
+        let excess = (-ev[0]).max(ev[2] - ev[0] - ev[1]).max(0.0);
+        if excess <= 1e-9 * scale {
+            return Ok(None);
+        }
+        if excess <= INERTIA_REL_TOL * scale + INERTIA_ABS_TOL_M2 * self.mass {
+            return Ok(Some(ModelWarning::InertiaRounding {
+                link: link.to_string(),
+                moments: ev,
+                excess,
+            }));
+        }
+        if -ev[0] >= ev[2] - ev[0] - ev[1] {
             return Err(ModelError::InertiaNotPositiveDefinite {
                 link: link.to_string(),
                 min_eigenvalue: ev[0],
             });
         }
-        // Principal moments of any mass distribution satisfy
-        // I_a + I_b >= I_c; allow rounding of the eigen-solver.
-        if ev[0] + ev[1] < ev[2] * (1.0 - 1e-9) {
-            return Err(ModelError::InertiaTriangleInequality {
-                link: link.to_string(),
-                moments: ev,
-            });
-        }
-        Ok(())
+        Err(ModelError::InertiaTriangleInequality {
+            link: link.to_string(),
+            moments: ev,
+        })
     }
 
     /// The same body expressed in another frame: a point `x` of this frame is

@@ -55,9 +55,12 @@ mod exp;
 mod friction;
 mod inertial;
 mod io;
+mod lock;
 mod model;
 mod regressor;
 mod trig;
+mod urdf;
+mod warning;
 mod workspace;
 
 pub use closed_form::{ClosedForm3, Eq4, PaperPlanarModel};
@@ -69,7 +72,7 @@ pub use dynamics::{
 };
 pub use error::{ModelError, Result};
 pub use friction::{JointFriction, PreparedFriction, SignModel, Stribeck};
-pub use inertial::Inertial;
+pub use inertial::{Inertial, INERTIA_ABS_TOL_M2, INERTIA_REL_TOL};
 pub use io::{
     ControlSpec, DriveSpec, FrictionSpec, LimitsSpec, LinkSpec, ModelFile, PAPER_ARM_JSON,
 };
@@ -78,4 +81,6 @@ pub use regressor::{
     regressor, BaseParameters, RegressorWorkspace, PARAMETER_NAMES, PARAMETER_UNITS,
     PARAMS_PER_BODY,
 };
+pub use urdf::{DRAKE_NAMESPACE, MAX_URDF_BYTES, MAX_URDF_DEPTH, MAX_URDF_NODES};
+pub use warning::ModelWarning;
 pub use workspace::{Pose, Workspace};

@@ -23,6 +23,7 @@ use crate::drive::{DriveSource, DriveTrain};
 use crate::error::{ModelError, Result};
 use crate::friction::JointFriction;
 use crate::inertial::Inertial;
+use crate::warning::ModelWarning;
 
 /// Largest number of moving joints a model may have.
 pub const MAX_DOF: usize = 16;
@@ -258,6 +259,8 @@ pub struct Robot {
     /// A serial chain of revolute joints only (see `revolute_chain`),
     /// decided once: the unrolled kernels dispatch on it.
     pub(crate) is_revolute_chain: bool,
+    /// What the loader accepted with a remark (see [`Robot::warnings`]).
+    pub(crate) warnings: Vec<ModelWarning>,
 }
 
 /// Everything an MDH-built robot has besides its table.
@@ -344,6 +347,7 @@ impl Robot {
         let mut drive = Vec::new();
         let mut drive_source = Vec::new();
         let mut frames: Vec<Frame> = Vec::new();
+        let mut warnings: Vec<ModelWarning> = Vec::new();
         let mut link_frames: Vec<Frame> = vec![Frame {
             name: base_link.clone(),
             body: None,
@@ -354,7 +358,9 @@ impl Robot {
             finite_param("origin", &rj.name, rj.rot.as_slice())?;
             finite_param("origin", &rj.name, rj.pos.as_slice())?;
             finite_param("axis", &rj.name, rj.axis.as_slice())?;
-            rj.inertial.validate(&rj.child_link)?;
+            if let Some(w) = rj.inertial.check(&rj.child_link)? {
+                warnings.push(w);
+            }
             if let Some(p) = rj.parent {
                 if p >= j {
                     return Err(ModelError::NotATree(format!(
@@ -500,8 +506,11 @@ impl Robot {
         }
         // Joint frames first (index i = joint i), then every link frame
         // whose name is not already a joint frame name.
+        // (a set: a URDF may have many thousands of fixed-joint links)
+        let mut taken: std::collections::HashSet<String> =
+            frames.iter().map(|f| f.name.clone()).collect();
         for f in link_frames {
-            if !frames.iter().any(|g| g.name == f.name) {
+            if taken.insert(f.name.clone()) {
                 frames.push(f);
             }
         }
@@ -526,6 +535,7 @@ impl Robot {
             control_rate_hz,
             mdh,
             is_revolute_chain,
+            warnings,
         })
     }
 
@@ -621,30 +631,8 @@ impl Robot {
     /// joints are dropped.
     pub fn with_locked_joints(&self, locked: &[(&str, f64)]) -> Result<Self> {
         let mut raw = self.raw.clone();
-        for &(name, value) in locked {
-            if !value.is_finite() {
-                return Err(ModelError::NonFiniteParameter {
-                    what: "locked joint value",
-                    name: name.to_string(),
-                });
-            }
-            let rj = raw
-                .iter_mut()
-                .find(|r| r.name == name && r.kind.is_some())
-                .ok_or_else(|| ModelError::UnknownJoint(name.to_string()))?;
-            let axis = rj.axis / rj.axis.norm();
-            match rj.kind {
-                Some(JointType::Revolute) => {
-                    let r = Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(axis), value);
-                    rj.rot *= r.matrix();
-                    rj.origin_rpy = None;
-                }
-                Some(JointType::Prismatic) => rj.pos += rj.rot * axis * value,
-                None => unreachable!(),
-            }
-            rj.kind = None;
-        }
-        Self::from_raw(
+        crate::lock::lock_raw(&mut raw, locked)?;
+        let mut r = Self::from_raw(
             self.name.clone(),
             self.base_link.clone(),
             self.gravity,
@@ -653,7 +641,24 @@ impl Robot {
             self.encoder_counts_per_rev,
             self.control_rate_hz,
             None,
-        )
+        )?;
+        r.keep_loader_warnings(&self.warnings);
+        Ok(r)
+    }
+
+    /// Keeps the loader's warnings of `from` (the inertial ones are
+    /// recomputed by `from_raw` for the new bodies).
+    pub(crate) fn keep_loader_warnings(&mut self, from: &[ModelWarning]) {
+        let inertial = std::mem::take(&mut self.warnings);
+        self.warnings = from.iter().filter(|w| !w.is_inertial()).cloned().collect();
+        self.warnings.extend(inertial);
+    }
+
+    /// What the loader accepted with a remark: inertias within the rounding
+    /// tolerance, transmissions not read, negative reductions, mimic joints
+    /// locked with their master. Empty for a clean model.
+    pub fn warnings(&self) -> &[ModelWarning] {
+        &self.warnings
     }
 
     /// The same robot under another gravity vector \[m/s^2, base frame\].
@@ -729,6 +734,7 @@ impl Robot {
         if let Some(t) = &self.mdh {
             r.mdh = Some(t.clone());
         }
+        r.keep_loader_warnings(&self.warnings);
         Ok(r)
     }
 

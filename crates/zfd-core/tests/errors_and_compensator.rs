@@ -119,7 +119,7 @@ fn urdf_errors_are_typed() {
     // not XML at all
     assert!(matches!(
         Robot::from_urdf_str("<robot"),
-        Err(ModelError::Urdf(_))
+        Err(ModelError::UrdfXml { .. })
     ));
     // a missing file
     assert!(matches!(
@@ -206,7 +206,8 @@ fn model_file_errors_are_typed() {
     let e = Robot::paper_arm()
         .with_locked_joints(&[("joint9", 0.0)])
         .unwrap_err();
-    assert!(matches!(e, ModelError::UnknownJoint(_)));
+    assert!(matches!(e, ModelError::UnknownLock { .. }), "{e}");
+    assert!(e.to_string().contains("joint1, joint2"), "{e}");
 }
 
 #[test]

@@ -68,7 +68,12 @@ create_exception!(
 /// A model error from loading or building a model.
 fn model_err(e: RsModelError) -> PyErr {
     match e {
-        RsModelError::Urdf(_)
+        RsModelError::UrdfTooLarge { .. }
+        | RsModelError::UrdfXml { .. }
+        | RsModelError::UrdfTooDeep { .. }
+        | RsModelError::UrdfInvalid { .. }
+        | RsModelError::MimicJoint { .. }
+        | RsModelError::Transmission { .. }
         | RsModelError::MissingLink { .. }
         | RsModelError::NotATree(_)
         | RsModelError::UnsupportedJoint { .. }
@@ -85,7 +90,9 @@ fn input_err(e: RsModelError) -> PyErr {
             PyValueError::new_err(e.to_string())
         }
         RsModelError::UnknownFrame { .. } => PyIndexError::new_err(e.to_string()),
-        RsModelError::UnknownJoint(_) => PyValueError::new_err(e.to_string()),
+        RsModelError::UnknownJoint(_) | RsModelError::UnknownLock { .. } => {
+            PyValueError::new_err(e.to_string())
+        }
         other => model_err(other),
     }
 }
@@ -493,17 +500,6 @@ fn locked_pairs(d: &Bound<'_, PyDict>) -> PyResult<Vec<(String, f64)>> {
         .collect()
 }
 
-fn lock_joints(robot: Robot, locked: Option<&Bound<'_, PyDict>>) -> PyResult<Robot> {
-    match locked {
-        None => Ok(robot),
-        Some(d) => {
-            let pairs = locked_pairs(d)?;
-            let refs: Vec<(&str, f64)> = pairs.iter().map(|(n, v)| (n.as_str(), *v)).collect();
-            robot.with_locked_joints(&refs).map_err(input_err)
-        }
-    }
-}
-
 /// A str or os.PathLike as a path; a str is returned as text too.
 fn text_or_path(obj: &Bound<'_, PyAny>) -> PyResult<(Option<String>, PathBuf)> {
     if let Ok(s) = obj.cast::<PyString>() {
@@ -562,20 +558,27 @@ impl PyRobot {
     #[staticmethod]
     #[pyo3(signature = (path_or_xml, locked_joints = None))]
     fn from_urdf(
+        py: Python<'_>,
         path_or_xml: &Bound<'_, PyAny>,
         locked_joints: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let (text, path) = text_or_path(path_or_xml)?;
+        let pairs = match locked_joints {
+            Some(d) => locked_pairs(d)?,
+            None => Vec::new(),
+        };
+        let refs: Vec<(&str, f64)> = pairs.iter().map(|(n, v)| (n.as_str(), *v)).collect();
+        // the locks are applied on the raw tree, before the joint-count limit
         let robot = match text {
             Some(t) if t.trim_start().starts_with('<') => {
-                Robot::from_urdf_str(&t).map_err(model_err)?
+                py.detach(|| Robot::from_urdf_str_locked(&t, &refs))
             }
             _ => {
                 require_file(&path)?;
-                Robot::from_urdf_file(&path).map_err(model_err)?
+                py.detach(|| Robot::from_urdf_file_locked(&path, &refs))
             }
-        };
-        let robot = lock_joints(robot, locked_joints)?;
+        }
+        .map_err(input_err)?;
         Ok(Self::new(robot))
     }
 
@@ -641,6 +644,18 @@ impl PyRobot {
     #[getter]
     fn name(&self) -> &str {
         self.robot.name()
+    }
+
+    /// What the loader accepted with a remark (an inertia within the
+    /// rounding tolerance, a transmission not read, a mimic joint locked
+    /// with its master), one sentence each; empty for a clean model.
+    #[getter]
+    fn warnings(&self) -> Vec<String> {
+        self.robot
+            .warnings()
+            .iter()
+            .map(|w| w.to_string())
+            .collect()
     }
 
     /// Joint names, in model order (the order of every vector).

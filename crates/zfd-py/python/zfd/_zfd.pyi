@@ -69,6 +69,9 @@ class Robot:
     @property
     def name(self) -> str: ...
     @property
+    def warnings(self) -> List[str]:
+        """What the loader accepted with a remark, one sentence each."""
+    @property
     def joint_names(self) -> List[str]:
         """Joint names in model order (the order of every vector)."""
     @property
