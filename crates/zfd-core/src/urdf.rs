@@ -18,6 +18,11 @@
 //!   (`<texture/>`, `<gazebo>`, `<ros2_control>`, `<sensor>`, ...), where
 //!   urdf-rs's serde schema refused a `<texture/>` without `filename`.
 //!
+//! roxmltree checks namespaces, urdfdom does not: a prefix used but not
+//! declared (`<drake:gear_ratio>` without `xmlns:drake`) is declared on the
+//! root element and the text read again, with a warning (at most 8
+//! prefixes; the line numbers stay those of the file).
+//!
 //! On top of it, limits, each a typed error:
 //! [`MAX_URDF_BYTES`] (checked before reading a file whole),
 //! [`MAX_URDF_NODES`] (memory), [`MAX_URDF_DEPTH`] (nesting). Every error
@@ -59,15 +64,19 @@
 //! joints locked loads.
 
 mod export;
-pub use export::DRAKE_NAMESPACE;
 mod transmission;
+mod xml;
+pub use export::DRAKE_NAMESPACE;
 
 use std::collections::{HashMap, HashSet};
 use std::io::Read as _;
 use std::path::Path;
 
 use nalgebra::{Matrix3, Vector3};
-use roxmltree::{Node, ParsingOptions};
+use roxmltree::Node;
+
+use xml::{check_depth, declare_prefixes, parse_raw, xml_error};
+pub(crate) use xml::{short, Lines};
 
 use crate::drive::{DriveSource, DriveTrain};
 use crate::error::{ModelError, Result};
@@ -94,41 +103,6 @@ pub const MAX_URDF_DEPTH: usize = 100;
 /// How many warnings a load keeps; past it, one
 /// [`ModelWarning::More`] counts the rest.
 const MAX_WARNINGS: usize = 50;
-
-/// A name cut for a message: at most 60 characters.
-pub(crate) fn short(name: &str) -> String {
-    cut(name, 60)
-}
-
-/// `s` cut at `max` characters.
-fn cut(s: &str, max: usize) -> String {
-    if s.chars().count() <= max {
-        return s.to_string();
-    }
-    let head: String = s.chars().take(max).collect();
-    format!("{head}...")
-}
-
-/// Byte offset to 1-based line: the offsets of every newline, found once.
-pub(crate) struct Lines(Vec<usize>);
-
-impl Lines {
-    fn new(text: &str) -> Self {
-        Self(
-            text.bytes()
-                .enumerate()
-                .filter(|&(_, b)| b == b'\n')
-                .map(|(i, _)| i)
-                .collect(),
-        )
-    }
-
-    /// The line of byte `pos`.
-    pub(crate) fn line(&self, pos: usize) -> u32 {
-        let n = self.0.partition_point(|&nl| nl < pos);
-        u32::try_from(n + 1).unwrap_or(u32::MAX)
-    }
-}
 
 /// What the reader needs around it: the line index and the warnings.
 pub(crate) struct Ctx {
@@ -369,67 +343,6 @@ fn read_joint<'a>(ctx: &Ctx, n: Node<'a, '_>) -> Result<UJoint<'a>> {
     })
 }
 
-/// Parses the XML under the limits: the document, or the typed error.
-fn parse_xml(text: &str) -> Result<roxmltree::Document<'_>> {
-    if text.len() > MAX_URDF_BYTES {
-        return Err(ModelError::UrdfTooLarge {
-            bytes: text.len(),
-            limit: MAX_URDF_BYTES,
-        });
-    }
-    let opt = ParsingOptions {
-        allow_dtd: true,
-        nodes_limit: MAX_URDF_NODES,
-        ..ParsingOptions::default()
-    };
-    let doc = roxmltree::Document::parse_with_options(text, opt).map_err(|e| {
-        let p = e.pos();
-        let mut message = e.to_string();
-        if let Some(cut) = message.strip_suffix(&format!(" at {}:{}", p.row, p.col)) {
-            message = cut.to_string();
-        }
-        let (mut line, mut column) = (p.row, p.col);
-        match e {
-            roxmltree::Error::NodesLimitReached => {
-                message = format!("more than {MAX_URDF_NODES} XML nodes");
-            }
-            // the reader says 1:1 for these: the end of the text is where
-            roxmltree::Error::UnexpectedEndOfStream | roxmltree::Error::UnclosedRootNode => {
-                line = Lines::new(text).line(text.len());
-                column = u32::try_from(text.len() - text.rfind('\n').map_or(0, |i| i + 1) + 1)
-                    .unwrap_or(u32::MAX);
-                message = format!("the text ends inside an element ({message})");
-            }
-            _ => {}
-        }
-        ModelError::UrdfXml {
-            line,
-            column,
-            message: cut(&message, 200),
-        }
-    })?;
-    // depth of every node, in document order (a parent comes before its
-    // children): no recursion
-    let mut depth: Vec<u32> = Vec::new();
-    for n in doc.descendants() {
-        let id = n.id().get_usize();
-        let d = n.parent().map_or(0, |p| {
-            depth.get(p.id().get_usize()).copied().unwrap_or(0) + 1
-        });
-        if depth.len() <= id {
-            depth.resize(id + 1, 0);
-        }
-        depth[id] = d;
-        if n.is_element() && d as usize > MAX_URDF_DEPTH {
-            return Err(ModelError::UrdfTooDeep {
-                line: Lines::new(text).line(n.range().start),
-                limit: MAX_URDF_DEPTH,
-            });
-        }
-    }
-    Ok(doc)
-}
-
 /// The raw tree of a URDF with its locks applied, and the loader's warnings.
 struct Loaded {
     name: String,
@@ -439,12 +352,38 @@ struct Loaded {
 }
 
 fn load(text: &str, locks: &[(&str, f64)]) -> Result<Loaded> {
-    let doc = parse_xml(text)?;
+    if text.len() > MAX_URDF_BYTES {
+        return Err(ModelError::UrdfTooLarge {
+            bytes: text.len(),
+            limit: MAX_URDF_BYTES,
+        });
+    }
+    let patched: (String, Vec<String>);
+    let (doc, text, prefixes) = match parse_raw(text) {
+        Ok(doc) => (doc, text, &[][..]),
+        Err(e @ roxmltree::Error::UnknownNamespace(..)) => match declare_prefixes(text) {
+            None => return Err(xml_error(text, e)),
+            Some(p) => {
+                patched = p;
+                let t = patched.0.as_str();
+                (
+                    parse_raw(t).map_err(|e| xml_error(t, e))?,
+                    t,
+                    &patched.1[..],
+                )
+            }
+        },
+        Err(e) => return Err(xml_error(text, e)),
+    };
+    check_depth(&doc, text)?;
     let mut ctx = Ctx {
         lines: Lines::new(text),
         warnings: Vec::new(),
         dropped: 0,
     };
+    for p in prefixes {
+        ctx.warn(ModelWarning::UndeclaredNamespace { prefix: short(p) });
+    }
     let robot = doc.root_element();
     if robot.tag_name().name() != "robot" {
         return Err(ctx.invalid(

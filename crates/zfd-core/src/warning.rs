@@ -62,6 +62,13 @@ pub enum ModelWarning {
         /// The position it was locked at \[rad or m\].
         value: f64,
     },
+    /// A namespace prefix used but not declared (`<drake:gear_ratio>`
+    /// without `xmlns:drake`): urdfdom does not check, so zfd reads the file
+    /// as if it were declared.
+    UndeclaredNamespace {
+        /// The prefix.
+        prefix: String,
+    },
     /// More warnings than a load keeps (50): how many were left out.
     More {
         /// Warnings not kept.
@@ -125,6 +132,11 @@ impl fmt::Display for ModelWarning {
             } => write!(
                 f,
                 "joint {joint} mimics the locked joint {master}: locked too, at {value}"
+            ),
+            ModelWarning::UndeclaredNamespace { prefix } => write!(
+                f,
+                "namespace prefix {prefix} is used but not declared (xmlns:{prefix}): read as \
+                 if it were"
             ),
             ModelWarning::More { count } => write!(f, "and {count} more warnings"),
         }

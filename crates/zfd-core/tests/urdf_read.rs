@@ -367,3 +367,27 @@ fn the_papers_urdf_has_its_gear_ratios() {
     assert!(r.drive().iter().all(|d| d.gear_ratio == 101.0));
     assert!(r.drive_source().iter().all(|s| *s == DriveSource::Urdf));
 }
+
+#[test]
+fn undeclared_namespace_prefixes_are_read_as_urdfdom_reads_them() {
+    let links: Vec<String> = (0..2).map(|_| body()).collect();
+    let tail = "<transmission name=\"t\"><type>SimpleTransmission</type><joint name=\"j2\"/>\
+                <actuator name=\"a\"><drake:gear_ratio value=\"30\"/>\
+                <drake:rotor_inertia value=\"1e-5\"/></actuator></transmission>\
+                <xacro:macro name=\"m\"/>";
+    let s = chain(&links, &[], tail);
+    let r = Robot::from_urdf_str(&s).unwrap();
+    assert_eq!(r.drive()[1].gear_ratio, 30.0);
+    assert_eq!(r.drive()[1].rotor_inertia, 1e-5);
+    let w: Vec<String> = r.warnings().iter().map(|w| w.to_string()).collect();
+    assert_eq!(w.len(), 2, "{w:?}");
+    assert!(
+        w[0].contains("prefix drake is used but not declared"),
+        "{w:?}"
+    );
+    assert!(w[1].contains("prefix xacro"), "{w:?}");
+    // the line numbers are those of the file
+    let bad = s.replace("<limit lower=\"-3\"", "<limit lower=\"x\"");
+    let e = Robot::from_urdf_str(&bad).unwrap_err();
+    assert!(matches!(e, ModelError::UrdfInvalid { line: 5, .. }), "{e}");
+}
