@@ -51,7 +51,12 @@ pub(crate) enum Format {
 /// Loads the robot of `args`; prints what `--drives auto` chose (on
 /// stderr, so that stdout stays the command's output).
 pub(crate) fn load(args: &RobotArgs) -> Result<Robot, String> {
-    let (robot, report) = zfd::load_robot_with_report(&args.spec())?;
+    let spec = args.spec();
+    let (robot, report) = zfd::load_robot_with_report(&spec)?;
+    // what the loader accepted with a remark, as `zfd: warning: ...` lines
+    for w in robot.warnings() {
+        eprintln!("zfd: warning: {}: {w}", spec.model);
+    }
     if let Some(r) = report {
         print_auto(&r);
     }

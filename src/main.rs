@@ -280,7 +280,17 @@ impl RobotArgs {
 }
 
 fn load_robot(spec: &str) -> Result<Robot, String> {
-    zfd::load_robot(&RobotSpec::new(spec))
+    load(&RobotSpec::new(spec))
+}
+
+/// [`zfd::load_robot`], printing what the loader accepted with a remark as
+/// `zfd: warning: ...` lines on stderr.
+fn load(spec: &RobotSpec) -> Result<Robot, String> {
+    let robot = zfd::load_robot(spec)?;
+    for w in robot.warnings() {
+        eprintln!("zfd: warning: {}: {w}", spec.model);
+    }
+    Ok(robot)
 }
 
 struct Logger(Option<McapLogger>);

@@ -63,17 +63,26 @@ pub fn load_robot(spec: &RobotSpec) -> Result<Robot, String> {
     load_robot_with_report(spec).map(|(r, _)| r)
 }
 
-/// Loads the robot `spec` names, in this order: the model; a drives file's
-/// data (`--drives FILE`, highest precedence); the locked joints; then
-/// `--drives auto` (or a drives file's `"auto": true`) sizes the joints
-/// whose drive is still a placeholder or has no motor (the lowest
-/// precedence). Returns what `auto` chose, if it ran, for the CLI's table.
+/// Loads the robot `spec` names, in this order: the model, with its
+/// locked joints (a URDF's on the raw tree, before the joint-count limit);
+/// a drives file's data (`--drives FILE`, highest precedence; its entries
+/// for locked joints are dropped with them); then `--drives auto` (or a
+/// drives file's `"auto": true`) sizes the joints whose drive is still a
+/// placeholder or has no motor (the lowest precedence). Returns what `auto`
+/// chose, if it ran, for the CLI's table.
 pub fn load_robot_with_report(
     spec: &RobotSpec,
 ) -> Result<(Robot, Option<AutoDriveReport>), String> {
     let name = &spec.model;
+    let lock: Vec<(&str, f64)> = spec.lock.iter().map(|(n, v)| (n.as_str(), *v)).collect();
+    let lock_err = |e: zfd_core::ModelError| format!("--lock: {e}");
     let robot = if name == "paper-arm" {
-        Robot::paper_arm()
+        let r = Robot::paper_arm();
+        if lock.is_empty() {
+            r
+        } else {
+            r.with_locked_joints(&lock).map_err(lock_err)?
+        }
     } else {
         let path = std::path::Path::new(name);
         let ext = path
@@ -81,35 +90,38 @@ pub fn load_robot_with_report(
             .and_then(|e| e.to_str())
             .unwrap_or("")
             .to_ascii_lowercase();
-        let r = match ext.as_str() {
-            "json" => Robot::from_json_file(path),
-            "urdf" | "xml" => Robot::from_urdf_file(path),
+        match ext.as_str() {
+            "json" => {
+                let r = Robot::from_json_file(path).map_err(|e| format!("--robot {name}: {e}"))?;
+                if lock.is_empty() {
+                    r
+                } else {
+                    r.with_locked_joints(&lock).map_err(lock_err)?
+                }
+            }
+            // locks on the raw tree, before the joint-count limit
+            "urdf" | "xml" => Robot::from_urdf_file_locked(path, &lock)
+                .map_err(|e| format!("--robot {name}: {e}"))?,
             _ => {
                 return Err(format!(
                     "--robot {name:?}: expected paper-arm, a .json model file or a .urdf"
                 ))
             }
-        };
-        r.map_err(|e| format!("--robot {name}: {e}"))?
+        }
     };
     let (robot, auto) = match spec.drives.as_deref() {
         None => (robot, false),
         Some("auto") => (robot, true),
         Some(path) => {
-            let file = DrivesFile::from_file(path).map_err(|e| format!("--drives {path}: {e}"))?;
+            let mut file =
+                DrivesFile::from_file(path).map_err(|e| format!("--drives {path}: {e}"))?;
+            file.joints
+                .retain(|j, _| !spec.lock.iter().any(|(n, _)| n == j));
             let r = robot
                 .with_drives_file(&file)
                 .map_err(|e| format!("--drives {path}: {e}"))?;
             (r, file.auto)
         }
-    };
-    let robot = if spec.lock.is_empty() {
-        robot
-    } else {
-        let lock: Vec<(&str, f64)> = spec.lock.iter().map(|(n, v)| (n.as_str(), *v)).collect();
-        robot
-            .with_locked_joints(&lock)
-            .map_err(|e| format!("--lock: {e}"))?
     };
     if !auto {
         return Ok((robot, None));

@@ -57,10 +57,13 @@ mod exp;
 mod friction;
 mod inertial;
 mod io;
+mod lock;
 mod model;
 mod model_json;
 mod regressor;
 mod trig;
+mod urdf;
+mod warning;
 mod workspace;
 
 pub use auto_drive::{gravity_torque_bounds, AutoDriveChoice, AutoDriveReport, AutoDriveRule};
@@ -74,7 +77,7 @@ pub use dynamics::{
 };
 pub use error::{ModelError, Result};
 pub use friction::{JointFriction, PreparedFriction, SignModel, Stribeck};
-pub use inertial::Inertial;
+pub use inertial::{Inertial, INERTIA_ABS_TOL_M2, INERTIA_REL_TOL};
 pub use io::{
     ControlSpec, DriveSpec, FrictionSpec, LimitsSpec, LinkSpec, ModelFile, PAPER_ARM_JSON,
 };
@@ -84,4 +87,6 @@ pub use regressor::{
     regressor, BaseParameters, RegressorWorkspace, PARAMETER_NAMES, PARAMETER_UNITS,
     PARAMS_PER_BODY,
 };
+pub use urdf::{DRAKE_NAMESPACE, MAX_URDF_BYTES, MAX_URDF_DEPTH, MAX_URDF_NODES};
+pub use warning::ModelWarning;
 pub use workspace::{Pose, Workspace};

@@ -213,11 +213,10 @@ impl TreeSpec {
                             j.name, j.parent
                         ))
                     } else {
-                        ModelError::MissingLink {
-                            joint: j.name.clone(),
-                            role: "parent",
-                            link: j.parent.clone(),
-                        }
+                        ModelError::Json(format!(
+                            "tree.joints: joint {:?}: parent link {:?} does not exist",
+                            j.name, j.parent
+                        ))
                     }
                 })?)
             };

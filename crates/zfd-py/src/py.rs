@@ -68,7 +68,12 @@ create_exception!(
 /// A model error from loading or building a model.
 fn model_err(e: RsModelError) -> PyErr {
     match e {
-        RsModelError::Urdf(_)
+        RsModelError::UrdfTooLarge { .. }
+        | RsModelError::UrdfXml { .. }
+        | RsModelError::UrdfTooDeep { .. }
+        | RsModelError::UrdfInvalid { .. }
+        | RsModelError::MimicJoint { .. }
+        | RsModelError::Transmission { .. }
         | RsModelError::MissingLink { .. }
         | RsModelError::NotATree(_)
         | RsModelError::UnsupportedJoint { .. }
@@ -85,7 +90,9 @@ fn input_err(e: RsModelError) -> PyErr {
             PyValueError::new_err(e.to_string())
         }
         RsModelError::UnknownFrame { .. } => PyIndexError::new_err(e.to_string()),
-        RsModelError::UnknownJoint(_) => PyValueError::new_err(e.to_string()),
+        RsModelError::UnknownJoint(_) | RsModelError::UnknownLock { .. } => {
+            PyValueError::new_err(e.to_string())
+        }
         other => model_err(other),
     }
 }
@@ -524,6 +531,7 @@ fn with_drives(
     robot: Robot,
     drives: Option<&Bound<'_, PyAny>>,
     lock: Option<&Bound<'_, PyDict>>,
+    locked_already: &[(String, f64)],
 ) -> PyResult<Robot> {
     let (robot, auto) = match drives {
         None => (robot, false),
@@ -545,7 +553,11 @@ fn with_drives(
             };
             match file {
                 None => (robot, true),
-                Some(f) => (robot.with_drives_file(&f).map_err(model_err)?, f.auto),
+                Some(mut f) => {
+                    f.joints
+                        .retain(|j, _| !locked_already.iter().any(|(n, _)| n == j));
+                    (robot.with_drives_file(&f).map_err(model_err)?, f.auto)
+                }
             }
         }
     };
@@ -617,6 +629,7 @@ impl PyRobot {
     #[staticmethod]
     #[pyo3(signature = (path_or_xml, locked_joints = None, *, drives = None, lock = None))]
     fn from_urdf(
+        py: Python<'_>,
         path_or_xml: &Bound<'_, PyAny>,
         locked_joints: Option<&Bound<'_, PyDict>>,
         drives: Option<&Bound<'_, PyAny>>,
@@ -624,16 +637,24 @@ impl PyRobot {
     ) -> PyResult<Self> {
         let locked_joints = lock_arg(locked_joints, lock)?;
         let (text, path) = text_or_path(path_or_xml)?;
+        let pairs = match locked_joints {
+            Some(d) => locked_pairs(d)?,
+            None => Vec::new(),
+        };
+        let refs: Vec<(&str, f64)> = pairs.iter().map(|(n, v)| (n.as_str(), *v)).collect();
+        // the locks are applied on the raw tree, before the joint-count limit
         let robot = match text {
             Some(t) if t.trim_start().starts_with('<') => {
-                Robot::from_urdf_str(&t).map_err(model_err)?
+                py.detach(|| Robot::from_urdf_str_locked(&t, &refs))
             }
             _ => {
                 require_file(&path)?;
-                Robot::from_urdf_file(&path).map_err(model_err)?
+                py.detach(|| Robot::from_urdf_file_locked(&path, &refs))
             }
-        };
-        Ok(Self::new(with_drives(robot, drives, locked_joints)?))
+        }
+        .map_err(input_err)?;
+        // the locks are in; a drives file's entries for them go with them
+        Ok(Self::new(with_drives(robot, drives, None, &pairs)?))
     }
 
     /// A robot from a JSON model file (the schema of paper-arm.json: MDH
@@ -657,7 +678,7 @@ impl PyRobot {
                 Robot::from_json_file(&p).map_err(model_err)?
             }
         };
-        Ok(Self::new(with_drives(robot, drives, lock)?))
+        Ok(Self::new(with_drives(robot, drives, lock, &[])?))
     }
 
     /// The same robot with drive data: a drives file's path, a dict with
@@ -667,6 +688,7 @@ impl PyRobot {
             self.robot.clone(),
             Some(drives),
             None,
+            &[],
         )?))
     }
 
@@ -723,6 +745,18 @@ impl PyRobot {
     #[getter]
     fn name(&self) -> &str {
         self.robot.name()
+    }
+
+    /// What the loader accepted with a remark (an inertia within the
+    /// rounding tolerance, a transmission not read, a mimic joint locked
+    /// with its master), one sentence each; empty for a clean model.
+    #[getter]
+    fn warnings(&self) -> Vec<String> {
+        self.robot
+            .warnings()
+            .iter()
+            .map(|w| w.to_string())
+            .collect()
     }
 
     /// Joint names, in model order (the order of every vector).
@@ -1641,7 +1675,7 @@ fn simulate(
         None => (Robot::paper_arm(), "paper-arm".to_string()),
         Some(r) => robot_arg("robot", r)?,
     };
-    let robot = with_drives(robot, drives, lock)?;
+    let robot = with_drives(robot, drives, lock, &[])?;
     let plant_friction = match plant {
         None => None,
         Some(p) => {
