@@ -26,12 +26,8 @@ fn with_test_drives(robot: &Robot) -> Robot {
 }
 
 fn urdf_arm(file: &str, lock: &[(&str, f64)]) -> Robot {
-    let r = Robot::from_urdf_file(data(file)).unwrap();
-    let r = if lock.is_empty() {
-        r
-    } else {
-        r.with_locked_joints(lock).unwrap()
-    };
+    // the locks on the raw tree, as `--lock` does
+    let r = Robot::from_urdf_file_locked(data(file), lock).unwrap();
     with_test_drives(&r)
 }
 
@@ -104,19 +100,18 @@ fn panda_with_locked_fingers_holds_drags_and_stops() {
     check_arm("panda-7", &r);
 }
 
-/// Panda with its fingers free: 9 joints (more than the loop's old limit
-/// of 8), two of them prismatic; the fingers start in the middle of their
-/// 0..0.04 m range (0 is at the limit).
+/// Panda with its fingers free: `panda_finger_joint2` mimics
+/// `panda_finger_joint1`, and mimic joints are not simulated, so the model
+/// is refused in one line that names both and says what to do (more than 8
+/// joints run: see the chains below).
 #[test]
-fn panda_with_free_fingers_runs() {
-    let r = urdf_arm("panda.urdf", &[]);
-    assert_eq!(r.dof(), 9);
-    let s = sim(&r, ScenarioKind::Hold, Mode::Full);
-    println!("panda-9 hold: {:?}", s.final_q);
-    assert!((s.final_q[7] - 0.02).abs() < 1e-3, "{:?}", s.final_q);
-    assert!(s.max_hold_error < 1e-3, "{s:?}");
-    let s = sim(&r, ScenarioKind::DragJ2, Mode::Full);
-    assert!(s.reached_target && s.saturations == 0, "{s:?}");
+fn panda_with_free_fingers_is_refused_naming_the_mimic() {
+    let e = Robot::from_urdf_file(data("panda.urdf")).unwrap_err();
+    let msg = e.to_string();
+    println!("{msg}");
+    assert!(msg.contains("panda_finger_joint2") && msg.contains("panda_finger_joint1"));
+    assert!(msg.contains("lock"), "{msg}");
+    assert!(!msg.contains('\n'));
 }
 
 /// A URDF chain of `n` revolute joints (alternating y and z axes), links of
