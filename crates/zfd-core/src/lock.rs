@@ -34,15 +34,7 @@ pub(crate) fn lock_raw(raw: &mut [RawJoint], locked: &[(&str, f64)]) -> Result<(
             });
         }
         let Some(rj) = raw.iter_mut().find(|r| r.name == name && r.kind.is_some()) else {
-            let moving: Vec<&str> = raw
-                .iter()
-                .filter(|r| r.kind.is_some())
-                .map(|r| r.name.as_str())
-                .collect();
-            return Err(ModelError::UnknownLock {
-                joint: crate::urdf::short(name),
-                known: capped_list(&moving, 5),
-            });
+            return Err(unknown_lock(raw, name));
         };
         let n = rj.axis.norm();
         if n < 1e-12 {
@@ -63,4 +55,17 @@ pub(crate) fn lock_raw(raw: &mut [RawJoint], locked: &[(&str, f64)]) -> Result<(
         rj.kind = None;
     }
     Ok(())
+}
+
+/// The error for locking `name`, which is not a moving joint of `raw`.
+pub(crate) fn unknown_lock(raw: &[RawJoint], name: &str) -> ModelError {
+    let moving: Vec<&str> = raw
+        .iter()
+        .filter(|r| r.kind.is_some())
+        .map(|r| r.name.as_str())
+        .collect();
+    ModelError::UnknownLock {
+        joint: crate::urdf::short(name),
+        known: capped_list(&moving, 5),
+    }
 }

@@ -82,7 +82,7 @@ use crate::drive::{DriveSource, DriveTrain};
 use crate::error::{ModelError, Result};
 use crate::friction::JointFriction;
 use crate::inertial::Inertial;
-use crate::lock::{capped_list, lock_raw};
+use crate::lock::{capped_list, lock_raw, unknown_lock};
 use crate::model::{rpy_to_matrix, JointLimits, JointType, RawJoint, Robot};
 use crate::warning::ModelWarning;
 
@@ -361,8 +361,14 @@ fn load(text: &str, locks: &[(&str, f64)]) -> Result<Loaded> {
     let patched: (String, Vec<String>);
     let (doc, text, prefixes) = match parse_raw(text) {
         Ok(doc) => (doc, text, &[][..]),
-        Err(e @ roxmltree::Error::UnknownNamespace(..)) => match declare_prefixes(text) {
-            None => return Err(xml_error(text, e)),
+        Err(roxmltree::Error::UnknownNamespace(first, pos)) => match declare_prefixes(text, &first)
+        {
+            None => {
+                return Err(xml_error(
+                    text,
+                    roxmltree::Error::UnknownNamespace(first, pos),
+                ))
+            }
             Some(p) => {
                 patched = p;
                 let t = patched.0.as_str();
@@ -433,6 +439,15 @@ fn load(text: &str, locks: &[(&str, f64)]) -> Result<Loaded> {
         .enumerate()
         .filter_map(|(i, &(k, _))| joints[k].mimic.as_ref().map(|m| (i, m)))
         .collect();
+    // unknown lock names first (a typo is named as such, not as a mimic)
+    let moving: HashSet<&str> = raw
+        .iter()
+        .filter(|r| r.kind.is_some())
+        .map(|r| r.name.as_str())
+        .collect();
+    if let Some(&(n, _)) = locks.iter().find(|(n, _)| !moving.contains(n)) {
+        return Err(unknown_lock(&raw, n));
+    }
     let all_locks = resolve_mimics(&mut ctx, &raw, &mimics, locks)?;
     let refs: Vec<(&str, f64)> = all_locks.iter().map(|(n, v)| (n.as_str(), *v)).collect();
     lock_raw(&mut raw, &refs)?;

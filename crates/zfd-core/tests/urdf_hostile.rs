@@ -205,3 +205,22 @@ fn a_very_long_chain_and_very_many_fixed_links_do_not_recurse_or_crawl() {
     assert_eq!(r.dof(), 1);
     assert!((r.total_mass() - 100_001.0).abs() < 1e-6);
 }
+
+#[test]
+fn undeclared_prefixes_cost_one_parse_more_not_one_per_prefix() {
+    // 30 MB of links, then eight undeclared prefixes: read in one retry
+    let mut s = String::from("<robot name=\"r\">\n<link name=\"base\"/>\n");
+    while s.len() < 30_000_000 {
+        s.push_str("<!-- padding padding padding padding padding padding -->\n");
+    }
+    for p in ["a", "b", "c", "d", "e", "f", "g", "h", "i", "j"] {
+        s.push_str(&format!("<{p}:x/>\n"));
+    }
+    s.push_str("</robot>\n");
+    let t = Instant::now();
+    let e = Robot::from_urdf_str(&s).unwrap_err();
+    assert!(t.elapsed() < LIMIT, "{:?}", t.elapsed());
+    // eight declared, the ninth is the reader's error
+    assert!(matches!(e, ModelError::UrdfXml { .. }), "{e}");
+    assert!(e.to_string().contains("'i'"), "{e}");
+}

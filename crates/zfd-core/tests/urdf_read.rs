@@ -386,8 +386,24 @@ fn undeclared_namespace_prefixes_are_read_as_urdfdom_reads_them() {
         "{w:?}"
     );
     assert!(w[1].contains("prefix xacro"), "{w:?}");
+    // an undeclared prefix on an attribute, too
+    let attr = s.replace("<link name=\"l1\">", "<link name=\"l1\" foo:bar=\"1\">");
+    let r = Robot::from_urdf_str(&attr).unwrap();
+    assert_eq!(r.warnings().len(), 3, "{:?}", r.warnings());
     // the line numbers are those of the file
     let bad = s.replace("<limit lower=\"-3\"", "<limit lower=\"x\"");
     let e = Robot::from_urdf_str(&bad).unwrap_err();
     assert!(matches!(e, ModelError::UrdfInvalid { line: 5, .. }), "{e}");
+}
+
+#[test]
+fn an_unknown_lock_is_named_before_any_mimic() {
+    let mimic = "<mimic joint=\"j1\"/>";
+    let s = chain(&[body(), body()], &["", mimic], "");
+    let e = Robot::from_urdf_str_locked(&s, &[("j_1", 0.0)]).unwrap_err();
+    assert!(matches!(e, ModelError::UnknownLock { .. }), "{e}");
+    assert!(
+        e.to_string().contains("\"j_1\"") && e.to_string().contains("j1, j2"),
+        "{e}"
+    );
 }

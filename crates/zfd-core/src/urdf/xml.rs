@@ -101,34 +101,73 @@ fn root_name_end(text: &str) -> Option<usize> {
     }
 }
 
+/// A namespace prefix zfd may declare: an XML name without `:`, not
+/// `xml`/`xmlns`.
+fn declarable(p: &str) -> bool {
+    p.chars()
+        .next()
+        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && p.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c))
+        && !p.eq_ignore_ascii_case("xml")
+        && !p.eq_ignore_ascii_case("xmlns")
+}
+
 /// `text` with the namespace prefixes it uses but does not declare
 /// declared on its root element (urdfdom does not check namespaces, so
-/// URDFs in the wild use `drake:` or `xacro:` undeclared), and the
-/// prefixes; `None` if that does not help (the caller reports the error).
-pub(super) fn declare_prefixes(text: &str) -> Option<(String, Vec<String>)> {
-    let mut cur = text.to_string();
-    let mut prefixes = Vec::new();
-    for _ in 0..8 {
-        match parse_raw(&cur) {
-            Err(roxmltree::Error::UnknownNamespace(p, _)) => {
-                let ok = p
-                    .chars()
-                    .next()
-                    .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
-                    && p.chars()
-                        .all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c));
-                if !ok || prefixes.contains(&p) {
-                    return None;
-                }
-                let at = root_name_end(&cur)?;
-                cur.insert_str(at, &format!(" xmlns:{p}=\"urn:zfd:undeclared:{p}\""));
-                prefixes.push(p);
-            }
-            Ok(_) => return Some((cur, prefixes)),
-            Err(_) => return None,
+/// URDFs in the wild use `drake:` or `xacro:` undeclared), and those
+/// prefixes; `None` if the root element cannot take them (a DTD before
+/// it). `first` is the prefix the reader stopped at; the others are found
+/// in one scan (`<p:name` and ` p:name=`), so that the text is parsed once
+/// more, not once per prefix. At most 8 prefixes; declaring one the text
+/// does not use is harmless.
+pub(super) fn declare_prefixes(text: &str, first: &str) -> Option<(String, Vec<String>)> {
+    let mut prefixes: Vec<String> = Vec::new();
+    if declarable(first) {
+        prefixes.push(first.to_string());
+    }
+    let b = text.as_bytes();
+    let name_char = |c: u8| c.is_ascii_alphanumeric() || b"_-.".contains(&c);
+    for (colon, _) in text.match_indices(':') {
+        if prefixes.len() >= 8 {
+            break;
+        }
+        let start = b[..colon]
+            .iter()
+            .rposition(|&c| !name_char(c))
+            .map_or(0, |k| k + 1);
+        let before = start.checked_sub(1).map(|k| b[k]);
+        let end = b[colon + 1..]
+            .iter()
+            .position(|&c| !name_char(c))
+            .map_or(b.len(), |k| colon + 1 + k);
+        let element = before == Some(b'<');
+        let attribute =
+            before.is_some_and(|c| c.is_ascii_whitespace()) && b.get(end) == Some(&b'=');
+        if !(element || attribute) || end == colon + 1 {
+            continue;
+        }
+        let p = &text[start..colon];
+        if declarable(p)
+            && !prefixes.iter().any(|q| q == p)
+            && !text.contains(&format!("xmlns:{p}="))
+        {
+            prefixes.push(p.to_string());
         }
     }
-    None
+    if prefixes.is_empty() {
+        return None;
+    }
+    let at = root_name_end(text)?;
+    let decl: String = prefixes
+        .iter()
+        .map(|p| format!(" xmlns:{p}=\"urn:zfd:undeclared:{p}\""))
+        .collect();
+    let mut cur = String::with_capacity(text.len() + decl.len());
+    cur.push_str(&text[..at]);
+    cur.push_str(&decl);
+    cur.push_str(&text[at..]);
+    Some((cur, prefixes))
 }
 
 /// Refuses elements nested deeper than [`MAX_URDF_DEPTH`].
