@@ -62,8 +62,15 @@ pub fn parse_lock(s: &str) -> Result<Vec<(String, f64)>, String> {
 /// the drives.
 pub fn load_robot(spec: &RobotSpec) -> Result<Robot, String> {
     let name = &spec.model;
+    let lock: Vec<(&str, f64)> = spec.lock.iter().map(|(n, v)| (n.as_str(), *v)).collect();
     let robot = if name == "paper-arm" {
-        Robot::paper_arm()
+        if lock.is_empty() {
+            Robot::paper_arm()
+        } else {
+            Robot::paper_arm()
+                .with_locked_joints(&lock)
+                .map_err(|e| format!("--lock: {e}"))?
+        }
     } else {
         let path = std::path::Path::new(name);
         let ext = path
@@ -71,18 +78,10 @@ pub fn load_robot(spec: &RobotSpec) -> Result<Robot, String> {
             .and_then(|e| e.to_str())
             .unwrap_or("")
             .to_ascii_lowercase();
+        // the locks go on the raw tree, before the joint-count limit
         let r = match ext.as_str() {
-            "json" => Robot::from_json_file(path),
-            // locks on the raw tree, before the joint-count limit
-            "urdf" | "xml" => {
-                let lock: Vec<(&str, f64)> =
-                    spec.lock.iter().map(|(n, v)| (n.as_str(), *v)).collect();
-                return finish(
-                    spec,
-                    Robot::from_urdf_file_locked(path, &lock)
-                        .map_err(|e| format!("--robot {name}: {e}"))?,
-                );
-            }
+            "json" => Robot::from_json_file_locked(path, &lock),
+            "urdf" | "xml" => Robot::from_urdf_file_locked(path, &lock),
             _ => {
                 return Err(format!(
                     "--robot {name:?}: expected paper-arm, a .json model file or a .urdf"
@@ -90,14 +89,6 @@ pub fn load_robot(spec: &RobotSpec) -> Result<Robot, String> {
             }
         };
         r.map_err(|e| format!("--robot {name}: {e}"))?
-    };
-    let robot = if spec.lock.is_empty() {
-        robot
-    } else {
-        let lock: Vec<(&str, f64)> = spec.lock.iter().map(|(n, v)| (n.as_str(), *v)).collect();
-        robot
-            .with_locked_joints(&lock)
-            .map_err(|e| format!("--lock: {e}"))?
     };
     finish(spec, robot)
 }

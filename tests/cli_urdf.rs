@@ -131,3 +131,32 @@ fn the_exported_paper_arm_keeps_its_gear_ratios() {
         assert!(r.contains(" 101.0 "), "{r}");
     }
 }
+
+#[test]
+fn a_json_model_takes_its_locks_before_the_joint_limit() {
+    let mut m = zfd_core::Robot::paper_arm().to_model_file().unwrap();
+    let (j, l) = (m.joints.clone(), m.links.clone());
+    for k in 0..14 {
+        let mut jk = j[k % 6].clone();
+        jk.name = format!("extra{k}");
+        m.joints.push(jk);
+        m.links.push(l[k % 6].clone());
+    }
+    (m.limits, m.friction, m.drive, m.motors) = (None, None, None, None);
+    let p = temp("twenty.json", &m.to_json_string());
+    let path = p.to_str().unwrap();
+    let o = zfd(&["model", "show", "--robot", path]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("this one has 20"), "{}", stderr(&o));
+    let o = zfd(&[
+        "model",
+        "show",
+        "--robot",
+        path,
+        "--lock",
+        "extra10=0,extra11=0,extra12=0,extra13=0.3",
+    ]);
+    let _ = std::fs::remove_file(&p);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains(": 16 joints"));
+}

@@ -157,6 +157,12 @@ impl ModelFile {
 
     /// Builds the robot.
     pub fn to_robot(&self) -> Result<Robot> {
+        self.to_robot_locked(&[])
+    }
+
+    /// Builds the robot with the named joints locked at the given positions
+    /// \[rad or m\], before the [`MAX_DOF`](crate::MAX_DOF) limit is checked.
+    pub fn to_robot_locked(&self, locked: &[(&str, f64)]) -> Result<Robot> {
         let n = self.joints.len();
         len_ok("links", n, &self.links)?;
         let links: Vec<Inertial> = self
@@ -251,7 +257,14 @@ impl ModelFile {
         }
         extras.motors = self.motors.clone().unwrap_or_default();
         extras.control_rate_hz = self.control.as_ref().map(|c| c.rate_hz);
-        Robot::from_mdh(&self.name, &self.joints, &links, self.gravity, extras)
+        Robot::from_mdh_locked(
+            &self.name,
+            &self.joints,
+            &links,
+            self.gravity,
+            extras,
+            locked,
+        )
     }
 }
 
@@ -277,6 +290,13 @@ impl Robot {
     /// Builds a robot from a JSON model file on disk.
     pub fn from_json_file(path: impl AsRef<Path>) -> Result<Self> {
         Self::from_json_str(&read_text(path.as_ref())?)
+    }
+
+    /// [`Robot::from_json_file`] with the named joints locked at the given
+    /// positions \[rad or m\], before the [`MAX_DOF`](crate::MAX_DOF) limit
+    /// is checked.
+    pub fn from_json_file_locked(path: impl AsRef<Path>, locked: &[(&str, f64)]) -> Result<Self> {
+        ModelFile::from_json_str(&read_text(path.as_ref())?)?.to_robot_locked(locked)
     }
 
     /// The model file of an MDH-built robot (`None` for a URDF model, which

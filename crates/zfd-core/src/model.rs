@@ -548,6 +548,20 @@ impl Robot {
         gravity: [f64; 3],
         extras: MdhExtras,
     ) -> Result<Self> {
+        Self::from_mdh_locked(name, table, links, gravity, extras, &[])
+    }
+
+    /// [`Robot::from_mdh`] with the named joints locked at the given
+    /// positions \[rad or m\] before the [`MAX_DOF`] limit is checked (see
+    /// [`Robot::with_locked_joints`]; a locked model has no MDH table).
+    pub fn from_mdh_locked(
+        name: &str,
+        table: &[MdhJoint],
+        links: &[Inertial],
+        gravity: [f64; 3],
+        extras: MdhExtras,
+        locked: &[(&str, f64)],
+    ) -> Result<Self> {
         let n = table.len();
         check_len("links", n, links.len())?;
         if let Some(l) = &extras.limits {
@@ -613,6 +627,9 @@ impl Robot {
                 },
             });
         }
+        if !locked.is_empty() {
+            crate::lock::lock_raw(&mut raw, locked)?;
+        }
         Self::from_raw(
             name.to_string(),
             "base_link".into(),
@@ -621,7 +638,7 @@ impl Robot {
             extras.motors,
             extras.encoder_counts_per_rev,
             extras.control_rate_hz,
-            Some(table.to_vec()),
+            locked.is_empty().then(|| table.to_vec()),
         )
     }
 

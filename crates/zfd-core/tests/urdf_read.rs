@@ -407,3 +407,48 @@ fn an_unknown_lock_is_named_before_any_mimic() {
         "{e}"
     );
 }
+
+#[test]
+fn a_json_model_takes_its_locks_before_the_joint_count_limit_too() {
+    use zfd_core::{Inertial, MdhExtras, MdhJoint};
+    let table: Vec<MdhJoint> = (1..=20)
+        .map(|i| MdhJoint {
+            name: format!("j{i}"),
+            alpha: if i % 2 == 0 {
+                std::f64::consts::FRAC_PI_2
+            } else {
+                0.0
+            },
+            a: 0.1,
+            d: 0.05,
+            theta_offset: 0.0,
+            joint_type: None,
+        })
+        .collect();
+    let links = vec![Inertial::new(1.0, [0.05, 0.0, 0.0], [0.01, 0.01, 0.01, 0.0, 0.0, 0.0]); 20];
+    let e = Robot::from_mdh(
+        "long",
+        &table,
+        &links,
+        [0.0, 0.0, -9.81],
+        MdhExtras::default(),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(e, ModelError::UnsupportedDof { found: 20, .. }),
+        "{e}"
+    );
+    let locks = [("j17", 0.0), ("j18", 0.2), ("j19", 0.0), ("j20", -0.1)];
+    let r = Robot::from_mdh_locked(
+        "long",
+        &table,
+        &links,
+        [0.0, 0.0, -9.81],
+        MdhExtras::default(),
+        &locks,
+    )
+    .unwrap();
+    assert_eq!(r.dof(), 16);
+    assert!(r.mdh().is_none());
+    assert!((r.total_mass() - 20.0).abs() < 1e-12);
+}
