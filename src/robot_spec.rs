@@ -91,15 +91,9 @@ pub fn load_robot_with_report(
             .unwrap_or("")
             .to_ascii_lowercase();
         match ext.as_str() {
-            "json" => {
-                let r = Robot::from_json_file(path).map_err(|e| format!("--robot {name}: {e}"))?;
-                if lock.is_empty() {
-                    r
-                } else {
-                    r.with_locked_joints(&lock).map_err(lock_err)?
-                }
-            }
             // locks on the raw tree, before the joint-count limit
+            "json" => Robot::from_json_file_locked(path, &lock)
+                .map_err(|e| format!("--robot {name}: {e}"))?,
             "urdf" | "xml" => Robot::from_urdf_file_locked(path, &lock)
                 .map_err(|e| format!("--robot {name}: {e}"))?,
             _ => {

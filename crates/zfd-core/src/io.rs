@@ -216,8 +216,20 @@ impl ModelFile {
 
     /// Builds the robot (MDH form or tree form).
     pub fn to_robot(&self) -> Result<Robot> {
+        self.to_robot_locked(&[])
+    }
+
+    /// Builds the robot with the named joints locked at the given positions
+    /// \[rad or m\]: an MDH table's before the [`MAX_DOF`](crate::MAX_DOF)
+    /// limit is checked, a tree form's after it.
+    pub fn to_robot_locked(&self, locked: &[(&str, f64)]) -> Result<Robot> {
         if let Some(tree) = &self.tree {
-            return self.tree_to_robot(tree);
+            let r = self.tree_to_robot(tree)?;
+            return if locked.is_empty() {
+                Ok(r)
+            } else {
+                r.with_locked_joints(locked)
+            };
         }
         let n = self.joints.len();
         len_ok("links", n, &self.links)?;
@@ -229,10 +241,25 @@ impl ModelFile {
         let s = self.sections(n)?;
         let sources = s.drive_sources(n);
         let has_drive = s.extras.drive.is_some();
-        let robot = Robot::from_mdh(&self.name, &self.joints, &links, self.gravity, s.extras)?;
+        let robot = Robot::from_mdh_locked(
+            &self.name,
+            &self.joints,
+            &links,
+            self.gravity,
+            s.extras,
+            locked,
+        )?;
         if has_drive && sources.contains(&DriveSource::Placeholder) {
+            // the sources of the joints that still move
+            let kept: Vec<DriveSource> = self
+                .joints
+                .iter()
+                .zip(&sources)
+                .filter(|(j, _)| robot.joint_names().contains(&j.name))
+                .map(|(_, s)| *s)
+                .collect();
             let mut r = robot;
-            r.set_drive_sources(&sources);
+            r.set_drive_sources(&kept);
             return Ok(r);
         }
         Ok(robot)
@@ -383,6 +410,12 @@ impl Robot {
     /// Builds a robot from the text of a JSON model file.
     pub fn from_json_str(text: &str) -> Result<Self> {
         ModelFile::from_json_str(text)?.to_robot()
+    }
+
+    /// [`Robot::from_json_file`] with the named joints locked at the given
+    /// positions \[rad or m\] (see [`ModelFile::to_robot_locked`]).
+    pub fn from_json_file_locked(path: impl AsRef<Path>, locked: &[(&str, f64)]) -> Result<Self> {
+        ModelFile::from_json_str(&read_text(path.as_ref())?)?.to_robot_locked(locked)
     }
 
     /// Builds a robot from a JSON model file on disk.

@@ -386,8 +386,69 @@ fn undeclared_namespace_prefixes_are_read_as_urdfdom_reads_them() {
         "{w:?}"
     );
     assert!(w[1].contains("prefix xacro"), "{w:?}");
+    // an undeclared prefix on an attribute, too
+    let attr = s.replace("<link name=\"l1\">", "<link name=\"l1\" foo:bar=\"1\">");
+    let r = Robot::from_urdf_str(&attr).unwrap();
+    assert_eq!(r.warnings().len(), 3, "{:?}", r.warnings());
     // the line numbers are those of the file
     let bad = s.replace("<limit lower=\"-3\"", "<limit lower=\"x\"");
     let e = Robot::from_urdf_str(&bad).unwrap_err();
     assert!(matches!(e, ModelError::UrdfInvalid { line: 5, .. }), "{e}");
+}
+
+#[test]
+fn an_unknown_lock_is_named_before_any_mimic() {
+    let mimic = "<mimic joint=\"j1\"/>";
+    let s = chain(&[body(), body()], &["", mimic], "");
+    let e = Robot::from_urdf_str_locked(&s, &[("j_1", 0.0)]).unwrap_err();
+    assert!(matches!(e, ModelError::UnknownLock { .. }), "{e}");
+    assert!(
+        e.to_string().contains("\"j_1\"") && e.to_string().contains("j1, j2"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_json_model_takes_its_locks_before_the_joint_count_limit_too() {
+    use zfd_core::{Inertial, MdhExtras, MdhJoint};
+    let table: Vec<MdhJoint> = (1..=20)
+        .map(|i| MdhJoint {
+            name: format!("j{i}"),
+            alpha: if i % 2 == 0 {
+                std::f64::consts::FRAC_PI_2
+            } else {
+                0.0
+            },
+            a: 0.1,
+            d: 0.05,
+            theta_offset: 0.0,
+            joint_type: None,
+        })
+        .collect();
+    let links = vec![Inertial::new(1.0, [0.05, 0.0, 0.0], [0.01, 0.01, 0.01, 0.0, 0.0, 0.0]); 20];
+    let e = Robot::from_mdh(
+        "long",
+        &table,
+        &links,
+        [0.0, 0.0, -9.81],
+        MdhExtras::default(),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(e, ModelError::UnsupportedDof { found: 20, .. }),
+        "{e}"
+    );
+    let locks = [("j17", 0.0), ("j18", 0.2), ("j19", 0.0), ("j20", -0.1)];
+    let r = Robot::from_mdh_locked(
+        "long",
+        &table,
+        &links,
+        [0.0, 0.0, -9.81],
+        MdhExtras::default(),
+        &locks,
+    )
+    .unwrap();
+    assert_eq!(r.dof(), 16);
+    assert!(r.mdh().is_none());
+    assert!((r.total_mass() - 20.0).abs() < 1e-12);
 }
