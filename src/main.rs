@@ -81,9 +81,9 @@ struct SweepArgs {
     /// friction compensation to sweep).
     #[arg(long, default_value = "full")]
     mode: String,
-    /// `paper-arm`, or a `.json` / `.urdf` model file (the true arm).
-    #[arg(long, default_value = "paper-arm")]
-    robot: String,
+    /// The arm swept (model and true arm).
+    #[command(flatten)]
+    robot: RobotArgs,
     /// No sensor noise.
     #[arg(long)]
     ideal_sensors: bool,
@@ -106,9 +106,9 @@ struct IdentifyArgs {
     /// Write the identified model file (JSON, schema of paper-arm.json).
     #[arg(long, value_name = "MODEL.json")]
     out: Option<PathBuf>,
-    /// The run's model: `paper-arm`, or a `.json` / `.urdf` model file.
-    #[arg(long, default_value = "paper-arm")]
-    robot: String,
+    /// The run's model (with the drives and locks of the run).
+    #[command(flatten)]
+    robot: RobotArgs,
     /// State source: auto (true state for --ideal-sensors runs, else
     /// estimated) | estimated | estimated-raw | true.
     #[arg(long, default_value = "auto")]
@@ -135,9 +135,9 @@ struct IdentifyArgs {
 
 #[derive(Args, Debug)]
 struct ExcitationArgs {
-    /// `paper-arm`, or a `.json` / `.urdf` model file.
-    #[arg(long, default_value = "paper-arm")]
-    robot: String,
+    /// The arm to excite.
+    #[command(flatten)]
+    robot: RobotArgs,
     /// Seed of the search.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -263,6 +263,20 @@ fn parse_locks(s: &str) -> Result<Locks, String> {
 }
 
 impl RobotArgs {
+    /// The robot as the flags named it, for a log's options:
+    /// `--robot` alone when nothing else was given.
+    fn describe(&self) -> String {
+        let mut s = self.robot.clone();
+        if let Some(d) = &self.drives {
+            s.push_str(&format!(" --drives {d}"));
+        }
+        if let Some(Locks(l)) = &self.lock {
+            let l: Vec<String> = l.iter().map(|(n, v)| format!("{n}={v}")).collect();
+            s.push_str(&format!(" --lock {}", l.join(",")));
+        }
+        s
+    }
+
     pub(crate) fn spec(&self) -> RobotSpec {
         RobotSpec {
             model: self.robot.clone(),
@@ -337,7 +351,7 @@ fn simulate(a: SimulateArgs) -> Result<(), String> {
             mode: mode.name().into(),
             seed: a.seed,
             duration_s: cfg.duration,
-            options_json: opts.options_json(&cfg, &a.robot.robot),
+            options_json: opts.options_json(&cfg, &a.robot.describe()),
         };
         let opts = LogOptions {
             decimate: a.decimate,
@@ -489,7 +503,7 @@ fn calibrate(action: CalibrateAction) -> Result<(), String> {
     let noise = |ideal: bool| (!ideal).then(SensorNoise::default);
     match action {
         CalibrateAction::Sweep(a) => {
-            let robot = load_robot(&a.robot)?;
+            let robot = cli_model::load(&a.robot)?;
             zfd::check_model(&robot).map_err(|e| e.to_string())?;
             let mode = parse_mode(&a.mode)?;
             if a.joint == 0 || a.joint > robot.dof() {
@@ -564,7 +578,7 @@ fn calibrate(action: CalibrateAction) -> Result<(), String> {
             Ok(())
         }
         CalibrateAction::Identify(a) => {
-            let robot = load_robot(&a.robot)?;
+            let robot = cli_model::load(&a.robot)?;
             let state = match a.state.as_str() {
                 "auto" => None,
                 s => Some(s.parse::<zfd::StateSource>()?),
@@ -631,7 +645,7 @@ fn calibrate(action: CalibrateAction) -> Result<(), String> {
             Ok(())
         }
         CalibrateAction::Excitation(a) => {
-            let robot = load_robot(&a.robot)?;
+            let robot = cli_model::load(&a.robot)?;
             let opts = zfd::ExcitationOptions {
                 seed: a.seed,
                 iterations: a.iterations,
