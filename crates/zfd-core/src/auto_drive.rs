@@ -140,6 +140,10 @@ impl AutoDriveReport {
             .unwrap_or(5)
             .max(5);
         let mut s = String::new();
+        if self.choices.is_empty() {
+            s.push_str("drives auto: every joint has its drive and motor; nothing sized\n");
+            return s;
+        }
         let _ = writeln!(
             s,
             "drives auto: {} joint(s) sized (rule: docs/drives.md)",
@@ -286,6 +290,62 @@ fn references() -> Result<[(&'static str, MotorSpec, f64); 2]> {
     Ok([get("B", 3)?, get("A", 0)?])
 }
 
+/// A reference motor scaled for one joint.
+struct Scaled {
+    base: &'static str,
+    spec: MotorSpec,
+    /// The reference's rotor inertia \[kg*m^2\] (times `s` for the joint's).
+    jm0: f64,
+    s: f64,
+    w: f64,
+}
+
+/// Step 3 of the rule: the reference needing the least scaling, scaled in
+/// stack length for `t_peak` / `t_cont` at gear `r`, rewound for the
+/// back-EMF at velocity `v`.
+fn scale_motor(
+    refs: &[(&'static str, MotorSpec, f64); 2],
+    rule: &AutoDriveRule,
+    t_peak: f64,
+    t_cont: f64,
+    r: f64,
+    v: f64,
+) -> Scaled {
+    let fit = |m: &MotorSpec| {
+        let kt = torque_constant(m);
+        (t_peak / (r * kt * m.max_current)).max(t_cont / (r * kt * m.rated_current))
+    };
+    // the reference that needs the least scaling, either way
+    let (sb, sa) = (fit(&refs[0].1), fit(&refs[1].1));
+    let (base, spec0, jm0) = if sb.ln().abs() <= sa.ln().abs() {
+        &refs[0]
+    } else {
+        &refs[1]
+    };
+    let s = fit(spec0).max(rule.min_scale);
+    let p = f64::from(spec0.pole_pairs);
+    let e_max = rule.back_emf_fraction * spec0.dc_bus_voltage / 3f64.sqrt();
+    let e = p * r * v * spec0.flux_linkage * s;
+    let w = if e > e_max { e_max / e } else { 1.0 };
+    Scaled {
+        base,
+        spec: MotorSpec {
+            pole_pairs: spec0.pole_pairs,
+            rs: spec0.rs * s * w * w,
+            ld: spec0.ld * s * w * w,
+            lq: spec0.lq * s * w * w,
+            flux_linkage: spec0.flux_linkage * s * w,
+            rated_current: spec0.rated_current / w,
+            max_current: spec0.max_current / w,
+            dc_bus_voltage: spec0.dc_bus_voltage,
+            viscous_damping: spec0.viscous_damping,
+        },
+        jm0: *jm0,
+        s,
+        w,
+    }
+}
+
 impl Robot {
     /// [`Robot::with_auto_drives_rule`] with the default rule.
     pub fn with_auto_drives(&self) -> Result<(Robot, AutoDriveReport)> {
@@ -341,18 +401,6 @@ impl Robot {
             } else {
                 self.drive[j].gear_ratio
             };
-            let fit = |m: &MotorSpec| {
-                let kt = torque_constant(m);
-                (t_peak / (r * kt * m.max_current)).max(t_cont / (r * kt * m.rated_current))
-            };
-            // the reference that needs the least scaling, either way
-            let (sb, sa) = (fit(&refs[0].1), fit(&refs[1].1));
-            let (base, spec0, jm0) = if sb.ln().abs() <= sa.ln().abs() {
-                &refs[0]
-            } else {
-                &refs[1]
-            };
-            let s = fit(spec0).max(rule.min_scale);
             let v = if lim.velocity.is_finite() && lim.velocity > 0.0 {
                 lim.velocity
             } else {
@@ -361,21 +409,14 @@ impl Robot {
                     JointType::Prismatic => rule.default_velocity_prismatic,
                 }
             };
-            let p = f64::from(spec0.pole_pairs);
-            let e_max = rule.back_emf_fraction * spec0.dc_bus_voltage / 3f64.sqrt();
-            let e = p * r * v * spec0.flux_linkage * s;
-            let w = if e > e_max { e_max / e } else { 1.0 };
-            let spec = MotorSpec {
-                pole_pairs: spec0.pole_pairs,
-                rs: spec0.rs * s * w * w,
-                ld: spec0.ld * s * w * w,
-                lq: spec0.lq * s * w * w,
-                flux_linkage: spec0.flux_linkage * s * w,
-                rated_current: spec0.rated_current / w,
-                max_current: spec0.max_current / w,
-                dc_bus_voltage: spec0.dc_bus_voltage,
-                viscous_damping: spec0.viscous_damping,
-            };
+            let Scaled {
+                base,
+                spec,
+                jm0,
+                s,
+                w,
+            } = scale_motor(&refs, rule, t_peak, t_cont, r, v);
+            let p = f64::from(spec.pole_pairs);
             let motor = format!("auto-{name}");
             validate_motor(&motor, &spec)?;
             let kt = torque_constant(&spec);

@@ -1746,8 +1746,8 @@ fn calib_err(e: zfd::CalibError) -> PyErr {
 /// `state` "auto" (the true state for ideal-sensor runs, else the
 /// estimate), "estimated", "estimated-raw" or "true"; `params` "auto",
 /// "friction" or "full"; `stribeck_velocity` [rad/s] fits a Stribeck term.
-/// Returns (report as JSON, the identified model file as JSON text or
-/// None, the report as text). Releases the GIL.
+/// Returns (report as JSON, the identified model file as JSON text (any
+/// robot has one), the report as text). Releases the GIL.
 #[pyfunction]
 #[pyo3(signature = (trace, robot = None, state = "auto", params = "auto", stribeck_velocity = None, min_speed = 0.04))]
 fn identify(
@@ -1758,7 +1758,7 @@ fn identify(
     params: &str,
     stribeck_velocity: Option<f64>,
     min_speed: f64,
-) -> PyResult<(String, Option<String>, String)> {
+) -> PyResult<(String, String, String)> {
     let robot = robot
         .map(|r| r.robot.clone())
         .unwrap_or_else(Robot::paper_arm);
@@ -1797,7 +1797,7 @@ fn identify(
         })
         .map_err(calib_err)?;
     let json = serde_json::to_string(&id).map_err(|e| PyValueError::new_err(e.to_string()))?;
-    Ok((json, Some(file.to_json_string()), id.report()))
+    Ok((json, file.to_json_string(), id.report()))
 }
 
 /// The scenarios: [(name, default duration [s], description)].

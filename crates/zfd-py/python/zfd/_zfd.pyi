@@ -265,7 +265,7 @@ def identify(
     params: str = "auto",
     stribeck_velocity: Optional[float] = None,
     min_speed: float = 0.04,
-) -> Tuple[str, Optional[str], str]:
+) -> Tuple[str, str, str]:
     """(report JSON, identified model file JSON or None, report text)."""
     ...
 
