@@ -94,16 +94,13 @@ pub(crate) fn model(action: ModelAction) -> Result<(), String> {
                     )
                 }
             };
-            export(&load(&robot)?, format, out, true)
+            export(&load(&robot)?, format, out)
         }
-        ModelAction::ExportUrdf { robot, out } => {
-            let quiet = out.is_none();
-            export(&load(&robot)?, Format::Urdf, out, !quiet)
-        }
+        ModelAction::ExportUrdf { robot, out } => export(&load(&robot)?, Format::Urdf, out),
     }
 }
 
-fn export(r: &Robot, format: Format, out: Option<PathBuf>, report: bool) -> Result<(), String> {
+fn export(r: &Robot, format: Format, out: Option<PathBuf>) -> Result<(), String> {
     let (text, name) = match format {
         Format::Json => {
             let mut t = r.to_model_file().to_json_string();
@@ -123,15 +120,11 @@ fn export(r: &Robot, format: Format, out: Option<PathBuf>, report: bool) -> Resu
     match out {
         None => {
             print!("{text}");
-            if report {
-                eprintln!("{}", line("stdout"));
-            }
+            eprintln!("{}", line("to stdout"));
         }
         Some(p) => {
             crate::write_atomically(&p, text.as_bytes())?;
-            if report {
-                println!("{}", line(&p.display().to_string()));
-            }
+            println!("{}", line(&p.display().to_string()));
         }
     }
     Ok(())
