@@ -430,3 +430,51 @@ fn the_ur10_example_drives_meet_their_stated_sizing() {
         assert!(e <= 0.8 * m.dc_bus_voltage / 3f64.sqrt(), "{name}: {e} V");
     }
 }
+
+/// A vertical prismatic lift carrying a revolute arm: the lift's bound is
+/// the carried weight, auto gives it a ball screw; without position limits
+/// on the lift, the arm's load has no bound and auto says so.
+#[test]
+fn auto_sizes_prismatic_joints_and_refuses_unbounded_ones() {
+    let urdf = |limits: &str| {
+        format!(
+            r#"<robot name="lift">
+  <link name="base"/>
+  <link name="carriage"><inertial><mass value="5"/><inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="arm"><inertial><origin xyz="0.25 0 0"/><mass value="2"/><inertia ixx="0.01" iyy="0.02" izz="0.02" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="lift" type="prismatic"><parent link="base"/><child link="carriage"/><axis xyz="0 0 1"/>{limits}</joint>
+  <joint name="shoulder" type="revolute"><parent link="carriage"/><child link="arm"/><origin xyz="0 0 0.1"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" effort="20" velocity="2"/></joint>
+</robot>"#
+        )
+    };
+    let r = Robot::from_urdf_str(&urdf(
+        r#"<limit lower="0" upper="0.5" effort="200" velocity="0.3"/>"#,
+    ))
+    .unwrap();
+    let b = gravity_torque_bounds(&r);
+    assert!((b[0] - 7.0 * 9.81).abs() < 1e-9, "{b:?}");
+    assert!((b[1] - 2.0 * 9.81 * 0.25).abs() < 1e-9, "{b:?}");
+    let (a, report) = r.with_auto_drives().unwrap();
+    a.check_drives().unwrap();
+    assert_eq!(report.choices.len(), 2);
+    assert!((a.drive()[0].gear_ratio - std::f64::consts::TAU / 0.005).abs() < 1e-9);
+    assert_eq!(a.drive()[1].gear_ratio, 101.0);
+    // a lift without position limits: its own load is still bounded
+    let free = Robot::from_urdf_str(&urdf(r#"<limit effort="200" velocity="0.3"/>"#)).unwrap();
+    assert!(free.with_auto_drives().is_ok());
+    // but a revolute joint that carries an unlimited slider has no bound
+    let boom = Robot::from_urdf_str(
+        r#"<robot name="boom">
+  <link name="base"/>
+  <link name="l1"><inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="l2"><inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="pivot" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="50" velocity="1"/></joint>
+  <joint name="slide" type="prismatic"><parent link="l1"/><child link="l2"/><axis xyz="1 0 0"/><limit effort="50" velocity="0.2"/></joint>
+</robot>"#,
+    )
+    .unwrap();
+    assert!(gravity_torque_bounds(&boom)[0].is_infinite());
+    let e = boom.with_auto_drives().unwrap_err().to_string();
+    assert!(e.contains("pivot") && e.contains("no bound"), "{e}");
+}
