@@ -41,8 +41,8 @@ pub use controller::{
     SafetyFlags, Telemetry, FULL_MODE_INERTIA_GAIN,
 };
 pub use hardware::{
-    motor_params_for, DriveCommand, Hardware, HardwareError, Mismatch, PlantOptions, SensorNoise,
-    Sensors, VirtualHardware,
+    motor_params_for, stiff_substeps, DriveCommand, Hardware, HardwareError, Mismatch,
+    PlantOptions, SensorNoise, Sensors, VirtualHardware, STIFF_STEP_LIMIT,
 };
 pub use mcap_log::{read_log, LogError, LogOptions, LogStats, LoggedRun, McapLogger, RunInfo};
 pub use options::SimOptions;

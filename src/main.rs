@@ -183,7 +183,10 @@ enum ModelAction {
 }
 
 #[derive(Args, Debug)]
-#[command(allow_negative_numbers = true)]
+#[command(
+    allow_negative_numbers = true,
+    after_help = "Examples:\n  zfd simulate --scenario hold\n  zfd simulate --robot panda.urdf --drives auto --lock panda_finger_joint1=0,panda_finger_joint2=0\n\nEvery scenario fits the arm it runs on: its start pose, the joint drag-j2 drags (the second\nmoving joint), how far, the Cartesian line and the hand's stiffness come from the arm's limits,\nreach and inertia (docs/scenarios.md). A model the loop cannot simulate (no mass, a singular mass\nmatrix at the start pose) is refused before the run; a run whose state turns non-finite stops\nwith an error (exit 2)."
+)]
 struct SimulateArgs {
     /// Scenario (see `zfd scenarios`).
     #[arg(long, default_value = "drag-j2")]
@@ -261,8 +264,9 @@ struct RobotArgs {
     /// each joint's drive from the robot itself.
     #[arg(long, value_name = "FILE|auto")]
     drives: Option<String>,
-    /// Joints fixed at a position, e.g. `--lock finger1=0,finger2=0.01`
-    /// (rad or m), applied before the joint-count limit.
+    /// Joints fixed at a position [rad or m], their links merged into the
+    /// parent's, applied before the joint-count limit of 16, e.g. a Panda's
+    /// fingers: `--lock panda_finger_joint1=0,panda_finger_joint2=0`.
     #[arg(long, value_name = "NAME=VALUE,...", value_parser = parse_locks)]
     lock: Option<Locks>,
 }
@@ -410,12 +414,18 @@ fn simulate(a: SimulateArgs) -> Result<(), String> {
             serde_json::to_string_pretty(&out.summary).map_err(|e| e.to_string())?
         );
     } else {
-        print_summary(&out.summary, &out.joint_names, a.out.as_deref());
+        let prismatic: Vec<bool> = cfg
+            .robot
+            .joint_types()
+            .iter()
+            .map(|k| *k == zfd_core::JointType::Prismatic)
+            .collect();
+        print_summary(&out.summary, &out.joint_names, &prismatic, a.out.as_deref());
     }
     Ok(())
 }
 
-fn print_summary(s: &Summary, names: &[String], out: Option<&std::path::Path>) {
+fn print_summary(s: &Summary, names: &[String], prismatic: &[bool], out: Option<&std::path::Path>) {
     println!(
         "zfd simulate: {} in {} mode, {:.3} s simulated ({} ticks)",
         s.scenario, s.mode, s.duration_s, s.ticks
@@ -462,7 +472,14 @@ fn print_summary(s: &Summary, names: &[String], out: Option<&std::path::Path>) {
         .final_q
         .iter()
         .zip(names)
-        .map(|(q, n)| format!("{n} {:.2}", q.to_degrees()))
+        .zip(prismatic)
+        .map(|((q, n), &p)| {
+            if p {
+                format!("{n} {q:.4} m")
+            } else {
+                format!("{n} {:.2}", q.to_degrees())
+            }
+        })
         .collect();
     println!("  final q [deg]         {}", q.join(", "));
     println!(

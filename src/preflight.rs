@@ -82,3 +82,26 @@ pub fn first_non_finite(q: &[f64], qd: &[f64]) -> Option<usize> {
     }
     (0..q.len()).find(|&j| !(q[j].is_finite() && qd[j].is_finite()))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn non_finite_state_is_found() {
+        assert_eq!(first_non_finite(&[0.0, 1.0], &[2.0, 3.0]), None);
+        assert_eq!(first_non_finite(&[0.0, f64::NAN], &[2.0, 3.0]), Some(1));
+        assert_eq!(
+            first_non_finite(&[0.0, 1.0], &[f64::INFINITY, 3.0]),
+            Some(0)
+        );
+        assert_eq!(first_non_finite(&[], &[]), None);
+    }
+
+    #[test]
+    fn paper_arm_is_simulable() {
+        let r = Robot::paper_arm();
+        check_has_mass(&r).unwrap();
+        check_inertia_at(&r, &[0.0; 6]).unwrap();
+    }
+}

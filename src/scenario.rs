@@ -10,13 +10,15 @@ use crate::record::MAX_JOINTS;
 /// A scenario by name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ScenarioKind {
-    /// The paper's experiment: joint 2 dragged from 0 to 30 degrees, the other joints free.
+    /// The paper's experiment: the second joint dragged 30 degrees, the
+    /// other joints free (on any arm: [`Scenario::for_robot`]).
     DragJ2,
     /// No hand: the arm released at a pose must stay put.
     Hold,
-    /// Drag joint 2, then let go: does it stop where released?
+    /// Drag the second joint, then let go: does it stop where released?
     DragRelease,
-    /// Move the flange 0.2 m along a line by a hand at the flange.
+    /// Move the flange along a line (0.2 m along base y on the paper arm)
+    /// by a hand at the flange.
     CartesianDrag,
     /// Constant-velocity moves of each joint in turn (tracking control), for identification.
     FrictionSweep,
@@ -56,10 +58,10 @@ impl ScenarioKind {
     /// One line describing it.
     pub fn description(&self) -> &'static str {
         match self {
-            ScenarioKind::DragJ2 => "the paper's experiment: a hand drags joint 2 from 0 to 30 deg (0.5-2.5 s), other joints free",
+            ScenarioKind::DragJ2 => "the paper's experiment: a hand drags the second joint 30 deg (0.5-2.5 s), other joints free",
             ScenarioKind::Hold => "no hand: the arm is released at a pose and must stay put",
-            ScenarioKind::DragRelease => "drag joint 2 to 30 deg, hold, let go at 2.5 s: drift in the second after release",
-            ScenarioKind::CartesianDrag => "a hand at the flange pulls it 0.2 m along the base y axis (Jacobian transpose)",
+            ScenarioKind::DragRelease => "drag the second joint 30 deg, hold, let go at 2.5 s: drift in the second after release",
+            ScenarioKind::CartesianDrag => "a hand at the flange pulls it along a line (paper arm: 0.2 m along base y; Jacobian transpose)",
             ScenarioKind::FrictionSweep => "tracking control moves each joint in turn at +-0.05..0.8 rad/s (identification data)",
             ScenarioKind::TeachReplay => "drag joints 1-3 through waypoints while recording, return, replay with computed torque",
             ScenarioKind::Excitation => "tracking control along a finite Fourier series in all joints at once (identification data)",
@@ -778,6 +780,43 @@ mod tests {
         assert_eq!(
             "excitation".parse::<ScenarioKind>().unwrap(),
             ScenarioKind::Excitation
+        );
+    }
+
+    /// On the paper arm the fitted scenarios are the paper's: poses, the
+    /// 30 deg drag of joint 2, the hands, the 0.2 m line along +y, the
+    /// sweep's speeds and the built-in excitation, all bit for bit.
+    #[test]
+    fn paper_arm_gets_the_paper_numbers() {
+        let p = Robot::paper_arm();
+        let nominal = |k: ScenarioKind| k.nominal_pose().to_vec();
+        for k in ScenarioKind::ALL {
+            let s = Scenario::for_robot(k, &p).unwrap();
+            assert_eq!(s.q0, nominal(k), "{}", k.name());
+            assert_eq!(s.drag_joint, 1);
+            assert_eq!(s.drag_move, 30f64.to_radians());
+            assert!(s.sweep_scale.iter().all(|&x| x == 1.0));
+            assert_eq!(s.waypoints, Scenario::paper_waypoints(&s.q0));
+            match (k, &s.hand) {
+                (
+                    _,
+                    Hand::Joint {
+                        stiffness, damping, ..
+                    },
+                ) => {
+                    assert_eq!((*stiffness, *damping), (300.0, 20.0), "{}", k.name())
+                }
+                (_, Hand::Cartesian { stiffness, damping }) => {
+                    assert_eq!((*stiffness, *damping), (3000.0, 100.0));
+                    assert_eq!(s.dx, Vector3::new(0.0, 0.2, 0.0));
+                }
+                (_, Hand::None) => {}
+            }
+        }
+        let q0 = ScenarioKind::Excitation.initial_q(&p);
+        assert_eq!(
+            FourierTrajectory::paper_arm().fitted(&p, &q0),
+            FourierTrajectory::paper_arm()
         );
     }
 

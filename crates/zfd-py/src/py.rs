@@ -1520,11 +1520,51 @@ fn robot_arg(what: &str, r: &Bound<'_, PyAny>) -> PyResult<(Robot, String)> {
     Ok((load_robot_spec(&spec)?, spec))
 }
 
+/// `simulate(lock=...)`: a dict `{name: value}` or a sequence of
+/// `(name, value)` pairs \[rad or m\], checked as `--lock` is (finite
+/// values, no name twice).
+fn lock_arg(lock: &Bound<'_, PyAny>) -> PyResult<Vec<(String, f64)>> {
+    let pairs = if let Ok(d) = lock.cast::<PyDict>() {
+        locked_pairs(d)?
+    } else {
+        let bad = || {
+            PyTypeError::new_err(
+                "lock: expected a dict {name: value} or a list of (name, value) pairs",
+            )
+        };
+        let mut out = Vec::new();
+        for item in lock.try_iter().map_err(|_| bad())? {
+            let pair: (String, f64) = item?.extract().map_err(|_| bad())?;
+            out.push(pair);
+        }
+        out
+    };
+    let text: Vec<String> = pairs.iter().map(|(n, v)| format!("{n}={v:e}")).collect();
+    if pairs
+        .iter()
+        .any(|(n, _)| n.contains(',') || n.contains('='))
+    {
+        return Err(PyValueError::new_err(
+            "lock: joint names may not contain ',' or '='",
+        ));
+    }
+    zfd::parse_lock(&text.join(",")).map_err(|e| PyValueError::new_err(e.replace("--lock", "lock")))
+}
+
+/// `robot` with the joints of `lock` locked (the CLI's `--lock`).
+fn apply_lock(robot: Robot, lock: &[(String, f64)]) -> PyResult<Robot> {
+    if lock.is_empty() {
+        return Ok(robot);
+    }
+    let refs: Vec<(&str, f64)> = lock.iter().map(|(n, v)| (n.as_str(), *v)).collect();
+    robot.with_locked_joints(&refs).map_err(input_err)
+}
+
 /// Runs a scenario on the virtual hardware at 10 kHz, as `zfd simulate`
 /// does with the same options (the CLI's flags in snake_case). Returns the
 /// raw trace (every `decimate`-th tick). Releases the GIL.
 #[pyfunction]
-#[pyo3(signature = (scenario = "drag-j2", mode = "full", duration = None, seed = 0, *, ideal_sensors = false, coulomb_gain = None, viscous_gain = None, gravity_gain = None, inertia_gain = None, mass_scale = 1.0, friction_scale = 1.0, friction_spread = 0.0, substeps = 1, robot = None, plant = None, decimate = 1, realtime = false))]
+#[pyo3(signature = (scenario = "drag-j2", mode = "full", duration = None, seed = 0, *, ideal_sensors = false, coulomb_gain = None, viscous_gain = None, gravity_gain = None, inertia_gain = None, mass_scale = 1.0, friction_scale = 1.0, friction_spread = 0.0, substeps = 1, robot = None, plant = None, decimate = 1, realtime = false, lock = None))]
 fn simulate(
     py: Python<'_>,
     scenario: &str,
@@ -1544,15 +1584,22 @@ fn simulate(
     plant: Option<&Bound<'_, PyAny>>,
     decimate: u32,
     realtime: bool,
+    lock: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PyRawTrace> {
+    let lock = match lock {
+        Some(l) if !l.is_none() => lock_arg(l)?,
+        _ => Vec::new(),
+    };
     let (robot, spec) = match robot {
         None => (Robot::paper_arm(), "paper-arm".to_string()),
         Some(r) => robot_arg("robot", r)?,
     };
+    let robot = apply_lock(robot, &lock)?;
     let plant_friction = match plant {
         None => None,
         Some(p) => {
             let (plant, spec) = robot_arg("plant", p)?;
+            let plant = apply_lock(plant, &lock)?;
             if plant.dof() != robot.dof() {
                 return Err(PyValueError::new_err(format!(
                     "plant {spec} has {} joints, robot has {}",

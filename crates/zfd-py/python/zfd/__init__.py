@@ -155,7 +155,10 @@ def simulate(
     (plant mismatch), substeps (RK4 substeps per 100 us), robot (a Robot,
     "paper-arm" or a .json / .urdf path), plant (the true arm's friction from
     another model, same forms), decimate (keep every k-th tick in
-    the trace, default 1), realtime (pace to the wall clock).
+    the trace, default 1), realtime (pace to the wall clock), lock (joints
+    fixed at a position [rad or m] before the run, as ``--lock``: a dict
+    ``{"panda_finger_joint1": 0.0}`` or a list of ``(name, value)`` pairs;
+    the plant is locked the same way).
 
     Returns a Trace; ``trace.summary`` is the CLI's ``--json``. Releases the GIL.
     """

@@ -7,7 +7,7 @@ ValueError naming the shape expected and the shape given.
 """
 
 import os
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -233,6 +233,7 @@ def simulate(
     plant: Union[Robot, str, None] = None,
     decimate: int = 1,
     realtime: bool = False,
+    lock: Union[Mapping[str, float], Sequence[Tuple[str, float]], None] = None,
 ) -> RawTrace: ...
 def read_mcap(path: PathLike) -> RawTrace: ...
 def scenarios() -> List[Tuple[str, float, str]]:
