@@ -443,7 +443,8 @@ impl Controller {
             }
         };
         let mut tau_joint = [0.0; MAX_JOINTS];
-        let mut rec = TermsRecord::default();
+        // straight into the telemetry (its first n entries; the rest stay 0)
+        let rec = &mut self.telemetry.terms;
         for j in 0..n {
             rec.gravity[j] = terms.gravity[j];
             rec.coulomb[j] = terms.coulomb[j];
@@ -583,7 +584,6 @@ impl Controller {
         t.q = self.q;
         t.qd = self.qd;
         t.qdd = self.qdd;
-        t.terms = rec;
         t.tau_motor = tau_motor;
         t.i_meas = i_meas;
         t.tau_ext = self.tau_ext;

@@ -367,6 +367,9 @@ pub fn run(
         n,
         ..TickRecord::default()
     };
+    // the tracking reference's storage, reused (only its first n entries
+    // are written and read)
+    let mut r = Reference::default();
     for k in 0..ticks {
         if let Some(rt) = rt.as_mut() {
             rt.wait(k, dt);
@@ -376,7 +379,6 @@ pub fn run(
         hw.read(&mut sensors);
         // the tracking reference, if the scenario uses one
         let mut reference = None;
-        let mut r = Reference::default();
         if sweep {
             let (q, qd, qdd) = scen.sweep_reference(t);
             r = Reference { q, qd, qdd };
