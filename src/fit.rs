@@ -57,7 +57,7 @@ pub(crate) fn clamp_in(l: &JointLimits, x: f64) -> f64 {
 /// beyond, or a prismatic joint): 0 when 0 is inside the range (with the
 /// margin), else the middle of the range (or the nearer end when the range
 /// is open on one side).
-fn neutral(l: &JointLimits) -> f64 {
+pub fn neutral(l: &JointLimits) -> f64 {
     let z = clamp_in(l, 0.0);
     if z == 0.0 || !(l.lower.is_finite() && l.upper.is_finite()) {
         z
@@ -169,7 +169,7 @@ pub fn reach(robot: &Robot, q: &[f64]) -> Result<f64, ModelError> {
 
 /// Base-frame directions tried for the Cartesian line, in order: the
 /// paper's +y first.
-const DIRECTIONS: [[f64; 3]; 6] = [
+pub const DIRECTIONS: [[f64; 3]; 6] = [
     [0.0, 1.0, 0.0],
     [0.0, -1.0, 0.0],
     [1.0, 0.0, 0.0],

@@ -202,7 +202,7 @@ pub struct Scenario {
     pub drag_move: f64,
     /// Teach-replay's waypoints for joints 1-3 (first: the start pose).
     pub waypoints: [[f64; 3]; TEACH_SEGMENTS + 1],
-    /// Per joint, the factor on [`SWEEP_LEVELS`] (1 unless the joint's
+    /// Per joint, the factor on the sweep's speed levels (1 unless the joint's
     /// velocity limit or range is too small for the paper's speeds).
     pub sweep_scale: Vec<f64>,
 }
@@ -500,7 +500,7 @@ impl Scenario {
     }
 }
 
-/// The factor on [`SWEEP_LEVELS`] for a joint starting at `q0`: 1, or less
+/// The factor on `SWEEP_LEVELS` for a joint starting at `q0`: 1, or less
 /// so that the fastest level stays within 80 % of the velocity limit (the
 /// controller's damping threshold) and its outward move within the range
 /// with [`fit::pose_margin`].
