@@ -170,7 +170,9 @@ def simulate(
     "paper-arm" or a .json / .urdf path), plant (the true arm's friction from
     another model, same forms), drives (drive data for the robot: a drives
     file's path, a dict with its content, or "auto"; see docs/drives.md),
-    lock ({joint: value [rad or m]}, joints locked before auto sizing),
+    lock (joints fixed at a position [rad or m] before the run and before
+    auto sizing, as ``--lock``: a dict ``{"panda_finger_joint1": 0.0}`` or a
+    list of ``(name, value)`` pairs; the plant is locked the same way),
     decimate (keep every k-th tick in the trace, default 1), realtime (pace
     to the wall clock).
 
