@@ -167,6 +167,12 @@ pub struct VirtualHardware {
     braked: bool,
     t: f64,
     qdd_last: JointArray,
+    /// Scratch of the RK4 step, kept here so that a step zeroes nothing:
+    /// the stage derivative (q, qd, id, iq), the weighted sum of the
+    /// stages, the joint torque; only the first `n` entries are used.
+    dk: [JointArray; 4],
+    ksum: [JointArray; 4],
+    tau_stage: JointArray,
 }
 
 /// Largest `h * lambda` the plant lets one RK4 step take, `lambda` the
@@ -451,6 +457,9 @@ impl VirtualHardware {
             braked: false,
             t: 0.0,
             qdd_last: [0.0; MAX_JOINTS],
+            dk: [[0.0; MAX_JOINTS]; 4],
+            ksum: [[0.0; MAX_JOINTS]; 4],
+            tau_stage: [0.0; MAX_JOINTS],
             opts,
         })
     }
@@ -530,18 +539,13 @@ impl VirtualHardware {
         ke + pe + rotor
     }
 
-    /// Derivative of the coupled state at (q, qd, id, iq) with the held voltages.
+    /// Derivative of the coupled state at (q, qd, id, iq) with the held
+    /// voltages, into `self.dk`.
     #[inline]
-    fn derivative(
-        &mut self,
-        q: &JointArray,
-        qd: &JointArray,
-        id: &JointArray,
-        iq: &JointArray,
-        out: &mut [JointArray; 4],
-    ) {
+    fn derivative(&mut self, q: &JointArray, qd: &JointArray, id: &JointArray, iq: &JointArray) {
         let n = self.n;
-        let mut tau = [0.0; MAX_JOINTS];
+        let out = &mut self.dk;
+        let tau = &mut self.tau_stage;
         for j in 0..n {
             let r = self.gear[j];
             let mut t = self.tau_ext[j] - self.friction_eval[j].torque(qd[j]);
@@ -587,17 +591,16 @@ impl VirtualHardware {
             let y = [self.q, self.qd, self.id, self.iq];
             // k1 + 2 k2 + 2 k3 + k4, summed in that order as the stages come
             // (no stage derivative is kept)
-            let mut ksum = [[0.0; MAX_JOINTS]; 4];
             let mut stage = y;
-            let mut d = [[0.0; MAX_JOINTS]; 4];
             for s in 0..4 {
-                self.derivative(&stage[0], &stage[1], &stage[2], &stage[3], &mut d);
+                self.derivative(&stage[0], &stage[1], &stage[2], &stage[3]);
+                let (d, ksum) = (&mut self.dk, &mut self.ksum);
                 if self.braked {
-                    d[0] = [0.0; MAX_JOINTS];
-                    d[1] = [0.0; MAX_JOINTS];
+                    d[0][..n].fill(0.0);
+                    d[1][..n].fill(0.0);
                 }
                 if s == 0 {
-                    self.qdd_last = d[1];
+                    self.qdd_last[..n].copy_from_slice(&d[1][..n]);
                 }
                 let (c, wk) = match s {
                     0 => (0.5 * h, 1.0),
@@ -619,12 +622,13 @@ impl VirtualHardware {
                 }
             }
             let w = h / 6.0;
-            for v in 0..4 {
-                for j in 0..n {
-                    ksum[v][j] = y[v][j] + w * ksum[v][j];
-                }
+            let ks = &self.ksum;
+            for j in 0..n {
+                self.q[j] = y[0][j] + w * ks[0][j];
+                self.qd[j] = y[1][j] + w * ks[1][j];
+                self.id[j] = y[2][j] + w * ks[2][j];
+                self.iq[j] = y[3][j] + w * ks[3][j];
             }
-            [self.q, self.qd, self.id, self.iq] = ksum;
         }
         self.t += self.opts.period;
     }
