@@ -2,8 +2,9 @@
 //! (simulating the exported file gives the same summary), `--drives FILE`
 //! and `--drives auto`, placeholder drives refused with one line.
 //!
-//! The URDF export's transmissions are another change's (the URDF writer):
-//! the round trips here are through the JSON model file.
+//! The round trips go through both exports: the JSON model file, and the
+//! URDF (transmissions, `drake:rotor_inertia`, `<dynamics>` friction, and
+//! zfd's own `<zfd:motor>` for the motors no URDF convention carries).
 
 use std::path::PathBuf;
 use std::process::{Command, Output};
@@ -63,16 +64,60 @@ fn summary(robot_args: &[&str], scenario: &str, duration: &str) -> serde_json::V
 }
 
 fn export_json(robot_args: &[&str], name: &str) -> String {
+    export_as("json", robot_args, name)
+}
+
+fn export_as(format: &str, robot_args: &[&str], name: &str) -> String {
     let out = tmp(name);
     let o = out.to_str().unwrap().to_string();
-    let mut args = vec!["model", "export", "--format", "json", "--out", &o];
+    let mut args = vec!["model", "export", "--format", format, "--out", &o];
     args.extend_from_slice(robot_args);
     let text = ok(&zfd(&args));
     assert!(
-        text.contains(&o) && text.contains("json") && text.contains("moving joints"),
+        text.contains(&o) && text.contains(format) && text.contains("moving joints"),
         "{text}"
     );
     o
+}
+
+/// Simulating a URDF export gives the original's summary: the paper arm
+/// (its MDH model, motors A and B), the UR10 with its drives file, and the
+/// auto-sized UR5 with a locked wrist.
+#[test]
+fn urdf_exports_simulate_identically() {
+    let ur10 = data("ur10_robot.urdf");
+    let drives = data("ur10.drives.json");
+    let ur5 = data("ur5_robot.urdf");
+    let cases: [(&str, Vec<&str>); 3] = [
+        ("paper.urdf", vec![]),
+        ("ur10.urdf", vec!["--robot", &ur10, "--drives", &drives]),
+        (
+            "ur5-auto-locked.urdf",
+            vec![
+                "--robot",
+                &ur5,
+                "--drives",
+                "auto",
+                "--lock",
+                "wrist_3_joint=0.5",
+            ],
+        ),
+    ];
+    for (name, orig) in &cases {
+        let file = export_as("urdf", orig, name);
+        let text = std::fs::read_to_string(&file).unwrap();
+        assert!(
+            text.contains("<zfd:motor ") && text.contains("<transmission"),
+            "{name}"
+        );
+        for scenario in ["drag-j2", "hold"] {
+            assert_eq!(
+                summary(orig, scenario, "0.5"),
+                summary(&["--robot", &file], scenario, "0.5"),
+                "{name} {scenario}"
+            );
+        }
+    }
 }
 
 #[test]
@@ -134,11 +179,12 @@ fn placeholder_drives_are_refused_in_one_line() {
             "{err}"
         );
     }
-    // the export of a placeholder robot stays refused
+    // the export of a robot without motors stays refused (the stock UR5's
+    // transmissions say r = 1 and name no motor)
     let file = export_json(&["--robot", &ur5], "ur5-placeholder.json");
     let err = refused(&zfd(&["simulate", "--robot", &file]));
     assert!(
-        err.contains("placeholder") && err.contains("--drives"),
+        err.contains("no motor") && err.contains("r = 1") && err.contains("--drives"),
         "{err}"
     );
 }

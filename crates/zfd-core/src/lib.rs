@@ -87,6 +87,6 @@ pub use regressor::{
     regressor, BaseParameters, RegressorWorkspace, PARAMETER_NAMES, PARAMETER_UNITS,
     PARAMS_PER_BODY,
 };
-pub use urdf::{DRAKE_NAMESPACE, MAX_URDF_BYTES, MAX_URDF_DEPTH, MAX_URDF_NODES};
+pub use urdf::{DRAKE_NAMESPACE, MAX_URDF_BYTES, MAX_URDF_DEPTH, MAX_URDF_NODES, ZFD_NAMESPACE};
 pub use warning::ModelWarning;
 pub use workspace::{Pose, Workspace};

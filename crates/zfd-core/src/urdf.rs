@@ -67,8 +67,9 @@ mod export;
 mod transmission;
 mod xml;
 pub use export::DRAKE_NAMESPACE;
+pub use transmission::ZFD_NAMESPACE;
 
-use std::collections::{HashMap, HashSet};
+use std::collections::{BTreeMap, HashMap, HashSet};
 use std::io::Read as _;
 use std::path::Path;
 
@@ -83,7 +84,7 @@ use crate::error::{ModelError, Result};
 use crate::friction::JointFriction;
 use crate::inertial::Inertial;
 use crate::lock::{capped_list, lock_raw, unknown_lock};
-use crate::model::{rpy_to_matrix, JointLimits, JointType, RawJoint, Robot};
+use crate::model::{rpy_to_matrix, JointLimits, JointType, MotorSpec, RawJoint, Robot};
 use crate::warning::ModelWarning;
 
 /// Largest URDF text zfd reads \[bytes\]: 32 MiB. The largest URDFs of
@@ -349,6 +350,11 @@ struct Loaded {
     root: String,
     raw: Vec<RawJoint>,
     warnings: Vec<ModelWarning>,
+    /// Motor types of `<zfd:motor>` elements.
+    motors: BTreeMap<String, MotorSpec>,
+    /// `<zfd:drives encoder_counts_per_rev control_rate_hz>`.
+    encoder_counts_per_rev: Option<u64>,
+    control_rate_hz: Option<f64>,
 }
 
 fn load(text: &str, locks: &[(&str, f64)]) -> Result<Loaded> {
@@ -433,7 +439,8 @@ fn load(text: &str, locks: &[(&str, f64)]) -> Result<Loaded> {
             drive_source: DriveSource::Placeholder,
         });
     }
-    transmission::apply(&mut ctx, robot, &mut raw)?;
+    let motors = transmission::apply(&mut ctx, robot, &mut raw)?;
+    let (encoder_counts_per_rev, control_rate_hz) = zfd_drives(&ctx, robot)?;
     let mimics: Vec<(usize, &UMimic<'_>)> = order
         .iter()
         .enumerate()
@@ -467,7 +474,41 @@ fn load(text: &str, locks: &[(&str, f64)]) -> Result<Loaded> {
         root: order_root(&links, &joints),
         raw,
         warnings: ctx.warnings,
+        motors,
+        encoder_counts_per_rev,
+        control_rate_hz,
     })
+}
+
+/// The robot-wide drive settings of a `<zfd:drives>` element, if any:
+/// motor encoder counts per revolution and the control rate \[Hz\].
+fn zfd_drives(ctx: &Ctx, robot: Node<'_, '_>) -> Result<(Option<u64>, Option<f64>)> {
+    let Some(d) = robot.children().find(|c| {
+        c.is_element()
+            && c.tag_name().namespace() == Some(transmission::ZFD_NAMESPACE)
+            && c.tag_name().name() == "drives"
+    }) else {
+        return Ok((None, None));
+    };
+    let owner = "<zfd:drives>";
+    let counts = match attr_f64(ctx, owner, d, "encoder_counts_per_rev")? {
+        None => None,
+        Some(c) if c >= 1.0 && c.fract() == 0.0 && c < 9.0e15 => Some(c as u64),
+        Some(c) => {
+            return Err(ctx.invalid(
+                owner,
+                d,
+                format!("encoder_counts_per_rev {c} is not a whole number >= 1"),
+            ))
+        }
+    };
+    let rate = attr_f64(ctx, owner, d, "control_rate_hz")?;
+    if let Some(r) = rate {
+        if !(r.is_finite() && r > 0.0) {
+            return Err(ctx.invalid(owner, d, format!("control_rate_hz {r} must be > 0")));
+        }
+    }
+    Ok((counts, rate))
 }
 
 /// The root link (exactly one exists once `tree_order` succeeded).
@@ -729,9 +770,9 @@ impl Robot {
             l.root,
             Vector3::new(0.0, 0.0, -9.81),
             l.raw,
-            Default::default(),
-            None,
-            None,
+            l.motors,
+            l.encoder_counts_per_rev,
+            l.control_rate_hz,
             None,
         )?;
         r.keep_loader_warnings(&l.warnings);

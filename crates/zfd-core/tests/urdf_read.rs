@@ -452,3 +452,23 @@ fn a_json_model_takes_its_locks_before_the_joint_count_limit_too() {
     assert!(r.mdh().is_none());
     assert!((r.total_mass() - 20.0).abs() < 1e-12);
 }
+
+/// zfd's `<zfd:motor>` (what `to_urdf` writes for the motors) is read back
+/// into the model's motors; one without a required parameter is refused,
+/// naming it and its line.
+#[test]
+fn zfd_motor_elements_are_read_and_checked() {
+    let arm = zfd_core::Robot::paper_arm();
+    let text = arm.to_urdf();
+    let back = zfd_core::Robot::from_urdf_str(&text).unwrap();
+    assert_eq!(back.motors(), arm.motors());
+    assert_eq!(back.drive(), arm.drive());
+    assert_eq!(back.encoder_counts_per_rev(), arm.encoder_counts_per_rev());
+    assert_eq!(back.control_rate_hz(), arm.control_rate_hz());
+    let broken = text.replacen(" rs=\"0.26\"", "", 1);
+    assert_ne!(broken, text);
+    let e = zfd_core::Robot::from_urdf_str(&broken)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("rs") && e.contains("line"), "{e}");
+}

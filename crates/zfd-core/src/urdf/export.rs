@@ -5,8 +5,9 @@ use std::fmt::Write as _;
 
 use nalgebra::{Rotation3, Vector3};
 
+use super::transmission::ZFD_NAMESPACE;
 use crate::drive::DriveSource;
-use crate::model::{JointType, RawJoint, Robot};
+use crate::model::{JointType, MotorSpec, RawJoint, Robot};
 
 /// Drake's namespace, declared on `<robot>` for `drake:rotor_inertia`.
 pub const DRAKE_NAMESPACE: &str = "http://drake.mit.edu";
@@ -97,7 +98,7 @@ fn write_joint(s: &mut String, r: &RawJoint) {
 /// A ROS simple transmission with the gear ratio as `<mechanicalReduction>`
 /// and the rotor inertia as Drake's `drake:rotor_inertia` (and
 /// `drake:gear_ratio`, for Drake, which reads only that).
-fn write_transmission(s: &mut String, r: &RawJoint) {
+fn write_transmission(s: &mut String, r: &RawJoint, motor: Option<&MotorSpec>) {
     let name = xml_escape(&r.name);
     let d = &r.drive;
     let iface = "hardware_interface/EffortJointInterface";
@@ -122,6 +123,24 @@ fn write_transmission(s: &mut String, r: &RawJoint) {
         "      <drake:rotor_inertia value=\"{}\"/>",
         d.rotor_inertia
     );
+    if let (Some(name), Some(m)) = (&d.motor, motor) {
+        let damping = m
+            .viscous_damping
+            .map_or(String::new(), |b| format!(" viscous_damping=\"{b}\""));
+        let _ = writeln!(
+            s,
+            "      <zfd:motor name=\"{}\" pole_pairs=\"{}\" rs=\"{}\" ld=\"{}\" lq=\"{}\" flux_linkage=\"{}\" rated_current=\"{}\" max_current=\"{}\" dc_bus_voltage=\"{}\"{damping}/>",
+            xml_escape(name),
+            m.pole_pairs,
+            m.rs,
+            m.ld,
+            m.lq,
+            m.flux_linkage,
+            m.rated_current,
+            m.max_current,
+            m.dc_bus_voltage
+        );
+    }
     let _ = writeln!(s, "    </actuator>");
     let _ = writeln!(s, "  </transmission>");
 }
@@ -135,8 +154,11 @@ impl Robot {
     /// is not the placeholder a ROS `<transmission>` with
     /// `<mechanicalReduction>` and Drake's `drake:rotor_inertia` (the
     /// namespace `xmlns:drake` is declared, so urdfdom, Pinocchio and Drake
-    /// read it). Not written: the negative-direction Coulomb level, Stribeck
-    /// friction, motors and encoders (no URDF convention has them).
+    /// read it). The motors, which no URDF convention has, go into zfd's own
+    /// namespace (`<zfd:motor>` in the actuator, `<zfd:drives>` for the
+    /// encoder resolution and control rate; [`ZFD_NAMESPACE`]), which other
+    /// tools ignore. Not written: the negative-direction Coulomb level and
+    /// Stribeck friction.
     pub fn to_urdf(&self) -> String {
         let mut s = String::new();
         let _ = writeln!(s, "<?xml version=\"1.0\"?>");
@@ -147,9 +169,19 @@ impl Robot {
         );
         let _ = writeln!(
             s,
-            "<robot name=\"{}\" xmlns:drake=\"{DRAKE_NAMESPACE}\">",
+            "<robot name=\"{}\" xmlns:drake=\"{DRAKE_NAMESPACE}\" xmlns:zfd=\"{ZFD_NAMESPACE}\">",
             xml_escape(&self.name)
         );
+        if self.encoder_counts_per_rev.is_some() || self.control_rate_hz.is_some() {
+            let mut attrs = String::new();
+            if let Some(c) = self.encoder_counts_per_rev {
+                let _ = write!(attrs, " encoder_counts_per_rev=\"{c}\"");
+            }
+            if let Some(r) = self.control_rate_hz {
+                let _ = write!(attrs, " control_rate_hz=\"{r}\"");
+            }
+            let _ = writeln!(s, "  <zfd:drives{attrs}/>");
+        }
         let _ = writeln!(s, "  <link name=\"{}\"/>", xml_escape(&self.base_link));
         for r in &self.raw {
             write_link(&mut s, r);
@@ -157,7 +189,8 @@ impl Robot {
         }
         for r in &self.raw {
             if r.kind.is_some() && r.drive_source != DriveSource::Placeholder {
-                write_transmission(&mut s, r);
+                let motor = r.drive.motor.as_ref().and_then(|m| self.motors.get(m));
+                write_transmission(&mut s, r, motor);
             }
         }
         let _ = writeln!(s, "</robot>");

@@ -12,6 +12,13 @@
 //!   value="Jm"/>` in the `<actuator>` (any namespace prefix bound to a
 //!   URI; Drake's is `http://drake.mit.edu`).
 //!
+//! * zfd's own, for what no convention has: `<zfd:motor name="A"
+//!   pole_pairs rs ld lq flux_linkage rated_current max_current
+//!   dc_bus_voltage [viscous_damping]/>` in the `<actuator>` (the PMSM of
+//!   [`MotorSpec`], SI units; namespace [`ZFD_NAMESPACE`]), which
+//!   [`Robot::to_urdf`](crate::Robot::to_urdf) writes so that an exported
+//!   model simulates as the original. Other tools ignore it.
+//!
 //! The gear ratio r is motor turns per joint turn; the rotor inertia Jm is
 //! motor side \[kg*m^2\] (reflected: Jm r^2, as Drake's and ours). A negative
 //! reduction (ROS allows it: a reversed motor) gives the gear ratio |r|
@@ -22,14 +29,14 @@
 //! one, such as example-robot-data's `talos_left_arm.urdf`, keeps them; its
 //! dynamics are whole). Two transmissions for one joint are an error.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 
 use roxmltree::Node;
 
 use super::{attr_f64, child, children, parse_f64, short, Ctx};
 use crate::drive::{DriveSource, DriveTrain};
 use crate::error::{ModelError, Result};
-use crate::model::RawJoint;
+use crate::model::{MotorSpec, RawJoint};
 use crate::warning::ModelWarning;
 
 /// The `<transmission>` elements of `robot`: its children, and those of its
@@ -51,6 +58,10 @@ fn kind_of(t: Node<'_, '_>) -> Option<String> {
         .or_else(|| t.attribute("type").map(str::to_string))
 }
 
+/// zfd's XML namespace, for `<zfd:motor>` in a transmission's actuator and
+/// `<zfd:drives>` in the robot (what no URDF convention carries).
+pub const ZFD_NAMESPACE: &str = "urn:zfd:urdf";
+
 /// Element children of `n` with local name `tag` in some namespace
 /// (`drake:gear_ratio`).
 fn namespaced<'a, 'i>(n: Node<'a, 'i>, tag: &str) -> Option<Node<'a, 'i>> {
@@ -65,6 +76,38 @@ struct Found<'a> {
     /// (value, where it was written)
     reductions: Vec<(f64, &'static str)>,
     rotor_inertia: Option<f64>,
+    motor: Option<(String, MotorSpec)>,
+}
+
+/// A `<zfd:motor>` element: the motor type's name and parameters.
+fn read_motor(ctx: &Ctx, owner: &str, m: Node<'_, '_>) -> Result<(String, MotorSpec)> {
+    let need = |name: &str| -> Result<f64> {
+        attr_f64(ctx, owner, m, name)?
+            .ok_or_else(|| ctx.invalid(owner, m, format!("<zfd:motor> has no {name}")))
+    };
+    let name = m
+        .attribute("name")
+        .ok_or_else(|| ctx.invalid(owner, m, "<zfd:motor> has no name".into()))?;
+    let pp = need("pole_pairs")?;
+    if !(pp >= 1.0 && pp.fract() == 0.0 && pp <= f64::from(u32::MAX)) {
+        return Err(ctx.invalid(
+            owner,
+            m,
+            format!("pole_pairs {pp} is not a whole number >= 1"),
+        ));
+    }
+    let spec = MotorSpec {
+        pole_pairs: pp as u32,
+        rs: need("rs")?,
+        ld: need("ld")?,
+        lq: need("lq")?,
+        flux_linkage: need("flux_linkage")?,
+        rated_current: need("rated_current")?,
+        max_current: need("max_current")?,
+        dc_bus_voltage: need("dc_bus_voltage")?,
+        viscous_damping: attr_f64(ctx, owner, m, "viscous_damping")?,
+    };
+    Ok((short(name), spec))
 }
 
 fn read_one<'a>(ctx: &Ctx, t: Node<'a, '_>, name: &str) -> Result<Found<'a>> {
@@ -98,7 +141,15 @@ fn read_one<'a>(ctx: &Ctx, t: Node<'a, '_>, name: &str) -> Result<Found<'a>> {
     text_value(t, "the transmission", &mut reductions)?;
     text_value(joint_el, "the <joint>", &mut reductions)?;
     let mut rotor_inertia = None;
+    let mut motor = None;
     for a in children(t, "actuator") {
+        if let Some(m) = a.children().find(|c| {
+            c.is_element()
+                && c.tag_name().namespace() == Some(ZFD_NAMESPACE)
+                && c.tag_name().name() == "motor"
+        }) {
+            motor = Some(read_motor(ctx, &owner, m)?);
+        }
         text_value(a, "the <actuator>", &mut reductions)?;
         if let Some(g) = namespaced(a, "gear_ratio") {
             let v = attr_f64(ctx, &owner, g, "value")?
@@ -136,11 +187,18 @@ fn read_one<'a>(ctx: &Ctx, t: Node<'a, '_>, name: &str) -> Result<Found<'a>> {
         joint,
         reductions,
         rotor_inertia,
+        motor,
     })
 }
 
-/// Sets the drive of every joint a simple transmission gives data for.
-pub(super) fn apply(ctx: &mut Ctx, robot: Node<'_, '_>, raw: &mut [RawJoint]) -> Result<()> {
+/// Sets the drive of every joint a simple transmission gives data for;
+/// returns the motor types its `<zfd:motor>` elements define.
+pub(super) fn apply(
+    ctx: &mut Ctx,
+    robot: Node<'_, '_>,
+    raw: &mut [RawJoint],
+) -> Result<BTreeMap<String, MotorSpec>> {
+    let mut motors: BTreeMap<String, MotorSpec> = BTreeMap::new();
     let by_name: HashMap<String, usize> = raw
         .iter()
         .enumerate()
@@ -173,7 +231,7 @@ pub(super) fn apply(ctx: &mut Ctx, robot: Node<'_, '_>, raw: &mut [RawJoint]) ->
             });
             continue;
         };
-        if found.reductions.is_empty() && found.rotor_inertia.is_none() {
+        if found.reductions.is_empty() && found.rotor_inertia.is_none() && found.motor.is_none() {
             continue; // only interfaces: no drive data
         }
         if let Some(other) = seen.insert(i, name.to_string()) {
@@ -198,9 +256,19 @@ pub(super) fn apply(ctx: &mut Ctx, robot: Node<'_, '_>, raw: &mut [RawJoint]) ->
         raw[i].drive = DriveTrain {
             gear_ratio: r.abs(),
             rotor_inertia: found.rotor_inertia.unwrap_or(0.0),
-            motor: None,
+            motor: found.motor.as_ref().map(|(n, _)| n.clone()),
         };
         raw[i].drive_source = DriveSource::Urdf;
+        if let Some((mname, spec)) = found.motor {
+            if motors.get(&mname).is_some_and(|m| *m != spec) {
+                return Err(ModelError::Transmission {
+                    transmission: short(name),
+                    line: ctx.line(t),
+                    message: format!("motor {mname:?} is defined twice, with different parameters"),
+                });
+            }
+            motors.insert(mname, spec);
+        }
     }
-    Ok(())
+    Ok(motors)
 }
