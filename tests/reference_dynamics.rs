@@ -155,29 +155,16 @@ const NOT_YET_LOADABLE: &[(&str, &str)] = &[
          accepts such a negligible-mass link",
     ),
     (
-        "dynamics-so101.json",
-        "a link with zero rotational inertia (gripper_frame_link, a 1e-9 kg point mass) \
-         is refused as not positive definite",
-    ),
-    (
-        "dynamics-talos-left-arm.json",
-        "a link with zero rotational inertia (wrist_left_ft_link, a 0.1 kg F/T sensor as \
-         a point mass) is refused as not positive definite",
-    ),
-    (
         "dynamics-panda.json",
-        "mimic joints (panda_finger_joint2 mimics panda_finger_joint1) are not implemented: \
-         zfd loads the mimicking finger as an independent joint (9 joints, the file has 8)",
+        "mimic joints are not simulated: with panda_finger_joint1 free, zfd refuses the \
+         model naming the mimic (tests/reference_mimic.rs checks this file's data by \
+         projection; the locked variant, dynamics-panda-locked-fingers.json, loads)",
     ),
     (
         "dynamics-mimic-gripper.json",
-        "mimic joints (finger_right_joint = -1 * finger_left_joint + 0.005) are not \
-         implemented: zfd loads the mimicking finger as an independent joint",
-    ),
-    (
-        "dynamics-mimic-gripper-locked.json",
-        "mimic joints: with finger_left_joint locked, finger_right_joint must follow it \
-         (locked at -1 * 0.015 + 0.005); zfd leaves it free",
+        "mimic joints are not simulated: with finger_left_joint free, zfd refuses the \
+         model naming the mimic (tests/reference_mimic.rs checks this file's data by \
+         projection; the locked variant loads, its follower locked with it)",
     ),
 ];
 
@@ -363,14 +350,15 @@ fn locked_joints(locked: &Value) -> Vec<(String, f64)> {
 /// malformed meta block panics.
 fn model_for(meta: &Value) -> Result<(Robot, usize), String> {
     let urdf = meta["urdf_file"].as_str().expect("meta.urdf_file");
-    let mut robot = Robot::from_urdf_file(data_dir().join(urdf)).map_err(|e| format!("{e}"))?;
-    if let Some(locked) = meta.get("locked_joints") {
-        let pairs = locked_joints(locked);
-        let refs: Vec<(&str, f64)> = pairs.iter().map(|(k, v)| (k.as_str(), *v)).collect();
-        robot = robot
-            .with_locked_joints(&refs)
-            .map_err(|e| format!("lock {pairs:?}: {e}"))?;
-    }
+    // the locks on the raw tree, as `--lock` does (a locked mimic master
+    // takes its follower with it)
+    let pairs = meta
+        .get("locked_joints")
+        .map(locked_joints)
+        .unwrap_or_default();
+    let refs: Vec<(&str, f64)> = pairs.iter().map(|(k, v)| (k.as_str(), *v)).collect();
+    let mut robot = Robot::from_urdf_file_locked(data_dir().join(urdf), &refs)
+        .map_err(|e| format!("load with locks {pairs:?}: {e}"))?;
     let g = floats(&meta["gravity"]);
     robot = robot.with_gravity([g[0], g[1], g[2]]).unwrap();
     if let Some(names) = meta.get("joint_names") {

@@ -49,11 +49,8 @@ def close(ours, ref, tol=TOL):
 # tests/reference_dynamics.rs): skipped, and a test fails once one loads.
 NOT_YET_LOADABLE = {
     "hyq": "its 1e-6 kg feet have moments [~0, ~0, 3e-6]: not positive definite by rounding, and 100 % off the triangle inequality",
-    "so101": "a link with zero rotational inertia (a point mass) is refused",
-    "talos-left-arm": "a link with zero rotational inertia (the F/T sensor, a point mass) is refused",
-    "panda": "mimic joints are not implemented: the mimicking finger loads as an independent joint",
-    "mimic-gripper": "mimic joints are not implemented: the mimicking finger loads as an independent joint",
-    "mimic-gripper-locked": "mimic joints: the finger that mimics the locked master stays free",
+    "panda": "mimic joints are not simulated: with its master free the model is refused (the locked variant loads)",
+    "mimic-gripper": "mimic joints are not simulated: with its master free the model is refused (the locked variant loads)",
 }
 ALL_CASES = sorted(p.name[len("dynamics-") : -len(".json")] for p in DATA.glob("dynamics-*.json"))
 CASES = [c for c in ALL_CASES if c not in NOT_YET_LOADABLE]

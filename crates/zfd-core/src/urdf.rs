@@ -661,17 +661,19 @@ fn resolve_mimics(
                     ),
                 });
             };
+            // a fixed joint stays fixed, whatever its <mimic> says (Talos'
+            // gripper links), even when its master moves
+            if joint.kind.is_none() {
+                done[m] = true;
+                progress = true;
+                continue;
+            }
             let master_value = if raw[mi].kind.is_none() {
                 Some(0.0)
             } else {
                 locked.get(mimic.master).copied()
             };
             let Some(mv) = master_value else { continue };
-            if joint.kind.is_none() {
-                done[m] = true;
-                progress = true;
-                continue;
-            }
             let value = mimic.multiplier * mv + mimic.offset;
             match locked.get(&joint.name) {
                 Some(&given) => {

@@ -19,6 +19,11 @@
 //!   [`Robot::to_urdf`](crate::Robot::to_urdf) writes so that an exported
 //!   model simulates as the original. Other tools ignore it.
 //!
+//! A transmission that gives only a reduction of 1 (no rotor inertia, no
+//! motor) is the placeholder most URDFs carry (the stock UR5's and UR10's):
+//! its joint keeps [`DriveSource::Placeholder`], so the loop refuses it
+//! rather than run a direct drive nobody specified.
+//!
 //! The gear ratio r is motor turns per joint turn; the rotor inertia Jm is
 //! motor side \[kg*m^2\] (reflected: Jm r^2, as Drake's and ours). A negative
 //! reduction (ROS allows it: a reversed motor) gives the gear ratio |r|
@@ -231,8 +236,13 @@ pub(super) fn apply(
             });
             continue;
         };
-        if found.reductions.is_empty() && found.rotor_inertia.is_none() && found.motor.is_none() {
-            continue; // only interfaces: no drive data
+        // only interfaces, or the reduction-1 placeholder most URDFs carry
+        // (the stock UR5's and UR10's): no drive data
+        let placeholder = found.reductions.iter().all(|&(v, _)| v.abs() == 1.0)
+            && found.rotor_inertia.is_none()
+            && found.motor.is_none();
+        if placeholder {
+            continue;
         }
         if let Some(other) = seen.insert(i, name.to_string()) {
             return Err(ModelError::Transmission {
