@@ -23,7 +23,12 @@ def readme_python() -> str:
 
 @pytest.fixture(scope="module")
 def snippet(tmp_path_factory) -> Path:
-    p = tmp_path_factory.mktemp("readme") / "readme_snippet.py"
+    d = tmp_path_factory.mktemp("readme")
+    # the snippet is written to run from the repository's root: its
+    # tests/data is linked in, so drag.mcap lands in the temporary folder
+    (d / "tests").mkdir()
+    (d / "tests" / "data").symlink_to(REPO / "tests" / "data")
+    p = d / "readme_snippet.py"
     p.write_text(readme_python())
     return p
 
