@@ -12,8 +12,8 @@ cargo fmt --all -- --check
 
 step "cargo clippy (all targets, warnings denied)"
 cargo clippy --workspace --all-targets --release -- -D warnings
-step "zfd-pmsm without std (what a drive's microcontroller builds)"
-cargo clippy -p zfd-pmsm --no-default-features --release -- -D warnings
+step "zfd-math and zfd-pmsm without std (what a drive's microcontroller builds)"
+cargo clippy -p zfd-math -p zfd-pmsm --no-default-features --release -- -D warnings
 
 step "cargo test (release: the simulations are too slow in debug)"
 cargo test --workspace --release

@@ -43,8 +43,8 @@ use crate::error::{ModelError, Result};
 use crate::friction::{JointFriction, SignModel};
 use crate::inertial::Inertial;
 use crate::model::{JointType, MdhExtras, Robot};
-use crate::trig;
 use wide::f64x2;
+use zfd_math as trig;
 
 pub use paper::PaperPlanarModel;
 

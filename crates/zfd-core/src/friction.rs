@@ -49,7 +49,7 @@ pub enum SignModel {
 /// gives NaN.
 #[inline]
 fn tanh_by_exp(x: f64) -> f64 {
-    let e = crate::exp::exp(-2.0 * x.abs());
+    let e = zfd_math::exp(-2.0 * x.abs());
     ((1.0 - e) / (1.0 + e)).copysign(x)
 }
 
@@ -201,7 +201,7 @@ impl JointFriction {
             let x2 = x * x;
             // exp(-x^2) < 1e-19 past x^2 = 44: below any friction level's rounding
             if x2 < 44.0 {
-                tau += s * (fs - fc) * crate::exp::exp(-x2);
+                tau += s * (fs - fc) * zfd_math::exp(-x2);
             }
         }
         tau
@@ -322,7 +322,7 @@ impl PreparedFriction {
                 // tanh rounds to +-1 past |x| = 19.1, as the quotient does
                 // (e < 1e-16); the clamp keeps exp on its fast range
                 let x = qd * inv;
-                let e = crate::exp::exp(-2.0 * x.abs().min(40.0));
+                let e = zfd_math::exp(-2.0 * x.abs().min(40.0));
                 ((1.0 - e) / (1.0 + e)).copysign(x)
             }
             PreparedSign::Linear(inv) => (qd * inv).clamp(-1.0, 1.0),
@@ -334,7 +334,7 @@ impl PreparedFriction {
         let fs = select(pos, self.static_level[0], self.static_level[1]);
         let x = qd * self.inv_stribeck;
         // exp(-x^2) below 1e-304 past x^2 = 700 instead of exp's slow path
-        let decay = crate::exp::exp(-(x * x).min(700.0));
+        let decay = zfd_math::exp(-(x * x).min(700.0));
         s * fc + s * (fs - fc) * decay
     }
 }

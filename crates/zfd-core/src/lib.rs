@@ -53,7 +53,6 @@ mod drive;
 mod drives_file;
 mod dynamics;
 mod error;
-mod exp;
 mod friction;
 mod inertial;
 mod io;
@@ -61,7 +60,8 @@ mod lock;
 mod model;
 mod model_json;
 mod regressor;
-mod trig;
+// the dynamics' sines and cosines (`crate::trig::cos_sin_all`)
+use zfd_math as trig;
 mod urdf;
 mod warning;
 mod workspace;

@@ -8,7 +8,7 @@ use crate::error::{finite, non_negative, positive, PmsmError};
 use crate::model::Pmsm;
 use crate::params::MotorParams;
 use crate::transforms::{clarke, inverse_park_sc, park_sc, Abc, AlphaBeta, Dq};
-use crate::trig;
+use zfd_math as trig;
 
 const INV_SQRT3: f64 = 0.577_350_269_189_625_8;
 
@@ -301,7 +301,7 @@ impl CurrentController {
     fn sincos_e(&self, theta_m: f64) -> (f64, f64) {
         // Branch-free reduction of np theta_m itself up to 2^20 pi/2 rad
         // (about 52 000 turns of a 5-pole-pair rotor), wrapped first beyond;
-        // see `trig`.
+        // see `zfd_math::sincos_wrapped`.
         trig::sincos_wrapped(self.np * theta_m)
     }
 

@@ -104,7 +104,6 @@ mod foc;
 mod model;
 mod params;
 mod transforms;
-mod trig;
 
 pub use error::PmsmError;
 pub use foc::{

@@ -1,7 +1,5 @@
 //! Amplitude-invariant Clarke and Park transforms and the electrical angle.
 
-use core::f64::consts::{PI, TAU};
-
 const SQRT3: f64 = 1.732_050_807_568_877_2;
 const INV_SQRT3: f64 = 0.577_350_269_189_625_8;
 
@@ -90,7 +88,7 @@ pub fn inverse_clarke(x: AlphaBeta) -> Abc {
 /// `d = alpha cos + beta sin`, `q = -alpha sin + beta cos`.
 #[inline]
 pub fn park(x: AlphaBeta, theta_e: f64) -> Dq {
-    let (s, c) = crate::trig::sincos(theta_e);
+    let (s, c) = zfd_math::sincos(theta_e);
     park_sc(x, s, c)
 }
 
@@ -98,7 +96,7 @@ pub fn park(x: AlphaBeta, theta_e: f64) -> Dq {
 /// `alpha = d cos - q sin`, `beta = d sin + q cos`.
 #[inline]
 pub fn inverse_park(x: Dq, theta_e: f64) -> AlphaBeta {
-    let (s, c) = crate::trig::sincos(theta_e);
+    let (s, c) = zfd_math::sincos(theta_e);
     inverse_park_sc(x, s, c)
 }
 
@@ -120,43 +118,7 @@ pub(crate) fn inverse_park_sc(x: Dq, s: f64, c: f64) -> AlphaBeta {
     }
 }
 
-/// Wrap an angle (rad) into `[-pi, pi)`. Non-finite input gives NaN.
-///
-/// `theta - 2 pi k` with `k = floor((theta + pi) / (2 pi))`; the rounding of
-/// `2 pi k` costs about `|theta| x 1e-16` rad.
-#[inline]
-pub fn wrap_angle(theta: f64) -> f64 {
-    const INV_TAU: f64 = 1.0 / TAU;
-    let k = floor((theta + PI) * INV_TAU);
-    let r = theta - k * TAU;
-    // Rounding can leave r a hair outside [-pi, pi).
-    if r >= PI {
-        r - TAU
-    } else if r < -PI {
-        r + TAU
-    } else {
-        r
-    }
-}
-
-/// `floor(x)` without a call (the baseline x86-64 has no rounding
-/// instruction, and `libm::floor` is not inlined): round to an integer by
-/// adding and subtracting `2^52` with the sign of `x` (exact for
-/// `|x| < 2^52`, from where on every `f64` is an integer), then step down if
-/// that rounded up. Infinities and NaN are returned as they are. Same result
-/// as `libm::floor` except that `floor(-0.0)` is `+0.0`.
-#[inline(always)]
-fn floor(x: f64) -> f64 {
-    const TWO_POW_52: f64 = 4_503_599_627_370_496.0;
-    if libm::fabs(x) < TWO_POW_52 {
-        let big = f64::from_bits(TWO_POW_52.to_bits() | (x.to_bits() & (1 << 63)));
-        let t = (x + big) - big;
-        // A select of constants, which compiles to a compare mask (no branch).
-        t - if t > x { 1.0 } else { 0.0 }
-    } else {
-        x
-    }
-}
+pub use zfd_math::wrap_angle;
 
 /// Electrical angle `theta_e = pole_pairs * theta_m`, wrapped into `[-pi, pi)` (rad),
 /// from the mechanical rotor angle `theta_m` (rad).
@@ -167,49 +129,4 @@ fn floor(x: f64) -> f64 {
 #[inline]
 pub fn electrical_angle(pole_pairs: u32, theta_m: f64) -> f64 {
     wrap_angle(pole_pairs as f64 * theta_m)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn floor_is_libm_floor() {
-        let mut x: f64 = -3.0e6;
-        while x < 3.0e6 {
-            for v in [
-                x,
-                x + 0.5,
-                x + 0.25,
-                x - 1e-9,
-                f64::from_bits(x.to_bits() + 1),
-            ] {
-                assert_eq!(floor(v), libm::floor(v), "{v}");
-            }
-            x += 0.997;
-        }
-        for v in [
-            0.0,
-            0.49999999999999994,
-            -0.49999999999999994,
-            -0.5,
-            0.5,
-            -1.0,
-            4.5e15,
-            -4.5e15,
-            2_251_799_813_685_247.5,
-            -2_251_799_813_685_247.5,
-            4_503_599_627_370_495.5,
-            -4_503_599_627_370_495.5,
-            4_503_599_627_370_497.0,
-            1e300,
-            -1e300,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-        ] {
-            assert_eq!(floor(v), libm::floor(v), "{v}");
-        }
-        assert!(floor(f64::NAN).is_nan());
-        assert_eq!(floor(-0.0), 0.0);
-    }
 }

@@ -8,8 +8,8 @@
 //! in one instruction stream
 //! (the closed form's two, the recursions' joints in pairs), with the
 //! FreeBSD msun kernel polynomials on `[-pi/4, pi/4]` that `libm` uses
-//! (the same constants as `zfd-pmsm`'s `trig`; the two crates do not depend
-//! on each other), evaluated in Estrin's scheme for a shorter chain:
+//! (the constants of [`crate::msun`], shared with the scalar
+//! [`sincos`](crate::sincos)), evaluated in Estrin's scheme for a shorter chain:
 //!
 //! * both `|x| <= pi/4`: the polynomials on `x` itself (as `libm`, no
 //!   reduction);
@@ -30,38 +30,15 @@
 use bytemuck::cast;
 use wide::{f64x2, i64x2, CmpLe};
 
-/// `2 / pi`.
-const INV_PIO2: f64 = core::f64::consts::FRAC_2_PI;
-/// First 33 bits of `pi / 2` (msun `pio2_1`).
-const PIO2_1: f64 = f64::from_bits(0x3FF9_21FB_5440_0000);
+use crate::msun::*;
+
 /// `pi / 2 - PIO2_1` to 53 bits (msun `pio2_1t`).
 const PIO2_1T: f64 = f64::from_bits(0x3DD0_B461_1A62_6331);
-/// `1.5 * 2^52`: adding it rounds to an integer held in the low mantissa bits.
-const TO_INT: f64 = 6_755_399_441_055_744.0;
-/// Largest argument reduced here: `n = round(x 2/pi)` stays below `2^20`, so
-/// `n PIO2_1` (33 + 20 bits) is exact.
-const MAX_REDUCED: f64 = 1_647_099.0; // < 2^20 pi/2 = 1_647_099.3...
-
-// Kernel polynomials on [-pi/4, pi/4] (FreeBSD msun `k_sin.c`, `k_cos.c`):
-// sin r = r + r z (S1 + z S2 + ... + z^5 S6), cos r = 1 - z/2 + z^2 (C1 + ...
-// + z^5 C6), z = r^2.
-const S1: f64 = f64::from_bits(0xBFC5_5555_5555_5549);
-const S2: f64 = f64::from_bits(0x3F81_1111_1110_F8A6);
-const S3: f64 = f64::from_bits(0xBF2A_01A0_19C1_61D5);
-const S4: f64 = f64::from_bits(0x3EC7_1DE3_57B1_FE7D);
-const S5: f64 = f64::from_bits(0xBE5A_E5E6_8A2B_9CEB);
-const S6: f64 = f64::from_bits(0x3DE5_D93A_5ACF_D57C);
-const C1: f64 = f64::from_bits(0x3FA5_5555_5555_554C);
-const C2: f64 = f64::from_bits(0xBF56_C16C_16C1_5177);
-const C3: f64 = f64::from_bits(0x3EFA_01A0_19CB_1590);
-const C4: f64 = f64::from_bits(0xBE92_7E4F_809C_52AD);
-const C5: f64 = f64::from_bits(0x3E21_EE9E_BDB4_B1C4);
-const C6: f64 = f64::from_bits(0xBDA8_FAE9_BE88_38D4);
 
 /// `[[sin a, cos a], [sin b, cos b]]` for `x = [a, b]` \[rad\] (see the
 /// module docs for the method and its accuracy).
 #[inline(always)]
-pub(crate) fn sincos2(x: [f64; 2]) -> [[f64; 2]; 2] {
+pub fn sincos2(x: [f64; 2]) -> [[f64; 2]; 2] {
     let v = f64x2::new(x);
     let a = v.abs();
     // (NaN compares false: it takes the libm path.)
@@ -80,7 +57,7 @@ pub(crate) fn sincos2(x: [f64; 2]) -> [[f64; 2]; 2] {
 /// `(cos q_i, sin q_i)` of every angle of `q` into `cs` (the first
 /// `q.len()` entries), two angles at a time with [`sincos2`].
 #[inline(always)]
-pub(crate) fn cos_sin_all(q: &[f64], cs: &mut [(f64, f64)]) {
+pub fn cos_sin_all(q: &[f64], cs: &mut [(f64, f64)]) {
     let n = q.len();
     let mut i = 0;
     while i + 1 < n {

@@ -9,34 +9,13 @@
 //! `|x| <= 2^20 pi/2` (checked below), and `libm::sincos` itself beyond, for
 //! infinities and NaN.
 
-// Argument reduction constants (FreeBSD msun `e_rem_pio2.c`).
-/// `2 / pi`.
-const INV_PIO2: f64 = core::f64::consts::FRAC_2_PI;
-/// First 33 bits of `pi / 2`.
-const PIO2_1: f64 = f64::from_bits(0x3FF9_21FB_5440_0000);
+use crate::msun::*;
+
+// The rest of the three-part reduction (FreeBSD msun `e_rem_pio2.c`).
 /// Next 33 bits of `pi / 2`.
 const PIO2_2: f64 = f64::from_bits(0x3DD0_B461_1A60_0000);
 /// `pi / 2 - (PIO2_1 + PIO2_2)`.
 const PIO2_2T: f64 = f64::from_bits(0x3BA3_198A_2E03_7073);
-/// `1.5 * 2^52`: adding it rounds to an integer held in the low mantissa bits.
-const TO_INT: f64 = 6_755_399_441_055_744.0;
-/// Largest argument reduced here: `n = round(x 2/pi)` stays below `2^20`, so
-/// `n PIO2_1` and `n PIO2_2` are exact.
-const MAX_REDUCED: f64 = 1_647_099.0; // < 2^20 pi/2 = 1_647_099.3...
-
-// Kernel polynomials on [-pi/4, pi/4] (FreeBSD msun `k_sin.c`, `k_cos.c`).
-const S1: f64 = f64::from_bits(0xBFC5_5555_5555_5549);
-const S2: f64 = f64::from_bits(0x3F81_1111_1110_F8A6);
-const S3: f64 = f64::from_bits(0xBF2A_01A0_19C1_61D5);
-const S4: f64 = f64::from_bits(0x3EC7_1DE3_57B1_FE7D);
-const S5: f64 = f64::from_bits(0xBE5A_E5E6_8A2B_9CEB);
-const S6: f64 = f64::from_bits(0x3DE5_D93A_5ACF_D57C);
-const C1: f64 = f64::from_bits(0x3FA5_5555_5555_554C);
-const C2: f64 = f64::from_bits(0xBF56_C16C_16C1_5177);
-const C3: f64 = f64::from_bits(0x3EFA_01A0_19CB_1590);
-const C4: f64 = f64::from_bits(0xBE92_7E4F_809C_52AD);
-const C5: f64 = f64::from_bits(0x3E21_EE9E_BDB4_B1C4);
-const C6: f64 = f64::from_bits(0xBDA8_FAE9_BE88_38D4);
 
 /// `(sin x, cos x)`.
 ///
@@ -46,7 +25,7 @@ const C6: f64 = f64::from_bits(0xBDA8_FAE9_BE88_38D4);
 /// the quadrant). Otherwise (and for infinities and NaN) `libm::sincos`.
 /// (The sign of a zero result can differ from `libm`'s.)
 #[inline(always)]
-pub(crate) fn sincos(x: f64) -> (f64, f64) {
+pub fn sincos(x: f64) -> (f64, f64) {
     if libm::fabs(x) <= MAX_REDUCED {
         sincos_reduced(x)
     } else {
@@ -59,11 +38,11 @@ pub(crate) fn sincos(x: f64) -> (f64, f64) {
 /// [`crate::wrap_angle`] (rounding of about `|x| 1e-16` rad) instead of
 /// going to `libm`'s slow large-argument reduction.
 #[inline(always)]
-pub(crate) fn sincos_wrapped(x: f64) -> (f64, f64) {
+pub fn sincos_wrapped(x: f64) -> (f64, f64) {
     let x = if libm::fabs(x) <= MAX_REDUCED {
         x
     } else {
-        crate::transforms::wrap_angle(x)
+        crate::wrap_angle(x)
     };
     sincos_reduced(x)
 }

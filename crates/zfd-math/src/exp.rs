@@ -161,7 +161,7 @@ const EXP2_J128: [u64; 128] = [
 
 /// `e^x`, within 1 ulp of `libm::exp` (see the module docs). NaN gives NaN.
 #[inline(always)]
-pub(crate) fn exp(x: f64) -> f64 {
+pub fn exp(x: f64) -> f64 {
     if libm::fabs(x) <= MAX_FAST {
         exp_fast(x)
     } else {
