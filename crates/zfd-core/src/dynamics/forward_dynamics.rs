@@ -8,7 +8,7 @@ use super::crba::{crba_chain, crba_passes, ChainLevel};
 use super::ldlt::{ldlt_in_place, ldlt_solve, ldlt_solve_fixed};
 use super::rnea::{own_wrench, rnea_zero_qdd};
 use super::spatial::{joint_transforms_local, rot_tr_mul, rot_tr_z};
-use crate::error::{ModelError, Result};
+use crate::error::Result;
 use crate::model::{Body, Robot};
 use crate::workspace::{check_input, check_ws, Workspace};
 
@@ -261,9 +261,7 @@ pub(crate) fn solve_with_mass(
     for ((qdd, tau_in), nle) in ws.qdd.iter_mut().zip(tau).zip(ws.tau.iter()) {
         *qdd = tau_in - nle;
     }
-    if !ldlt_in_place(ws.chol.as_mut_slice(), &mut ws.inv_d, n) {
-        return Err(ModelError::SingularMassMatrix);
-    }
+    ldlt_in_place::<true>(ws.chol.as_mut_slice(), &mut ws.inv_d, n)?;
     ldlt_solve(ws.chol.as_slice(), &ws.inv_d, ws.qdd.as_mut_slice(), n);
     Ok(())
 }
