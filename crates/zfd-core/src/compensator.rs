@@ -264,8 +264,8 @@ impl Compensator {
         let (qd, qdd) = (&qd[..n], &qdd[..n]);
         let (gv, hqv, cqv) = (
             &ws.gravity.as_slice()[..n],
-            &ws.tau2.as_slice()[..n],
-            &ws.tau3.as_slice()[..n],
+            &ws.tau_inertial.as_slice()[..n],
+            &ws.tau_velocity.as_slice()[..n],
         );
         let o = &mut self.out;
         let og = &mut o.gravity.as_mut_slice()[..n];
@@ -302,8 +302,8 @@ impl Compensator {
     }
 }
 
-/// RNEA split into an inertial channel (`H qdd` into `ws.tau2`) and a
-/// velocity channel (`C qd` into `ws.tau3`), and the gravity torque `G` into
+/// RNEA split into an inertial channel (`H qdd` into `ws.tau_inertial`) and a
+/// velocity channel (`C qd` into `ws.tau_velocity`), and the gravity torque `G` into
 /// `ws.gravity` from composite masses and first moments (as
 /// [`gravity_passes`](crate::dynamics) does), all in the same two passes over
 /// the arm.
@@ -323,7 +323,13 @@ fn split_rnea(robot: &Robot, ws: &mut Workspace, qd: &[f64], qdd: &[f64]) {
         let z3 = Vector3::zeros();
         let (wp, wdp_v, ap_v, wdp_i, ap_i) = match b.parent {
             None => (z3, z3, z3, z3, z3),
-            Some(k) => (ws.w[k], ws.wd[k], ws.a[k], ws.wd2[k], ws.a2[k]),
+            Some(k) => (
+                ws.w[k],
+                ws.wd[k],
+                ws.a[k],
+                ws.wd_inertial[k],
+                ws.a_inertial[k],
+            ),
         };
         let we = rot_tr_mul(b, cs, &wp);
         // the parents' accelerations last: they are on the chains from base to tip
@@ -359,21 +365,26 @@ fn split_rnea(robot: &Robot, ws: &mut Workspace, qd: &[f64], qdd: &[f64]) {
         ws.w[i] = w;
         ws.wd[i] = wdv;
         ws.a[i] = av;
-        ws.wd2[i] = wdi;
-        ws.a2[i] = ai;
+        ws.wd_inertial[i] = wdi;
+        ws.a_inertial[i] = ai;
         let h = b.h;
         let io = &b.inertia_o;
-        ws.f3[i] = av * b.mass + wdv.cross(&h) + w.cross(&w.cross(&h));
-        ws.m3[i] = io * wdv + w.cross(&(io * w)) + h.cross(&av);
-        ws.f2[i] = ai * b.mass + wdi.cross(&h);
-        ws.m2[i] = io * wdi + h.cross(&ai);
+        ws.f_velocity[i] = av * b.mass + wdv.cross(&h) + w.cross(&w.cross(&h));
+        ws.m_velocity[i] = io * wdv + w.cross(&(io * w)) + h.cross(&av);
+        ws.f_inertial[i] = ai * b.mass + wdi.cross(&h);
+        ws.m_inertial[i] = io * wdi + h.cross(&ai);
     }
-    let tau2 = &mut ws.tau2.as_mut_slice()[..n];
-    let tau3 = &mut ws.tau3.as_mut_slice()[..n];
+    let tau2 = &mut ws.tau_inertial.as_mut_slice()[..n];
+    let tau3 = &mut ws.tau_velocity.as_mut_slice()[..n];
     let gravity = &mut ws.gravity.as_mut_slice()[..n];
     for i in (0..n).rev() {
         let b = &robot.bodies[i];
-        let (f2, m2, f3, m3) = (ws.f2[i], ws.m2[i], ws.f3[i], ws.m3[i]);
+        let (f2, m2, f3, m3) = (
+            ws.f_inertial[i],
+            ws.m_inertial[i],
+            ws.f_velocity[i],
+            ws.m_velocity[i],
+        );
         let (hc, g, mc) = (ws.hc[i], ws.f[i], ws.mc[i]);
         match b.kind {
             JointType::Revolute => {
@@ -395,10 +406,10 @@ fn split_rnea(robot: &Robot, ws: &mut Workspace, qd: &[f64], qdd: &[f64]) {
             let rf2 = rot_mul(b, cs, &f2);
             let rf3 = rot_mul(b, cs, &f3);
             // the children's moments last: they are on the chains from tip to base
-            ws.m2[k] = (ws.m2[k] + p.cross(&rf2)) + rot_mul(b, cs, &m2);
-            ws.f2[k] += rf2;
-            ws.m3[k] = (ws.m3[k] + p.cross(&rf3)) + rot_mul(b, cs, &m3);
-            ws.f3[k] += rf3;
+            ws.m_inertial[k] = (ws.m_inertial[k] + p.cross(&rf2)) + rot_mul(b, cs, &m2);
+            ws.f_inertial[k] += rf2;
+            ws.m_velocity[k] = (ws.m_velocity[k] + p.cross(&rf3)) + rot_mul(b, cs, &m3);
+            ws.f_velocity[k] += rf3;
         }
     }
 }
@@ -451,8 +462,8 @@ fn split_rnea_chain<const N: usize>(robot: &Robot, ws: &mut Workspace, qd: &[f64
         f2[i] = ai * b.mass + wdi.cross(&h);
         m2[i] = io * wdi + h.cross(&ai);
     }
-    let tau2 = &mut ws.tau2.as_mut_slice()[..N];
-    let tau3 = &mut ws.tau3.as_mut_slice()[..N];
+    let tau2 = &mut ws.tau_inertial.as_mut_slice()[..N];
+    let tau3 = &mut ws.tau_velocity.as_mut_slice()[..N];
     let gravity = &mut ws.gravity.as_mut_slice()[..N];
     // composite first moment of the current body
     let mut hc = bodies[N - 1].h;

@@ -53,14 +53,17 @@ pub struct Workspace {
     pub(crate) a: Vec<Vector3<f64>>,
     pub(crate) f: Vec<Vector3<f64>>,
     pub(crate) m: Vec<Vector3<f64>>,
-    // extra channels (compensator split)
-    pub(crate) wd2: Vec<Vector3<f64>>,
-    pub(crate) a2: Vec<Vector3<f64>>,
-    pub(crate) f2: Vec<Vector3<f64>>,
-    pub(crate) m2: Vec<Vector3<f64>>,
-    pub(crate) f3: Vec<Vector3<f64>>,
-    pub(crate) m3: Vec<Vector3<f64>>,
-    // composites
+    // the compensator's split RNEA (`w`, `wd`, `a` above carry its
+    // velocity channel): the inertial channel's (`H qdd`) angular and
+    // linear accelerations and the wrenches of both channels
+    pub(crate) wd_inertial: Vec<Vector3<f64>>,
+    pub(crate) a_inertial: Vec<Vector3<f64>>,
+    pub(crate) f_inertial: Vec<Vector3<f64>>,
+    pub(crate) m_inertial: Vec<Vector3<f64>>,
+    pub(crate) f_velocity: Vec<Vector3<f64>>,
+    pub(crate) m_velocity: Vec<Vector3<f64>>,
+    // composites over subtrees (CRBA, gravity, Coriolis): mass, first
+    // moment, inertia about the origin, Coriolis `B` and momentum
     pub(crate) mc: Vec<f64>,
     pub(crate) hc: Vec<Vector3<f64>>,
     pub(crate) ic: Vec<Matrix3<f64>>,
@@ -76,13 +79,16 @@ pub struct Workspace {
     pub(crate) poses: Vec<Pose>,
     // outputs
     pub(crate) tau: DVector<f64>,
-    pub(crate) tau2: DVector<f64>,
-    pub(crate) tau3: DVector<f64>,
+    /// The compensator's inertial torque `H qdd`.
+    pub(crate) tau_inertial: DVector<f64>,
+    /// The compensator's velocity torque `C qd`.
+    pub(crate) tau_velocity: DVector<f64>,
     pub(crate) gravity: DVector<f64>,
     pub(crate) qdd: DVector<f64>,
     pub(crate) mass: DMatrix<f64>,
-    pub(crate) chol: DMatrix<f64>,
-    /// 1 / D of the L D L^T factor in `chol`
+    /// Forward dynamics' `L D L^T` factor of `H` (L below the diagonal, D on it)
+    pub(crate) ldlt: DMatrix<f64>,
+    /// 1 / D of the L D L^T factor in `ldlt`
     pub(crate) inv_d: Vec<f64>,
     pub(crate) coriolis: DMatrix<f64>,
     pub(crate) jacobian: DMatrix<f64>,
@@ -104,12 +110,12 @@ impl Workspace {
             a: v3.clone(),
             f: v3.clone(),
             m: v3.clone(),
-            wd2: v3.clone(),
-            a2: v3.clone(),
-            f2: v3.clone(),
-            m2: v3.clone(),
-            f3: v3.clone(),
-            m3: v3.clone(),
+            wd_inertial: v3.clone(),
+            a_inertial: v3.clone(),
+            f_inertial: v3.clone(),
+            m_inertial: v3.clone(),
+            f_velocity: v3.clone(),
+            m_velocity: v3.clone(),
             mc: vec![0.0; n],
             hc: v3.clone(),
             ic: m3.clone(),
@@ -123,12 +129,12 @@ impl Workspace {
             sd_v: v3,
             poses: vec![Pose::default(); robot.frames().len()],
             tau: DVector::zeros(n),
-            tau2: DVector::zeros(n),
-            tau3: DVector::zeros(n),
+            tau_inertial: DVector::zeros(n),
+            tau_velocity: DVector::zeros(n),
             gravity: DVector::zeros(n),
             qdd: DVector::zeros(n),
             mass: DMatrix::zeros(n, n),
-            chol: DMatrix::zeros(n, n),
+            ldlt: DMatrix::zeros(n, n),
             inv_d: vec![0.0; n],
             coriolis: DMatrix::zeros(n, n),
             jacobian: DMatrix::zeros(6, n),

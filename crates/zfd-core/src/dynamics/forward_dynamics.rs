@@ -161,9 +161,9 @@ impl<const N: usize> ChainLevel for ChainBias<N> {
 /// carried in registers, the base body's zero parent motion left out) gives
 /// each body's own bias wrench; the backward pass is [`crba_chain`] with
 /// the bias wrench as one more column ([`ChainBias`]), so that `H` and
-/// `C qd + G` come out of the same levels; `H` is written into `ws.chol`
+/// `C qd + G` come out of the same levels; `H` is written into `ws.ldlt`
 /// and factorised there ([`ldlt_solve_fixed`]), without a copy. Writes
-/// `ws.qdd` and `ws.chol` only (not `ws.mass`, `ws.tau` nor the joint
+/// `ws.qdd` and `ws.ldlt` only (not `ws.mass`, `ws.tau` nor the joint
 /// transforms). Inputs checked by the caller.
 fn fd_revolute_chain<const N: usize>(
     robot: &Robot,
@@ -222,7 +222,7 @@ fn fd_revolute_chain<const N: usize>(
     bias.nle[N - 1] = bias.mb.z;
     // H's lower triangle into the factor's buffer (column-major, h[j][i] =
     // H[i][j]), where it is factorised in place
-    let (h, _) = ws.chol.as_mut_slice().as_chunks_mut::<N>();
+    let (h, _) = ws.ldlt.as_mut_slice().as_chunks_mut::<N>();
     let h: &mut [[f64; N]; N] = (&mut h[..N]).try_into().expect("n x n");
     crba_chain(bodies, &cs, &pos, h, &mut bias);
     if armature {
@@ -252,17 +252,17 @@ pub(crate) fn solve_with_mass(
         7 => return solve_with_mass_fixed::<7>(robot, ws, tau, armature),
         _ => {}
     }
-    ws.chol.copy_from(&ws.mass);
+    ws.ldlt.copy_from(&ws.mass);
     if armature {
         for (i, d) in robot.drive.iter().enumerate() {
-            ws.chol[(i, i)] += d.reflected_inertia();
+            ws.ldlt[(i, i)] += d.reflected_inertia();
         }
     }
     for ((qdd, tau_in), nle) in ws.qdd.iter_mut().zip(tau).zip(ws.tau.iter()) {
         *qdd = tau_in - nle;
     }
-    ldlt_in_place::<true>(ws.chol.as_mut_slice(), &mut ws.inv_d, n)?;
-    ldlt_solve(ws.chol.as_slice(), &ws.inv_d, ws.qdd.as_mut_slice(), n);
+    ldlt_in_place::<true>(ws.ldlt.as_mut_slice(), &mut ws.inv_d, n)?;
+    ldlt_solve(ws.ldlt.as_slice(), &ws.inv_d, ws.qdd.as_mut_slice(), n);
     Ok(())
 }
 
