@@ -1,0 +1,177 @@
+//! `zfd.simulate` (a scenario on the virtual hardware at 10 kHz, as `zfd
+//! simulate` runs it) and `zfd.scenarios`.
+
+use std::collections::BTreeMap;
+
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use zfd::{RunInfo, SimOptions};
+use zfd_core::Robot;
+
+use super::errors::{input_err, sim_err, ModelError, SimulationError};
+use super::load::{load_robot_spec, locked_pairs, text_or_path, with_drives};
+use super::robot::PyRobot;
+use super::trace::PyRawTrace;
+
+/// A robot argument: a `Robot`, `"paper-arm"` or a model file path (with the spec string).
+fn robot_arg(what: &str, r: &Bound<'_, PyAny>) -> PyResult<(Robot, String)> {
+    if let Ok(r) = r.cast::<PyRobot>() {
+        let r = r.get();
+        return Ok((r.robot.clone(), r.robot.name().to_string()));
+    }
+    let (_, p) = text_or_path(r).map_err(|_| {
+        PyTypeError::new_err(format!("{what}: expected a Robot, \"paper-arm\" or a path"))
+    })?;
+    let spec = p.to_string_lossy().into_owned();
+    Ok((load_robot_spec(&spec)?, spec))
+}
+
+/// `simulate(lock=...)`: a dict `{name: value}` or a sequence of
+/// `(name, value)` pairs \[rad or m\], checked as `--lock` is (finite
+/// values, no name twice).
+fn lock_pairs_arg(lock: &Bound<'_, PyAny>) -> PyResult<Vec<(String, f64)>> {
+    let pairs = if let Ok(d) = lock.cast::<PyDict>() {
+        locked_pairs(d)?
+    } else {
+        let bad = || {
+            PyTypeError::new_err(
+                "lock: expected a dict {name: value} or a list of (name, value) pairs",
+            )
+        };
+        let mut out = Vec::new();
+        for item in lock.try_iter().map_err(|_| bad())? {
+            let pair: (String, f64) = item?.extract().map_err(|_| bad())?;
+            out.push(pair);
+        }
+        out
+    };
+    let text: Vec<String> = pairs.iter().map(|(n, v)| format!("{n}={v:e}")).collect();
+    if pairs
+        .iter()
+        .any(|(n, _)| n.contains(',') || n.contains('='))
+    {
+        return Err(PyValueError::new_err(
+            "lock: joint names may not contain ',' or '='",
+        ));
+    }
+    zfd::parse_lock(&text.join(",")).map_err(|e| PyValueError::new_err(e.replace("--lock", "lock")))
+}
+
+/// `robot` with the joints of `lock` locked (the CLI's `--lock`).
+fn apply_lock(robot: Robot, lock: &[(String, f64)]) -> PyResult<Robot> {
+    if lock.is_empty() {
+        return Ok(robot);
+    }
+    let refs: Vec<(&str, f64)> = lock.iter().map(|(n, v)| (n.as_str(), *v)).collect();
+    robot.with_locked_joints(&refs).map_err(input_err)
+}
+
+/// Runs a scenario on the virtual hardware at 10 kHz, as `zfd simulate`
+/// does with the same options (the CLI's flags in snake_case). Returns the
+/// raw trace (every `decimate`-th tick). Releases the GIL.
+#[pyfunction]
+#[pyo3(signature = (scenario = "drag-j2", mode = "full", duration = None, seed = 0, *, ideal_sensors = false, coulomb_gain = None, viscous_gain = None, gravity_gain = None, inertia_gain = None, mass_scale = 1.0, friction_scale = 1.0, friction_spread = 0.0, substeps = 1, robot = None, plant = None, decimate = 1, realtime = false, drives = None, lock = None))]
+pub(super) fn simulate(
+    py: Python<'_>,
+    scenario: &str,
+    mode: &str,
+    duration: Option<f64>,
+    seed: u64,
+    ideal_sensors: bool,
+    coulomb_gain: Option<f64>,
+    viscous_gain: Option<f64>,
+    gravity_gain: Option<f64>,
+    inertia_gain: Option<f64>,
+    mass_scale: f64,
+    friction_scale: f64,
+    friction_spread: f64,
+    substeps: u32,
+    robot: Option<&Bound<'_, PyAny>>,
+    plant: Option<&Bound<'_, PyAny>>,
+    decimate: u32,
+    realtime: bool,
+    drives: Option<&Bound<'_, PyAny>>,
+    lock: Option<&Bound<'_, PyAny>>,
+) -> PyResult<PyRawTrace> {
+    let lock = match lock {
+        Some(l) if !l.is_none() => lock_pairs_arg(l)?,
+        _ => Vec::new(),
+    };
+    let (robot, spec) = match robot {
+        None => (Robot::paper_arm(), "paper-arm".to_string()),
+        Some(r) => robot_arg("robot", r)?,
+    };
+    let robot = apply_lock(robot, &lock)?;
+    // a drives file's entries for the locked joints go with them
+    let robot = with_drives(robot, drives, None, &lock)?;
+    let plant_friction = match plant {
+        None => None,
+        Some(p) => {
+            let (plant, spec) = robot_arg("plant", p)?;
+            let plant = apply_lock(plant, &lock)?;
+            if plant.dof() != robot.dof() {
+                return Err(PyValueError::new_err(format!(
+                    "plant {spec} has {} joints, robot has {}",
+                    plant.dof(),
+                    robot.dof()
+                )));
+            }
+            Some(plant.friction().to_vec())
+        }
+    };
+    zfd::check_model(&robot).map_err(|e| ModelError::new_err(e.to_string()))?;
+    let opts = SimOptions {
+        scenario: scenario.into(),
+        mode: mode.into(),
+        duration,
+        seed,
+        ideal_sensors,
+        coulomb_gain,
+        viscous_gain,
+        gravity_gain,
+        inertia_gain,
+        mass_scale,
+        friction_scale,
+        friction_spread,
+        substeps,
+        realtime,
+        decimate,
+    };
+    let mut cfg = opts.to_config(robot).map_err(PyValueError::new_err)?;
+    cfg.plant_friction = plant_friction;
+    let info = RunInfo {
+        scenario: cfg.scenario.name().into(),
+        mode: cfg.mode.name().into(),
+        seed,
+        duration_s: cfg.duration,
+        options_json: opts.options_json(&cfg, &spec),
+    };
+    let out = py.detach(|| zfd::run(&cfg, None, None)).map_err(sim_err)?;
+    let to_json = |s: &zfd::Summary| {
+        serde_json::to_string(s).map_err(|e| SimulationError::new_err(e.to_string()))
+    };
+    let summary_json = to_json(&out.summary)?;
+    let mut run = BTreeMap::new();
+    run.insert("scenario".into(), info.scenario.clone());
+    run.insert("mode".into(), info.mode.clone());
+    run.insert("seed".into(), seed.to_string());
+    run.insert("duration_s".into(), info.duration_s.to_string());
+    run.insert("options_json".into(), info.options_json.clone());
+    Ok(PyRawTrace {
+        records: out.trace,
+        joint_names: out.joint_names,
+        summary_json: Some(summary_json),
+        run,
+        robot: Some(cfg.robot),
+        info,
+    })
+}
+/// The scenarios: [(name, default duration [s], description)].
+#[pyfunction]
+pub(super) fn scenarios() -> Vec<(&'static str, f64, &'static str)> {
+    zfd::ScenarioKind::ALL
+        .iter()
+        .map(|k| (k.name(), k.default_duration(), k.description()))
+        .collect()
+}

@@ -1,0 +1,226 @@
+//! `zfd._zfd.RawTrace` (wrapped by `zfd.Trace`): the ticks of a run or a
+//! log as numpy arrays, its summary and description, writing it as MCAP
+//! and `read_mcap` reading one back.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use zfd::{LogError as RsLogError, RunInfo, TickRecord};
+use zfd_core::Robot;
+
+use super::convert::emit;
+use super::errors::{log_err, require_file, LogError};
+use super::robot::PyRobot;
+
+/// The raw result of a run or a log: the ticks and what describes them.
+/// `zfd.Trace` (python/zfd/__init__.py) wraps it with numpy attributes.
+#[pyclass(name = "RawTrace", module = "zfd._zfd", frozen)]
+pub struct PyRawTrace {
+    pub(super) records: Vec<TickRecord>,
+    pub(super) joint_names: Vec<String>,
+    /// The run's summary (the CLI's `--json`), or a log's own, verbatim; a
+    /// log of this trace gets it as it is, wall-clock figures included.
+    pub(super) summary_json: Option<String>,
+    pub(super) run: BTreeMap<String, String>,
+    pub(super) robot: Option<Robot>,
+    pub(super) info: RunInfo,
+}
+
+/// The per-joint channels of a record, by name.
+pub(super) const JOINT_CHANNELS: [&str; 14] = [
+    "q",
+    "qd",
+    "q_est",
+    "qd_est",
+    "qdd_est",
+    "tau_operator",
+    "tau_joint",
+    "tau_motor_cmd",
+    "i_d",
+    "i_q",
+    "i_d_ref",
+    "i_q_ref",
+    "u_d",
+    "u_q",
+];
+
+fn channel(r: &TickRecord, name: &str) -> [f64; zfd::MAX_JOINTS] {
+    match name {
+        "q" => r.q,
+        "qd" => r.qd,
+        "q_est" => r.q_est,
+        "qd_est" => r.qd_est,
+        "qdd_est" => r.qdd_est,
+        "tau_operator" => r.tau_operator,
+        "tau_joint" => r.tau_joint,
+        "tau_motor_cmd" => r.tau_motor_cmd,
+        "i_d" => r.i_d,
+        "i_q" => r.i_q,
+        "i_d_ref" => r.i_d_ref,
+        "i_q_ref" => r.i_q_ref,
+        "u_d" => r.u_d,
+        "u_q" => r.u_q,
+        "gravity" => r.terms.gravity,
+        "coulomb" => r.terms.coulomb,
+        "viscous" => r.terms.viscous,
+        "inertial" => r.terms.inertial,
+        "coriolis" => r.terms.coriolis,
+        "rotor" => r.terms.rotor,
+        _ => [0.0; zfd::MAX_JOINTS],
+    }
+}
+
+const SAFETY_FLAGS: [(&str, u32); 8] = [
+    ("wall", zfd::SafetyFlags::WALL),
+    ("velocity_limit", zfd::SafetyFlags::VELOCITY_LIMIT),
+    ("torque_saturated", zfd::SafetyFlags::TORQUE_SATURATED),
+    ("current_saturated", zfd::SafetyFlags::CURRENT_SATURATED),
+    ("voltage_saturated", zfd::SafetyFlags::VOLTAGE_SATURATED),
+    ("runaway", zfd::SafetyFlags::RUNAWAY),
+    ("sensor_fault", zfd::SafetyFlags::SENSOR_FAULT),
+    ("braked", zfd::SafetyFlags::BRAKED),
+];
+
+fn json_loads<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
+    py.import("json")?.call_method1("loads", (text,))
+}
+
+#[pymethods]
+impl PyRawTrace {
+    /// Every channel as numpy arrays: {"t" (N,), "tick" (N,) int64, the
+    /// per-joint channels (N, dof), "force_operator" (N, 3), "safety" (N,)
+    /// uint32, "terms": {name: (N, dof)}, "flags": {name: (N,) bool}}.
+    fn arrays<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let n = self.joint_names.len();
+        let recs = &self.records;
+        let rows = recs.len();
+        let d = PyDict::new(py);
+        d.set_item(
+            "t",
+            PyArray1::from_vec(py, recs.iter().map(|r| r.t).collect()),
+        )?;
+        d.set_item(
+            "tick",
+            PyArray1::from_vec(py, recs.iter().map(|r| r.tick as i64).collect()),
+        )?;
+        let per_joint = |name: &str| -> Vec<f64> {
+            recs.iter()
+                .flat_map(|r| {
+                    let c = channel(r, name);
+                    c.into_iter().take(n)
+                })
+                .collect()
+        };
+        for name in JOINT_CHANNELS {
+            d.set_item(name, emit(py, per_joint(name), &[rows, n], None)?)?;
+        }
+        let terms = PyDict::new(py);
+        for name in [
+            "gravity", "coulomb", "viscous", "inertial", "coriolis", "rotor",
+        ] {
+            terms.set_item(name, emit(py, per_joint(name), &[rows, n], None)?)?;
+        }
+        d.set_item("terms", terms)?;
+        let f: Vec<f64> = recs.iter().flat_map(|r| r.force_operator).collect();
+        d.set_item("force_operator", emit(py, f, &[rows, 3], None)?)?;
+        d.set_item(
+            "safety",
+            PyArray1::from_vec(py, recs.iter().map(|r| r.safety).collect()),
+        )?;
+        let flags = PyDict::new(py);
+        for (name, bit) in SAFETY_FLAGS {
+            flags.set_item(
+                name,
+                PyArray1::from_vec(py, recs.iter().map(|r| r.safety & bit != 0).collect()),
+            )?;
+        }
+        d.set_item("flags", flags)?;
+        Ok(d)
+    }
+
+    /// Joint names.
+    #[getter]
+    fn joint_names(&self) -> Vec<String> {
+        self.joint_names.clone()
+    }
+
+    /// The run's metrics (the CLI's --json) as a dict, or None (a log without one).
+    #[getter]
+    fn summary<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        self.summary_json
+            .as_deref()
+            .map(|s| json_loads(py, s))
+            .transpose()
+    }
+
+    /// The run's description (the log's zfd.run record): scenario, mode, seed,
+    /// duration_s, options_json (str values).
+    #[getter]
+    fn run<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (k, v) in &self.run {
+            d.set_item(k, v)?;
+        }
+        Ok(d)
+    }
+
+    /// The robot the run used, if known (a log keeps it as URDF).
+    #[getter]
+    fn robot(&self) -> Option<PyRobot> {
+        self.robot.clone().map(PyRobot::new)
+    }
+
+    /// Number of ticks kept.
+    fn __len__(&self) -> usize {
+        self.records.len()
+    }
+
+    /// Writes the ticks as an MCAP log (Foxglove opens it; `zfd.read_mcap`
+    /// reads it back), with the robot's URDF, the run's description and its
+    /// summary (as measured, wall-clock figures included, as the CLI's logs).
+    fn to_mcap(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+        let robot = self
+            .robot
+            .as_ref()
+            .ok_or_else(|| LogError::new_err("to_mcap: this trace has no robot model"))?;
+        let summary = self.summary_json.clone();
+        let records = &self.records;
+        let info = &self.info;
+        py.detach(|| -> Result<(), RsLogError> {
+            let mut l = zfd::McapLogger::create(&path, robot, info, zfd::LogOptions::default())?;
+            for r in records {
+                l.log(r)?;
+            }
+            l.finish(summary.as_deref())?;
+            Ok(())
+        })
+        .map_err(log_err)
+    }
+}
+/// Reads an MCAP log written by `zfd simulate --out` or `Trace.to_mcap`.
+/// Raises FileNotFoundError, LogError (not MCAP, not a zfd log).
+#[pyfunction]
+pub(super) fn read_mcap(py: Python<'_>, path: PathBuf) -> PyResult<PyRawTrace> {
+    require_file(&path)?;
+    let l = py.detach(|| zfd::read_log(&path)).map_err(log_err)?;
+    let robot = l.urdf.as_deref().and_then(|u| Robot::from_urdf_str(u).ok());
+    let get = |k: &str| l.run.get(k).cloned().unwrap_or_default();
+    let info = RunInfo {
+        scenario: get("scenario"),
+        mode: get("mode"),
+        seed: get("seed").parse().unwrap_or(0),
+        duration_s: get("duration_s").parse().unwrap_or(0.0),
+        options_json: get("options_json"),
+    };
+    Ok(PyRawTrace {
+        records: l.records,
+        joint_names: l.joint_names,
+        summary_json: l.summary_json,
+        run: l.run,
+        robot,
+        info,
+    })
+}
