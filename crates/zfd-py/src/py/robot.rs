@@ -178,8 +178,107 @@ impl PyRobot {
         }
     }
 }
-#[pymethods]
-impl PyRobot {
+
+/// Writes `Robot`'s `#[pymethods]` block: the methods given after the two
+/// lists as they are, then one method per dynamics quantity (pyo3 takes one
+/// `#[pymethods]` block per class and no macro inside it, hence a macro
+/// around the whole block). The doc comments become the docstrings.
+///
+/// * `quantities`: `fn name(x, ...) -> Variant;` is the method
+///   `name(x, ..., *, out=None)` computing `Quantity::Variant` from the
+///   inputs `x, ...` (named so in the shape errors);
+/// * `framed`: `fn name(q, frame) -> Variant;` is the method
+///   `name(q, frame=None, *, out=None)` computing `Quantity::Variant(frame)`
+///   (see [`PyRobot::frame`]; by default the last joint's frame).
+///
+/// Both take one state or a batch through [`PyRobot::eval`] (a batch
+/// releases the GIL).
+macro_rules! robot_pymethods {
+    (
+        quantities {
+            $($(#[doc = $doc:tt])* fn $name:ident($($x:ident),+) -> $what:ident;)*
+        }
+        framed {
+            $($(#[doc = $fdoc:tt])* fn $fname:ident(q, frame) -> $fwhat:ident;)*
+        }
+        $($methods:tt)*
+    ) => {
+        #[pymethods]
+        impl PyRobot {
+            $($methods)*
+            $(
+                $(#[doc = $doc])*
+                #[pyo3(signature = ($($x),+, *, out = None))]
+                fn $name<'py>(
+                    &self,
+                    py: Python<'py>,
+                    $($x: &Bound<'py, PyAny>,)+
+                    out: Option<Bound<'py, PyArrayDyn<f64>>>,
+                ) -> PyResult<Bound<'py, PyAny>> {
+                    self.eval(py, Quantity::$what, &[$((stringify!($x), $x)),+], out)
+                }
+            )*
+            $(
+                $(#[doc = $fdoc])*
+                #[pyo3(signature = (q, frame = None, *, out = None))]
+                fn $fname<'py>(
+                    &self,
+                    py: Python<'py>,
+                    q: &Bound<'py, PyAny>,
+                    frame: Option<&Bound<'py, PyAny>>,
+                    out: Option<Bound<'py, PyArrayDyn<f64>>>,
+                ) -> PyResult<Bound<'py, PyAny>> {
+                    let f = match frame {
+                        Some(f) => self.frame(f)?,
+                        None => self.robot.dof() - 1,
+                    };
+                    self.eval(py, Quantity::$fwhat(f), &[("q", q)], out)
+                }
+            )*
+        }
+    };
+}
+
+robot_pymethods! {
+    quantities {
+        /// Inverse dynamics (RNEA): tau = H(q) qdd + C(q, qd) qd + G(q) [N*m],
+        /// rigid bodies only. q [rad], qd [rad/s], qdd [rad/s^2]; shape (dof,)
+        /// -> (dof,), or (N, dof) -> (N, dof).
+        fn rnea(q, qd, qdd) -> Rnea;
+
+        /// Joint-space inertia matrix H(q) [kg*m^2] (CRBA), rigid bodies only:
+        /// (dof,) -> (dof, dof), (N, dof) -> (N, dof, dof).
+        fn mass_matrix(q) -> MassMatrix;
+
+        /// Coriolis matrix C(q, qd) [N*m*s/rad], Christoffel form (dH/dt = C + C^T):
+        /// (dof,) -> (dof, dof), (N, dof) -> (N, dof, dof).
+        fn coriolis_matrix(q, qd) -> Coriolis;
+
+        /// Generalised gravity G(q) [N*m] (= rnea(q, 0, 0)): (dof,) -> (dof,), (N, dof) -> (N, dof).
+        fn gravity_torque(q) -> Gravity;
+
+        /// Nonlinear effects C(q, qd) qd + G(q) [N*m]: (dof,) -> (dof,), (N, dof) -> (N, dof).
+        fn nonlinear_effects(q, qd) -> NonlinearEffects;
+
+        /// Forward dynamics qdd = H^-1 (tau - C qd - G) [rad/s^2], rigid bodies
+        /// only (Pinocchio's aba without armature): (dof,) -> (dof,), (N, dof) -> (N, dof).
+        fn forward_dynamics(q, qd, tau) -> ForwardDynamics;
+    }
+    framed {
+        /// Forward kinematics: the base-frame pose of `frame` as a 4x4 homogeneous
+        /// matrix [m]: (dof,) -> (4, 4), (N, dof) -> (N, 4, 4). `frame`: an index
+        /// into frame_names, a name, or negative counted back from the last joint
+        /// (-1: the last joint's frame, the flange).
+        fn fk(q, frame) -> Pose;
+
+        /// Geometric Jacobian of `frame` (see fk): rows [v; w], the linear velocity
+        /// of the frame's origin [m/s] then the angular velocity [rad/s], base-frame
+        /// coordinates: (dof,) -> (6, dof), (N, dof) -> (N, 6, dof).
+        fn jacobian(q, frame) -> Jacobian;
+    }
+
+    // the other methods, written out
+
     /// The paper's 6-joint arm (LIU et al. 2022, Table 1; the parameters of
     /// tests/data/paper-arm.json), with its friction and drive trains.
     #[staticmethod]
@@ -408,129 +507,5 @@ impl PyRobot {
             self.robot.dof(),
             self.robot.joint_names()
         )
-    }
-
-    /// Inverse dynamics (RNEA): tau = H(q) qdd + C(q, qd) qd + G(q) [N*m],
-    /// rigid bodies only. q [rad], qd [rad/s], qdd [rad/s^2]; shape (dof,)
-    /// -> (dof,), or (N, dof) -> (N, dof).
-    #[pyo3(signature = (q, qd, qdd, *, out = None))]
-    fn rnea<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-        qd: &Bound<'py, PyAny>,
-        qdd: &Bound<'py, PyAny>,
-        out: Option<Bound<'py, PyArrayDyn<f64>>>,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        self.eval(
-            py,
-            Quantity::Rnea,
-            &[("q", q), ("qd", qd), ("qdd", qdd)],
-            out,
-        )
-    }
-
-    /// Joint-space inertia matrix H(q) [kg*m^2] (CRBA), rigid bodies only:
-    /// (dof,) -> (dof, dof), (N, dof) -> (N, dof, dof).
-    #[pyo3(signature = (q, *, out = None))]
-    fn mass_matrix<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-        out: Option<Bound<'py, PyArrayDyn<f64>>>,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        self.eval(py, Quantity::MassMatrix, &[("q", q)], out)
-    }
-
-    /// Coriolis matrix C(q, qd) [N*m*s/rad], Christoffel form (dH/dt = C + C^T):
-    /// (dof,) -> (dof, dof), (N, dof) -> (N, dof, dof).
-    #[pyo3(signature = (q, qd, *, out = None))]
-    fn coriolis_matrix<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-        qd: &Bound<'py, PyAny>,
-        out: Option<Bound<'py, PyArrayDyn<f64>>>,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        self.eval(py, Quantity::Coriolis, &[("q", q), ("qd", qd)], out)
-    }
-
-    /// Generalised gravity G(q) [N*m] (= rnea(q, 0, 0)): (dof,) -> (dof,), (N, dof) -> (N, dof).
-    #[pyo3(signature = (q, *, out = None))]
-    fn gravity_torque<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-        out: Option<Bound<'py, PyArrayDyn<f64>>>,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        self.eval(py, Quantity::Gravity, &[("q", q)], out)
-    }
-
-    /// Nonlinear effects C(q, qd) qd + G(q) [N*m]: (dof,) -> (dof,), (N, dof) -> (N, dof).
-    #[pyo3(signature = (q, qd, *, out = None))]
-    fn nonlinear_effects<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-        qd: &Bound<'py, PyAny>,
-        out: Option<Bound<'py, PyArrayDyn<f64>>>,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        self.eval(py, Quantity::NonlinearEffects, &[("q", q), ("qd", qd)], out)
-    }
-
-    /// Forward dynamics qdd = H^-1 (tau - C qd - G) [rad/s^2], rigid bodies
-    /// only (Pinocchio's aba without armature): (dof,) -> (dof,), (N, dof) -> (N, dof).
-    #[pyo3(signature = (q, qd, tau, *, out = None))]
-    fn forward_dynamics<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-        qd: &Bound<'py, PyAny>,
-        tau: &Bound<'py, PyAny>,
-        out: Option<Bound<'py, PyArrayDyn<f64>>>,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        self.eval(
-            py,
-            Quantity::ForwardDynamics,
-            &[("q", q), ("qd", qd), ("tau", tau)],
-            out,
-        )
-    }
-
-    /// Forward kinematics: the base-frame pose of `frame` as a 4x4 homogeneous
-    /// matrix [m]: (dof,) -> (4, 4), (N, dof) -> (N, 4, 4). `frame`: an index
-    /// into frame_names, a name, or negative counted back from the last joint
-    /// (-1: the last joint's frame, the flange).
-    #[pyo3(signature = (q, frame = None, *, out = None))]
-    fn fk<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-        frame: Option<&Bound<'py, PyAny>>,
-        out: Option<Bound<'py, PyArrayDyn<f64>>>,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        let f = match frame {
-            Some(f) => self.frame(f)?,
-            None => self.robot.dof() - 1,
-        };
-        self.eval(py, Quantity::Pose(f), &[("q", q)], out)
-    }
-
-    /// Geometric Jacobian of `frame` (see fk): rows [v; w], the linear velocity
-    /// of the frame's origin [m/s] then the angular velocity [rad/s], base-frame
-    /// coordinates: (dof,) -> (6, dof), (N, dof) -> (N, 6, dof).
-    #[pyo3(signature = (q, frame = None, *, out = None))]
-    fn jacobian<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-        frame: Option<&Bound<'py, PyAny>>,
-        out: Option<Bound<'py, PyArrayDyn<f64>>>,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        let f = match frame {
-            Some(f) => self.frame(f)?,
-            None => self.robot.dof() - 1,
-        };
-        self.eval(py, Quantity::Jacobian(f), &[("q", q)], out)
     }
 }
