@@ -38,6 +38,9 @@ pub struct PyCompensator {
 }
 
 impl PyCompensator {
+    /// The terms of one state or a batch: (`Some(n)` for a batch of `n`,
+    /// per state the vectors of [`TERM_NAMES`] one after the other, dof). A
+    /// batch runs on a copy of the compensator with the GIL released.
     fn eval<'py>(
         &self,
         py: Python<'py>,
@@ -72,6 +75,29 @@ impl PyCompensator {
                     .map_err(batch_err)?;
                 Ok((Some(n), v, dof))
             }
+        }
+    }
+}
+
+/// Term `k` of [`TERM_NAMES`] out of what [`PyCompensator::eval`] gives
+/// (one state: `(dof,)`; a batch of `n`: `(n, dof)`), as a new array or
+/// into `out`.
+fn term<'py>(
+    py: Python<'py>,
+    batch: Option<usize>,
+    v: &[f64],
+    dof: usize,
+    k: usize,
+    out: Option<Bound<'py, PyArrayDyn<f64>>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    match batch {
+        None => emit_slice(py, &v[k * dof..(k + 1) * dof], &[dof], out),
+        Some(n) => {
+            let t: Vec<f64> = v
+                .chunks_exact(TERM_NAMES.len() * dof)
+                .flat_map(|s| s[k * dof..(k + 1) * dof].iter().copied())
+                .collect();
+            emit(py, t, &[n, dof], out)
         }
     }
 }
@@ -158,17 +184,7 @@ impl PyCompensator {
         out: Option<Bound<'py, PyArrayDyn<f64>>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let (b, v, dof) = self.eval(py, q, qd, qdd)?;
-        let k = TERM_NAMES.len() - 1;
-        match b {
-            None => emit_slice(py, &v[k * dof..(k + 1) * dof], &[dof], out),
-            Some(n) => {
-                let t: Vec<f64> = v
-                    .chunks_exact(TERM_NAMES.len() * dof)
-                    .flat_map(|s| s[k * dof..(k + 1) * dof].iter().copied())
-                    .collect();
-                emit(py, t, &[n, dof], out)
-            }
-        }
+        term(py, b, &v, dof, TERM_NAMES.len() - 1, out)
     }
 
     /// The breakdown by term, joint side [N*m] with the gains applied:
@@ -184,19 +200,8 @@ impl PyCompensator {
     ) -> PyResult<Bound<'py, PyDict>> {
         let (b, v, dof) = self.eval(py, q, qd, qdd)?;
         let d = PyDict::new(py);
-        let per = TERM_NAMES.len() * dof;
         for (k, name) in TERM_NAMES.iter().enumerate() {
-            let a = match b {
-                None => emit_slice(py, &v[k * dof..(k + 1) * dof], &[dof], None)?,
-                Some(n) => {
-                    let t: Vec<f64> = v
-                        .chunks_exact(per)
-                        .flat_map(|s| s[k * dof..(k + 1) * dof].iter().copied())
-                        .collect();
-                    emit(py, t, &[n, dof], None)?
-                }
-            };
-            d.set_item(*name, a)?;
+            d.set_item(*name, term(py, b, &v, dof, k, None)?)?;
         }
         Ok(d)
     }
