@@ -19,8 +19,10 @@ mod calibrate;
 mod controller;
 pub mod fit;
 mod hardware;
+mod log;
 mod log_ring;
-mod mcap_log;
+/// The log's module under its former name (`crate::mcap_log::...`).
+use log as mcap_log;
 mod options;
 mod preflight;
 mod record;
@@ -44,7 +46,7 @@ pub use hardware::{
     motor_params_for, stiff_substeps, DriveCommand, Hardware, HardwareError, Mismatch,
     PlantOptions, SensorNoise, Sensors, VirtualHardware, STIFF_STEP_LIMIT,
 };
-pub use mcap_log::{read_log, LogError, LogOptions, LogStats, LoggedRun, McapLogger, RunInfo};
+pub use log::{read_log, LogError, LogOptions, LogStats, LoggedRun, McapLogger, RunInfo};
 pub use options::SimOptions;
 pub use preflight::{check_has_mass, check_inertia_at, PIVOT_TOLERANCE};
 pub use record::{JointArray, TermsRecord, TickRecord, MAX_JOINTS};
