@@ -60,7 +60,7 @@ struct Inner {
 /// [MCAP](https://mcap.dev) file of JSON messages, each channel with a JSON
 /// Schema (schema encoding `jsonschema`, message encoding `json`), zstd
 /// compressed chunks, the robot's URDF attached, and the run's description
-/// as metadata. [`read_log`] reads such a file back into [`TickRecord`]s.
+/// as metadata. [`read_log`](super::read_log) reads such a file back into [`TickRecord`]s.
 ///
 /// # Topics
 ///
