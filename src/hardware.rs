@@ -47,6 +47,24 @@ pub trait Hardware {
     fn write(&mut self, cmd: &DriveCommand);
 }
 
+/// What a simulation knows of the true plant behind the drives, and the one
+/// input it gives it besides the drive command: the operator's hand. A real
+/// drive bus has no such thing; [`VirtualHardware`] implements it, and the
+/// simulation loop ([`crate::run`]) takes its metrics and its log from it.
+pub trait PlantTruth {
+    /// True joint positions \[rad or m\], one per joint.
+    fn q(&self) -> &[f64];
+    /// True joint velocities \[rad/s or m/s\], one per joint.
+    fn qd(&self) -> &[f64];
+    /// Motor `j`'s dq currents \[A\].
+    fn currents(&self, j: usize) -> Dq;
+    /// Joint torque motor `j` delivers through its gear \[N*m\].
+    fn joint_torque(&self, j: usize) -> f64;
+    /// Sets the external (operator) joint torque applied from the next
+    /// [`Hardware::write`] on \[N*m\].
+    fn set_external_torque(&mut self, tau: &JointArray);
+}
+
 /// Sensor noise of the virtual drives.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SensorNoise {
@@ -686,5 +704,32 @@ impl Hardware for VirtualHardware {
             self.braked = true;
         }
         self.advance();
+    }
+}
+
+impl PlantTruth for VirtualHardware {
+    #[inline]
+    fn q(&self) -> &[f64] {
+        VirtualHardware::q(self)
+    }
+
+    #[inline]
+    fn qd(&self) -> &[f64] {
+        VirtualHardware::qd(self)
+    }
+
+    #[inline]
+    fn currents(&self, j: usize) -> Dq {
+        VirtualHardware::currents(self, j)
+    }
+
+    #[inline]
+    fn joint_torque(&self, j: usize) -> f64 {
+        VirtualHardware::joint_torque(self, j)
+    }
+
+    #[inline]
+    fn set_external_torque(&mut self, tau: &JointArray) {
+        VirtualHardware::set_external_torque(self, tau)
     }
 }

@@ -40,6 +40,7 @@ pub use controller::{
     check_model, loop_gains, Controller, ControllerConfig, Estimator, Reference, SafetyConfig,
     SafetyFlags, Telemetry, FULL_MODE_INERTIA_GAIN,
 };
+pub use hardware::PlantTruth;
 pub use hardware::{
     motor_params_for, stiff_substeps, DriveCommand, Hardware, HardwareError, Mismatch,
     PlantOptions, SensorNoise, Sensors, VirtualHardware, STIFF_STEP_LIMIT,
