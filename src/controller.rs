@@ -366,15 +366,59 @@ impl Controller {
     /// controller tracks it (computed torque on the model) instead of
     /// compensating for drag.
     pub fn step(&mut self, s: &Sensors, reference: Option<&Reference>) -> DriveCommand {
-        let n = self.n;
-        let dt = self.cfg.period;
-        let mut flags = 0u32;
         let mut cmd = DriveCommand::default();
         // 1. decode and check the sensors
         let mut q_meas = [0.0; MAX_JOINTS];
-        let mut i_meas = [Dq::default(); MAX_JOINTS];
+        let mut i_dq = [Dq::default(); MAX_JOINTS];
+        if !self.decode(s, &mut q_meas, &mut i_dq) || self.phase == Phase::Stopped {
+            self.sensor_stop();
+            cmd.brake = true;
+            return cmd;
+        }
+        // 2. estimate
+        self.estimate(&q_meas);
+        // 3. compensate (or track)
+        let tracking = reference.is_some();
+        let mut tau_joint = [0.0; MAX_JOINTS];
+        let mut tau_model = [0.0; MAX_JOINTS];
+        if !self.compensate(reference, &mut tau_joint, &mut tau_model) {
+            // finite inputs of the right length cannot fail; be safe anyway
+            self.phase = Phase::Stopped;
+            cmd.brake = true;
+            self.telemetry.flags = SafetyFlags(SafetyFlags::SENSOR_FAULT | SafetyFlags::BRAKED);
+            return cmd;
+        }
+        if !tracking {
+            self.estimate_external_torque(&tau_model, &i_dq);
+        }
+        // 4. safety
+        let mut flags = 0u32;
+        if !tracking && self.phase == Phase::Normal {
+            flags |= self.limit(&mut tau_joint);
+        }
+        flags |= self.brake(&mut tau_joint);
+        // 5. motor torque, saturation, current reference, FOC
+        flags |= self.drive(s, &tau_joint, &i_dq);
+        for j in 0..self.n {
+            cmd.u_dq[j] = self.telemetry.u[j];
+        }
+        let t = &mut self.telemetry;
+        t.q = self.q;
+        t.qd = self.qd;
+        t.qdd = self.qdd;
+        t.i_meas = i_dq;
+        t.tau_ext = self.tau_ext;
+        t.flags = SafetyFlags(flags);
+        cmd
+    }
+
+    /// Decodes the sensors: the joint angles from the encoder counts into
+    /// `q_meas`, the dq currents from the phase currents into `i_dq`;
+    /// `false` (and no currents) when a value is NaN or out of range.
+    #[inline]
+    fn decode(&self, s: &Sensors, q_meas: &mut JointArray, i_dq: &mut [Dq; MAX_JOINTS]) -> bool {
         let mut sensor_ok = true;
-        for j in 0..n {
+        for j in 0..self.n {
             let c = s.encoder_counts[j];
             let theta_m = c as f64 * self.counts_to_rad;
             q_meas[j] = theta_m / self.gear[j];
@@ -390,34 +434,63 @@ impl Controller {
                 sensor_ok = false;
             }
         }
-        if !sensor_ok || self.phase == Phase::Stopped {
-            self.phase = Phase::Stopped;
-            flags |= SafetyFlags::SENSOR_FAULT | SafetyFlags::BRAKED;
-            cmd.brake = true;
-            for foc in &mut self.foc {
-                foc.reset();
-            }
-            self.telemetry.flags = SafetyFlags(flags);
-            self.telemetry.u = [Dq::default(); MAX_JOINTS];
-            self.telemetry.tau_motor = [0.0; MAX_JOINTS];
-            return cmd;
+        if !sensor_ok {
+            return false;
         }
-        // 2. estimate
+        for j in 0..self.n {
+            let np = self.motors[j].params().pole_pairs;
+            let theta_m = s.encoder_counts[j] as f64 * self.counts_to_rad;
+            let theta_e = zfd_pmsm::electrical_angle(np, theta_m);
+            i_dq[j] = zfd_pmsm::park(zfd_pmsm::clarke(s.i_abc[j]), theta_e);
+        }
+        true
+    }
+
+    /// The safe stop of a sensor fault (and every tick after it): current
+    /// loops reset, no voltage (the caller engages the brakes).
+    fn sensor_stop(&mut self) {
+        self.phase = Phase::Stopped;
+        for foc in &mut self.foc {
+            foc.reset();
+        }
+        self.telemetry.flags = SafetyFlags(SafetyFlags::SENSOR_FAULT | SafetyFlags::BRAKED);
+        self.telemetry.u = [Dq::default(); MAX_JOINTS];
+        self.telemetry.tau_motor = [0.0; MAX_JOINTS];
+    }
+
+    /// One step of the [`Estimator`] on the measured angles (the first
+    /// step starts it at them).
+    #[inline]
+    fn estimate(&mut self, q_meas: &JointArray) {
         if !self.initialised {
-            self.q = q_meas;
+            self.q = *q_meas;
             self.initialised = true;
         }
+        let dt = self.cfg.period;
         let wo = self.cfg.estimator.bandwidth;
-        for j in 0..n {
+        for j in 0..self.n {
             let e = q_meas[j] - self.q[j];
             self.q[j] += dt * (self.qd[j] + 3.0 * wo * e);
             self.qd[j] += dt * (self.qdd[j] + 3.0 * wo * wo * e);
             self.qdd[j] += dt * wo * wo * wo * e;
         }
-        // 3. compensate (or track)
+    }
+
+    /// The compensator's joint torque at the estimate (drag), or computed
+    /// torque toward `reference` (tracking); its terms go into the
+    /// telemetry. Writes the joint torque into `tau_joint` and the model's
+    /// nominal joint torque into `tau_model`; `false` if the compensator
+    /// refused the state.
+    #[inline]
+    fn compensate(
+        &mut self,
+        reference: Option<&Reference>,
+        tau_joint: &mut JointArray,
+        tau_model: &mut JointArray,
+    ) -> bool {
+        let n = self.n;
         let (q, qd, qdd) = (&self.q[..n], &self.qd[..n], &self.qdd[..n]);
         let mut qdd_cmd = [0.0; MAX_JOINTS];
-        let tracking = reference.is_some();
         if let Some(r) = reference {
             for j in 0..n {
                 qdd_cmd[j] = r.qdd[j]
@@ -427,22 +500,14 @@ impl Controller {
         } else {
             qdd_cmd[..n].copy_from_slice(qdd);
         }
-        let comp = if tracking {
+        let comp = if reference.is_some() {
             &mut self.tracker
         } else {
             &mut self.comp
         };
-        let terms = match comp.compute(q, qd, &qdd_cmd[..n]) {
-            Ok(t) => t,
-            Err(_) => {
-                // finite inputs of the right length cannot fail; be safe anyway
-                self.phase = Phase::Stopped;
-                cmd.brake = true;
-                self.telemetry.flags = SafetyFlags(SafetyFlags::SENSOR_FAULT | SafetyFlags::BRAKED);
-                return cmd;
-            }
+        let Ok(terms) = comp.compute(q, qd, &qdd_cmd[..n]) else {
+            return false;
         };
-        let mut tau_joint = [0.0; MAX_JOINTS];
         // straight into the telemetry (its first n entries; the rest stay 0)
         let rec = &mut self.telemetry.terms;
         for j in 0..n {
@@ -454,74 +519,87 @@ impl Controller {
             rec.rotor[j] = terms.rotor[j];
             tau_joint[j] = terms.tau_joint[j];
         }
-        // estimated external torque: what the model says the motion needs
-        // minus what the motors deliver (from the measured currents)
-        let mut tau_model = [0.0; MAX_JOINTS];
         for j in 0..n {
             tau_model[j] = terms.nominal_joint[j];
         }
-        let mut i_dq = [Dq::default(); MAX_JOINTS];
-        for j in 0..n {
-            let np = self.motors[j].params().pole_pairs;
-            let theta_m = s.encoder_counts[j] as f64 * self.counts_to_rad;
-            let theta_e = zfd_pmsm::electrical_angle(np, theta_m);
-            i_dq[j] = zfd_pmsm::park(zfd_pmsm::clarke(s.i_abc[j]), theta_e);
-            i_meas[j] = i_dq[j];
+        true
+    }
+
+    /// The estimated external torque, low-pass filtered (10 ms): what the
+    /// model says the motion needs (`tau_model`) minus what the motors
+    /// deliver (from the measured currents `i_dq`).
+    #[inline]
+    fn estimate_external_torque(&mut self, tau_model: &JointArray, i_dq: &[Dq; MAX_JOINTS]) {
+        let dt = self.cfg.period;
+        let alpha = dt / (dt + 0.01);
+        for j in 0..self.n {
+            let delivered = self.gear[j] * self.motors[j].torque(i_dq[j]);
+            let est = tau_model[j] - delivered;
+            self.tau_ext[j] += alpha * (est - self.tau_ext[j]);
         }
-        if !tracking {
-            // first-order low-pass, 10 ms
-            let alpha = dt / (dt + 0.01);
-            for j in 0..n {
-                let delivered = self.gear[j] * self.motors[j].torque(i_dq[j]);
-                let est = tau_model[j] - delivered;
-                self.tau_ext[j] += alpha * (est - self.tau_ext[j]);
-            }
-        }
-        // 4. safety
+    }
+
+    /// The limits of the drag: virtual walls, the velocity limit's damping,
+    /// and the runaway detector (which starts the braking). Adds to
+    /// `tau_joint`; returns the safety bits.
+    #[inline]
+    fn limit(&mut self, tau_joint: &mut JointArray) -> u32 {
+        let n = self.n;
+        let dt = self.cfg.period;
         let sc = self.cfg.safety;
-        if !tracking && self.phase == Phase::Normal {
-            for j in 0..n {
-                let lo = self.lower[j] + self.wall_margin[j];
-                let hi = self.upper[j] - self.wall_margin[j];
-                if q[j] < lo {
-                    tau_joint[j] +=
-                        sc.wall_stiffness * (lo - q[j]) - sc.wall_damping * qd[j].min(0.0);
-                    flags |= SafetyFlags::WALL;
-                } else if q[j] > hi {
-                    tau_joint[j] +=
-                        sc.wall_stiffness * (hi - q[j]) - sc.wall_damping * qd[j].max(0.0);
-                    flags |= SafetyFlags::WALL;
+        let (q, qd, qdd) = (&self.q, &self.qd, &self.qdd);
+        let mut flags = 0;
+        for j in 0..n {
+            let lo = self.lower[j] + self.wall_margin[j];
+            let hi = self.upper[j] - self.wall_margin[j];
+            if q[j] < lo {
+                tau_joint[j] += sc.wall_stiffness * (lo - q[j]) - sc.wall_damping * qd[j].min(0.0);
+                flags |= SafetyFlags::WALL;
+            } else if q[j] > hi {
+                tau_joint[j] += sc.wall_stiffness * (hi - q[j]) - sc.wall_damping * qd[j].max(0.0);
+                flags |= SafetyFlags::WALL;
+            }
+            let vl = sc.velocity_fraction * self.vmax[j];
+            if qd[j].abs() > vl {
+                tau_joint[j] -= sc.velocity_damping * (qd[j].abs() - vl) * qd[j].signum();
+                flags |= SafetyFlags::VELOCITY_LIMIT;
+            }
+            if sc.runaway_detection {
+                // Runaway: the joint speeds up while the estimated
+                // external torque opposes the motion, i.e. the energy
+                // comes from the drive (over-compensation), not the hand.
+                let opposing = self.tau_ext[j] * qd[j].signum()
+                    < -(sc.runaway_torque_fraction * self.coulomb[j] + 0.05);
+                let speeding_up = qd[j] * qdd[j] > 0.0 && qd[j].abs() > sc.runaway_speed;
+                if opposing && speeding_up {
+                    self.runaway_timer[j] += dt;
+                } else {
+                    self.runaway_timer[j] = 0.0;
                 }
-                let vl = sc.velocity_fraction * self.vmax[j];
-                if qd[j].abs() > vl {
-                    tau_joint[j] -= sc.velocity_damping * (qd[j].abs() - vl) * qd[j].signum();
-                    flags |= SafetyFlags::VELOCITY_LIMIT;
-                }
-                if sc.runaway_detection {
-                    // Runaway: the joint speeds up while the estimated
-                    // external torque opposes the motion, i.e. the energy
-                    // comes from the drive (over-compensation), not the hand.
-                    let opposing = self.tau_ext[j] * qd[j].signum()
-                        < -(sc.runaway_torque_fraction * self.coulomb[j] + 0.05);
-                    let speeding_up = qd[j] * qdd[j] > 0.0 && qd[j].abs() > sc.runaway_speed;
-                    if opposing && speeding_up {
-                        self.runaway_timer[j] += dt;
-                    } else {
-                        self.runaway_timer[j] = 0.0;
-                    }
-                    if self.runaway_timer[j] >= sc.runaway_time {
-                        self.phase = Phase::Braking;
-                        self.runaway_fired = true;
-                    }
+                if self.runaway_timer[j] >= sc.runaway_time {
+                    self.phase = Phase::Braking;
+                    self.runaway_fired = true;
                 }
             }
         }
+        flags
+    }
+
+    /// After a runaway: brakes the arm (gravity + damping) until it rests,
+    /// then holds it where it came to rest. Replaces `tau_joint`; returns
+    /// the safety bits.
+    #[inline]
+    fn brake(&mut self, tau_joint: &mut JointArray) -> u32 {
+        let n = self.n;
+        let dt = self.cfg.period;
+        let sc = self.cfg.safety;
+        let gravity = &self.telemetry.terms.gravity;
+        let (q, qd) = (&self.q, &self.qd);
         match self.phase {
             Phase::Braking => {
-                flags |= SafetyFlags::RUNAWAY;
                 let mut at_rest = true;
                 for j in 0..n {
-                    tau_joint[j] = terms.gravity[j] - sc.brake_damping * qd[j];
+                    tau_joint[j] = gravity[j] - sc.brake_damping * qd[j];
                     if qd[j].abs() > 0.01 {
                         at_rest = false;
                     }
@@ -535,19 +613,27 @@ impl Controller {
                     self.phase = Phase::Holding;
                     self.hold_q = self.q;
                 }
+                SafetyFlags::RUNAWAY
             }
             Phase::Holding => {
-                flags |= SafetyFlags::RUNAWAY;
                 for j in 0..n {
-                    tau_joint[j] = terms.gravity[j] + 100.0 * (self.hold_q[j] - q[j])
-                        - sc.brake_damping * qd[j];
+                    tau_joint[j] =
+                        gravity[j] + 100.0 * (self.hold_q[j] - q[j]) - sc.brake_damping * qd[j];
                 }
+                SafetyFlags::RUNAWAY
             }
-            _ => {}
+            _ => 0,
         }
-        // 5. motor torque, saturation, current reference, FOC
+    }
+
+    /// The drives: joint torque to motor torque (saturated), current
+    /// reference (MTPA or id = 0), FOC on the measured currents `i_dq`; the
+    /// current references, voltages and motor torques into the telemetry. Returns the saturation and fault bits.
+    #[inline]
+    fn drive(&mut self, s: &Sensors, tau_joint: &JointArray, i_dq: &[Dq; MAX_JOINTS]) -> u32 {
+        let mut flags = 0;
         let mut tau_motor = [0.0; MAX_JOINTS];
-        for j in 0..n {
+        for j in 0..self.n {
             let mut tm = tau_joint[j] / self.gear[j];
             let lim = self.tau_max_motor[j];
             if tm.abs() > lim {
@@ -565,7 +651,7 @@ impl Controller {
                 Err(_) => Dq::default(),
             };
             let theta_m = s.encoder_counts[j] as f64 * self.counts_to_rad;
-            let w_m = self.gear[j] * qd[j];
+            let w_m = self.gear[j] * self.qd[j];
             let out = self.foc[j].step_dq(i_dq[j], theta_m, w_m, iref);
             if out.voltage_limited {
                 flags |= SafetyFlags::VOLTAGE_SATURATED;
@@ -576,19 +662,11 @@ impl Controller {
             if out.fault.is_some() {
                 flags |= SafetyFlags::SENSOR_FAULT;
             }
-            cmd.u_dq[j] = out.voltage;
             self.telemetry.i_ref[j] = out.current_ref;
             self.telemetry.u[j] = out.voltage;
         }
-        let t = &mut self.telemetry;
-        t.q = self.q;
-        t.qd = self.qd;
-        t.qdd = self.qdd;
-        t.tau_motor = tau_motor;
-        t.i_meas = i_meas;
-        t.tau_ext = self.tau_ext;
-        t.flags = SafetyFlags(flags);
-        cmd
+        self.telemetry.tau_motor = tau_motor;
+        flags
     }
 }
 
