@@ -1,0 +1,208 @@
+//! The metrics of a run, gathered tick by tick on the true arm
+//! ([`Metrics::observe`]) and turned into its [`Summary`] at the end
+//! ([`Metrics::finish`]).
+
+use nalgebra::Vector3;
+
+use super::operator::{HandAction, Task};
+use super::realtime::JitterStats;
+use super::teach::ReplayError;
+use super::{SimConfig, Summary};
+use crate::controller::SafetyFlags;
+use crate::record::{JointArray, MAX_JOINTS};
+use crate::scenario::{Hand, Scenario, ScenarioKind};
+
+/// The running statistics of a run.
+#[derive(Clone, Debug)]
+pub(super) struct Metrics {
+    n: usize,
+    dt: f64,
+    /// The start pose.
+    q0: JointArray,
+    /// Per joint, whether its deviation from the start pose is the hold
+    /// error (the joints the hand does not drive, while no reference moves
+    /// them).
+    holds: [bool; MAX_JOINTS],
+    /// When the hand lets go, if the drift after it is a metric.
+    release_time: Option<f64>,
+    effort_sq: f64,
+    effort_n: u64,
+    effort_peak: f64,
+    energy: f64,
+    terr_sq: f64,
+    terr_n: u64,
+    terr_max: f64,
+    hold_err: f64,
+    release_q: Option<JointArray>,
+    drift_speed: f64,
+    drift_disp: f64,
+    events: u64,
+    saturations: u64,
+    prev_flags: u32,
+}
+
+/// How a run ended: what [`Metrics::finish`] needs besides the statistics.
+pub(super) struct RunEnd {
+    /// Ticks run.
+    pub(super) ticks: u64,
+    /// Final true joint positions.
+    pub(super) final_q: Vec<f64>,
+    /// Final flange position (Cartesian drag only).
+    pub(super) final_x: Option<Vector3<f64>>,
+    /// Whether the runaway detector fired.
+    pub(super) runaway: bool,
+    /// Teach-replay's replay error (zero otherwise).
+    pub(super) replay: ReplayError,
+    /// Wall-clock time of the run \[s\].
+    pub(super) wall: f64,
+    /// Missed deadlines (real-time mode).
+    pub(super) deadline_misses: u64,
+    /// Jitter statistics (real-time mode).
+    pub(super) realtime: Option<JitterStats>,
+}
+
+impl Metrics {
+    /// Empty statistics for `cfg`'s run of `scen` with `task`, one tick per `dt`.
+    pub(super) fn new(cfg: &SimConfig, scen: &Scenario, task: &Task, dt: f64) -> Self {
+        let n = cfg.robot.dof();
+        let mut q0 = [0.0; MAX_JOINTS];
+        q0[..n].copy_from_slice(&scen.q0[..n]);
+        let mut holds = [false; MAX_JOINTS];
+        for (j, h) in holds.iter_mut().enumerate().take(n) {
+            let driven = match &scen.hand {
+                Hand::Joint { joints, .. } => joints.contains(&j),
+                Hand::Cartesian { .. } => true,
+                Hand::None => false,
+            };
+            *h = !driven && task.holds_start_pose();
+        }
+        // drift after release is a metric of drag-release only (teach-replay's
+        // hand lets go to hand over to the tracking controller)
+        let release_time = match &scen.hand {
+            Hand::Joint { release, .. } if cfg.scenario == ScenarioKind::DragRelease => *release,
+            _ => None,
+        };
+        Self {
+            n,
+            dt,
+            q0,
+            holds,
+            release_time,
+            effort_sq: 0.0,
+            effort_n: 0,
+            effort_peak: 0.0,
+            energy: 0.0,
+            terr_sq: 0.0,
+            terr_n: 0,
+            terr_max: 0.0,
+            hold_err: 0.0,
+            release_q: None,
+            drift_speed: 0.0,
+            drift_disp: 0.0,
+            events: 0,
+            saturations: 0,
+            prev_flags: 0,
+        }
+    }
+
+    /// One tick at `t`: the true state (`q`, `qd`), what the hand did, the
+    /// controller's safety bits.
+    #[inline]
+    pub(super) fn observe(
+        &mut self,
+        t: f64,
+        q: &JointArray,
+        qd: &JointArray,
+        hand: &HandAction,
+        flags: u32,
+    ) {
+        let n = self.n;
+        if let Some((effort, target_err)) = hand.effort {
+            self.effort_sq += effort * effort;
+            self.effort_n += 1;
+            self.effort_peak = self.effort_peak.max(effort);
+            self.terr_sq += target_err * target_err;
+            self.terr_n += 1;
+            self.terr_max = self.terr_max.max(target_err);
+        }
+        for j in 0..n {
+            self.energy += hand.tau[j] * qd[j] * self.dt;
+        }
+        for j in 0..n {
+            if self.holds[j] {
+                self.hold_err = self.hold_err.max((q[j] - self.q0[j]).abs());
+            }
+        }
+        if let Some(rel) = self.release_time {
+            if t >= rel && t < rel + 1.0 {
+                let rq = *self.release_q.get_or_insert(*q);
+                for j in 0..n {
+                    self.drift_speed = self.drift_speed.max(qd[j].abs());
+                    self.drift_disp = self.drift_disp.max((q[j] - rq[j]).abs());
+                }
+            }
+        }
+        if flags & SafetyFlags::SATURATIONS != 0 {
+            self.saturations += 1;
+        }
+        self.events += (flags & !self.prev_flags & SafetyFlags::EVENTS).count_ones() as u64;
+        self.prev_flags = flags;
+    }
+
+    /// The summary of `cfg`'s run of `scen`.
+    pub(super) fn finish(self, cfg: &SimConfig, scen: &Scenario, end: RunEnd) -> Summary {
+        let dt = self.dt;
+        let ticks = end.ticks;
+        let final_q = end.final_q;
+        let replay = end.replay;
+        let reached = match cfg.scenario {
+            ScenarioKind::DragJ2 | ScenarioKind::DragRelease => {
+                let j = scen.drag_joint;
+                let tol = match cfg.robot.joint_types()[j] {
+                    zfd_core::JointType::Revolute => 1f64.to_radians(),
+                    zfd_core::JointType::Prismatic => 0.01,
+                };
+                ((final_q[j] - scen.q0[j]) - scen.drag_move).abs() <= tol
+            }
+            ScenarioKind::Hold => self.hold_err <= 1e-3,
+            ScenarioKind::CartesianDrag => end
+                .final_x
+                .is_some_and(|x| (x - (scen.x0 + scen.dx)).norm() <= 0.01),
+            ScenarioKind::FrictionSweep | ScenarioKind::Excitation => {
+                !end.runaway && self.events == 0
+            }
+            ScenarioKind::TeachReplay => replay.n > 0 && replay.max <= 0.01,
+        };
+        Summary {
+            scenario: cfg.scenario.name().into(),
+            mode: cfg.mode.name().into(),
+            duration_s: ticks as f64 * dt,
+            reached_target: reached,
+            effort_rms: (self.effort_sq / self.effort_n.max(1) as f64).sqrt(),
+            effort_peak: self.effort_peak,
+            effort_unit: if matches!(scen.hand, Hand::Cartesian { .. }) {
+                "N"
+            } else {
+                "N*m"
+            }
+            .into(),
+            operator_energy_j: self.energy,
+            target_error_rms: (self.terr_sq / self.terr_n.max(1) as f64).sqrt(),
+            target_error_max: self.terr_max,
+            final_q,
+            max_hold_error: self.hold_err,
+            drift_speed: self.drift_speed,
+            drift_displacement: self.drift_disp,
+            runaway: end.runaway,
+            safety_events: self.events,
+            saturations: self.saturations,
+            deadline_misses: end.deadline_misses,
+            ticks,
+            wall_time_s: end.wall,
+            realtime_factor: ticks as f64 * dt / end.wall.max(1e-12),
+            replay_error_max: replay.max,
+            replay_error_rms: replay.rms(),
+            realtime: end.realtime,
+        }
+    }
+}

@@ -1,0 +1,205 @@
+//! The scenario's side of a tick: what the operator's hand does to the true
+//! arm ([`Operator`]) and what the controller is asked to do ([`Task`]:
+//! compensate for the hand's drag, or track a reference — the friction
+//! sweep, the excitation trajectory, teach-replay's return and replay).
+
+use nalgebra::Vector3;
+use zfd_core::{fk, jacobian, Robot, Workspace};
+
+use super::teach::{ReplayError, TeachReplay};
+use super::{SimConfig, SimError};
+use crate::controller::{Reference, Telemetry};
+use crate::hardware::HardwareError;
+use crate::record::{JointArray, MAX_JOINTS};
+use crate::scenario::{FourierTrajectory, Hand, Scenario, ScenarioKind};
+
+/// What the hand did in one tick.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct HandAction {
+    /// Joint torque the hand applies \[N*m or N\].
+    pub(super) tau: JointArray,
+    /// Force at the flange (Cartesian hand) \[N\].
+    pub(super) force: [f64; 3],
+    /// The hand's effort and its target error, while it touches the arm.
+    pub(super) effort: Option<(f64, f64)>,
+}
+
+/// The operator's hand: a spring-damper toward the scenario's moving
+/// target, in joint space or at the flange.
+#[derive(Debug)]
+pub(super) struct Operator<'a> {
+    robot: &'a Robot,
+    ws: Workspace,
+    flange: usize,
+}
+
+impl<'a> Operator<'a> {
+    /// The hand on `robot`; a Cartesian hand takes the flange's start
+    /// position into `scen.x0`.
+    pub(super) fn new(robot: &'a Robot, scen: &mut Scenario) -> Result<Self, SimError> {
+        let mut op = Self {
+            robot,
+            ws: Workspace::new(robot),
+            flange: robot.dof() - 1,
+        };
+        if matches!(scen.hand, Hand::Cartesian { .. }) {
+            scen.x0 = op.flange_position(&scen.q0)?;
+        }
+        Ok(op)
+    }
+
+    /// The flange position at `q` \[m\].
+    pub(super) fn flange_position(&mut self, q: &[f64]) -> Result<Vector3<f64>, SimError> {
+        Ok(fk(self.robot, &mut self.ws, q).map_err(HardwareError::from)?[self.flange].translation)
+    }
+
+    /// What the hand does at `t` on the true arm at (`q`, `qd`); nothing
+    /// unless `active`.
+    #[inline]
+    pub(super) fn act(
+        &mut self,
+        scen: &Scenario,
+        t: f64,
+        q: &JointArray,
+        qd: &JointArray,
+        active: bool,
+    ) -> Result<HandAction, SimError> {
+        let n = self.robot.dof();
+        let mut out = HandAction {
+            tau: [0.0; MAX_JOINTS],
+            force: [0.0; 3],
+            effort: None,
+        };
+        let tau_op = &mut out.tau;
+        match &scen.hand {
+            Hand::Joint {
+                joints,
+                stiffness,
+                damping,
+                ..
+            } if active => {
+                let (qt, qdt) = scen.joint_target(t);
+                let mut e2 = 0.0;
+                let mut f2 = 0.0;
+                for &j in joints {
+                    let e = qt[j] - q[j];
+                    tau_op[j] = stiffness * e + damping * (qdt[j] - qd[j]);
+                    e2 += e * e;
+                    f2 += tau_op[j] * tau_op[j];
+                }
+                out.effort = Some((f2.sqrt(), e2.sqrt()));
+            }
+            Hand::Cartesian { stiffness, damping } if active => {
+                let x = self.flange_position(&q[..n])?;
+                let jac = jacobian(self.robot, &mut self.ws, &q[..n], self.flange)
+                    .map_err(HardwareError::from)?;
+                let mut xd = Vector3::zeros();
+                for j in 0..n {
+                    for a in 0..3 {
+                        xd[a] += jac[(a, j)] * qd[j];
+                    }
+                }
+                let (xt, xdt) = scen.cartesian_target(t);
+                let f = (xt - x) * *stiffness + (xdt - xd) * *damping;
+                for j in 0..n {
+                    tau_op[j] = (0..3).map(|a| jac[(a, j)] * f[a]).sum();
+                }
+                out.force = [f.x, f.y, f.z];
+                out.effort = Some((f.norm(), (xt - x).norm()));
+            }
+            _ => {}
+        }
+        Ok(out)
+    }
+}
+
+/// What the controller is asked to do in a scenario.
+#[derive(Debug)]
+pub(super) enum Task {
+    /// Compensate while the hand drags (or holds still with no hand).
+    Drag,
+    /// Track the friction sweep's reference.
+    Sweep,
+    /// Track the excitation trajectory.
+    Excitation(FourierTrajectory),
+    /// Compensate while the hand teaches, then track the return and replay.
+    TeachReplay(TeachReplay),
+}
+
+impl Task {
+    /// The task of `cfg`'s scenario; the excitation trajectory is checked
+    /// (default: [`FourierTrajectory::paper_arm`] fitted to the arm).
+    pub(super) fn new(cfg: &SimConfig, scen: &Scenario) -> Result<Self, SimError> {
+        Ok(match cfg.scenario {
+            ScenarioKind::FrictionSweep => Task::Sweep,
+            ScenarioKind::TeachReplay => {
+                Task::TeachReplay(TeachReplay::new(cfg.robot.dof(), cfg.rate_hz))
+            }
+            ScenarioKind::Excitation => Task::Excitation(match &cfg.excitation {
+                Some(f) if !f.is_valid() => return Err(SimError::Invalid(
+                    "excitation trajectory: frequency, fade and periods must be positive, coefficients finite and of one shape".into(),
+                )),
+                Some(f) => f.clone(),
+                None => FourierTrajectory::paper_arm().fitted(&cfg.robot, &scen.q0),
+            }),
+            _ => Task::Drag,
+        })
+    }
+
+    /// Whether the metrics count the joints the hand does not drive as
+    /// holding the start pose (not while a reference moves them).
+    pub(super) fn holds_start_pose(&self) -> bool {
+        matches!(self, Task::Drag)
+    }
+
+    /// Whether the hand may touch the arm at `t`.
+    #[inline]
+    pub(super) fn hand_may_act(&self, t: f64) -> bool {
+        match self {
+            Task::TeachReplay(_) => TeachReplay::hand_may_act(t),
+            _ => true,
+        }
+    }
+
+    /// The tracking reference at `t`, into `r`; `false` when the controller
+    /// compensates instead. `q_est` is the controller's last estimate.
+    #[inline]
+    pub(super) fn reference(
+        &mut self,
+        scen: &Scenario,
+        t: f64,
+        q_est: &JointArray,
+        r: &mut Reference,
+    ) -> bool {
+        match self {
+            Task::Drag => false,
+            Task::Sweep => {
+                let (q, qd, qdd) = scen.sweep_reference(t);
+                *r = Reference { q, qd, qdd };
+                true
+            }
+            Task::Excitation(f) => {
+                let (q, qd, qdd) = f.reference(&scen.q0, t);
+                *r = Reference { q, qd, qdd };
+                true
+            }
+            Task::TeachReplay(tr) => tr.reference(t, q_est, r),
+        }
+    }
+
+    /// After the controller's step: teach-replay records and compares.
+    #[inline]
+    pub(super) fn observe(&mut self, t: f64, tel: &Telemetry, q: &JointArray) {
+        if let Task::TeachReplay(tr) = self {
+            tr.observe(t, tel, q);
+        }
+    }
+
+    /// The replay error (zero unless teach-replay).
+    pub(super) fn replay_error(&self) -> ReplayError {
+        match self {
+            Task::TeachReplay(tr) => tr.error(),
+            _ => ReplayError::default(),
+        }
+    }
+}
