@@ -60,8 +60,6 @@ mod lock;
 mod model;
 mod model_json;
 mod regressor;
-// the dynamics' sines and cosines (`crate::trig::cos_sin_all`)
-use zfd_math as trig;
 mod urdf;
 mod warning;
 mod workspace;

@@ -177,7 +177,7 @@ fn fd_revolute_chain<const N: usize>(
     let z3 = Vector3::zeros();
     let mut cs = [(1.0, 0.0); N];
     let mut pos = [z3; N];
-    crate::trig::cos_sin_all(q, &mut cs);
+    zfd_math::cos_sin_all(q, &mut cs);
     for i in 0..N {
         pos[i] = bodies[i].pos0;
     }

@@ -118,7 +118,7 @@ pub(crate) fn rot_sandwich(b: &Body, cs: (f64, f64), m: &Matrix3<f64>) -> Matrix
 /// structured products), exploiting the internal z axis: R = R0 Rz(q).
 #[inline(always)]
 pub(crate) fn joint_transforms(robot: &Robot, ws: &mut Workspace, q: &[f64]) {
-    crate::trig::cos_sin_all(&q[..robot.bodies.len()], &mut ws.cs);
+    zfd_math::cos_sin_all(&q[..robot.bodies.len()], &mut ws.cs);
     for (i, b) in robot.bodies.iter().enumerate() {
         match b.kind {
             JointType::Revolute => {
@@ -145,7 +145,7 @@ pub(crate) fn joint_transforms(robot: &Robot, ws: &mut Workspace, q: &[f64]) {
 /// compensator) need.
 #[inline(always)]
 pub(crate) fn joint_transforms_local(robot: &Robot, ws: &mut Workspace, q: &[f64]) {
-    crate::trig::cos_sin_all(&q[..robot.bodies.len()], &mut ws.cs);
+    zfd_math::cos_sin_all(&q[..robot.bodies.len()], &mut ws.cs);
     for (i, b) in robot.bodies.iter().enumerate() {
         match b.kind {
             JointType::Revolute => {
