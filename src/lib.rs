@@ -15,7 +15,7 @@
 //! returns its [`Summary`].
 #![deny(missing_docs)]
 
-mod calibrate;
+mod calib;
 mod controller;
 pub mod fit;
 mod hardware;
@@ -30,11 +30,11 @@ mod rt;
 mod scenario;
 mod sim;
 
-pub use calibrate::{
+pub use calib::{
     compare_drag, excitation_condition, identification_json, identify, identify_log,
-    optimise_excitation, parse_range, read_records, record_run, sweep, write_atomically,
-    CalibError, ExcitationOptions, Identification, IdentifyOptions, JamCriteria, LoggedRunInfo,
-    Parameter, ParameterSet, StateSource, SweepOptions, SweepPoint, SweepResult, Validation,
+    optimise_excitation, read_records, record_run, sweep, CalibError, ExcitationOptions,
+    Identification, IdentifyOptions, JamCriteria, LoggedRunInfo, Parameter, ParameterSet,
+    StateSource, SweepOptions, SweepPoint, SweepResult, Validation,
 };
 pub use controller::{
     check_model, loop_gains, Controller, ControllerConfig, Estimator, Reference, SafetyConfig,

@@ -4,9 +4,10 @@
 use std::path::PathBuf;
 
 use clap::{Subcommand, ValueEnum};
-use zfd_core::{AutoDriveReport, Robot};
+use zfd_core::Robot;
 
-use crate::RobotArgs;
+use crate::cli::{load, write_atomically};
+use crate::cli::{Error, RobotArgs};
 
 #[derive(Subcommand, Debug)]
 pub(crate) enum ModelAction {
@@ -48,27 +49,8 @@ pub(crate) enum Format {
     Urdf,
 }
 
-/// Loads the robot of `args`; prints what `--drives auto` chose (on
-/// stderr, so that stdout stays the command's output).
-pub(crate) fn load(args: &RobotArgs) -> Result<Robot, String> {
-    let spec = args.spec();
-    let (robot, report) = zfd::load_robot_with_report(&spec)?;
-    // what the loader accepted with a remark, as `zfd: warning: ...` lines
-    for w in robot.warnings() {
-        eprintln!("zfd: warning: {}: {w}", spec.model);
-    }
-    if let Some(r) = report {
-        print_auto(&r);
-    }
-    Ok(robot)
-}
-
-/// The `--drives auto` table, on stderr.
-pub(crate) fn print_auto(r: &AutoDriveReport) {
-    eprint!("{}", r.table());
-}
-
-pub(crate) fn model(action: ModelAction) -> Result<(), String> {
+/// `zfd model ...`.
+pub(crate) fn model(action: ModelAction) -> Result<(), Error> {
     match action {
         ModelAction::Show { robot } => {
             show(&load(&robot)?);
@@ -89,7 +71,8 @@ pub(crate) fn model(action: ModelAction) -> Result<(), String> {
                         return Err(format!(
                             "--out {}: say the format with --format json|urdf",
                             p.display()
-                        ))
+                        )
+                        .into())
                     }
                 },
                 (None, None) => {
@@ -105,7 +88,7 @@ pub(crate) fn model(action: ModelAction) -> Result<(), String> {
     }
 }
 
-fn export(r: &Robot, format: Format, out: Option<PathBuf>) -> Result<(), String> {
+fn export(r: &Robot, format: Format, out: Option<PathBuf>) -> Result<(), Error> {
     let (text, name) = match format {
         Format::Json => {
             let mut t = r.to_model_file().to_json_string();
@@ -128,7 +111,7 @@ fn export(r: &Robot, format: Format, out: Option<PathBuf>) -> Result<(), String>
             eprintln!("{}", line("to stdout"));
         }
         Some(p) => {
-            crate::write_atomically(&p, text.as_bytes())?;
+            write_atomically(&p, text.as_bytes())?;
             println!("{}", line(&p.display().to_string()));
         }
     }

@@ -1,0 +1,129 @@
+//! The `zfd` command line's subcommands, one file each (`simulate`,
+//! `calibrate`, `model`), and what they share: the robot options and the
+//! loading of the robot, the subcommands' error, the writing of an output
+//! file.
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use zfd::RobotSpec;
+use zfd_core::{AutoDriveReport, Robot};
+
+pub(crate) mod calibrate;
+pub(crate) mod model;
+pub(crate) mod simulate;
+
+// The doc comments of the CLI's types are its help texts (see main.rs): no
+// rustdoc escapes in them; tests/cli_help.rs checks every --help.
+
+/// A subcommand's error: `main` prints its one line as `zfd: error: ...`
+/// and exits with code 2. Every error of the library converts into it with
+/// `?`, and so does a `String` (the CLI's own messages).
+pub(crate) type Error = Box<dyn std::error::Error>;
+
+/// The robot options shared by `simulate`, `model` and `calibrate`.
+#[derive(Args, Debug, Clone)]
+pub(crate) struct RobotArgs {
+    /// The controller's model: `paper-arm` (built in), or a `.json` / `.urdf`
+    /// model file (e.g. one written by `zfd calibrate identify`).
+    #[arg(long, default_value = "paper-arm")]
+    robot: String,
+    /// Drive data (gear ratio, rotor inertia, friction, motor, limits) per
+    /// joint: a drives file (JSON keyed by joint name; it overrides the
+    /// model), or `auto` to size each joint that has none from the robot
+    /// itself (its table goes to stderr). See docs/drives.md.
+    #[arg(long, value_name = "FILE|auto")]
+    drives: Option<String>,
+    /// Joints fixed at a position [rad or m], their links merged into the
+    /// parent's, applied before the joint-count limit of 16, e.g. a Panda's
+    /// fingers: `--lock panda_finger_joint1=0,panda_finger_joint2=0`.
+    #[arg(long, value_name = "NAME=VALUE,...", value_parser = parse_locks)]
+    lock: Option<Locks>,
+}
+
+/// `--lock`'s parsed list (a newtype: clap reads `Vec` fields as repeated flags).
+#[derive(Clone, Debug)]
+struct Locks(Vec<(String, f64)>);
+
+fn parse_locks(s: &str) -> Result<Locks, String> {
+    zfd::parse_lock(s).map(Locks)
+}
+
+impl RobotArgs {
+    /// The robot as the flags named it, for a log's options:
+    /// `--robot` alone when nothing else was given.
+    pub(crate) fn describe(&self) -> String {
+        let mut s = self.robot.clone();
+        if let Some(d) = &self.drives {
+            s.push_str(&format!(" --drives {d}"));
+        }
+        if let Some(Locks(l)) = &self.lock {
+            let l: Vec<String> = l.iter().map(|(n, v)| format!("{n}={v}")).collect();
+            s.push_str(&format!(" --lock {}", l.join(",")));
+        }
+        s
+    }
+
+    pub(crate) fn spec(&self) -> RobotSpec {
+        RobotSpec {
+            model: self.robot.clone(),
+            drives: self.drives.clone(),
+            lock: self.lock.clone().map(|l| l.0).unwrap_or_default(),
+        }
+    }
+}
+
+/// The robot of a bare `--robot`-like option (`--plant`, `calibrate check`).
+pub(crate) fn load_robot(spec: &str) -> Result<Robot, String> {
+    load_spec(&RobotSpec::new(spec))
+}
+
+/// [`zfd::load_robot`], printing what the loader accepted with a remark as
+/// `zfd: warning: ...` lines on stderr.
+fn load_spec(spec: &RobotSpec) -> Result<Robot, String> {
+    let robot = zfd::load_robot(spec)?;
+    for w in robot.warnings() {
+        eprintln!("zfd: warning: {}: {w}", spec.model);
+    }
+    Ok(robot)
+}
+
+/// Loads the robot of `args`; prints what `--drives auto` chose (on
+/// stderr, so that stdout stays the command's output).
+pub(crate) fn load(args: &RobotArgs) -> Result<Robot, String> {
+    let spec = args.spec();
+    let (robot, report) = zfd::load_robot_with_report(&spec)?;
+    // what the loader accepted with a remark, as `zfd: warning: ...` lines
+    for w in robot.warnings() {
+        eprintln!("zfd: warning: {}: {w}", spec.model);
+    }
+    if let Some(r) = report {
+        print_auto(&r);
+    }
+    Ok(robot)
+}
+
+/// The `--drives auto` table, on stderr.
+fn print_auto(r: &AutoDriveReport) {
+    eprint!("{}", r.table());
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file beside it
+/// (`path` with `.partial` appended), then a rename, so that an error never
+/// leaves a half-written file. Errors name `path`, the user's name.
+pub(crate) fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), String> {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".partial");
+    let tmp = PathBuf::from(tmp);
+    let written = std::fs::File::create(&tmp).and_then(|mut f| {
+        f.write_all(bytes)?;
+        f.sync_all()
+    });
+    written
+        .and_then(|()| std::fs::rename(&tmp, path))
+        .map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            format!("{}: {e}", path.display())
+        })
+}

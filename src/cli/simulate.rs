@@ -1,0 +1,347 @@
+//! `zfd simulate`: run a scenario on the virtual hardware, print its
+//! metrics (text or `--json`), write its MCAP log (`--out`).
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use zfd::{
+    run, LogOptions, McapLogger, RunInfo, SimConfig, SimOptions, Summary, TickRecord, TickSink,
+};
+
+use crate::cli::{self, Error, RobotArgs};
+
+#[derive(Args, Debug)]
+#[command(
+    allow_negative_numbers = true,
+    after_help = "Examples:\n  zfd simulate --scenario hold\n  zfd simulate --robot panda.urdf --drives auto --lock panda_finger_joint1=0,panda_finger_joint2=0\n\nEvery scenario fits the arm it runs on: its start pose, the joint drag-j2 drags (the second\nmoving joint), how far, the Cartesian line and the hand's stiffness come from the arm's limits,\nreach and inertia (docs/scenarios.md). A model the loop cannot simulate (no mass, a singular mass\nmatrix at the start pose) is refused before the run; a run whose state turns non-finite stops\nwith an error (exit 2)."
+)]
+pub(crate) struct SimulateArgs {
+    /// Scenario (see `zfd scenarios`).
+    #[arg(long, default_value = "drag-j2")]
+    scenario: String,
+    /// Compensation mode: gravity | gravity-friction | full.
+    #[arg(long, default_value = "full")]
+    mode: String,
+    /// Simulated duration in seconds (default: the scenario's).
+    #[arg(long, value_name = "SECONDS")]
+    duration: Option<f64>,
+    /// Write an MCAP log (Foxglove opens it) to FILE.mcap (the name must end
+    /// in .mcap, in a directory that exists).
+    #[arg(long, value_name = "FILE.mcap")]
+    out: Option<PathBuf>,
+    /// Log every K-th tick.
+    #[arg(long, default_value_t = 1, value_name = "K")]
+    decimate: u32,
+    /// Pace the loop to the wall clock (10 kHz) and report jitter.
+    #[arg(long)]
+    realtime: bool,
+    /// Print the metrics as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Seed of sensor noise and random mismatch.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    #[command(flatten)]
+    robot: RobotArgs,
+    /// The true arm's friction from this model instead of --robot's (to
+    /// drag the true arm with an identified or deliberately wrong model).
+    #[arg(long, value_name = "MODEL")]
+    plant: Option<String>,
+    /// No sensor noise (encoders are still quantised).
+    #[arg(long)]
+    ideal_sensors: bool,
+    /// Coulomb compensation gain (1 = the model's friction).
+    #[arg(long, value_name = "X")]
+    coulomb_gain: Option<f64>,
+    /// Viscous compensation gain.
+    #[arg(long, value_name = "X")]
+    viscous_gain: Option<f64>,
+    /// Gravity compensation gain.
+    #[arg(long, value_name = "X")]
+    gravity_gain: Option<f64>,
+    /// Inertial (incl. Coriolis and rotor) compensation gain (full mode default 0.6).
+    #[arg(long, value_name = "X")]
+    inertia_gain: Option<f64>,
+    /// Mismatch: the true arm's masses and inertias are the model's times X.
+    #[arg(long, default_value_t = 1.0, value_name = "X")]
+    mass_scale: f64,
+    /// Mismatch: the true arm's friction is the model's times X.
+    #[arg(long, default_value_t = 1.0, value_name = "X")]
+    friction_scale: f64,
+    /// Mismatch: random per-joint friction scale in 1 +- X (from the seed).
+    #[arg(long, default_value_t = 0.0, value_name = "X")]
+    friction_spread: f64,
+    /// RK4 substeps per 100 us period of the coupled arm + motor plant.
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    substeps: u32,
+}
+
+/// The run's MCAP log, if `--out` asked for one, as the loop's tick sink.
+struct Logger(Option<McapLogger>);
+
+impl TickSink for Logger {
+    fn tick(&mut self, rec: &TickRecord) -> Result<(), String> {
+        match self.0.as_mut() {
+            Some(l) => l.log(rec).map_err(|e| e.to_string()),
+            None => Ok(()),
+        }
+    }
+
+    fn wants(&self, tick: u64) -> bool {
+        self.0.as_ref().is_some_and(|l| l.wants(tick))
+    }
+}
+
+/// `zfd simulate`: checks the options and the model, runs the scenario
+/// (with a progress bar on a terminal for long runs, the MCAP log if asked),
+/// prints the metrics.
+pub(crate) fn simulate(a: SimulateArgs) -> Result<(), Error> {
+    let opts = sim_options(&a);
+    if let Some(path) = &a.out {
+        check_log_path(path)?;
+    }
+    let robot = cli::load(&a.robot)?;
+    zfd::check_model(&robot)?;
+    let plant = match &a.plant {
+        Some(p) => {
+            let plant = cli::load_robot(p)?;
+            if plant.dof() != robot.dof() {
+                return Err(format!(
+                    "--plant {p} has {} joints, --robot has {}",
+                    plant.dof(),
+                    robot.dof()
+                )
+                .into());
+            }
+            Some(plant.friction().to_vec())
+        }
+        None => None,
+    };
+    let mut cfg = opts.to_config(robot)?;
+    // the CLI keeps no trace in memory: the log (if any) gets every tick
+    cfg.trace_decimate = 0;
+    cfg.plant_friction = plant;
+    zfd::check_start(&cfg)?;
+    let mut logger = Logger(None);
+    if let Some(path) = &a.out {
+        let info = RunInfo {
+            scenario: cfg.scenario.name().into(),
+            mode: cfg.mode.name().into(),
+            seed: a.seed,
+            duration_s: cfg.duration,
+            options_json: opts.options_json(&cfg, &a.robot.describe()),
+        };
+        let opts = LogOptions {
+            decimate: a.decimate,
+            ..LogOptions::default()
+        };
+        logger.0 = Some(McapLogger::create(path, &cfg.robot, &info, opts)?);
+    }
+    let bar = progress_bar(&cfg);
+    let mut progress = |f: f64| {
+        if let Some(pb) = &bar {
+            pb.set_position((f * 1000.0) as u64);
+        }
+    };
+    let sink: Option<&mut dyn TickSink> = if logger.0.is_some() {
+        Some(&mut logger)
+    } else {
+        None
+    };
+    let result = run(&cfg, sink, Some(&mut progress));
+    if let Some(pb) = &bar {
+        pb.finish_and_clear();
+    }
+    let out = match result {
+        Ok(o) => o,
+        Err(e) => {
+            // the logger's drop completes the file with what was written
+            drop(logger);
+            return Err(e.into());
+        }
+    };
+    if let Some(l) = logger.0.take() {
+        // the log's summary is the one printed (`--json`), wall-clock figures
+        // included: the same seed gives the same messages, and the same
+        // metadata but for the wall time, real-time factor and jitter
+        let js = serde_json::to_string(&out.summary)?;
+        l.finish(Some(&js))?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&out.summary)?);
+    } else {
+        let prismatic: Vec<bool> = cfg
+            .robot
+            .joint_types()
+            .iter()
+            .map(|k| *k == zfd_core::JointType::Prismatic)
+            .collect();
+        print_summary(&out.summary, &out.joint_names, &prismatic, a.out.as_deref());
+    }
+    Ok(())
+}
+
+/// The options of the run as the library takes them (the mapping shared
+/// with the Python bindings).
+fn sim_options(a: &SimulateArgs) -> SimOptions {
+    SimOptions {
+        scenario: a.scenario.clone(),
+        mode: a.mode.clone(),
+        duration: a.duration,
+        seed: a.seed,
+        ideal_sensors: a.ideal_sensors,
+        coulomb_gain: a.coulomb_gain,
+        viscous_gain: a.viscous_gain,
+        gravity_gain: a.gravity_gain,
+        inertia_gain: a.inertia_gain,
+        mass_scale: a.mass_scale,
+        friction_scale: a.friction_scale,
+        friction_spread: a.friction_spread,
+        substeps: a.substeps,
+        realtime: a.realtime,
+        decimate: a.decimate,
+    }
+}
+
+/// A progress bar on stderr for a run of more than 2 s on a terminal.
+fn progress_bar(cfg: &SimConfig) -> Option<indicatif::ProgressBar> {
+    let ticks = (cfg.duration * cfg.rate_hz).round() as u64;
+    (std::io::stderr().is_terminal() && ticks > 20_000).then(|| {
+        let pb = indicatif::ProgressBar::new(1000);
+        pb.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} {msg} [{bar:40}] {percent}% eta {eta}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        pb.set_message(format!("{} / {}", cfg.scenario.name(), cfg.mode.name()));
+        pb
+    })
+}
+
+/// `simulate --out`'s checks before the run: the log is MCAP, so its name
+/// ends in `.mcap` (a `run.txt` would hold binary MCAP under a text name),
+/// and its directory exists (said under the user's path, before a long run).
+fn check_log_path(path: &Path) -> Result<(), String> {
+    let is_mcap = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
+    if !is_mcap {
+        let stem = path
+            .file_stem()
+            .map_or_else(|| "run".into(), |s| s.to_string_lossy().into_owned());
+        return Err(format!(
+            "--out {}: the log is an MCAP file and its name must end in .mcap (e.g. {stem}.mcap)",
+            path.display()
+        ));
+    }
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        return Err(format!(
+            "--out {}: the directory {} does not exist",
+            path.display(),
+            dir.display()
+        ));
+    }
+    Ok(())
+}
+
+/// The run's metrics as text (`zfd simulate` without `--json`).
+fn print_summary(s: &Summary, names: &[String], prismatic: &[bool], out: Option<&Path>) {
+    println!(
+        "zfd simulate: {} in {} mode, {:.3} s simulated ({} ticks)",
+        s.scenario, s.mode, s.duration_s, s.ticks
+    );
+    println!(
+        "  reached target        {}",
+        if s.reached_target { "yes" } else { "NO" }
+    );
+    println!(
+        "  operator effort       rms {:.3} {u}, peak {:.3} {u}",
+        s.effort_rms,
+        s.effort_peak,
+        u = s.effort_unit
+    );
+    println!("  operator energy       {:.4} J", s.operator_energy_j);
+    println!(
+        "  target error          rms {:.2e}, max {:.2e}",
+        s.target_error_rms, s.target_error_max
+    );
+    println!(
+        "  max hold error        {:.2e} rad (joints the hand does not drive)",
+        s.max_hold_error
+    );
+    if s.scenario == "drag-release" {
+        println!(
+            "  drift after release   speed {:.2e} rad/s, displacement {:.2e} rad",
+            s.drift_speed, s.drift_displacement
+        );
+    }
+    if s.scenario == "teach-replay" {
+        println!(
+            "  replay error          max {:.2e} rad, rms {:.2e} rad",
+            s.replay_error_max, s.replay_error_rms
+        );
+    }
+    println!(
+        "  runaway               {}   safety events {}   saturated ticks {}   deadline misses {}",
+        if s.runaway { "DETECTED" } else { "no" },
+        s.safety_events,
+        s.saturations,
+        s.deadline_misses
+    );
+    let q: Vec<String> = s
+        .final_q
+        .iter()
+        .zip(names)
+        .zip(prismatic)
+        .map(|((q, n), &p)| {
+            if p {
+                format!("{n} {q:.4} m")
+            } else {
+                format!("{n} {:.2}", q.to_degrees())
+            }
+        })
+        .collect();
+    println!("  final q [deg]         {}", q.join(", "));
+    println!(
+        "  wall time             {:.3} s ({:.1}x real time)",
+        s.wall_time_s, s.realtime_factor
+    );
+    if let Some(rt) = &s.realtime {
+        println!(
+            "  real time             SCHED_FIFO {}, memory locked {}",
+            if rt.sched_fifo { "yes" } else { "no" },
+            if rt.memory_locked { "yes" } else { "no" }
+        );
+        if let Some(why) = &rt.sched_fifo_refused {
+            println!("    SCHED_FIFO refused: {why}");
+        }
+        if let Some(why) = &rt.memory_lock_refused {
+            println!("    memory locking refused: {why}");
+        }
+        let f = |v: &[f64; 4]| {
+            format!(
+                "p50 {:.1}  p99 {:.1}  p99.9 {:.1}  max {:.1} us",
+                v[0], v[1], v[2], v[3]
+            )
+        };
+        println!("  compute per tick      {}", f(&rt.compute_us));
+        println!("  period jitter         {}", f(&rt.period_jitter_us));
+        let rows = zfd::jitter_rows(&rt.jitter_histogram, rt.period_jitter_us[3]);
+        let total: u64 = rows.iter().map(|(_, c)| c).sum();
+        let width = rows.iter().map(|(l, _)| l.len()).max().unwrap_or(0);
+        println!("  period jitter histogram (ticks per bin)");
+        for (label, c) in &rows {
+            let w = (*c as f64 / total.max(1) as f64 * 40.0).ceil() as usize;
+            println!("    {label:>width$} {c:>8} {}", "#".repeat(w));
+        }
+    }
+    if let Some(p) = out {
+        println!("  log                   {}", p.display());
+    }
+}
