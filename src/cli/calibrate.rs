@@ -53,12 +53,8 @@ pub(crate) struct SweepArgs {
     /// The arm swept (model and true arm).
     #[command(flatten)]
     robot: RobotArgs,
-    /// No sensor noise.
-    #[arg(long)]
-    ideal_sensors: bool,
-    /// Seed of the runs.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
+    #[command(flatten)]
+    runs: RunArgs,
     /// Write the sweep as CSV.
     #[arg(long, value_name = "FILE.csv")]
     out: Option<PathBuf>,
@@ -119,6 +115,7 @@ pub(crate) struct ExcitationArgs {
 }
 
 #[derive(Args, Debug)]
+#[command(mut_arg("seed", |a| a.help("Seed")))]
 pub(crate) struct CheckArgs {
     /// The controller's model to try (e.g. an identified model file).
     #[arg(long, value_name = "MODEL.json")]
@@ -129,12 +126,8 @@ pub(crate) struct CheckArgs {
     /// Compensation mode.
     #[arg(long, default_value = "full")]
     mode: String,
-    /// No sensor noise.
-    #[arg(long)]
-    ideal_sensors: bool,
-    /// Seed.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
+    #[command(flatten)]
+    runs: RunArgs,
 }
 
 /// `zfd calibrate ...`.
@@ -147,9 +140,22 @@ pub(crate) fn calibrate(action: CalibrateAction) -> Result<(), Error> {
     }
 }
 
-/// The runs' sensor noise: none with `--ideal-sensors`.
-fn noise(ideal: bool) -> Option<SensorNoise> {
-    (!ideal).then(SensorNoise::default)
+/// The noise and seed of the runs of `sweep` and `check`.
+#[derive(Args, Debug)]
+pub(crate) struct RunArgs {
+    /// No sensor noise.
+    #[arg(long)]
+    ideal_sensors: bool,
+    /// Seed of the runs.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+impl RunArgs {
+    /// The runs' sensor noise: none with `--ideal-sensors`.
+    fn noise(&self) -> Option<SensorNoise> {
+        (!self.ideal_sensors).then(SensorNoise::default)
+    }
 }
 
 fn parse_mode(s: &str) -> Result<Mode, String> {
@@ -173,8 +179,8 @@ fn sweep(a: SweepArgs) -> Result<(), Error> {
     }
     let mut opts = zfd::SweepOptions::new(mode);
     opts.joint = a.joint - 1;
-    opts.noise = noise(a.ideal_sensors);
-    opts.seed = a.seed;
+    opts.noise = a.runs.noise();
+    opts.seed = a.runs.seed;
     let f = robot.friction()[opts.joint];
     let to_gain = |v: Vec<f64>, model: f64, what: &str| -> Result<Vec<f64>, String> {
         if !a.absolute {
@@ -337,7 +343,7 @@ fn check(a: CheckArgs) -> Result<(), Error> {
     let plant = cli::load_robot(&a.robot)?;
     let model = cli::load_robot(&a.model)?;
     let mode = parse_mode(&a.mode)?;
-    let (t, m) = zfd::compare_drag(&plant, &model, mode, noise(a.ideal_sensors), a.seed)?;
+    let (t, m) = zfd::compare_drag(&plant, &model, mode, a.runs.noise(), a.runs.seed)?;
     println!(
         "zfd calibrate check: drag-j2 in {} mode on {}",
         mode.name(),
