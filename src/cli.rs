@@ -4,7 +4,7 @@
 //! file.
 
 use std::io::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use clap::Args;
 use zfd::RobotSpec;
@@ -109,21 +109,37 @@ fn print_auto(r: &AutoDriveReport) {
     eprint!("{}", r.table());
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file beside it
-/// (`path` with `.partial` appended), then a rename, so that an error never
-/// leaves a half-written file. Errors name `path`, the user's name.
+/// Writes `bytes` to `path` atomically: a temporary file beside it, then a
+/// rename over `path` ([`tempfile::NamedTempFile::persist`]), so that an
+/// error never leaves a half-written file (the temporary file is removed).
+/// Errors name `path`, the user's name, never the temporary file's. The
+/// file's mode is what [`std::fs::File::create`] gives (0666 less the umask).
 pub(crate) fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), String> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".partial");
-    let tmp = PathBuf::from(tmp);
-    let written = std::fs::File::create(&tmp).and_then(|mut f| {
-        f.write_all(bytes)?;
-        f.sync_all()
-    });
-    written
-        .and_then(|()| std::fs::rename(&tmp, path))
-        .map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            format!("{}: {e}", path.display())
-        })
+    let named = |e: std::io::Error| format!("{}: {}", path.display(), without_path(e));
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".zfd-").suffix(".partial");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt as _;
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    let mut tmp = builder.tempfile_in(dir).map_err(named)?;
+    tmp.as_file_mut().write_all(bytes).map_err(named)?;
+    tmp.as_file().sync_all().map_err(named)?;
+    tmp.persist(path).map_err(|e| named(e.error))?;
+    Ok(())
+}
+
+/// An I/O error without the temporary file's path that `tempfile` appends
+/// to its errors (`... at path "/dir/.zfd-XXXXXX.partial"`).
+fn without_path(e: std::io::Error) -> String {
+    let text = e.to_string();
+    match text.find(" at path ") {
+        Some(i) => text[..i].to_string(),
+        None => text,
+    }
 }
