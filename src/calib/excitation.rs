@@ -62,7 +62,7 @@ impl Default for ExcitationOptions {
 /// Condition number of the identification regressor (base inertial
 /// parameters and asymmetric friction, columns scaled to unit norm) along
 /// one period of `traj` about `q0`, with the rows of joints slower than
-/// 0.04 rad/s left out as [`identify`] does. `INFINITY` if rank-deficient.
+/// 0.04 rad/s left out as [`identify`](fn@super::identify) does. `INFINITY` if rank-deficient.
 pub fn excitation_condition(
     robot: &Robot,
     traj: &FourierTrajectory,
