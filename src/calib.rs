@@ -56,7 +56,7 @@ use std::path::PathBuf;
 
 use zfd_core::ModelError;
 
-use crate::mcap_log::LogError;
+use crate::log::LogError;
 use crate::sim::SimError;
 
 mod excitation;

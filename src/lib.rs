@@ -21,8 +21,6 @@ pub mod fit;
 mod hardware;
 mod log;
 mod log_ring;
-/// The log's module under its former name (`crate::mcap_log::...`).
-use log as mcap_log;
 mod options;
 mod preflight;
 mod record;

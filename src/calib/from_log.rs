@@ -9,7 +9,7 @@ use zfd_core::Robot;
 
 use super::identify::{identify, Identification, IdentifyOptions, StateSource};
 use super::CalibError;
-use crate::mcap_log::read_log;
+use crate::log::read_log;
 use crate::record::TickRecord;
 
 /// Reads a log and identifies from it ([`identify`]). With `state = None`
