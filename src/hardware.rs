@@ -349,90 +349,14 @@ impl VirtualHardware {
     /// The plant for `model` (the controller's model); the true arm applies
     /// `opts.mismatch` to it. Starts at rest at `q0` with zero currents.
     pub fn new(model: &Robot, q0: &[f64], opts: PlantOptions) -> Result<Self, HardwareError> {
-        let n = model.dof();
-        if n > MAX_JOINTS {
-            return Err(HardwareError::TooManyJoints {
-                found: n,
-                max: MAX_JOINTS,
-            });
-        }
-        if q0.len() != n {
-            return Err(ModelError::DofMismatch {
-                what: "q0",
-                expected: n,
-                found: q0.len(),
-            }
-            .into());
-        }
-        check_setting("period", opts.period, opts.period > 0.0, "must be > 0")?;
-        check_setting(
-            "substeps",
-            opts.substeps as f64,
-            opts.substeps >= 1,
-            "must be >= 1",
-        )?;
-        let m = &opts.mismatch;
-        check_setting(
-            "mass scale",
-            m.mass_scale,
-            m.mass_scale > 0.0,
-            "must be > 0",
-        )?;
-        check_setting(
-            "friction scale",
-            m.friction_scale,
-            m.friction_scale >= 0.0,
-            "must be >= 0",
-        )?;
-        check_setting(
-            "friction spread",
-            m.friction_spread,
-            (0.0..1.0).contains(&m.friction_spread),
-            "must be in [0, 1)",
-        )?;
-        check_setting(
-            "stribeck ratio",
-            opts.stribeck_ratio,
-            opts.stribeck_ratio >= 1.0,
-            "must be >= 1",
-        )?;
-        check_setting(
-            "stribeck velocity",
-            opts.stribeck_velocity,
-            opts.stribeck_velocity > 0.0,
-            "must be > 0",
-        )?;
-        check_setting(
-            "coulomb velocity scale",
-            opts.coulomb_velocity_scale,
-            opts.coulomb_velocity_scale > 0.0,
-            "must be > 0",
-        )?;
+        let n = check_plant_options(model, q0, &opts)?;
         let mut rng = Rng::new(opts.seed ^ 0x5eed_0fa1);
-        let robot = if m.mass_scale != 1.0 {
-            model.with_scaled_inertials(m.mass_scale)?
+        let robot = if opts.mismatch.mass_scale != 1.0 {
+            model.with_scaled_inertials(opts.mismatch.mass_scale)?
         } else {
             model.clone()
         };
-        let friction: Vec<JointFriction> = model
-            .friction()
-            .iter()
-            .map(|f| {
-                if !opts.friction {
-                    return JointFriction::default();
-                }
-                let k = m.friction_scale * (1.0 + m.friction_spread * rng.uniform(-1.0, 1.0));
-                let mut t = f.scaled(k, k);
-                if t.stribeck.is_none() {
-                    t.stribeck = Some(Stribeck {
-                        static_positive: t.coulomb_positive * opts.stribeck_ratio,
-                        static_negative: t.coulomb_negative * opts.stribeck_ratio,
-                        velocity: opts.stribeck_velocity,
-                    });
-                }
-                t
-            })
-            .collect();
+        let friction = true_friction(model, &opts, &mut rng);
         let mut motors = Vec::with_capacity(n);
         for j in 0..n {
             motors.push(
@@ -732,4 +656,99 @@ impl PlantTruth for VirtualHardware {
     fn set_external_torque(&mut self, tau: &JointArray) {
         VirtualHardware::set_external_torque(self, tau)
     }
+}
+
+/// Checks the plant's options and the start pose against the model; the
+/// number of joints.
+fn check_plant_options(
+    model: &Robot,
+    q0: &[f64],
+    opts: &PlantOptions,
+) -> Result<usize, HardwareError> {
+    let n = model.dof();
+    if n > MAX_JOINTS {
+        return Err(HardwareError::TooManyJoints {
+            found: n,
+            max: MAX_JOINTS,
+        });
+    }
+    if q0.len() != n {
+        return Err(ModelError::DofMismatch {
+            what: "q0",
+            expected: n,
+            found: q0.len(),
+        }
+        .into());
+    }
+    check_setting("period", opts.period, opts.period > 0.0, "must be > 0")?;
+    check_setting(
+        "substeps",
+        opts.substeps as f64,
+        opts.substeps >= 1,
+        "must be >= 1",
+    )?;
+    let m = &opts.mismatch;
+    check_setting(
+        "mass scale",
+        m.mass_scale,
+        m.mass_scale > 0.0,
+        "must be > 0",
+    )?;
+    check_setting(
+        "friction scale",
+        m.friction_scale,
+        m.friction_scale >= 0.0,
+        "must be >= 0",
+    )?;
+    check_setting(
+        "friction spread",
+        m.friction_spread,
+        (0.0..1.0).contains(&m.friction_spread),
+        "must be in [0, 1)",
+    )?;
+    check_setting(
+        "stribeck ratio",
+        opts.stribeck_ratio,
+        opts.stribeck_ratio >= 1.0,
+        "must be >= 1",
+    )?;
+    check_setting(
+        "stribeck velocity",
+        opts.stribeck_velocity,
+        opts.stribeck_velocity > 0.0,
+        "must be > 0",
+    )?;
+    check_setting(
+        "coulomb velocity scale",
+        opts.coulomb_velocity_scale,
+        opts.coulomb_velocity_scale > 0.0,
+        "must be > 0",
+    )?;
+    Ok(n)
+}
+
+/// The true arm's friction: the model's, scaled by the mismatch (and its
+/// random per-joint spread, drawn from `rng`), with a Stribeck breakaway
+/// where the model has none; zero with `opts.friction` off.
+fn true_friction(model: &Robot, opts: &PlantOptions, rng: &mut Rng) -> Vec<JointFriction> {
+    let m = &opts.mismatch;
+    model
+        .friction()
+        .iter()
+        .map(|f| {
+            if !opts.friction {
+                return JointFriction::default();
+            }
+            let k = m.friction_scale * (1.0 + m.friction_spread * rng.uniform(-1.0, 1.0));
+            let mut t = f.scaled(k, k);
+            if t.stribeck.is_none() {
+                t.stribeck = Some(Stribeck {
+                    static_positive: t.coulomb_positive * opts.stribeck_ratio,
+                    static_negative: t.coulomb_negative * opts.stribeck_ratio,
+                    velocity: opts.stribeck_velocity,
+                });
+            }
+            t
+        })
+        .collect()
 }
