@@ -79,22 +79,16 @@ pub(crate) fn load_robot(spec: &str) -> Result<Robot, String> {
     load_spec(&RobotSpec::new(spec))
 }
 
-/// [`zfd::load_robot`], printing what the loader accepted with a remark as
-/// `zfd: warning: ...` lines on stderr.
-fn load_spec(spec: &RobotSpec) -> Result<Robot, String> {
-    let robot = zfd::load_robot(spec)?;
-    for w in robot.warnings() {
-        eprintln!("zfd: warning: {}: {w}", spec.model);
-    }
-    Ok(robot)
+/// Loads the robot of `args`.
+pub(crate) fn load(args: &RobotArgs) -> Result<Robot, String> {
+    load_spec(&args.spec())
 }
 
-/// Loads the robot of `args`; prints what `--drives auto` chose (on
-/// stderr, so that stdout stays the command's output).
-pub(crate) fn load(args: &RobotArgs) -> Result<Robot, String> {
-    let spec = args.spec();
-    let (robot, report) = zfd::load_robot_with_report(&spec)?;
-    // what the loader accepted with a remark, as `zfd: warning: ...` lines
+/// [`zfd::load_robot_with_report`], printing what the loader accepted with
+/// a remark as `zfd: warning: ...` lines and what `--drives auto` chose, on
+/// stderr (stdout stays the command's output).
+fn load_spec(spec: &RobotSpec) -> Result<Robot, String> {
+    let (robot, report) = zfd::load_robot_with_report(spec)?;
     for w in robot.warnings() {
         eprintln!("zfd: warning: {}: {w}", spec.model);
     }
