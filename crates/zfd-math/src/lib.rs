@@ -13,9 +13,10 @@
 //!   current loop sweeps every quadrant, mispredicting `libm`'s branches);
 //! * [`sincos2`], [`cos_sin_all`]: two joint angles at once, which cut the
 //!   closed-form model's tau from 28.7 to 26.4 ns and made room for its
-//!   two-lane evaluation (20.5 ns);
+//!   two-lane evaluation (20.5 ns; figures of the session that wrote it,
+//!   `closed_form_count min-tau-inline 2000000`, examples of zfd-core);
 //! * [`exp`]: table-driven and inlined (the C library's `exp` through the
-//!   PLT was 9 % of a control tick);
+//!   PLT was 9 % of a control tick, by perf, when it was introduced);
 //! * [`wrap_angle`]: into `[-pi, pi)` with an inlined `floor`.
 //!
 //! Beyond their fast ranges (and for infinities and NaN) each falls back to
