@@ -1,5 +1,5 @@
-//! The boundary between the controller and the drives, and the virtual
-//! hardware behind it: the arm as a plant with its true friction, rotor
+//! The virtual hardware behind the controller's [`Hardware`] boundary
+//! (`zfd_control`): the arm as a plant with its true friction, rotor
 //! inertia and gears, six PMSMs whose currents are integrated together with
 //! the arm, quantised motor encoders and optional sensor noise.
 
@@ -7,45 +7,12 @@ use zfd_core::{
     forward_dynamics_armature, mass_matrix, JointFriction, ModelError, PreparedFriction, Robot,
     SignModel, Stribeck, Workspace,
 };
-use zfd_pmsm::{inverse_clarke, inverse_park, Abc, Dq, MotorParams, Pmsm};
+use zfd_pmsm::{inverse_clarke, inverse_park, Dq, Pmsm};
 
-use crate::record::{JointArray, MAX_JOINTS};
 use crate::rng::Rng;
-
-/// What the drives measure each period.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct Sensors {
-    /// Motor encoder counts (motor side, absolute, multi-turn).
-    pub encoder_counts: [i64; MAX_JOINTS],
-    /// Measured phase currents \[A\].
-    pub i_abc: [Abc; MAX_JOINTS],
-}
-
-/// What the controller commands each period: the dq voltage per motor, in
-/// the rotor frame of the angle the controller sampled. The drive holds it
-/// for one period (zero-order hold).
-#[derive(Clone, Copy, Debug, Default)]
-pub struct DriveCommand {
-    /// dq voltage per motor \[V\].
-    pub u_dq: [Dq; MAX_JOINTS],
-    /// Engage the holding brakes (a safe stop): joints are locked.
-    pub brake: bool,
-}
-
-/// One set of drives, virtual or real: the controller talks to the arm only
-/// through this trait, so a real drive bus can replace [`VirtualHardware`]
-/// without touching the controller.
-pub trait Hardware {
-    /// Number of joints (drives).
-    fn dof(&self) -> usize;
-    /// Encoder resolution \[counts per motor revolution\].
-    fn encoder_counts_per_rev(&self) -> u64;
-    /// Reads the sensors of the current period.
-    fn read(&mut self, out: &mut Sensors);
-    /// Applies the command for one period (a real bus sends it; the virtual
-    /// hardware also advances its plant by one period).
-    fn write(&mut self, cmd: &DriveCommand);
-}
+use zfd_control::{
+    motor_params_for, DriveCommand, Hardware, HardwareError, JointArray, Sensors, MAX_JOINTS,
+};
 
 /// What a simulation knows of the true plant behind the drives, and the one
 /// input it gives it besides the drive command: the operator's hand. A real
@@ -242,90 +209,6 @@ pub fn stiff_substeps(
     } else {
         1
     })
-}
-
-/// Motor parameters of a joint: its motor type from the model's `motors`
-/// (the rotor inertia from its drive; the viscous loss
-/// [`zfd_pmsm::PRESET_VISCOUS_LOSS`] where the motor gives none).
-///
-/// # Errors
-/// [`ModelError::NoMotor`] when the joint has no motor or names one the
-/// model does not list: never a silent stand-in.
-pub fn motor_params_for(robot: &Robot, joint: usize) -> Result<MotorParams, ModelError> {
-    let d = &robot.drive()[joint];
-    let no_motor = |detail: String| ModelError::NoMotor {
-        joint: robot.joint_names()[joint].clone(),
-        detail,
-        drive_source: robot.drive_source()[joint].name(),
-        gear_ratio: d.gear_ratio,
-    };
-    let s = match d.motor.as_deref() {
-        None => return Err(no_motor(String::new())),
-        Some(m) => robot
-            .motors()
-            .get(m)
-            .ok_or_else(|| no_motor(format!(" (motor type {m:?} is not in the model's motors)")))?,
-    };
-    let base = MotorParams {
-        pole_pairs: s.pole_pairs,
-        rs: s.rs,
-        ld: s.ld,
-        lq: s.lq,
-        flux_linkage: s.flux_linkage,
-        rotor_inertia: d.rotor_inertia,
-        viscous_loss: s.viscous_damping.unwrap_or(zfd_pmsm::PRESET_VISCOUS_LOSS),
-        rated_current: s.rated_current,
-        max_current: s.max_current,
-        dc_bus_voltage: s.dc_bus_voltage,
-    };
-    Ok(if d.rotor_inertia > 0.0 {
-        base.with_rotor_inertia(d.rotor_inertia)
-    } else {
-        base
-    })
-}
-
-/// Errors of building the virtual hardware or the loop.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum HardwareError {
-    /// The robot model was refused.
-    #[error(transparent)]
-    Model(#[from] ModelError),
-    /// A motor's parameters were refused.
-    #[error("motor of joint {joint}: {source}")]
-    Motor {
-        /// Joint index.
-        joint: usize,
-        /// What the motor crate said.
-        source: zfd_pmsm::PmsmError,
-    },
-    /// More joints than the loop supports.
-    #[error("the control loop supports at most {max} joints, the model has {found}")]
-    TooManyJoints {
-        /// Joints in the model.
-        found: usize,
-        /// The limit.
-        max: usize,
-    },
-    /// The model has no mass at all.
-    #[error("robot {model}: no link has mass (all {joints} moving bodies are massless, a kinematics-only model?): the loop cannot simulate it; add <inertial> elements (URDF) or link masses")]
-    NoMass {
-        /// Model name.
-        model: String,
-        /// Its moving joints.
-        joints: usize,
-    },
-    /// A setting out of range.
-    #[error("{what} = {value} is invalid: {reason}")]
-    InvalidSetting {
-        /// Which setting.
-        what: &'static str,
-        /// Its value.
-        value: f64,
-        /// What it must be.
-        reason: &'static str,
-    },
 }
 
 fn check_setting(

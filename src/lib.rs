@@ -16,14 +16,12 @@
 #![deny(missing_docs)]
 
 mod calib;
-mod controller;
 pub mod fit;
 mod hardware;
 mod log;
 mod log_ring;
 mod options;
 mod preflight;
-mod record;
 mod rng;
 mod robot_spec;
 mod rt;
@@ -36,19 +34,13 @@ pub use calib::{
     Identification, IdentifyOptions, JamCriteria, LoggedRunInfo, Parameter, ParameterSet,
     StateSource, SweepOptions, SweepPoint, SweepResult, Validation,
 };
-pub use controller::{
-    check_model, loop_gains, Controller, ControllerConfig, Estimator, Reference, SafetyConfig,
-    SafetyFlags, Telemetry, FULL_MODE_INERTIA_GAIN,
-};
 pub use hardware::PlantTruth;
 pub use hardware::{
-    motor_params_for, stiff_substeps, DriveCommand, Hardware, HardwareError, Mismatch,
-    PlantOptions, SensorNoise, Sensors, VirtualHardware, STIFF_STEP_LIMIT,
+    stiff_substeps, Mismatch, PlantOptions, SensorNoise, VirtualHardware, STIFF_STEP_LIMIT,
 };
 pub use log::{read_log, LogError, LogOptions, LogStats, LoggedRun, McapLogger, RunInfo};
 pub use options::SimOptions;
-pub use preflight::{check_has_mass, check_inertia_at, PIVOT_TOLERANCE};
-pub use record::{JointArray, TermsRecord, TickRecord, MAX_JOINTS};
+pub use preflight::{check_inertia_at, PIVOT_TOLERANCE};
 pub use rng::Rng;
 pub use robot_spec::{load_robot, load_robot_with_report, parse_lock, RobotSpec};
 pub use rt::{jitter_rows, FIFO_PRIORITY};
@@ -57,3 +49,11 @@ pub use scenario::{
     min_jerk, move_between, Hand, Scenario, ScenarioError, ScenarioKind, TeachPhase,
 };
 pub use sim::{check_start, run, JitterStats, RunOutput, SimConfig, SimError, Summary, TickSink};
+pub use zfd_control::{
+    check_has_mass, motor_params_for, DriveCommand, Hardware, HardwareError, JointArray, Sensors,
+    TermsRecord, TickRecord, MAX_JOINTS,
+};
+pub use zfd_control::{
+    check_model, loop_gains, Controller, ControllerConfig, Estimator, Reference, SafetyConfig,
+    SafetyFlags, Telemetry, FULL_MODE_INERTIA_GAIN,
+};

@@ -14,7 +14,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::thread::Thread;
 use std::time::Duration;
 
-use crate::record::{TickRecord, RECORD_WORDS};
+use zfd_control::{TickRecord, RECORD_WORDS};
 
 /// A value on its own cache lines (no false sharing between the producer's
 /// and the consumer's counters).

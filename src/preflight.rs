@@ -6,8 +6,8 @@
 
 use zfd_core::{mass_matrix, Robot, Workspace};
 
-use crate::hardware::HardwareError;
 use crate::sim::SimError;
+use zfd_control::HardwareError;
 
 /// Relative size below which a pivot of the Cholesky factorisation of
 /// `H + diag(Jm r^2)` counts as zero: 1e-12 of the largest diagonal entry.
@@ -15,19 +15,6 @@ use crate::sim::SimError;
 /// would amplify it past 1e-4 in the accelerations, so the joint has, for
 /// the simulation, no inertia of its own.
 pub const PIVOT_TOLERANCE: f64 = 1e-12;
-
-/// Refuses a robot without any mass: every moving body's mass is zero (a
-/// URDF without `<inertial>` elements).
-pub fn check_has_mass(robot: &Robot) -> Result<(), HardwareError> {
-    let m = robot.total_mass();
-    if m > 0.0 && m.is_finite() {
-        return Ok(());
-    }
-    Err(HardwareError::NoMass {
-        model: robot.name().to_string(),
-        joints: robot.dof(),
-    })
-}
 
 /// Refuses a start pose `q` at which the plant's inertia `H(q) + diag(Jm
 /// r^2)` is not positive definite: the first joint (in model order) whose
@@ -101,7 +88,7 @@ mod tests {
     #[test]
     fn paper_arm_is_simulable() {
         let r = Robot::paper_arm();
-        check_has_mass(&r).unwrap();
+        zfd_control::check_has_mass(&r).unwrap();
         check_inertia_at(&r, &[0.0; 6]).unwrap();
     }
 }

@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 use zfd_core::{ModelError, Robot};
 
 use crate::fit;
-use crate::record::MAX_JOINTS;
+use zfd_control::MAX_JOINTS;
 
 /// A scenario by name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

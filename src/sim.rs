@@ -19,14 +19,12 @@ use std::time::Instant;
 use serde::Serialize;
 use zfd_core::{Gains, JointFriction, Mode, Robot};
 
-use crate::controller::{Controller, ControllerConfig, Reference};
-use crate::hardware::{
-    Hardware, HardwareError, Mismatch, PlantOptions, PlantTruth, SensorNoise, Sensors,
-    VirtualHardware,
-};
-use crate::preflight::{check_has_mass, check_inertia_at, first_non_finite};
-use crate::record::{JointArray, TickRecord, MAX_JOINTS};
+use crate::hardware::{Mismatch, PlantOptions, PlantTruth, SensorNoise, VirtualHardware};
+use crate::preflight::{check_inertia_at, first_non_finite};
 use crate::scenario::{FourierTrajectory, Scenario, ScenarioError, ScenarioKind};
+use zfd_control::{check_has_mass, Hardware, HardwareError, Sensors};
+use zfd_control::{Controller, ControllerConfig, Reference};
+use zfd_control::{JointArray, TickRecord, MAX_JOINTS};
 
 use metrics::{Metrics, RunEnd};
 use operator::{Operator, Task};
@@ -78,7 +76,7 @@ impl SimConfig {
             robot: Robot::paper_arm(),
             scenario,
             mode: Mode::Full,
-            gains: crate::controller::loop_gains(Mode::Full),
+            gains: zfd_control::loop_gains(Mode::Full),
             duration: scenario.default_duration(),
             seed: 0,
             noise: Some(SensorNoise::default()),
@@ -95,7 +93,7 @@ impl SimConfig {
     /// Sets the mode and its gains ([`crate::loop_gains`]).
     pub fn with_mode(mut self, mode: Mode) -> Self {
         self.mode = mode;
-        self.gains = crate::controller::loop_gains(mode);
+        self.gains = zfd_control::loop_gains(mode);
         self
     }
 }

@@ -12,8 +12,16 @@ cargo fmt --all -- --check
 
 step "cargo clippy (all targets, warnings denied)"
 cargo clippy --workspace --all-targets --release -- -D warnings
-step "zfd-math and zfd-pmsm without std (what a drive's microcontroller builds)"
-cargo clippy -p zfd-math -p zfd-pmsm --no-default-features --release -- -D warnings
+step "zfd-math, zfd-pmsm, zfd-core and zfd-control without std (what a drive's microcontroller builds)"
+NO_STD_CRATES=(-p zfd-math -p zfd-pmsm -p zfd-core -p zfd-control)
+cargo clippy "${NO_STD_CRATES[@]}" --no-default-features --release -- -D warnings
+# on a bare-metal target, where std does not exist at all, when it is installed
+# (rustup target add thumbv7em-none-eabihf); the host check above always runs
+if rustup target list --installed 2>/dev/null | grep -qx thumbv7em-none-eabihf; then
+  cargo build "${NO_STD_CRATES[@]}" --no-default-features --release --target thumbv7em-none-eabihf
+else
+  echo "(thumbv7em-none-eabihf not installed: the bare-metal build is skipped)"
+fi
 
 step "cargo test (release: the simulations are too slow in debug)"
 cargo test --workspace --release

@@ -10,7 +10,7 @@ use zfd_core::Robot;
 use super::identify::{identify, Identification, IdentifyOptions, StateSource};
 use super::CalibError;
 use crate::log::read_log;
-use crate::record::TickRecord;
+use zfd_control::TickRecord;
 
 /// Reads a log and identifies from it ([`identify`]). With `state = None`
 /// the state source follows the run: the true state for an

@@ -12,7 +12,7 @@ use zfd_core::{JointFriction, ModelFile, Robot, Stribeck};
 use super::least_squares::Normal;
 use super::regressor::{for_each_row, Layout};
 use super::CalibError;
-use crate::record::TickRecord;
+use zfd_control::TickRecord;
 
 /// Which state the regressor is evaluated at.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]

@@ -6,8 +6,8 @@ use zfd_core::{regressor, BaseParameters, RegressorWorkspace, Robot};
 
 use super::identify::{IdentifyOptions, StateSource};
 use super::CalibError;
-use crate::hardware::motor_params_for;
-use crate::record::TickRecord;
+use zfd_control::motor_params_for;
+use zfd_control::TickRecord;
 
 /// Column layout of the identification regressor.
 #[derive(Clone, Debug, PartialEq, Default)]

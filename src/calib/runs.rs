@@ -5,9 +5,9 @@ use zfd_core::{Mode, Robot};
 
 use super::CalibError;
 use crate::hardware::SensorNoise;
-use crate::record::TickRecord;
 use crate::scenario::ScenarioKind;
 use crate::sim::{run, SimConfig, Summary};
+use zfd_control::TickRecord;
 
 /// Operator effort of `drag-j2` on the same plant with two controller
 /// models: the plant's own (`plant`) and `model` (e.g. identified). The

@@ -11,9 +11,9 @@ use zfd_core::{Mode, Robot};
 
 use super::CalibError;
 use crate::hardware::SensorNoise;
-use crate::record::TickRecord;
 use crate::scenario::ScenarioKind;
 use crate::sim::{run, SimConfig, Summary, TickSink};
+use zfd_control::TickRecord;
 
 /// What counts as jamming in the sweep.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]

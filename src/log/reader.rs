@@ -13,7 +13,7 @@ use super::{
     TOPIC_JOINT_STATES, TOPIC_MOTORS, TOPIC_OPERATOR, TOPIC_ROBOT_DESCRIPTION, TOPIC_TF,
     URDF_ATTACHMENT,
 };
-use crate::record::{JointArray, TickRecord, MAX_JOINTS};
+use zfd_control::{JointArray, TickRecord, MAX_JOINTS};
 
 /// A log read back by [`read_log`].
 #[derive(Clone, Debug, Default, PartialEq)]

@@ -20,7 +20,7 @@ use super::{
     TOPIC_COMPENSATOR, TOPIC_JOINT_ESTIMATE, TOPIC_JOINT_STATES, TOPIC_MOTORS, TOPIC_OPERATOR,
     TOPIC_ROBOT_DESCRIPTION, TOPIC_TF,
 };
-use crate::record::TickRecord;
+use zfd_control::TickRecord;
 
 /// Schema encoding of every channel.
 const SCHEMA_ENCODING: &str = "jsonschema";

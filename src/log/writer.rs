@@ -19,7 +19,7 @@ use super::schema::{encode_robot_description, Channels, TickEncoder};
 use super::URDF_ATTACHMENT;
 use super::{LogError, LogOptions, LogStats, RunInfo, RUN_METADATA, SUMMARY_METADATA};
 use crate::log_ring::Ring;
-use crate::record::{TickRecord, MAX_JOINTS};
+use zfd_control::{TickRecord, MAX_JOINTS};
 
 /// Target uncompressed chunk size \[bytes\] (about 1800 ticks of the paper
 /// arm at decimation 1): large against zstd's multi-threaded job size, so

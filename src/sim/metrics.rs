@@ -8,9 +8,9 @@ use super::operator::{HandAction, Task};
 use super::realtime::JitterStats;
 use super::teach::ReplayError;
 use super::{SimConfig, Summary};
-use crate::controller::SafetyFlags;
-use crate::record::{JointArray, MAX_JOINTS};
 use crate::scenario::{Hand, Scenario, ScenarioKind};
+use zfd_control::SafetyFlags;
+use zfd_control::{JointArray, MAX_JOINTS};
 
 /// The running statistics of a run.
 #[derive(Clone, Debug)]

@@ -8,10 +8,10 @@ use zfd_core::{fk, jacobian, Robot, Workspace};
 
 use super::teach::{ReplayError, TeachReplay};
 use super::{SimConfig, SimError};
-use crate::controller::{Reference, Telemetry};
-use crate::hardware::HardwareError;
-use crate::record::{JointArray, MAX_JOINTS};
 use crate::scenario::{FourierTrajectory, Hand, Scenario, ScenarioKind};
+use zfd_control::HardwareError;
+use zfd_control::{JointArray, MAX_JOINTS};
+use zfd_control::{Reference, Telemetry};
 
 /// What the hand did in one tick.
 #[derive(Clone, Copy, Debug)]

@@ -4,9 +4,9 @@
 
 use super::operator::HandAction;
 use super::{SimError, TickSink};
-use crate::controller::Telemetry;
 use crate::hardware::PlantTruth;
-use crate::record::{JointArray, TickRecord};
+use zfd_control::Telemetry;
+use zfd_control::{JointArray, TickRecord};
 
 /// Where the records of a run go: the sink, and every `decimate`-th into
 /// the trace.

@@ -2,9 +2,9 @@
 //! return to its start, its replay as the tracking reference, and the
 //! replay error on the true arm.
 
-use crate::controller::{Reference, Telemetry};
-use crate::record::JointArray;
 use crate::scenario::{move_between, Scenario, TeachPhase};
+use zfd_control::JointArray;
+use zfd_control::{Reference, Telemetry};
 
 /// The replay error of a run: max |q - q_recorded| over the joints, per
 /// replayed tick, gathered on the true positions.

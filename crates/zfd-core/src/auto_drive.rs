@@ -37,7 +37,10 @@
 //!
 //! The values are plausible for a cobot of that size, not any vendor's.
 
-use std::fmt::Write as _;
+use crate::prelude::*;
+use core::fmt::Write as _;
+#[cfg(not(feature = "std"))]
+use nalgebra::ComplexField as _; // sqrt, ln, sin_cos through libm
 
 use nalgebra::Vector3;
 

@@ -33,6 +33,10 @@
 //!   elements m1..m6, distances l2..l6), derived again and corrected; the
 //!   differences from the print are listed in `docs/paper-errata.md`.
 
+use crate::prelude::*;
+#[cfg(not(feature = "std"))]
+use nalgebra::ComplexField as _; // sqrt, ln, sin_cos through libm
+
 mod generated;
 mod paper;
 
@@ -273,8 +277,9 @@ impl ClosedForm3 {
         }
         // The specialised code only for exactly its pattern (the general code
         // is equal to rounding there too, just slower).
-        let elbow =
-            table[1].alpha == std::f64::consts::FRAC_PI_2 && table[2].alpha == 0.0 && !g_horizontal;
+        let elbow = table[1].alpha == core::f64::consts::FRAC_PI_2
+            && table[2].alpha == 0.0
+            && !g_horizontal;
         let kernel = if elbow {
             let k = elbow_constants(&p);
             Kernel::Elbow(k, elbow_pair_constants(&k))

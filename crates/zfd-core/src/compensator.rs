@@ -17,6 +17,7 @@
 //! channel `C qd` sharing the joint transforms) and the composite gravity
 //! pass, so the breakdown by term comes without a second pass over the arm.
 
+use crate::prelude::*;
 use nalgebra::{DVector, Vector3};
 
 use crate::dynamics::{joint_transforms_local, rot_mul, rot_tr_mul};

@@ -9,6 +9,7 @@
 //!   torque `Jm (r qdd)` on top of the reflected joint torque.
 
 use crate::error::{ModelError, Result};
+use crate::prelude::*;
 
 /// Where a joint's drive data came from, highest precedence first: what a
 /// user of the model sees in `zfd model show`, and what decides whether the

@@ -20,7 +20,9 @@
 //! out, and the joints the file leaves out, keep the model's. Unknown
 //! fields, unknown joints and unknown motors are errors that name them.
 
-use std::collections::BTreeMap;
+use crate::prelude::*;
+use alloc::collections::BTreeMap;
+#[cfg(feature = "std")]
 use std::path::Path;
 
 use crate::drive::DriveSource;
@@ -48,7 +50,7 @@ pub struct DrivesFile {
     pub motor_encoder_counts_per_rev: Option<u64>,
     /// Size every joint whose drive is still a placeholder after this file
     /// by the rule of `--drives auto` (default `false`).
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    #[serde(default, skip_serializing_if = "core::ops::Not::not")]
     pub auto: bool,
     /// Per-joint data, keyed by joint name.
     pub joints: BTreeMap<String, JointDriveSpec>,
@@ -88,7 +90,7 @@ pub enum MotorRef {
 }
 
 impl<'de> serde::Deserialize<'de> for MotorRef {
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> core::result::Result<Self, D::Error> {
         use serde::de::Error;
         match serde_json::Value::deserialize(d)? {
             serde_json::Value::String(s) => Ok(MotorRef::Name(s)),
@@ -225,6 +227,7 @@ impl DrivesFile {
     }
 
     /// Reads a drives file.
+    #[cfg(feature = "std")]
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self> {
         let p = path.as_ref();
         let text = std::fs::read_to_string(p).map_err(|e| ModelError::Io {

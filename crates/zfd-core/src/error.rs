@@ -1,5 +1,7 @@
 //! The one error type of `zfd-core`.
 
+use crate::prelude::*;
+
 /// Everything that can go wrong in `zfd-core`: bad model files, bad
 /// parameters, bad input vectors.
 ///
@@ -243,3 +245,17 @@ pub enum ModelError {
 
 /// Result alias of `zfd-core`.
 pub type Result<T, E = ModelError> = core::result::Result<T, E>;
+
+/// A name cut for a message: at most 60 characters.
+pub(crate) fn short(name: &str) -> String {
+    cut(name, 60)
+}
+
+/// `s` cut at `max` characters.
+pub(crate) fn cut(s: &str, max: usize) -> String {
+    if s.chars().count() <= max {
+        return s.to_string();
+    }
+    let head: String = s.chars().take(max).collect();
+    format!("{head}...")
+}

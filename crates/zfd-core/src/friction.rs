@@ -18,6 +18,7 @@
 //! `tau = H qdd + C qd + G + tau_f`.
 
 use crate::error::{ModelError, Result};
+use crate::prelude::*;
 
 /// The sign function used for Coulomb (and Stribeck) friction.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]

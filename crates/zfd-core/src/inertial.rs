@@ -1,5 +1,6 @@
 //! Rigid-body inertial parameters and their checks.
 
+use crate::prelude::*;
 use nalgebra::{Matrix3, Vector3};
 
 use crate::error::{ModelError, Result};

@@ -1,7 +1,9 @@
 //! Model files: the JSON schema of `paper-arm.json` and the built-in paper
 //! arm (URDF in and out is in `urdf`).
 
-use std::collections::BTreeMap;
+use crate::prelude::*;
+use alloc::collections::BTreeMap;
+#[cfg(feature = "std")]
 use std::path::Path;
 
 use crate::drive::{DriveSource, DriveTrain};
@@ -102,6 +104,7 @@ pub(crate) mod null_is_unbounded {
 
     /// `Vec<f64>` of upper limits.
     pub mod values {
+        use crate::prelude::*;
         use serde::{Deserialize, Deserializer, Serializer};
 
         /// Writes `null` for a non-finite value.
@@ -118,6 +121,7 @@ pub(crate) mod null_is_unbounded {
 
     /// `Vec<[lower, upper]>`.
     pub mod pairs {
+        use crate::prelude::*;
         use serde::{Deserialize, Deserializer, Serializer};
 
         /// Writes `null` for a non-finite bound.
@@ -393,6 +397,7 @@ impl Sections {
     }
 }
 
+#[cfg(feature = "std")]
 fn read_text(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).map_err(|e| ModelError::Io {
         path: path.display().to_string(),
@@ -412,12 +417,14 @@ impl Robot {
         ModelFile::from_json_str(text)?.to_robot()
     }
 
+    #[cfg(feature = "std")]
     /// [`Robot::from_json_file`] with the named joints locked at the given
     /// positions \[rad or m\] (see [`ModelFile::to_robot_locked`]).
     pub fn from_json_file_locked(path: impl AsRef<Path>, locked: &[(&str, f64)]) -> Result<Self> {
         ModelFile::from_json_str(&read_text(path.as_ref())?)?.to_robot_locked(locked)
     }
 
+    #[cfg(feature = "std")]
     /// Builds a robot from a JSON model file on disk.
     pub fn from_json_file(path: impl AsRef<Path>) -> Result<Self> {
         Self::from_json_str(&read_text(path.as_ref())?)

@@ -44,7 +44,27 @@
 //!
 //! A [`Robot`] is immutable; every algorithm borrows it with a
 //! [`Workspace`] made once for it, and allocates nothing.
+//!
+//! # Features
+//!
+//! * `std` (default): the file loaders ([`Robot::from_urdf_file`]-style
+//!   constructors, drives files from a path, the URDF reader and writer) and
+//!   `std::error::Error` on [`ModelError`]. Without it the crate is
+//!   `#![no_std]` with `alloc`: models come from MDH tables or JSON text
+//!   (the paper arm included), and every algorithm, the friction, the drive
+//!   train and the compensator are there.
 #![deny(missing_docs)]
+#![cfg_attr(not(feature = "std"), no_std)]
+
+extern crate alloc;
+
+/// What std's prelude gives and `alloc` has to be asked for.
+mod prelude {
+    pub(crate) use alloc::format;
+    pub(crate) use alloc::string::{String, ToString};
+    pub(crate) use alloc::vec;
+    pub(crate) use alloc::vec::Vec;
+}
 
 mod auto_drive;
 mod closed_form;
@@ -60,6 +80,7 @@ mod lock;
 mod model;
 mod model_json;
 mod regressor;
+#[cfg(feature = "std")]
 mod urdf;
 mod warning;
 mod workspace;
@@ -85,6 +106,7 @@ pub use regressor::{
     regressor, BaseParameters, RegressorWorkspace, PARAMETER_NAMES, PARAMETER_UNITS,
     PARAMS_PER_BODY,
 };
+#[cfg(feature = "std")]
 pub use urdf::{DRAKE_NAMESPACE, MAX_URDF_BYTES, MAX_URDF_DEPTH, MAX_URDF_NODES, ZFD_NAMESPACE};
 pub use warning::ModelWarning;
 pub use workspace::{Pose, Workspace};

@@ -1,6 +1,7 @@
 //! Locking joints on a model's raw tree (before its bodies are built, so
 //! before the joint-count limit), and the capped name lists of messages.
 
+use crate::prelude::*;
 use nalgebra::Rotation3;
 
 use crate::error::{ModelError, Result};
@@ -11,7 +12,7 @@ pub(crate) fn capped_list<S: AsRef<str>>(names: &[S], shown: usize) -> String {
     let mut out: Vec<String> = names
         .iter()
         .take(shown)
-        .map(|n| crate::urdf::short(n.as_ref()))
+        .map(|n| crate::error::short(n.as_ref()))
         .collect();
     if names.len() > shown {
         out.push(format!("{} more", names.len() - shown));
@@ -65,7 +66,7 @@ pub(crate) fn unknown_lock(raw: &[RawJoint], name: &str) -> ModelError {
         .map(|r| r.name.as_str())
         .collect();
     ModelError::UnknownLock {
-        joint: crate::urdf::short(name),
+        joint: crate::error::short(name),
         known: capped_list(&moving, 5),
     }
 }

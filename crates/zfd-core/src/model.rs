@@ -15,7 +15,10 @@
 //! merged into their parent body, and locked joints (see
 //! [`Robot::with_locked_joints`]) become fixed joints.
 
-use std::collections::BTreeMap;
+use crate::prelude::*;
+use alloc::collections::BTreeMap;
+#[cfg(not(feature = "std"))]
+use nalgebra::ComplexField as _; // sqrt, ln, sin_cos through libm
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
@@ -437,7 +440,7 @@ impl Robot {
     /// Keeps the loader's warnings of `from` (the inertial ones are
     /// recomputed by `from_raw` for the new bodies).
     pub(crate) fn keep_loader_warnings(&mut self, from: &[ModelWarning]) {
-        let inertial = std::mem::take(&mut self.warnings);
+        let inertial = core::mem::take(&mut self.warnings);
         self.warnings = from.iter().filter(|w| !w.is_inertial()).cloned().collect();
         self.warnings.extend(inertial);
     }

@@ -14,7 +14,8 @@
 //! symmetric and as the full matrix otherwise (a URDF inertial rotated into
 //! its link frame can be asymmetric in the last bit).
 
-use std::collections::HashMap;
+use crate::prelude::*;
+use alloc::collections::BTreeMap;
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -188,7 +189,7 @@ impl TreeSpec {
         friction: Option<&[JointFriction]>,
         drive: Option<(&[DriveTrain], &[DriveSource])>,
     ) -> Result<Vec<RawJoint>> {
-        let mut index_of_child: HashMap<&str, usize> = HashMap::new();
+        let mut index_of_child: BTreeMap<&str, usize> = BTreeMap::new();
         let mut raw = Vec::with_capacity(self.joints.len());
         let mut k = 0usize;
         for (idx, j) in self.joints.iter().enumerate() {

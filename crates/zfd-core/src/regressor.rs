@@ -40,6 +40,7 @@
 //! Rotor inertia, friction and gears are not rigid-body parameters and are
 //! not in `Y`; an identification adds their columns (`zfd::identify`).
 
+use crate::prelude::*;
 use nalgebra::{DMatrix, Matrix3, SMatrix, Vector3};
 
 use crate::error::{ModelError, Result};
@@ -315,7 +316,7 @@ impl BaseParameters {
         for k in 0..samples {
             for j in 0..n {
                 let range = match types[j] {
-                    JointType::Revolute => std::f64::consts::PI,
+                    JointType::Revolute => core::f64::consts::PI,
                     JointType::Prismatic => 0.5,
                 };
                 q[j] = uni(-range, range);

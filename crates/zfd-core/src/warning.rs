@@ -2,6 +2,7 @@
 //! ([`Robot::warnings`](crate::Robot::warnings)), never prints; the CLI
 //! prints each as one `zfd: warning: ...` line.
 
+use crate::prelude::*;
 use core::fmt;
 
 /// One thing a model loader accepted with a remark.

@@ -1,5 +1,6 @@
 //! Scratch space for the algorithms, sized once per robot.
 
+use crate::prelude::*;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use crate::error::{ModelError, Result};

@@ -1,6 +1,8 @@
 //! The paper's printed closed-form model (section 1, h11 ... g1), derived
 //! again and corrected.
 
+#[cfg(not(feature = "std"))]
+use nalgebra::ComplexField as _; // sqrt, ln, sin_cos through libm
 use nalgebra::Vector3;
 
 use super::generated::planar_hcfg;

@@ -3,7 +3,8 @@
 //! joint's axis to the internal z), precompute the configuration-independent
 //! quantities of the bodies, and list the frames.
 
-use std::collections::{BTreeMap, HashSet};
+use crate::prelude::*;
+use alloc::collections::{BTreeMap, BTreeSet};
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
@@ -263,7 +264,7 @@ fn rotation_z_to(axis: &Vector3<f64>) -> Matrix3<f64> {
         return Matrix3::identity();
     }
     if (axis + z).norm() < 1e-15 {
-        return *Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI).matrix();
+        return *Rotation3::from_axis_angle(&Vector3::x_axis(), core::f64::consts::PI).matrix();
     }
     *Rotation3::rotation_between(&z, axis)
         .expect("axis is not antiparallel to z")
@@ -313,7 +314,7 @@ fn precompute(bodies: &mut [Body], inertials: &[Inertial]) {
 /// every link frame whose name is not already a frame's.
 fn frame_list(mut frames: Vec<Frame>, link_frames: Vec<Frame>) -> Vec<Frame> {
     // (a set: a URDF may have many thousands of fixed-joint links)
-    let mut taken: HashSet<String> = frames.iter().map(|f| f.name.clone()).collect();
+    let mut taken: BTreeSet<String> = frames.iter().map(|f| f.name.clone()).collect();
     for f in link_frames {
         if taken.insert(f.name.clone()) {
             frames.push(f);

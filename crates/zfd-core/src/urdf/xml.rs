@@ -4,21 +4,8 @@
 use roxmltree::ParsingOptions;
 
 use super::{MAX_URDF_DEPTH, MAX_URDF_NODES};
+pub(crate) use crate::error::{cut, short};
 use crate::error::{ModelError, Result};
-
-/// A name cut for a message: at most 60 characters.
-pub(crate) fn short(name: &str) -> String {
-    cut(name, 60)
-}
-
-/// `s` cut at `max` characters.
-pub(crate) fn cut(s: &str, max: usize) -> String {
-    if s.chars().count() <= max {
-        return s.to_string();
-    }
-    let head: String = s.chars().take(max).collect();
-    format!("{head}...")
-}
 
 /// Byte offset to 1-based line: the offsets of every newline, found once.
 pub(crate) struct Lines(Vec<usize>);

@@ -2,10 +2,11 @@
 //! the zero-force-drag compensator, safety, torque -> current reference and
 //! the FOC current loops.
 
+use alloc::vec::Vec;
 use zfd_core::{Compensator, Gains, Mode, ModelError, Robot, SignModel};
 use zfd_pmsm::{CurrentController, CurrentStrategy, Dq, FocConfig, Pmsm};
 
-use crate::hardware::{motor_params_for, DriveCommand, HardwareError, Sensors};
+use crate::hardware::{check_has_mass, motor_params_for, DriveCommand, HardwareError, Sensors};
 use crate::record::{JointArray, TermsRecord, MAX_JOINTS};
 
 /// Safety and saturation bits of one tick.
@@ -673,8 +674,8 @@ impl Controller {
 /// Checks a model can be driven by the loop (used by the CLI before a run):
 /// the joint count, that it has mass, the encoder, and
 /// [`Robot::check_drives`] (a motor for every joint; no placeholder drive
-/// that cannot hold the arm). [`crate::run`] also checks the mass matrix at
-/// the scenario's start pose ([`crate::check_start`]).
+/// that cannot hold the arm). The simulation (`zfd::run`) also checks the mass matrix at
+/// the scenario's start pose (`zfd::check_start`).
 pub fn check_model(robot: &Robot) -> Result<(), HardwareError> {
     if robot.dof() > MAX_JOINTS {
         return Err(HardwareError::TooManyJoints {
@@ -682,7 +683,7 @@ pub fn check_model(robot: &Robot) -> Result<(), HardwareError> {
             max: MAX_JOINTS,
         });
     }
-    crate::preflight::check_has_mass(robot)?;
+    check_has_mass(robot)?;
     if robot.encoder_counts_per_rev() == Some(0) {
         return Err(ModelError::InvalidParameter {
             what: "encoder counts per revolution",

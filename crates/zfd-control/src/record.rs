@@ -73,7 +73,7 @@ pub struct TickRecord {
 }
 
 /// Size of a [`TickRecord`] as 64-bit words (see `TickRecord::store_words`).
-pub(crate) const RECORD_WORDS: usize = 4 + 20 * MAX_JOINTS + 3;
+pub const RECORD_WORDS: usize = 4 + 20 * MAX_JOINTS + 3;
 
 impl TickRecord {
     /// The per-joint arrays in a fixed order (the word layout's).
@@ -133,7 +133,7 @@ impl TickRecord {
     /// `f64::to_bits`), in a fixed order of [`RECORD_WORDS`] words, so that
     /// the record can cross a queue of atomics.
     #[inline]
-    pub(crate) fn store_words(&self, mut put: impl FnMut(usize, u64)) {
+    pub fn store_words(&self, mut put: impl FnMut(usize, u64)) {
         put(0, self.tick);
         put(1, self.t.to_bits());
         put(2, self.n as u64);
@@ -154,7 +154,7 @@ impl TickRecord {
     /// The inverse of [`store_words`](Self::store_words): `get(i)` is the
     /// word `i`.
     #[inline]
-    pub(crate) fn load_words(&mut self, mut get: impl FnMut(usize) -> u64) {
+    pub fn load_words(&mut self, mut get: impl FnMut(usize) -> u64) {
         self.tick = get(0);
         self.t = f64::from_bits(get(1));
         self.n = get(2) as usize;
