@@ -11,8 +11,11 @@ use zfd_pmsm::{inverse_clarke, inverse_park, Dq, Pmsm};
 
 use crate::rng::Rng;
 use zfd_control::{
-    motor_params_for, DriveCommand, Hardware, HardwareError, JointArray, Sensors, MAX_JOINTS,
+    motor_params_for, DriveCommand, DriveMode, Hardware, HardwareError, JointArray, Sensors,
+    MAX_JOINTS,
 };
+
+use crate::drive_loops::{DriveLoops, DEFAULT_DRIVE_LOOP_HZ};
 
 /// What a simulation knows of the true plant behind the drives, and the one
 /// input it gives it besides the drive command: the operator's hand. A real
@@ -30,6 +33,10 @@ pub trait PlantTruth {
     /// Sets the external (operator) joint torque applied from the next
     /// [`Hardware::write`] on \[N*m\].
     fn set_external_torque(&mut self, tau: &JointArray);
+    /// In [`DriveMode::Torque`], drive `j`'s own current loop in the last
+    /// period: its current reference and the dq voltage it applied \[A, V\];
+    /// `None` when the controller runs the current loops (voltage mode).
+    fn drive_loop(&self, j: usize) -> Option<(Dq, Dq)>;
 }
 
 /// Sensor noise of the virtual drives.
@@ -103,6 +110,10 @@ pub struct PlantOptions {
     pub friction: bool,
     /// Seed of the noise and mismatch draws.
     pub seed: u64,
+    /// Rate of the drives' own current loops when the controller sends
+    /// torque set-points ([`DriveMode::Torque`]) \[Hz\]: a whole multiple
+    /// of the control rate (default 20 kHz, two drive periods per 100 us).
+    pub drive_loop_hz: f64,
 }
 
 impl Default for PlantOptions {
@@ -118,6 +129,7 @@ impl Default for PlantOptions {
             motors_connected: true,
             friction: true,
             seed: 0,
+            drive_loop_hz: DEFAULT_DRIVE_LOOP_HZ,
         }
     }
 }
@@ -126,7 +138,8 @@ impl Default for PlantOptions {
 ///
 /// State: joint positions and velocities and the motors' dq currents,
 /// integrated together by RK4 with the commanded voltages held over the
-/// period. Per joint: `(H + diag(Jm r^2)) qdd = r Te - r^2 b qd - tau_f(qd) + tau_ext - C qd - G`,
+/// period; with torque set-points ([`DriveMode::Torque`]) the drives' own
+/// current loops set the voltages at their own rate inside the period. Per joint: `(H + diag(Jm r^2)) qdd = r Te - r^2 b qd - tau_f(qd) + tau_ext - C qd - G`,
 /// `Te` from the motor currents, `b` the rotor's viscous loss, `tau_f` the
 /// true friction (viscous + Coulomb + Stribeck), and the currents follow
 /// the dq model at the rotor speed `r qd`.
@@ -148,6 +161,9 @@ pub struct VirtualHardware {
     id: JointArray,
     iq: JointArray,
     u: [Dq; MAX_JOINTS],
+    /// The mode of the last command, and the drives' loops for torque mode.
+    mode: DriveMode,
+    drives: DriveLoops,
     tau_ext: JointArray,
     braked: bool,
     t: f64,
@@ -273,6 +289,7 @@ impl VirtualHardware {
             velocity_scale: opts.coulomb_velocity_scale,
         };
         let friction_eval = friction.iter().map(|f| f.prepare(&sign)).collect();
+        let drives = DriveLoops::new(&motors, opts.period, opts.drive_loop_hz)?;
         Ok(Self {
             ws: Workspace::new(&robot),
             robot,
@@ -288,6 +305,8 @@ impl VirtualHardware {
             id: [0.0; MAX_JOINTS],
             iq: [0.0; MAX_JOINTS],
             u: [Dq::default(); MAX_JOINTS],
+            mode: DriveMode::Voltage,
+            drives,
             tau_ext: [0.0; MAX_JOINTS],
             braked: false,
             t: 0.0,
@@ -414,58 +433,93 @@ impl VirtualHardware {
         }
     }
 
-    /// Advances the plant by one control period.
+    /// Advances the plant by one control period: the held voltages over
+    /// `substeps` RK4 steps (voltage mode), or the drives' current loops
+    /// once per drive period with as many RK4 steps in each as make at
+    /// least `substeps` per control period (torque mode).
     fn advance(&mut self) {
         let n = self.n;
-        let h = self.opts.period / self.opts.substeps as f64;
         if self.braked {
             // brakes hold the joints; the currents still decay
             self.qd = [0.0; MAX_JOINTS];
         }
-        for _ in 0..self.opts.substeps {
-            let y = [self.q, self.qd, self.id, self.iq];
-            // k1 + 2 k2 + 2 k3 + k4, summed in that order as the stages come
-            // (no stage derivative is kept)
-            let mut stage = y;
-            for s in 0..4 {
-                self.derivative(&stage[0], &stage[1], &stage[2], &stage[3]);
-                let (d, ksum) = (&mut self.dk, &mut self.ksum);
-                if self.braked {
-                    d[0][..n].fill(0.0);
-                    d[1][..n].fill(0.0);
+        match self.mode {
+            DriveMode::Voltage => {
+                let h = self.opts.period / self.opts.substeps as f64;
+                for _ in 0..self.opts.substeps {
+                    self.rk4_step(h);
                 }
-                if s == 0 {
-                    self.qdd_last[..n].copy_from_slice(&d[1][..n]);
-                }
-                let (c, wk) = match s {
-                    0 => (0.5 * h, 1.0),
-                    1 => (0.5 * h, 2.0),
-                    2 => (h, 2.0),
-                    _ => (0.0, 1.0),
-                };
-                for v in 0..4 {
+            }
+            DriveMode::Torque => {
+                let drive_steps = self.drives.steps();
+                let per_drive_step = self.opts.substeps.div_ceil(drive_steps);
+                let h = self.opts.period / (drive_steps * per_drive_step) as f64;
+                for _ in 0..drive_steps {
                     for j in 0..n {
-                        ksum[v][j] = if s == 0 {
-                            d[v][j]
+                        self.u[j] = if self.opts.motors_connected {
+                            let theta_m = self.gear[j] * self.q[j];
+                            let w_m = self.gear[j] * self.qd[j];
+                            let i = Dq::new(self.id[j], self.iq[j]);
+                            self.drives.voltage(j, &self.motors[j], i, theta_m, w_m)
                         } else {
-                            ksum[v][j] + wk * d[v][j]
+                            Dq::default()
                         };
-                        if s < 3 {
-                            stage[v][j] = y[v][j] + c * d[v][j];
-                        }
+                    }
+                    for _ in 0..per_drive_step {
+                        self.rk4_step(h);
                     }
                 }
             }
-            let w = h / 6.0;
-            let ks = &self.ksum;
-            for j in 0..n {
-                self.q[j] = y[0][j] + w * ks[0][j];
-                self.qd[j] = y[1][j] + w * ks[1][j];
-                self.id[j] = y[2][j] + w * ks[2][j];
-                self.iq[j] = y[3][j] + w * ks[3][j];
-            }
         }
         self.t += self.opts.period;
+    }
+
+    /// One RK4 step of `h` of the coupled arm + current state at the held
+    /// voltages.
+    #[inline]
+    fn rk4_step(&mut self, h: f64) {
+        let n = self.n;
+        let y = [self.q, self.qd, self.id, self.iq];
+        // k1 + 2 k2 + 2 k3 + k4, summed in that order as the stages come
+        // (no stage derivative is kept)
+        let mut stage = y;
+        for s in 0..4 {
+            self.derivative(&stage[0], &stage[1], &stage[2], &stage[3]);
+            let (d, ksum) = (&mut self.dk, &mut self.ksum);
+            if self.braked {
+                d[0][..n].fill(0.0);
+                d[1][..n].fill(0.0);
+            }
+            if s == 0 {
+                self.qdd_last[..n].copy_from_slice(&d[1][..n]);
+            }
+            let (c, wk) = match s {
+                0 => (0.5 * h, 1.0),
+                1 => (0.5 * h, 2.0),
+                2 => (h, 2.0),
+                _ => (0.0, 1.0),
+            };
+            for v in 0..4 {
+                for j in 0..n {
+                    ksum[v][j] = if s == 0 {
+                        d[v][j]
+                    } else {
+                        ksum[v][j] + wk * d[v][j]
+                    };
+                    if s < 3 {
+                        stage[v][j] = y[v][j] + c * d[v][j];
+                    }
+                }
+            }
+        }
+        let w = h / 6.0;
+        let ks = &self.ksum;
+        for j in 0..n {
+            self.q[j] = y[0][j] + w * ks[0][j];
+            self.qd[j] = y[1][j] + w * ks[1][j];
+            self.id[j] = y[2][j] + w * ks[2][j];
+            self.iq[j] = y[3][j] + w * ks[3][j];
+        }
     }
 }
 
@@ -503,12 +557,25 @@ impl Hardware for VirtualHardware {
         }
     }
 
+    fn supports(&self, _mode: DriveMode) -> bool {
+        true // both: the controller's voltages, or the drives' own loops
+    }
+
     fn write(&mut self, cmd: &DriveCommand) {
-        for j in 0..self.n {
-            self.u[j] = cmd.u_dq[j];
+        self.mode = cmd.mode;
+        match cmd.mode {
+            DriveMode::Voltage => {
+                for j in 0..self.n {
+                    self.u[j] = cmd.u_dq[j];
+                }
+            }
+            DriveMode::Torque => self.drives.set_torque(&cmd.tau_motor),
         }
         if cmd.brake {
             self.braked = true;
+        }
+        if self.braked {
+            self.drives.stop();
         }
         self.advance();
     }
@@ -538,6 +605,11 @@ impl PlantTruth for VirtualHardware {
     #[inline]
     fn set_external_torque(&mut self, tau: &JointArray) {
         VirtualHardware::set_external_torque(self, tau)
+    }
+
+    #[inline]
+    fn drive_loop(&self, j: usize) -> Option<(Dq, Dq)> {
+        (self.mode == DriveMode::Torque).then(|| (self.drives.i_ref[j], self.drives.u[j]))
     }
 }
 

@@ -16,6 +16,7 @@
 #![deny(missing_docs)]
 
 mod calib;
+mod drive_loops;
 pub mod fit;
 mod hardware;
 mod log;
@@ -50,8 +51,8 @@ pub use scenario::{
 };
 pub use sim::{check_start, run, JitterStats, RunOutput, SimConfig, SimError, Summary, TickSink};
 pub use zfd_control::{
-    check_has_mass, motor_params_for, DriveCommand, Hardware, HardwareError, JointArray, Sensors,
-    TermsRecord, TickRecord, MAX_JOINTS,
+    check_has_mass, motor_params_for, DriveCommand, DriveMode, Hardware, HardwareError, JointArray,
+    Sensors, TermsRecord, TickRecord, MAX_JOINTS,
 };
 pub use zfd_control::{
     check_model, loop_gains, Controller, ControllerConfig, Estimator, Reference, SafetyConfig,

@@ -3,7 +3,7 @@
 //! Python bindings use, so that `zfd.simulate(...)` and `zfd simulate` run
 //! the same thing.
 
-use crate::{loop_gains, Mismatch, ScenarioKind, SensorNoise, SimConfig};
+use crate::{loop_gains, DriveMode, Mismatch, ScenarioKind, SensorNoise, SimConfig};
 use zfd_core::{Mode, Robot};
 
 /// The options of `zfd simulate` (flags in snake_case), with the CLI's defaults.
@@ -39,6 +39,11 @@ pub struct SimOptions {
     pub realtime: bool,
     /// `--decimate` (of the returned trace).
     pub decimate: u32,
+    /// `--drive-mode`: `voltage` (the controller's FOC) or `torque` (the
+    /// drives' own current loops).
+    pub drive_mode: String,
+    /// `--drive-loop-rate` \[Hz\]: the drives' current loops in torque mode.
+    pub drive_loop_hz: f64,
 }
 
 impl Default for SimOptions {
@@ -59,6 +64,8 @@ impl Default for SimOptions {
             substeps: 1,
             realtime: false,
             decimate: 1,
+            drive_mode: DriveMode::default().name().into(),
+            drive_loop_hz: crate::drive_loops::DEFAULT_DRIVE_LOOP_HZ,
         }
     }
 }
@@ -100,11 +107,20 @@ impl SimOptions {
         if self.substeps == 0 {
             return Err("substeps must be >= 1".into());
         }
+        let drive_mode = DriveMode::from_name(&self.drive_mode).ok_or_else(|| {
+            format!(
+                "unknown drive mode {:?} (one of: {})",
+                self.drive_mode,
+                crate::drive_loops::mode_names()
+            )
+        })?;
         let mut cfg = SimConfig::new(scenario).with_mode(mode);
         cfg.robot = robot;
         cfg.seed = self.seed;
         cfg.realtime = self.realtime;
         cfg.substeps = self.substeps;
+        cfg.drive_mode = drive_mode;
+        cfg.drive_loop_hz = self.drive_loop_hz;
         if let Some(d) = self.duration {
             cfg.duration = d;
         }
@@ -146,6 +162,8 @@ impl SimOptions {
             "friction_scale": self.friction_scale,
             "friction_spread": self.friction_spread,
             "substeps": self.substeps,
+            "drive_mode": cfg.drive_mode.name(),
+            "drive_loop_hz": cfg.drive_loop_hz,
             "decimate": self.decimate,
             "robot": robot_spec,
         })

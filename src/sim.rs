@@ -22,7 +22,7 @@ use zfd_core::{Gains, JointFriction, Mode, Robot};
 use crate::hardware::{Mismatch, PlantOptions, PlantTruth, SensorNoise, VirtualHardware};
 use crate::preflight::{check_inertia_at, first_non_finite};
 use crate::scenario::{FourierTrajectory, Scenario, ScenarioError, ScenarioKind};
-use zfd_control::{check_has_mass, Hardware, HardwareError, Sensors};
+use zfd_control::{check_has_mass, DriveMode, Hardware, HardwareError, Sensors};
 use zfd_control::{Controller, ControllerConfig, Reference};
 use zfd_control::{JointArray, TickRecord, MAX_JOINTS};
 
@@ -66,6 +66,13 @@ pub struct SimConfig {
     /// The trajectory of [`ScenarioKind::Excitation`] (`None`:
     /// [`FourierTrajectory::paper_arm`]).
     pub excitation: Option<FourierTrajectory>,
+    /// What the controller sends the drives (default: dq voltages from its
+    /// own FOC; [`DriveMode::Torque`]: torque set-points, the drives run
+    /// their own current loops).
+    pub drive_mode: DriveMode,
+    /// Rate of the drives' current loops in torque mode \[Hz\] (a whole
+    /// multiple of `rate_hz`; default 20 kHz).
+    pub drive_loop_hz: f64,
 }
 
 impl SimConfig {
@@ -87,6 +94,8 @@ impl SimConfig {
             trace_decimate: 0,
             plant_friction: None,
             excitation: None,
+            drive_mode: DriveMode::Voltage,
+            drive_loop_hz: crate::drive_loops::DEFAULT_DRIVE_LOOP_HZ,
         }
     }
 
@@ -105,6 +114,9 @@ pub struct Summary {
     pub scenario: String,
     /// Compensation mode.
     pub mode: String,
+    /// What the controller sent the drives: `voltage` (its own FOC) or
+    /// `torque` (set-points for the drives' current loops).
+    pub drive_mode: String,
     /// Simulated duration \[s\].
     pub duration_s: f64,
     /// Whether the run's goal was reached (target within 1 deg / 1 cm at
@@ -270,6 +282,7 @@ pub fn run(
         noise: cfg.noise,
         mismatch: cfg.mismatch,
         seed: cfg.seed,
+        drive_loop_hz: cfg.drive_loop_hz,
         ..PlantOptions::default()
     };
     let plant_robot = match &cfg.plant_friction {
@@ -292,9 +305,16 @@ fn run_on<H: Hardware + PlantTruth>(
     let robot = &cfg.robot;
     let dt = 1.0 / cfg.rate_hz;
     let ticks = (cfg.duration * cfg.rate_hz).round() as u64;
+    if !hw.supports(cfg.drive_mode) {
+        return Err(HardwareError::UnsupportedDriveMode {
+            mode: cfg.drive_mode.name(),
+        }
+        .into());
+    }
     let mut ccfg = ControllerConfig::for_mode(cfg.mode);
     ccfg.gains = cfg.gains;
     ccfg.period = dt;
+    ccfg.drive_mode = cfg.drive_mode;
     let ctrl = Controller::new(robot, hw.encoder_counts_per_rev(), ccfg)?;
     let hand = Operator::new(robot, &mut scen)?;
     let task = Task::new(cfg, &scen)?;

@@ -60,9 +60,23 @@ def matrix(quick: bool) -> list[list[str]]:
     return runs
 
 
+# keys NEW may have that OLD lacks (--new-key), in the summary and in the
+# log's `zfd.run` options: a step that adds a field changes nothing else
+NEW_KEYS: set[str] = set()
+
+
 def summary(text: str) -> dict:
     d = json.loads(text)
     for k in WALL_KEYS:
+        d.pop(k, None)
+    for k in NEW_KEYS:
+        d.pop(k, None)
+    return d
+
+
+def options(text: str) -> dict:
+    d = json.loads(text)
+    for k in NEW_KEYS:
         d.pop(k, None)
     return d
 
@@ -82,6 +96,8 @@ def log_content(path: Path) -> dict:
             md = dict(m.metadata)
             if m.name == "zfd.summary" and "json" in md:
                 md["json"] = summary(md["json"])
+            if m.name == "zfd.run" and "options_json" in md:
+                md["options_json"] = options(md["options_json"])
             out["metadata"][m.name] = md
     return out
 
@@ -111,7 +127,11 @@ def main() -> int:
     p.add_argument("old", help="the baseline zfd binary")
     p.add_argument("new", help="the zfd binary under test")
     p.add_argument("--quick", action="store_true", help="full mode only")
+    p.add_argument("--new-key", action="append", default=[], metavar="KEY",
+                   help="a key only NEW writes (in the summary and the run's options): "
+                        "ignored; repeat for several")
     a = p.parse_args()
+    NEW_KEYS.update(a.new_key)
     failures = 0
     runs = matrix(a.quick)
     with tempfile.TemporaryDirectory() as tmp:

@@ -75,6 +75,17 @@ pub(crate) struct SimulateArgs {
     /// RK4 substeps per 100 us period of the coupled arm + motor plant.
     #[arg(long, default_value_t = 1, value_name = "N")]
     substeps: u32,
+    /// What the controller sends the drives: voltage (dq voltages from its
+    /// own FOC current loops at 10 kHz, the paper's structure; the default)
+    /// or torque (motor torque set-points, as a CiA 402 drive in cyclic
+    /// synchronous torque mode takes: each drive runs its own current loop
+    /// at --drive-loop-rate). docs/architecture.md has both.
+    #[arg(long, default_value = "voltage", value_name = "torque|voltage")]
+    drive_mode: String,
+    /// Torque mode: rate of the drives' own current loops, a whole multiple
+    /// of the 10 kHz control rate.
+    #[arg(long, default_value_t = 20_000.0, value_name = "HZ")]
+    drive_loop_rate: f64,
 }
 
 /// The run's MCAP log, if `--out` asked for one, as the loop's tick sink.
@@ -177,6 +188,11 @@ pub(crate) fn simulate(a: SimulateArgs) -> Result<(), Error> {
             .iter()
             .map(|k| *k == zfd_core::JointType::Prismatic)
             .collect();
+        println!(
+            "zfd simulate: {} in {} mode, {:.3} s simulated ({} ticks)",
+            out.summary.scenario, out.summary.mode, out.summary.duration_s, out.summary.ticks
+        );
+        println!("  drives                {}", drives_line(&cfg));
         print_summary(&out.summary, &out.joint_names, &prismatic, a.out.as_deref());
     }
     Ok(())
@@ -201,6 +217,8 @@ fn sim_options(a: &SimulateArgs) -> SimOptions {
         substeps: a.substeps,
         realtime: a.realtime,
         decimate: a.decimate,
+        drive_mode: a.drive_mode.clone(),
+        drive_loop_hz: a.drive_loop_rate,
     }
 }
 
@@ -250,12 +268,22 @@ fn check_log_path(path: &Path) -> Result<(), String> {
     Ok(())
 }
 
+/// How the controller met the drives, for the text summary.
+fn drives_line(cfg: &SimConfig) -> String {
+    match cfg.drive_mode {
+        zfd::DriveMode::Voltage => format!(
+            "voltage commands (the controller's FOC current loops at {} Hz)",
+            cfg.rate_hz
+        ),
+        zfd::DriveMode::Torque => format!(
+            "torque set-points (each drive's own current loop at {} Hz)",
+            cfg.drive_loop_hz
+        ),
+    }
+}
+
 /// The run's metrics as text (`zfd simulate` without `--json`).
 fn print_summary(s: &Summary, names: &[String], prismatic: &[bool], out: Option<&Path>) {
-    println!(
-        "zfd simulate: {} in {} mode, {:.3} s simulated ({} ticks)",
-        s.scenario, s.mode, s.duration_s, s.ticks
-    );
     println!(
         "  reached target        {}",
         if s.reached_target { "yes" } else { "NO" }

@@ -176,6 +176,7 @@ impl Metrics {
         Summary {
             scenario: cfg.scenario.name().into(),
             mode: cfg.mode.name().into(),
+            drive_mode: cfg.drive_mode.name().into(),
             duration_s: ticks as f64 * dt,
             reached_target: reached,
             effort_rms: (self.effort_sq / self.effort_n.max(1) as f64).sqrt(),

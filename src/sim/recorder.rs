@@ -74,10 +74,13 @@ impl<'s> Recorder<'s> {
             let i = plant.currents(j);
             rec.i_d[j] = i.d;
             rec.i_q[j] = i.q;
-            rec.i_d_ref[j] = tel.i_ref[j].d;
-            rec.i_q_ref[j] = tel.i_ref[j].q;
-            rec.u_d[j] = tel.u[j].d;
-            rec.u_q[j] = tel.u[j].q;
+            // the current loop's reference and voltage: the controller's, or
+            // in torque mode the drive's own
+            let (i_ref, u) = plant.drive_loop(j).unwrap_or((tel.i_ref[j], tel.u[j]));
+            rec.i_d_ref[j] = i_ref.d;
+            rec.i_q_ref[j] = i_ref.q;
+            rec.u_d[j] = u.d;
+            rec.u_q[j] = u.q;
             rec.tau_joint[j] = plant.joint_torque(j);
         }
         rec.force_operator = hand.force;

@@ -55,6 +55,8 @@ RUNS = [
     dict(scenario="hold", duration=0.2, mass_scale=1.1, friction_scale=0.8, friction_spread=0.2, seed=5, substeps=2),
     dict(scenario="hold", duration=0.1, robot=str(DATA / "paper-arm.json")),
     dict(scenario="drag-j2", duration=0.3, plant=str(DATA / "paper-arm.urdf")),
+    dict(scenario="drag-j2", duration=0.3, drive_mode="torque"),
+    dict(scenario="hold", duration=0.2, drive_mode="torque", drive_loop_rate=40000.0, mass_scale=1.2),
 ]
 
 
@@ -164,3 +166,16 @@ def test_simulate_releases_the_gil():
 def test_scenarios_listed():
     names = [s[0] for s in zfd.scenarios()]
     assert "drag-j2" in names and "drag-release" in names and "hold" in names
+
+
+def test_drive_mode_bad_values_raise():
+    with pytest.raises(ValueError, match="unknown drive mode"):
+        zfd.simulate("hold", duration=0.01, drive_mode="current")
+    with pytest.raises(ValueError, match="whole multiple"):
+        zfd.simulate("hold", duration=0.01, drive_mode="torque", drive_loop_rate=15000.0)
+
+
+def test_torque_mode_records_the_drives_loop():
+    tr = zfd.simulate("drag-j2", duration=0.3, drive_mode="torque")
+    assert tr.summary["drive_mode"] == "torque"
+    assert np.any(tr.u_q != 0.0)

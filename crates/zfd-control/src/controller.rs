@@ -6,7 +6,9 @@ use alloc::vec::Vec;
 use zfd_core::{Compensator, Gains, Mode, ModelError, Robot, SignModel};
 use zfd_pmsm::{CurrentController, CurrentStrategy, Dq, FocConfig, Pmsm};
 
-use crate::hardware::{check_has_mass, motor_params_for, DriveCommand, HardwareError, Sensors};
+use crate::hardware::{
+    check_has_mass, motor_params_for, DriveCommand, DriveMode, HardwareError, Sensors,
+};
 use crate::record::{JointArray, TermsRecord, MAX_JOINTS};
 
 /// Safety and saturation bits of one tick.
@@ -140,6 +142,9 @@ pub struct ControllerConfig {
     pub tracking_kp: f64,
     /// Tracking damping \[1/s\].
     pub tracking_kd: f64,
+    /// What the drives take: dq voltages from the controller's own FOC
+    /// (default) or motor torque set-points for the drives' current loops.
+    pub drive_mode: DriveMode,
 }
 
 impl ControllerConfig {
@@ -156,6 +161,7 @@ impl ControllerConfig {
             period: 1e-4,
             tracking_kp: 400.0,
             tracking_kd: 40.0,
+            drive_mode: DriveMode::Voltage,
         }
     }
 }
@@ -367,7 +373,10 @@ impl Controller {
     /// controller tracks it (computed torque on the model) instead of
     /// compensating for drag.
     pub fn step(&mut self, s: &Sensors, reference: Option<&Reference>) -> DriveCommand {
-        let mut cmd = DriveCommand::default();
+        let mut cmd = DriveCommand {
+            mode: self.cfg.drive_mode,
+            ..DriveCommand::default()
+        };
         // 1. decode and check the sensors
         let mut q_meas = [0.0; MAX_JOINTS];
         let mut i_dq = [Dq::default(); MAX_JOINTS];
@@ -398,10 +407,11 @@ impl Controller {
             flags |= self.limit(&mut tau_joint);
         }
         flags |= self.brake(&mut tau_joint);
-        // 5. motor torque, saturation, current reference, FOC
+        // 5. motor torque, saturation, current reference, FOC (voltage mode)
         flags |= self.drive(s, &tau_joint, &i_dq);
-        for j in 0..self.n {
-            cmd.u_dq[j] = self.telemetry.u[j];
+        cmd.tau_motor = self.telemetry.tau_motor;
+        if self.cfg.drive_mode == DriveMode::Voltage {
+            cmd.u_dq = self.telemetry.u;
         }
         let t = &mut self.telemetry;
         t.q = self.q;
@@ -628,8 +638,10 @@ impl Controller {
     }
 
     /// The drives: joint torque to motor torque (saturated), current
-    /// reference (MTPA or id = 0), FOC on the measured currents `i_dq`; the
-    /// current references, voltages and motor torques into the telemetry. Returns the saturation and fault bits.
+    /// reference (MTPA or id = 0) and, in [`DriveMode::Voltage`], FOC on the
+    /// measured currents `i_dq`; the current references, voltages (zero in
+    /// torque mode: the drives' own) and motor torques into the telemetry.
+    /// Returns the saturation and fault bits.
     #[inline]
     fn drive(&mut self, s: &Sensors, tau_joint: &JointArray, i_dq: &[Dq; MAX_JOINTS]) -> u32 {
         let mut flags = 0;
@@ -651,6 +663,12 @@ impl Controller {
                 }
                 Err(_) => Dq::default(),
             };
+            if self.cfg.drive_mode == DriveMode::Torque {
+                // the drive closes its own current loop on this set-point
+                self.telemetry.i_ref[j] = iref;
+                self.telemetry.u[j] = Dq::default();
+                continue;
+            }
             let theta_m = s.encoder_counts[j] as f64 * self.counts_to_rad;
             let w_m = self.gear[j] * self.qd[j];
             let out = self.foc[j].step_dq(i_dq[j], theta_m, w_m, iref);

@@ -7,7 +7,7 @@ use crate::prelude::*;
 use zfd_core::{ModelError, Robot};
 use zfd_pmsm::{Abc, Dq, MotorParams};
 
-use crate::record::MAX_JOINTS;
+use crate::record::{JointArray, MAX_JOINTS};
 
 /// What the drives measure each period.
 #[derive(Clone, Copy, Debug, Default)]
@@ -18,13 +18,56 @@ pub struct Sensors {
     pub i_abc: [Abc; MAX_JOINTS],
 }
 
-/// What the controller commands each period: the dq voltage per motor, in
-/// the rotor frame of the angle the controller sampled. The drive holds it
-/// for one period (zero-order hold).
+/// What the drives take each period: the two ways a controller meets a
+/// servo drive.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum DriveMode {
+    /// dq voltages: the controller runs every motor's FOC current loop at
+    /// its own rate, the drive only modulates (the paper's structure, and
+    /// the default: the whole chain from model to voltage is the
+    /// controller's, so every current-loop effect is in its telemetry).
+    #[default]
+    Voltage,
+    /// Motor torque set-points: each drive turns its set-point into a
+    /// current reference and closes its own current loop, faster than the
+    /// controller's period. What a CiA 402 drive in cyclic synchronous
+    /// torque mode (0x6060 = 10, target torque 0x6071) takes over EtherCAT
+    /// or CANopen: most real drives.
+    Torque,
+}
+
+impl DriveMode {
+    /// Every mode, in the order of the CLI's help.
+    pub const ALL: [DriveMode; 2] = [DriveMode::Torque, DriveMode::Voltage];
+
+    /// The name the CLI and Python use (`"voltage"`, `"torque"`).
+    pub fn name(self) -> &'static str {
+        match self {
+            DriveMode::Voltage => "voltage",
+            DriveMode::Torque => "torque",
+        }
+    }
+
+    /// The mode of a name (see [`DriveMode::name`]); `None` for any other.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|m| m.name() == name)
+    }
+}
+
+/// What the controller commands each period, for the drives to hold until
+/// the next (zero-order hold).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct DriveCommand {
-    /// dq voltage per motor \[V\].
+    /// Which of the set-points below the drives act on.
+    pub mode: DriveMode,
+    /// [`DriveMode::Voltage`]: the dq voltage per motor \[V\], in the rotor
+    /// frame of the angle the controller sampled; zero in torque mode.
     pub u_dq: [Dq; MAX_JOINTS],
+    /// The motor torque the controller asks of each motor, after safety and
+    /// saturation \[N*m, motor side\]: the set-point of
+    /// [`DriveMode::Torque`] (a CiA 402 backend scales it to per mille of
+    /// the rated torque 0x6076 for 0x6071), for information in voltage mode.
+    pub tau_motor: JointArray,
     /// Engage the holding brakes (a safe stop): joints are locked.
     pub brake: bool,
 }
@@ -38,6 +81,9 @@ pub trait Hardware {
     fn dof(&self) -> usize;
     /// Encoder resolution \[counts per motor revolution\].
     fn encoder_counts_per_rev(&self) -> u64;
+    /// Whether the drives take commands of `mode` (checked once, before a
+    /// run: a CiA 402 bus in torque mode refuses voltages).
+    fn supports(&self, mode: DriveMode) -> bool;
     /// Reads the sensors of the current period.
     fn read(&mut self, out: &mut Sensors);
     /// Applies the command for one period (a real bus sends it; the virtual
@@ -116,6 +162,12 @@ pub enum HardwareError {
         model: String,
         /// Its moving joints.
         joints: usize,
+    },
+    /// The drives do not take commands of this mode.
+    #[error("these drives do not take {mode} commands")]
+    UnsupportedDriveMode {
+        /// The mode's name (`"torque"`, `"voltage"`).
+        mode: &'static str,
     },
     /// A setting out of range.
     #[error("{what} = {value} is invalid: {reason}")]

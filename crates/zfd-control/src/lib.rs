@@ -45,6 +45,6 @@ pub use controller::{
     SafetyFlags, Telemetry, FULL_MODE_INERTIA_GAIN,
 };
 pub use hardware::{
-    check_has_mass, motor_params_for, DriveCommand, Hardware, HardwareError, Sensors,
+    check_has_mass, motor_params_for, DriveCommand, DriveMode, Hardware, HardwareError, Sensors,
 };
 pub use record::{JointArray, TermsRecord, TickRecord, MAX_JOINTS, RECORD_WORDS};

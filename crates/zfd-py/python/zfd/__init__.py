@@ -174,7 +174,12 @@ def simulate(
     auto sizing, as ``--lock``: a dict ``{"panda_finger_joint1": 0.0}`` or a
     list of ``(name, value)`` pairs; the plant is locked the same way),
     decimate (keep every k-th tick in the trace, default 1), realtime (pace
-    to the wall clock).
+    to the wall clock), drive_mode ("voltage", the default: the controller
+    runs every motor's FOC current loop and sends dq voltages; "torque":
+    motor torque set-points, each drive closes its own current loop as a
+    CiA 402 drive in cyclic synchronous torque mode does), drive_loop_rate
+    (the drives' current-loop rate in torque mode [Hz], a whole multiple of
+    the 10 kHz control rate, default 20000).
 
     Returns a SimulatedTrace (a Trace); ``trace.summary`` is the CLI's
     ``--json``. Releases the GIL.

@@ -259,6 +259,8 @@ def simulate(
     realtime: bool = False,
     drives: Union[str, Dict[str, Any], None] = None,
     lock: Union[Mapping[str, float], Sequence[Tuple[str, float]], None] = None,
+    drive_mode: str = "voltage",
+    drive_loop_rate: float = 20000.0,
 ) -> RawTrace: ...
 def read_mcap(path: PathLike) -> RawTrace: ...
 def scenarios() -> List[Tuple[str, float, str]]:

@@ -110,6 +110,10 @@ pub(super) fn sim_err(e: SimError) -> PyErr {
     match e {
         SimError::Hardware(zfd::HardwareError::Model(m)) => model_err(m),
         SimError::Invalid(m) => PyValueError::new_err(m),
+        e @ SimError::Hardware(
+            zfd::HardwareError::InvalidSetting { .. }
+            | zfd::HardwareError::UnsupportedDriveMode { .. },
+        ) => PyValueError::new_err(e.to_string()),
         SimError::Sink(m) => LogError::new_err(m),
         other => SimulationError::new_err(other.to_string()),
     }
