@@ -52,7 +52,7 @@ pub use scenario::{
 pub use sim::{check_start, run, JitterStats, RunOutput, SimConfig, SimError, Summary, TickSink};
 pub use zfd_control::{
     check_has_mass, motor_params_for, DriveCommand, DriveMode, Hardware, HardwareError, JointArray,
-    Sensors, TermsRecord, TickRecord, MAX_JOINTS,
+    JointChannel, Message, Sensors, TermsRecord, TickRecord, JOINT_CHANNELS, MAX_JOINTS,
 };
 pub use zfd_control::{
     check_model, loop_gains, Controller, ControllerConfig, Estimator, Reference, SafetyConfig,

@@ -8,12 +8,12 @@ use mcap::records::Record;
 use mcap::McapError;
 use serde_json::Value;
 
+use super::schema;
 use super::{
-    LogError, RUN_METADATA, SUMMARY_METADATA, TOPIC_COMPENSATOR, TOPIC_JOINT_ESTIMATE,
-    TOPIC_JOINT_STATES, TOPIC_MOTORS, TOPIC_OPERATOR, TOPIC_ROBOT_DESCRIPTION, TOPIC_TF,
-    URDF_ATTACHMENT,
+    LogError, RUN_METADATA, SUMMARY_METADATA, TOPIC_JOINT_STATES, TOPIC_ROBOT_DESCRIPTION,
+    TOPIC_TF, URDF_ATTACHMENT,
 };
-use zfd_control::{JointArray, TickRecord, MAX_JOINTS};
+use zfd_control::{JointArray, Message, TickRecord, MAX_JOINTS};
 
 /// A log read back by [`read_log`].
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -113,53 +113,40 @@ fn read_other_records(data: &[u8], out: &mut LoggedRun) -> Result<BTreeSet<Strin
 }
 
 /// The fields of one per-tick message `v` of `topic` into `r` (other
-/// topics are ignored).
+/// topics are ignored): its channels of [`JOINT_CHANNELS`](zfd_control::JOINT_CHANNELS), and what only
+/// it has.
 fn read_message(topic: &str, v: &Value, r: &mut TickRecord) -> Result<(), String> {
-    let arr = |key: &str, dst: &mut JointArray| floats_into(v, key, dst);
-    match topic {
-        TOPIC_JOINT_STATES => {
-            r.n = arr("position", &mut r.q)?;
-            arr("velocity", &mut r.qd)?;
-            arr("effort", &mut r.tau_joint)?;
+    let Some(message) = Message::ALL
+        .into_iter()
+        .find(|&m| schema::topic(m).0 == topic)
+    else {
+        return Ok(());
+    };
+    for (k, c) in message.channels().enumerate() {
+        let len = floats_into(v, c.field, c.get_mut(r))?;
+        if message == Message::JointStates && k == 0 {
+            r.n = len;
+        }
+    }
+    match message {
+        Message::JointStates => {
             r.t = v.get("t").and_then(number).ok_or("no number \"t\"")?;
         }
-        TOPIC_JOINT_ESTIMATE => {
-            arr("position", &mut r.q_est)?;
-            arr("velocity", &mut r.qd_est)?;
-            arr("acceleration", &mut r.qdd_est)?;
-        }
-        TOPIC_COMPENSATOR => {
-            let t = &mut r.terms;
-            arr("gravity", &mut t.gravity)?;
-            arr("coulomb", &mut t.coulomb)?;
-            arr("viscous", &mut t.viscous)?;
-            arr("inertial", &mut t.inertial)?;
-            arr("coriolis", &mut t.coriolis)?;
-            arr("rotor", &mut t.rotor)?;
-            arr("tau_motor_cmd", &mut r.tau_motor_cmd)?;
+        Message::Compensator => {
             r.safety = v
                 .get("safety")
                 .and_then(Value::as_u64)
                 .and_then(|s| u32::try_from(s).ok())
                 .ok_or("no u32 \"safety\"")?;
         }
-        TOPIC_MOTORS => {
-            arr("i_d", &mut r.i_d)?;
-            arr("i_q", &mut r.i_q)?;
-            arr("i_d_ref", &mut r.i_d_ref)?;
-            arr("i_q_ref", &mut r.i_q_ref)?;
-            arr("u_d", &mut r.u_d)?;
-            arr("u_q", &mut r.u_q)?;
-        }
-        TOPIC_OPERATOR => {
-            arr("tau_operator", &mut r.tau_operator)?;
+        Message::Operator => {
             let mut f = [0.0; MAX_JOINTS];
-            if arr("force_operator", &mut f)? != 3 {
+            if floats_into(v, "force_operator", &mut f)? != 3 {
                 return Err("\"force_operator\" must have 3 entries".into());
             }
             r.force_operator.copy_from_slice(&f[..3]);
         }
-        _ => {}
+        Message::JointEstimate | Message::Motors => {}
     }
     Ok(())
 }

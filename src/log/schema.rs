@@ -20,7 +20,7 @@ use super::{
     TOPIC_COMPENSATOR, TOPIC_JOINT_ESTIMATE, TOPIC_JOINT_STATES, TOPIC_MOTORS, TOPIC_OPERATOR,
     TOPIC_ROBOT_DESCRIPTION, TOPIC_TF,
 };
-use zfd_control::TickRecord;
+use zfd_control::{Message, TickRecord};
 
 /// Schema encoding of every channel.
 const SCHEMA_ENCODING: &str = "jsonschema";
@@ -31,14 +31,22 @@ const MESSAGE_ENCODING: &str = "json";
 // Channels
 // ---------------------------------------------------------------------------
 
-/// Channel ids of the per-tick topics.
+/// Channel ids of the per-tick topics: one per [`Message`] (in
+/// [`Message::ALL`]'s order), and `/tf`.
 pub(super) struct Channels {
-    joint_states: u16,
-    joint_estimate: u16,
-    compensator: u16,
-    motors: u16,
-    operator: u16,
+    messages: [u16; Message::ALL.len()],
     tf: u16,
+}
+
+/// A message's topic and schema name.
+pub(super) fn topic(m: Message) -> (&'static str, &'static str) {
+    match m {
+        Message::JointStates => (TOPIC_JOINT_STATES, "zfd.JointStates"),
+        Message::JointEstimate => (TOPIC_JOINT_ESTIMATE, "zfd.JointEstimate"),
+        Message::Compensator => (TOPIC_COMPENSATOR, "zfd.Compensator"),
+        Message::Motors => (TOPIC_MOTORS, "zfd.Motors"),
+        Message::Operator => (TOPIC_OPERATOR, "zfd.Operator"),
+    }
 }
 
 impl Channels {
@@ -51,16 +59,13 @@ impl Channels {
             let sid = w.add_schema(schema, SCHEMA_ENCODING, text.as_bytes())?;
             w.add_channel(sid, topic, MESSAGE_ENCODING, &no_meta)
         };
+        let mut messages = [0; Message::ALL.len()];
+        for (id, m) in messages.iter_mut().zip(Message::ALL) {
+            let (topic, schema) = topic(m);
+            *id = channel(topic, schema, message_schema(m))?;
+        }
         let ch = Channels {
-            joint_states: channel(TOPIC_JOINT_STATES, "zfd.JointStates", schema_joint_states())?,
-            joint_estimate: channel(
-                TOPIC_JOINT_ESTIMATE,
-                "zfd.JointEstimate",
-                schema_joint_estimate(),
-            )?,
-            compensator: channel(TOPIC_COMPENSATOR, "zfd.Compensator", schema_compensator())?,
-            motors: channel(TOPIC_MOTORS, "zfd.Motors", schema_motors())?,
-            operator: channel(TOPIC_OPERATOR, "zfd.Operator", schema_operator())?,
+            messages,
             tf: channel(
                 TOPIC_TF,
                 "foxglove.FrameTransform",
@@ -140,7 +145,7 @@ impl TickEncoder {
 
     /// Messages per logged tick.
     pub(super) fn messages_per_tick(&self) -> u64 {
-        5 + self.tf.len() as u64
+        Message::ALL.len() as u64 + self.tf.len() as u64
     }
 
     /// Encodes the messages of one logged tick (simulated time `ns`) and
@@ -155,80 +160,20 @@ impl TickEncoder {
         poses: Option<&[Pose]>,
         mut emit: impl FnMut(u16, &[u8]) -> Result<(), McapError>,
     ) -> Result<(), McapError> {
-        let (ch, buf) = (&self.ch, &mut self.buf);
-        let joint_names = &self.joint_names[..];
-        let r = rec;
-        let n = r.n;
         let timestamp = Time {
             sec: ns / 1_000_000_000,
             nsec: ns % 1_000_000_000,
         };
-        let tick = r.tick;
-        encode(
-            buf,
-            &JointStates {
+        for (&id, message) in self.ch.messages.iter().zip(Message::ALL) {
+            let msg = TickMessage {
+                message,
                 timestamp,
-                tick,
-                t: r.t,
-                name: joint_names,
-                position: &r.q[..n],
-                velocity: &r.qd[..n],
-                effort: &r.tau_joint[..n],
-            },
-        )?;
-        emit(ch.joint_states, buf)?;
-        encode(
-            buf,
-            &JointEstimate {
-                timestamp,
-                tick,
-                position: &r.q_est[..n],
-                velocity: &r.qd_est[..n],
-                acceleration: &r.qdd_est[..n],
-            },
-        )?;
-        emit(ch.joint_estimate, buf)?;
-        let t = &r.terms;
-        encode(
-            buf,
-            &Compensator {
-                timestamp,
-                tick,
-                gravity: &t.gravity[..n],
-                coulomb: &t.coulomb[..n],
-                viscous: &t.viscous[..n],
-                inertial: &t.inertial[..n],
-                coriolis: &t.coriolis[..n],
-                rotor: &t.rotor[..n],
-                tau_motor_cmd: &r.tau_motor_cmd[..n],
-                safety: r.safety,
-            },
-        )?;
-        emit(ch.compensator, buf)?;
-        encode(
-            buf,
-            &Motors {
-                timestamp,
-                tick,
-                i_d: &r.i_d[..n],
-                i_q: &r.i_q[..n],
-                i_d_ref: &r.i_d_ref[..n],
-                i_q_ref: &r.i_q_ref[..n],
-                u_d: &r.u_d[..n],
-                u_q: &r.u_q[..n],
-            },
-        )?;
-        emit(ch.motors, buf)?;
-        encode(
-            buf,
-            &Operator {
-                timestamp,
-                tick,
-                tau_operator: &r.tau_operator[..n],
-                force_operator: &r.force_operator,
-            },
-        )?;
-        emit(ch.operator, buf)?;
+                rec,
+                joint_names: &self.joint_names,
+            };
+            encode(&mut self.buf, &msg)?;
+            emit(id, &self.buf)?;
+        }
         self.encode_tf(timestamp, poses, &mut emit)
     }
 
@@ -282,63 +227,39 @@ struct Time {
     nsec: u64,
 }
 
-/// `/joint_states`.
-#[derive(Serialize)]
-struct JointStates<'a> {
+/// A per-tick message: `timestamp`, `tick`, what only this message has
+/// before its channels (`/joint_states`: `t`, `name`), its channels of
+/// [`JOINT_CHANNELS`](zfd_control::JOINT_CHANNELS) in their order (the first `n` joints), and what it
+/// has after them (`/compensator`: `safety`; `/operator`:
+/// `force_operator`).
+struct TickMessage<'a> {
+    message: Message,
     timestamp: Time,
-    tick: u64,
-    t: f64,
-    name: &'a [String],
-    position: &'a [f64],
-    velocity: &'a [f64],
-    effort: &'a [f64],
+    rec: &'a TickRecord,
+    joint_names: &'a [String],
 }
 
-/// `/joint_estimate`.
-#[derive(Serialize)]
-struct JointEstimate<'a> {
-    timestamp: Time,
-    tick: u64,
-    position: &'a [f64],
-    velocity: &'a [f64],
-    acceleration: &'a [f64],
-}
-
-/// `/compensator`.
-#[derive(Serialize)]
-struct Compensator<'a> {
-    timestamp: Time,
-    tick: u64,
-    gravity: &'a [f64],
-    coulomb: &'a [f64],
-    viscous: &'a [f64],
-    inertial: &'a [f64],
-    coriolis: &'a [f64],
-    rotor: &'a [f64],
-    tau_motor_cmd: &'a [f64],
-    safety: u32,
-}
-
-/// `/motors`.
-#[derive(Serialize)]
-struct Motors<'a> {
-    timestamp: Time,
-    tick: u64,
-    i_d: &'a [f64],
-    i_q: &'a [f64],
-    i_d_ref: &'a [f64],
-    i_q_ref: &'a [f64],
-    u_d: &'a [f64],
-    u_q: &'a [f64],
-}
-
-/// `/operator`.
-#[derive(Serialize)]
-struct Operator<'a> {
-    timestamp: Time,
-    tick: u64,
-    tau_operator: &'a [f64],
-    force_operator: &'a [f64; 3],
+impl Serialize for TickMessage<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let r = self.rec;
+        let mut m = s.serialize_map(None)?;
+        m.serialize_entry("timestamp", &self.timestamp)?;
+        m.serialize_entry("tick", &r.tick)?;
+        if self.message == Message::JointStates {
+            m.serialize_entry("t", &r.t)?;
+            m.serialize_entry("name", self.joint_names)?;
+        }
+        for c in self.message.channels() {
+            m.serialize_entry(c.field, &c.get(r)[..r.n])?;
+        }
+        match self.message {
+            Message::Compensator => m.serialize_entry("safety", &r.safety)?,
+            Message::Operator => m.serialize_entry("force_operator", &r.force_operator)?,
+            _ => {}
+        }
+        m.end()
+    }
 }
 
 /// `/tf` (`foxglove.FrameTransform`; its timestamp has no `tick`). The
@@ -484,96 +405,41 @@ fn tick_schema(
     .to_string()
 }
 
-fn schema_joint_states() -> String {
-    tick_schema(
-        "zfd.JointStates",
-        "True joint states of the simulated arm (sensor_msgs/JointState style)",
-        &[
-            ("position", "True joint positions [rad]"),
-            ("velocity", "True joint velocities [rad/s]"),
-            (
-                "effort",
-                "Joint torque the motors deliver through the gears [N*m]",
-            ),
-        ],
-        &[
-            (
+/// The JSON Schema of a per-tick message: its channels' fields and
+/// descriptions from [`JOINT_CHANNELS`](zfd_control::JOINT_CHANNELS), and what only it has.
+fn message_schema(m: Message) -> String {
+    let mut arrays: Vec<(&str, &str)> = m.channels().map(|c| (c.field, c.description)).collect();
+    let mut extra = Vec::new();
+    let description = match m {
+        Message::JointStates => {
+            extra.push((
                 "t",
                 serde_json::json!({"type": ["number", "null"], "description": "Simulated time [s]"}),
-            ),
-            (
+            ));
+            extra.push((
                 "name",
                 serde_json::json!({"type": "array", "items": {"type": "string"}, "description": "Joint names"}),
-            ),
-        ],
-    )
-}
-
-fn schema_joint_estimate() -> String {
-    tick_schema(
-        "zfd.JointEstimate",
-        "The controller's joint-state estimate from the encoders",
-        &[
-            ("position", "Estimated joint positions [rad]"),
-            ("velocity", "Estimated joint velocities [rad/s]"),
-            ("acceleration", "Estimated joint accelerations [rad/s^2]"),
-        ],
-        &[],
-    )
-}
-
-fn schema_compensator() -> String {
-    tick_schema(
-        "zfd.Compensator",
-        "Zero-force-drag compensator terms (joint side, gains applied) and the motor command",
-        &[
-            ("gravity", "Gravity term [N*m]"),
-            ("coulomb", "Coulomb (and Stribeck) friction term [N*m]"),
-            ("viscous", "Viscous friction term [N*m]"),
-            ("inertial", "Inertial term H qdd [N*m]"),
-            ("coriolis", "Coriolis and centrifugal term C qd [N*m]"),
-            ("rotor", "Rotor inertia term Jm r^2 qdd [N*m]"),
-            (
-                "tau_motor_cmd",
-                "Motor torque requested after safety and saturation [N*m, motor side]",
-            ),
-        ],
-        &[(
-            "safety",
-            serde_json::json!({"type": "integer", "minimum": 0, "description": "Safety state bits of the tick"}),
-        )],
-    )
-}
-
-fn schema_motors() -> String {
-    tick_schema(
-        "zfd.Motors",
-        "PMSM dq currents, references and voltages per joint",
-        &[
-            ("i_d", "d-axis currents [A]"),
-            ("i_q", "q-axis currents [A]"),
-            ("i_d_ref", "d-axis current references [A]"),
-            ("i_q_ref", "q-axis current references [A]"),
-            ("u_d", "Commanded d-axis voltages [V]"),
-            ("u_q", "Commanded q-axis voltages [V]"),
-        ],
-        &[],
-    )
-}
-
-fn schema_operator() -> String {
-    tick_schema(
-        "zfd.Operator",
-        "What the operator's hand applies",
-        &[
-            ("tau_operator", "Operator torque, joint side [N*m]"),
-            (
+            ));
+            "True joint states of the simulated arm (sensor_msgs/JointState style)"
+        }
+        Message::JointEstimate => "The controller's joint-state estimate from the encoders",
+        Message::Compensator => {
+            extra.push((
+                "safety",
+                serde_json::json!({"type": "integer", "minimum": 0, "description": "Safety state bits of the tick"}),
+            ));
+            "Zero-force-drag compensator terms (joint side, gains applied) and the motor command"
+        }
+        Message::Motors => "PMSM dq currents, references and voltages per joint",
+        Message::Operator => {
+            arrays.push((
                 "force_operator",
                 "Operator force at the flange, base frame, x y z [N]",
-            ),
-        ],
-        &[],
-    )
+            ));
+            "What the operator's hand applies"
+        }
+    };
+    tick_schema(topic(m).1, description, &arrays, &extra)
 }
 
 fn schema_robot_description() -> String {

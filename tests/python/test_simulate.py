@@ -8,6 +8,7 @@ import json
 import math
 import os
 import subprocess
+import typing
 from pathlib import Path
 
 import numpy as np
@@ -87,7 +88,7 @@ def test_trace_contents():
     np.testing.assert_array_equal(tr.tick, np.arange(n) * 10)
     for name in zfd.JOINT_CHANNELS:
         assert getattr(tr, name).shape == (n, 6), name
-    assert set(tr.terms) == {"gravity", "coulomb", "viscous", "inertial", "coriolis", "rotor"}
+    assert set(tr.terms) == {"gravity", "coulomb", "viscous", "inertial", "coriolis", "rotor"} == set(zfd.TERM_CHANNELS)
     assert tr.force_operator.shape == (n, 3)
     assert tr.safety.dtype == np.uint32 and tr.flags["runaway"].dtype == bool
     np.testing.assert_array_equal(tr.q[-1], tr.q[-1])
@@ -179,3 +180,16 @@ def test_torque_mode_records_the_drives_loop():
     tr = zfd.simulate("drag-j2", duration=0.3, drive_mode="torque")
     assert tr.summary["drive_mode"] == "torque"
     assert np.any(tr.u_q != 0.0)
+
+
+def test_trace_attributes_follow_the_one_channel_declaration():
+    # the typed attributes of zfd.Trace (for editors and type checkers) are
+    # a mirror of the native declaration: they must not drift from it
+    hints = typing.get_type_hints(zfd.Trace)
+    per_joint = {k for k, v in hints.items() if v is np.ndarray}
+    per_joint -= {"t", "tick", "force_operator", "safety"}
+    assert per_joint == set(zfd.JOINT_CHANNELS)
+    tr = zfd.simulate("hold", duration=0.01)
+    assert list(tr.terms) == list(zfd.TERM_CHANNELS)
+    assert set(zfd.CHANNEL_DESCRIPTIONS) == set(zfd.JOINT_CHANNELS) | set(zfd.TERM_CHANNELS)
+    assert zfd.CHANNEL_DESCRIPTIONS["q_est"] == "Estimated joint positions [rad]"

@@ -47,4 +47,7 @@ pub use controller::{
 pub use hardware::{
     check_has_mass, motor_params_for, DriveCommand, DriveMode, Hardware, HardwareError, Sensors,
 };
-pub use record::{JointArray, TermsRecord, TickRecord, MAX_JOINTS, RECORD_WORDS};
+pub use record::{
+    JointArray, JointChannel, Message, TermsRecord, TickRecord, JOINT_CHANNELS, MAX_JOINTS,
+    RECORD_WORDS,
+};

@@ -73,62 +73,131 @@ pub struct TickRecord {
 }
 
 /// Size of a [`TickRecord`] as 64-bit words (see `TickRecord::store_words`).
-pub const RECORD_WORDS: usize = 4 + 20 * MAX_JOINTS + 3;
+pub const RECORD_WORDS: usize = 4 + JOINT_CHANNELS.len() * MAX_JOINTS + 3;
+
+/// The message of a log that carries a channel (the log's topic is
+/// `/` and the snake-case name: `/joint_states`, ...).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Message {
+    /// The true joint states (`position`, `velocity`, `effort`).
+    JointStates,
+    /// The controller's estimate from the encoders.
+    JointEstimate,
+    /// The compensator's terms and the motor torque command.
+    Compensator,
+    /// The motors' dq currents, references and voltages.
+    Motors,
+    /// What the operator's hand applies.
+    Operator,
+}
+
+impl Message {
+    /// Every per-tick message, in the log's channel order.
+    pub const ALL: [Message; 5] = [
+        Message::JointStates,
+        Message::JointEstimate,
+        Message::Compensator,
+        Message::Motors,
+        Message::Operator,
+    ];
+
+    /// The channels it carries, in the order of its fields.
+    pub fn channels(self) -> impl Iterator<Item = &'static JointChannel> {
+        JOINT_CHANNELS.iter().filter(move |c| c.message == self)
+    }
+}
+
+/// One per-joint channel of a tick: the one declaration of its name, where
+/// a log carries it, its unit and meaning, and its place in a
+/// [`TickRecord`], from which the record's word layout, the log's writer,
+/// schemas and reader, and Python's trace all take it.
+#[derive(Clone, Copy, Debug)]
+pub struct JointChannel {
+    /// The field of [`TickRecord`] (and of Python's `Trace`): `q_est`.
+    pub name: &'static str,
+    /// The log message that carries it.
+    pub message: Message,
+    /// Its field in that message: `position` of `/joint_estimate`.
+    pub field: &'static str,
+    /// Its description in the log's JSON Schema, unit in brackets.
+    pub description: &'static str,
+    /// A compensator term ([`TermsRecord`]; Python's `trace.terms`).
+    pub term: bool,
+    get: fn(&TickRecord) -> &JointArray,
+    get_mut: fn(&mut TickRecord) -> &mut JointArray,
+}
+
+impl JointChannel {
+    /// The channel's values in `r`.
+    #[inline]
+    pub fn get<'r>(&self, r: &'r TickRecord) -> &'r JointArray {
+        (self.get)(r)
+    }
+
+    /// The channel's values in `r`, to write.
+    #[inline]
+    pub fn get_mut<'r>(&self, r: &'r mut TickRecord) -> &'r mut JointArray {
+        (self.get_mut)(r)
+    }
+
+    /// The channel of a name (see [`JointChannel::name`]).
+    pub fn by_name(name: &str) -> Option<&'static JointChannel> {
+        JOINT_CHANNELS.iter().find(|c| c.name == name)
+    }
+}
+
+macro_rules! channel {
+    ($name:literal, $message:ident . $field:literal, $description:literal, $($path:ident).+) => {
+        JointChannel {
+            name: $name,
+            message: Message::$message,
+            field: $field,
+            description: $description,
+            term: false,
+            get: |r| &r.$($path).+,
+            get_mut: |r| &mut r.$($path).+,
+        }
+    };
+    (term $name:ident, $description:literal) => {
+        JointChannel {
+            name: stringify!($name),
+            message: Message::Compensator,
+            field: stringify!($name),
+            description: $description,
+            term: true,
+            get: |r| &r.terms.$name,
+            get_mut: |r| &mut r.terms.$name,
+        }
+    };
+}
+
+/// Every per-joint channel of a [`TickRecord`], in the order of its words
+/// ([`TickRecord::store_words`]) and, within a message, of the message's
+/// fields.
+pub const JOINT_CHANNELS: [JointChannel; 20] = [
+    channel!("q", JointStates."position", "True joint positions [rad]", q),
+    channel!("qd", JointStates."velocity", "True joint velocities [rad/s]", qd),
+    channel!("q_est", JointEstimate."position", "Estimated joint positions [rad]", q_est),
+    channel!("qd_est", JointEstimate."velocity", "Estimated joint velocities [rad/s]", qd_est),
+    channel!("qdd_est", JointEstimate."acceleration", "Estimated joint accelerations [rad/s^2]", qdd_est),
+    channel!("tau_operator", Operator."tau_operator", "Operator torque, joint side [N*m]", tau_operator),
+    channel!("tau_joint", JointStates."effort", "Joint torque the motors deliver through the gears [N*m]", tau_joint),
+    channel!(term gravity, "Gravity term [N*m]"),
+    channel!(term coulomb, "Coulomb (and Stribeck) friction term [N*m]"),
+    channel!(term viscous, "Viscous friction term [N*m]"),
+    channel!(term inertial, "Inertial term H qdd [N*m]"),
+    channel!(term coriolis, "Coriolis and centrifugal term C qd [N*m]"),
+    channel!(term rotor, "Rotor inertia term Jm r^2 qdd [N*m]"),
+    channel!("tau_motor_cmd", Compensator."tau_motor_cmd", "Motor torque requested after safety and saturation [N*m, motor side]", tau_motor_cmd),
+    channel!("i_d", Motors."i_d", "d-axis currents [A]", i_d),
+    channel!("i_q", Motors."i_q", "q-axis currents [A]", i_q),
+    channel!("i_d_ref", Motors."i_d_ref", "d-axis current references [A]", i_d_ref),
+    channel!("i_q_ref", Motors."i_q_ref", "q-axis current references [A]", i_q_ref),
+    channel!("u_d", Motors."u_d", "Commanded d-axis voltages [V]", u_d),
+    channel!("u_q", Motors."u_q", "Commanded q-axis voltages [V]", u_q),
+];
 
 impl TickRecord {
-    /// The per-joint arrays in a fixed order (the word layout's).
-    fn arrays(&self) -> [&JointArray; 20] {
-        let t = &self.terms;
-        [
-            &self.q,
-            &self.qd,
-            &self.q_est,
-            &self.qd_est,
-            &self.qdd_est,
-            &self.tau_operator,
-            &self.tau_joint,
-            &self.tau_motor_cmd,
-            &t.gravity,
-            &t.coulomb,
-            &t.viscous,
-            &t.inertial,
-            &t.coriolis,
-            &t.rotor,
-            &self.i_d,
-            &self.i_q,
-            &self.i_d_ref,
-            &self.i_q_ref,
-            &self.u_d,
-            &self.u_q,
-        ]
-    }
-
-    fn arrays_mut(&mut self) -> [&mut JointArray; 20] {
-        let t = &mut self.terms;
-        [
-            &mut self.q,
-            &mut self.qd,
-            &mut self.q_est,
-            &mut self.qd_est,
-            &mut self.qdd_est,
-            &mut self.tau_operator,
-            &mut self.tau_joint,
-            &mut self.tau_motor_cmd,
-            &mut t.gravity,
-            &mut t.coulomb,
-            &mut t.viscous,
-            &mut t.inertial,
-            &mut t.coriolis,
-            &mut t.rotor,
-            &mut self.i_d,
-            &mut self.i_q,
-            &mut self.i_d_ref,
-            &mut self.i_q_ref,
-            &mut self.u_d,
-            &mut self.u_q,
-        ]
-    }
-
     /// Gives the record's words to `put`, every field bit for bit (floats by
     /// `f64::to_bits`), in a fixed order of [`RECORD_WORDS`] words, so that
     /// the record can cross a queue of atomics.
@@ -139,8 +208,8 @@ impl TickRecord {
         put(2, self.n as u64);
         put(3, u64::from(self.safety));
         let mut i = 4;
-        for a in self.arrays() {
-            for &x in a {
+        for c in &JOINT_CHANNELS {
+            for &x in c.get(self) {
                 put(i, x.to_bits());
                 i += 1;
             }
@@ -160,8 +229,8 @@ impl TickRecord {
         self.n = get(2) as usize;
         self.safety = get(3) as u32;
         let mut i = 4;
-        for a in self.arrays_mut() {
-            for x in a.iter_mut() {
+        for c in &JOINT_CHANNELS {
+            for x in c.get_mut(self).iter_mut() {
                 *x = f64::from_bits(get(i));
                 i += 1;
             }
@@ -188,8 +257,8 @@ mod tests {
             ..Default::default()
         };
         let mut k = 0.0;
-        for a in r.arrays_mut() {
-            for x in a.iter_mut() {
+        for c in &JOINT_CHANNELS {
+            for x in c.get_mut(&mut r).iter_mut() {
                 k += 1.0;
                 *x = k * 1.1e-300;
             }
@@ -211,5 +280,25 @@ mod tests {
         assert_eq!(back.safety, r.safety);
         assert_eq!(back.q, r.q);
         assert_eq!(back.u_q, r.u_q);
+    }
+
+    #[test]
+    fn every_channel_is_its_own_field_and_named_once() {
+        // writing channel k only changes what channel k reads
+        for (k, c) in JOINT_CHANNELS.iter().enumerate() {
+            let mut r = TickRecord::default();
+            c.get_mut(&mut r)[0] = 1.0;
+            for (m, d) in JOINT_CHANNELS.iter().enumerate() {
+                assert_eq!(d.get(&r)[0] == 1.0, k == m, "{} and {}", c.name, d.name);
+            }
+            assert_eq!(JointChannel::by_name(c.name).map(|x| x.name), Some(c.name));
+            let same_field = JOINT_CHANNELS
+                .iter()
+                .filter(|d| d.message == c.message && d.field == c.field)
+                .count();
+            assert_eq!(same_field, 1, "{}", c.field);
+        }
+        let per_message: usize = Message::ALL.iter().map(|m| m.channels().count()).sum();
+        assert_eq!(per_message, JOINT_CHANNELS.len());
     }
 }

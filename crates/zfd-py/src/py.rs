@@ -32,7 +32,9 @@ pub fn _zfd(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(trace::read_mcap, m)?)?;
     m.add_function(wrap_pyfunction!(identify::identify, m)?)?;
-    m.add("JOINT_CHANNELS", trace::JOINT_CHANNELS.to_vec())?;
+    m.add("JOINT_CHANNELS", trace::joint_channels())?;
+    m.add("TERM_CHANNELS", trace::term_channels())?;
+    m.add("CHANNEL_DESCRIPTIONS", trace::channel_descriptions())?;
     m.add_function(wrap_pyfunction!(simulate::scenarios, m)?)?;
     m.add("MAX_JOINTS", zfd::MAX_JOINTS)?;
     m.add("FULL_MODE_INERTIA_GAIN", zfd::FULL_MODE_INERTIA_GAIN)?;

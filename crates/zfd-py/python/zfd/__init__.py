@@ -55,12 +55,20 @@ __all__ = [
     "LogError",
     "IdentificationError",
     "MAX_JOINTS",
+    "JOINT_CHANNELS",
+    "TERM_CHANNELS",
+    "CHANNEL_DESCRIPTIONS",
     "FULL_MODE_INERTIA_GAIN",
     "__version__",
 ]
 
-#: Per-joint channels of a trace, each an array (N, dof) (the native module's list).
+#: Per-joint channels of a trace, each an array (N, dof) (the native module's
+#: list, from zfd's one declaration of a tick's channels).
 JOINT_CHANNELS = tuple(_zfd.JOINT_CHANNELS)
+#: The compensator's terms, ``trace.terms[name]`` (N, dof).
+TERM_CHANNELS = tuple(_zfd.TERM_CHANNELS)
+#: What each per-joint channel is, unit in brackets (as the MCAP log's schemas say).
+CHANNEL_DESCRIPTIONS = dict(_zfd.CHANNEL_DESCRIPTIONS)
 
 
 class Trace:

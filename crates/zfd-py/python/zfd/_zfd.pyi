@@ -280,3 +280,5 @@ def identify(
     ...
 
 JOINT_CHANNELS: List[str]
+TERM_CHANNELS: List[str]
+CHANNEL_DESCRIPTIONS: List[Tuple[str, str]]

@@ -29,48 +29,31 @@ pub struct PyRawTrace {
     pub(super) info: RunInfo,
 }
 
-/// The per-joint channels of a record, by name.
-pub(super) const JOINT_CHANNELS: [&str; 14] = [
-    "q",
-    "qd",
-    "q_est",
-    "qd_est",
-    "qdd_est",
-    "tau_operator",
-    "tau_joint",
-    "tau_motor_cmd",
-    "i_d",
-    "i_q",
-    "i_d_ref",
-    "i_q_ref",
-    "u_d",
-    "u_q",
-];
+/// The per-joint channels of a trace outside `terms`, by name, in
+/// [`zfd::JOINT_CHANNELS`]'s order (the one declaration of a tick's channels).
+pub(super) fn joint_channels() -> Vec<&'static str> {
+    zfd::JOINT_CHANNELS
+        .iter()
+        .filter(|c| !c.term)
+        .map(|c| c.name)
+        .collect()
+}
 
-fn channel(r: &TickRecord, name: &str) -> [f64; zfd::MAX_JOINTS] {
-    match name {
-        "q" => r.q,
-        "qd" => r.qd,
-        "q_est" => r.q_est,
-        "qd_est" => r.qd_est,
-        "qdd_est" => r.qdd_est,
-        "tau_operator" => r.tau_operator,
-        "tau_joint" => r.tau_joint,
-        "tau_motor_cmd" => r.tau_motor_cmd,
-        "i_d" => r.i_d,
-        "i_q" => r.i_q,
-        "i_d_ref" => r.i_d_ref,
-        "i_q_ref" => r.i_q_ref,
-        "u_d" => r.u_d,
-        "u_q" => r.u_q,
-        "gravity" => r.terms.gravity,
-        "coulomb" => r.terms.coulomb,
-        "viscous" => r.terms.viscous,
-        "inertial" => r.terms.inertial,
-        "coriolis" => r.terms.coriolis,
-        "rotor" => r.terms.rotor,
-        _ => [0.0; zfd::MAX_JOINTS],
-    }
+/// The compensator's terms (`trace.terms`), by name.
+pub(super) fn term_channels() -> Vec<&'static str> {
+    zfd::JOINT_CHANNELS
+        .iter()
+        .filter(|c| c.term)
+        .map(|c| c.name)
+        .collect()
+}
+
+/// Each channel's description, unit in brackets (the log's JSON Schema's).
+pub(super) fn channel_descriptions() -> Vec<(&'static str, &'static str)> {
+    zfd::JOINT_CHANNELS
+        .iter()
+        .map(|c| (c.name, c.description))
+        .collect()
 }
 
 const SAFETY_FLAGS: [(&str, u32); 8] = [
@@ -106,22 +89,18 @@ impl PyRawTrace {
             "tick",
             PyArray1::from_vec(py, recs.iter().map(|r| r.tick as i64).collect()),
         )?;
-        let per_joint = |name: &str| -> Vec<f64> {
-            recs.iter()
-                .flat_map(|r| {
-                    let c = channel(r, name);
-                    c.into_iter().take(n)
-                })
-                .collect()
-        };
-        for name in JOINT_CHANNELS {
-            d.set_item(name, emit(py, per_joint(name), &[rows, n], None)?)?;
-        }
         let terms = PyDict::new(py);
-        for name in [
-            "gravity", "coulomb", "viscous", "inertial", "coriolis", "rotor",
-        ] {
-            terms.set_item(name, emit(py, per_joint(name), &[rows, n], None)?)?;
+        for c in &zfd::JOINT_CHANNELS {
+            let values: Vec<f64> = recs
+                .iter()
+                .flat_map(|r| c.get(r).iter().copied().take(n))
+                .collect();
+            let a = emit(py, values, &[rows, n], None)?;
+            if c.term {
+                terms.set_item(c.name, a)?;
+            } else {
+                d.set_item(c.name, a)?;
+            }
         }
         d.set_item("terms", terms)?;
         let f: Vec<f64> = recs.iter().flat_map(|r| r.force_operator).collect();
