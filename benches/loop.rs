@@ -18,8 +18,8 @@ use zfd::{run, LogOptions, McapLogger, RunInfo, ScenarioKind, SimConfig, TickRec
 struct Sink(McapLogger);
 
 impl TickSink for Sink {
-    fn tick(&mut self, rec: &TickRecord) -> Result<(), String> {
-        self.0.log(rec).map_err(|e| e.to_string())
+    fn tick(&mut self, rec: &TickRecord) -> Result<(), zfd::SinkError> {
+        Ok(self.0.log(rec)?)
     }
 }
 

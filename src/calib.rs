@@ -127,9 +127,44 @@ pub enum CalibError {
     /// A simulation of the sweep failed.
     #[error(transparent)]
     Sim(#[from] SimError),
-    /// An option is out of range.
-    #[error("{0}")]
-    Invalid(String),
+    /// An option out of its range.
+    #[error("{what} must be {reason}, got {value}")]
+    OutOfRange {
+        /// The option (`"min speed [rad/s]"`).
+        what: &'static str,
+        /// What was given.
+        value: f64,
+        /// What it must be.
+        reason: &'static str,
+    },
+    /// A joint (1-based) the model does not have.
+    #[error("joint {joint} does not exist (the model has {dof} joints: 1..{dof})")]
+    NoSuchJoint {
+        /// The joint asked for, from 1.
+        joint: usize,
+        /// The model's joints.
+        dof: usize,
+    },
+    /// The drag scenarios of a sweep need a second joint to drag.
+    #[error("the drag scenarios need at least 2 joints, the model has {0}")]
+    TooFewJoints(usize),
+    /// A sweep over no gains.
+    #[error("empty gain grid")]
+    EmptyGrid,
+    /// Excitation design options out of range.
+    #[error("excitation: harmonics >= 1, samples >= 10, base frequency and fade > 0")]
+    ExcitationOptions,
+    /// An excitation start pose of the wrong length.
+    #[error("excitation: start pose has {found} joints, the model {expected}")]
+    StartPose {
+        /// Entries given.
+        found: usize,
+        /// The model's joints.
+        expected: usize,
+    },
+    /// No candidate trajectory stayed within the torque limits.
+    #[error("excitation: no trajectory within the torque limits was found")]
+    NoFeasibleExcitation,
     /// Writing a file failed.
     #[error("{path}: {message}")]
     Io {

@@ -46,7 +46,7 @@ pub(crate) struct RobotArgs {
 #[derive(Clone, Debug)]
 struct Locks(Vec<(String, f64)>);
 
-fn parse_locks(s: &str) -> Result<Locks, String> {
+fn parse_locks(s: &str) -> Result<Locks, zfd::LoadError> {
     zfd::parse_lock(s).map(Locks)
 }
 
@@ -75,19 +75,19 @@ impl RobotArgs {
 }
 
 /// The robot of a bare `--robot`-like option (`--plant`, `calibrate check`).
-pub(crate) fn load_robot(spec: &str) -> Result<Robot, String> {
+pub(crate) fn load_robot(spec: &str) -> Result<Robot, zfd::LoadError> {
     load_spec(&RobotSpec::new(spec))
 }
 
 /// Loads the robot of `args`.
-pub(crate) fn load(args: &RobotArgs) -> Result<Robot, String> {
+pub(crate) fn load(args: &RobotArgs) -> Result<Robot, zfd::LoadError> {
     load_spec(&args.spec())
 }
 
 /// [`zfd::load_robot_with_report`], printing what the loader accepted with
 /// a remark as `zfd: warning: ...` lines and what `--drives auto` chose, on
 /// stderr (stdout stays the command's output).
-fn load_spec(spec: &RobotSpec) -> Result<Robot, String> {
+fn load_spec(spec: &RobotSpec) -> Result<Robot, zfd::LoadError> {
     let (robot, report) = zfd::load_robot_with_report(spec)?;
     for w in robot.warnings() {
         eprintln!("zfd: warning: {}: {w}", spec.model);

@@ -11,7 +11,7 @@
 //! rule as the controller's ([`zfd_pmsm::DEFAULT_BANDWIDTH_DIVISOR`] of the
 //! drive's rate).
 
-use zfd_control::{DriveMode, HardwareError, MAX_JOINTS};
+use zfd_control::{HardwareError, MAX_JOINTS};
 use zfd_pmsm::{CurrentController, CurrentStrategy, Dq, FocConfig, Pmsm};
 
 /// Default rate of the drives' current loops in torque mode \[Hz\]: 20 kHz,
@@ -117,9 +117,4 @@ impl DriveLoops {
         self.u[j] = out.voltage;
         out.voltage
     }
-}
-
-/// The mode names for an error message: `torque, voltage`.
-pub(crate) fn mode_names() -> String {
-    DriveMode::ALL.map(DriveMode::name).join(", ")
 }

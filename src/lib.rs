@@ -40,16 +40,18 @@ pub use hardware::{
     stiff_substeps, Mismatch, PlantOptions, SensorNoise, VirtualHardware, STIFF_STEP_LIMIT,
 };
 pub use log::{read_log, LogError, LogOptions, LogStats, LoggedRun, McapLogger, RunInfo};
-pub use options::SimOptions;
+pub use options::{OptionsError, SimOptions};
 pub use preflight::{check_inertia_at, PIVOT_TOLERANCE};
 pub use rng::Rng;
-pub use robot_spec::{load_robot, load_robot_with_report, parse_lock, RobotSpec};
+pub use robot_spec::{load_robot, load_robot_with_report, parse_lock, LoadError, RobotSpec};
 pub use rt::{jitter_rows, FIFO_PRIORITY};
 pub use scenario::FourierTrajectory;
 pub use scenario::{
     min_jerk, move_between, Hand, Scenario, ScenarioError, ScenarioKind, TeachPhase,
 };
-pub use sim::{check_start, run, JitterStats, RunOutput, SimConfig, SimError, Summary, TickSink};
+pub use sim::{
+    check_start, run, JitterStats, RunOutput, SimConfig, SimError, SinkError, Summary, TickSink,
+};
 pub use zfd_control::{
     check_has_mass, motor_params_for, DriveCommand, DriveMode, Hardware, HardwareError, JointArray,
     JointChannel, Message, Sensors, TermsRecord, TickRecord, JOINT_CHANNELS, MAX_JOINTS,

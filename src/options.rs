@@ -4,7 +4,7 @@
 //! the same thing.
 
 use crate::{loop_gains, DriveMode, Mismatch, ScenarioKind, SensorNoise, SimConfig};
-use zfd_core::{Mode, Robot};
+use zfd_core::{Mode, Robot, UnknownName};
 
 /// The options of `zfd simulate` (flags in snake_case), with the CLI's defaults.
 #[derive(Clone, Debug)]
@@ -70,10 +70,37 @@ impl Default for SimOptions {
     }
 }
 
-fn check_gain(name: &str, v: Option<f64>) -> Result<Option<f64>, String> {
+/// A simulate option refused by [`SimOptions::to_config`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum OptionsError {
+    /// A scenario, mode or drive mode that does not exist.
+    #[error(transparent)]
+    UnknownName(#[from] UnknownName),
+    /// A number out of its range.
+    #[error("{what} must be {reason}, got {value}")]
+    OutOfRange {
+        /// The option (`"duration"`, `"coulomb_gain"`).
+        what: &'static str,
+        /// What was given.
+        value: f64,
+        /// What it must be.
+        reason: &'static str,
+    },
+}
+
+fn out_of_range(what: &'static str, value: f64, reason: &'static str) -> OptionsError {
+    OptionsError::OutOfRange {
+        what,
+        value,
+        reason,
+    }
+}
+
+fn check_gain(name: &'static str, v: Option<f64>) -> Result<Option<f64>, OptionsError> {
     match v {
-        Some(x) if !x.is_finite() => Err(format!("{name} must be a finite number, got {x}")),
-        Some(x) if x < 0.0 => Err(format!("{name} must be >= 0, got {x}")),
+        Some(x) if !x.is_finite() => Err(out_of_range(name, x, "a finite number")),
+        Some(x) if x < 0.0 => Err(out_of_range(name, x, ">= 0")),
         other => Ok(other),
     }
 }
@@ -81,39 +108,28 @@ fn check_gain(name: &str, v: Option<f64>) -> Result<Option<f64>, String> {
 impl SimOptions {
     /// The run's configuration on `robot` (already checked with
     /// [`crate::check_model`]), with the CLI's checks and messages.
-    pub fn to_config(&self, robot: Robot) -> Result<SimConfig, String> {
+    pub fn to_config(&self, robot: Robot) -> Result<SimConfig, OptionsError> {
         let scenario: ScenarioKind = self.scenario.parse()?;
-        let mode: Mode = self.mode.parse().map_err(|_| {
-            format!(
-                "unknown mode {:?} (one of: gravity, gravity-friction, full)",
-                self.mode
-            )
-        })?;
+        let mode: Mode = self.mode.parse()?;
         if let Some(d) = self.duration {
             if !(d.is_finite() && d > 0.0) {
-                return Err(format!(
-                    "duration must be a positive number of seconds, got {d}"
-                ));
+                return Err(out_of_range("duration", d, "a positive number of seconds"));
             }
             if d > 3600.0 {
-                return Err(format!(
-                    "duration {d} s is more than an hour of simulated time"
+                return Err(out_of_range(
+                    "duration",
+                    d,
+                    "at most an hour (3600 s) of simulated time",
                 ));
             }
         }
         if self.decimate == 0 {
-            return Err("decimate must be >= 1".into());
+            return Err(out_of_range("decimate", 0.0, ">= 1"));
         }
         if self.substeps == 0 {
-            return Err("substeps must be >= 1".into());
+            return Err(out_of_range("substeps", 0.0, ">= 1"));
         }
-        let drive_mode = DriveMode::from_name(&self.drive_mode).ok_or_else(|| {
-            format!(
-                "unknown drive mode {:?} (one of: {})",
-                self.drive_mode,
-                crate::drive_loops::mode_names()
-            )
-        })?;
+        let drive_mode: DriveMode = self.drive_mode.parse()?;
         let mut cfg = SimConfig::new(scenario).with_mode(mode);
         cfg.robot = robot;
         cfg.seed = self.seed;

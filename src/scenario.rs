@@ -2,13 +2,20 @@
 //! controller follows) over a run.
 
 use nalgebra::Vector3;
-use zfd_core::{ModelError, Robot};
+use zfd_core::{ModelError, Robot, UnknownName};
 
 use crate::fit;
 use zfd_control::MAX_JOINTS;
 
 /// A scenario by name.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, strum::IntoStaticStr, strum::EnumString, strum::VariantNames,
+)]
+#[strum(
+    serialize_all = "kebab-case",
+    parse_err_ty = UnknownName,
+    parse_err_fn = unknown_scenario
+)]
 pub enum ScenarioKind {
     /// The paper's experiment: the second joint dragged 30 degrees, the
     /// other joints free (on any arm: [`Scenario::for_robot`]).
@@ -44,15 +51,7 @@ impl ScenarioKind {
 
     /// CLI name.
     pub fn name(&self) -> &'static str {
-        match self {
-            ScenarioKind::DragJ2 => "drag-j2",
-            ScenarioKind::Hold => "hold",
-            ScenarioKind::DragRelease => "drag-release",
-            ScenarioKind::CartesianDrag => "cartesian-drag",
-            ScenarioKind::FrictionSweep => "friction-sweep",
-            ScenarioKind::TeachReplay => "teach-replay",
-            ScenarioKind::Excitation => "excitation",
-        }
+        self.into()
     }
 
     /// One line describing it.
@@ -107,17 +106,12 @@ impl ScenarioKind {
     }
 }
 
-impl core::str::FromStr for ScenarioKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        ScenarioKind::ALL
-            .into_iter()
-            .find(|k| k.name() == s)
-            .ok_or_else(|| {
-                let names: Vec<&str> = ScenarioKind::ALL.iter().map(|k| k.name()).collect();
-                format!("unknown scenario {s:?} (one of: {})", names.join(", "))
-            })
-    }
+fn unknown_scenario(s: &str) -> UnknownName {
+    UnknownName::new(
+        "scenario",
+        s,
+        <ScenarioKind as strum::VariantNames>::VARIANTS,
+    )
 }
 
 /// Speed levels of the friction sweep \[rad/s\].

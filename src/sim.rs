@@ -178,10 +178,15 @@ pub struct RunOutput {
     pub joint_names: Vec<String>,
 }
 
+/// What a [`TickSink`] fails with: its own error (a logger's
+/// [`LogError`](crate::LogError)), boxed, kept as the source of
+/// [`SimError::Sink`].
+pub type SinkError = Box<dyn std::error::Error + Send + Sync>;
+
 /// Something that receives the ticks of a run (a logger).
 pub trait TickSink {
     /// Called for each tick that [`TickSink::wants`]; an error aborts the run.
-    fn tick(&mut self, rec: &TickRecord) -> Result<(), String>;
+    fn tick(&mut self, rec: &TickRecord) -> Result<(), SinkError>;
 
     /// Whether tick `tick` is wanted (default: every tick). A decimating
     /// logger says no to the ticks it would drop, so that the run does not
@@ -199,12 +204,22 @@ pub enum SimError {
     /// Building the hardware or the controller failed.
     #[error(transparent)]
     Hardware(#[from] HardwareError),
-    /// A setting is invalid.
-    #[error("{0}")]
-    Invalid(String),
+    /// A setting out of its range.
+    #[error("{what} = {value} is invalid: {reason}")]
+    InvalidSetting {
+        /// Which setting (`"duration [s]"`, `"control rate [Hz]"`).
+        what: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        reason: &'static str,
+    },
+    /// The excitation trajectory given is not one.
+    #[error("excitation trajectory: frequency, fade and periods must be positive, coefficients finite and of one shape")]
+    InvalidExcitation,
     /// The sink (logger) failed.
     #[error("log: {0}")]
-    Sink(String),
+    Sink(#[source] SinkError),
     /// The scenario does not fit the arm.
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
@@ -255,16 +270,18 @@ pub fn run(
     progress: Option<&mut dyn FnMut(f64)>,
 ) -> Result<RunOutput, SimError> {
     if !(cfg.duration.is_finite() && cfg.duration > 0.0) {
-        return Err(SimError::Invalid(format!(
-            "duration must be positive, got {}",
-            cfg.duration
-        )));
+        return Err(SimError::InvalidSetting {
+            what: "duration [s]",
+            value: cfg.duration,
+            reason: "must be > 0",
+        });
     }
     if !(cfg.rate_hz.is_finite() && cfg.rate_hz >= 100.0 && cfg.rate_hz <= 1e6) {
-        return Err(SimError::Invalid(format!(
-            "control rate must be in [100, 1e6] Hz, got {}",
-            cfg.rate_hz
-        )));
+        return Err(SimError::InvalidSetting {
+            what: "control rate [Hz]",
+            value: cfg.rate_hz,
+            reason: "must be in [100, 1e6]",
+        });
     }
     let robot = &cfg.robot;
     let n = robot.dof();

@@ -279,7 +279,10 @@ fn degenerate_runs_are_refused() {
     };
     assert!(matches!(
         identify(&hold, &robot, &bad),
-        Err(CalibError::Invalid(_))
+        Err(CalibError::OutOfRange {
+            what: "min speed [rad/s]",
+            ..
+        })
     ));
 }
 
@@ -362,6 +365,6 @@ fn small_sweep_scores_pairs() {
             },
             None
         ),
-        Err(CalibError::Invalid(_))
+        Err(CalibError::NoSuchJoint { joint: 10, dof: 6 })
     ));
 }

@@ -163,8 +163,12 @@ fn bad_drive_settings_are_refused() {
     };
     let e = cfg("current", 20e3).unwrap_err();
     assert!(
-        e.contains("unknown drive mode \"current\" (one of: torque, voltage)"),
-        "{e}"
+        matches!(&e, zfd::OptionsError::UnknownName(u) if u.what == "drive mode" && u.name == "current"),
+        "{e:?}"
+    );
+    assert_eq!(
+        e.to_string(),
+        "unknown drive mode \"current\" (one of: voltage, torque)"
     );
     for hz in [15e3, 0.0, -2e4, f64::NAN, f64::INFINITY, 5e3, 2e6] {
         let mut c = cfg("torque", hz).unwrap();

@@ -423,7 +423,7 @@ fn errors_not_panics() {
                 ..Default::default()
             }
         ),
-        Err(LogError::InvalidOption(_))
+        Err(LogError::ZeroDecimate)
     ));
     // Wrong joint count.
     let mut log = McapLogger::create(

@@ -144,19 +144,17 @@ pub fn optimise_excitation(
 ) -> Result<(FourierTrajectory, f64), CalibError> {
     let n = robot.dof();
     if opts.harmonics == 0 || opts.samples < 10 || !(opts.base_hz > 0.0 && opts.fade > 0.0) {
-        return Err(CalibError::Invalid(
-            "excitation: harmonics >= 1, samples >= 10, base frequency and fade > 0".into(),
-        ));
+        return Err(CalibError::ExcitationOptions);
     }
     let q0 = opts
         .q0
         .clone()
         .unwrap_or_else(|| ScenarioKind::Excitation.initial_q(robot));
     if q0.len() != n {
-        return Err(CalibError::Invalid(format!(
-            "excitation: start pose has {} joints, the model {n}",
-            q0.len()
-        )));
+        return Err(CalibError::StartPose {
+            found: q0.len(),
+            expected: n,
+        });
     }
     let lay = Layout::new(robot, &IdentifyOptions::default())?;
     let mut rws = RegressorWorkspace::new(robot);
@@ -209,9 +207,7 @@ pub fn optimise_excitation(
         sigma = sigma.clamp(0.01, 1.0);
     }
     if !ok {
-        return Err(CalibError::Invalid(
-            "excitation: no trajectory within the torque limits was found".into(),
-        ));
+        return Err(CalibError::NoFeasibleExcitation);
     }
     Ok((traj, cost))
 }

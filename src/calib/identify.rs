@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use serde::Serialize;
-use zfd_core::{JointFriction, ModelFile, Robot, Stribeck};
+use zfd_core::{JointFriction, ModelFile, Robot, Stribeck, UnknownName};
 
 use super::least_squares::Normal;
 use super::regressor::{for_each_row, Layout};
@@ -15,8 +15,19 @@ use super::CalibError;
 use zfd_control::TickRecord;
 
 /// Which state the regressor is evaluated at.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Serialize,
+    strum::IntoStaticStr,
+    strum::EnumString,
+    strum::VariantNames,
+)]
 #[serde(rename_all = "kebab-case")]
+#[strum(serialize_all = "kebab-case", parse_err_ty = UnknownName, parse_err_fn = unknown_state_source)]
 pub enum StateSource {
     /// The controller's estimates `q_est`, `qd_est`, with the acceleration
     /// by a central difference of `qd_est` (the observer's own `qdd_est`
@@ -33,31 +44,32 @@ pub enum StateSource {
 impl StateSource {
     /// CLI name.
     pub fn name(&self) -> &'static str {
-        match self {
-            StateSource::Estimated => "estimated",
-            StateSource::EstimatedRaw => "estimated-raw",
-            StateSource::True => "true",
-        }
+        self.into()
     }
 }
 
-impl core::str::FromStr for StateSource {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "estimated" => Ok(Self::Estimated),
-            "estimated-raw" => Ok(Self::EstimatedRaw),
-            "true" => Ok(Self::True),
-            _ => Err(format!(
-                "unknown state source {s:?} (one of: estimated, estimated-raw, true)"
-            )),
-        }
-    }
+fn unknown_state_source(s: &str) -> UnknownName {
+    UnknownName::new(
+        "state source",
+        s,
+        <StateSource as strum::VariantNames>::VARIANTS,
+    )
 }
 
 /// Which parameters are fitted.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Serialize,
+    strum::IntoStaticStr,
+    strum::EnumString,
+    strum::VariantNames,
+)]
 #[serde(rename_all = "kebab-case")]
+#[strum(serialize_all = "kebab-case", parse_err_ty = UnknownName, parse_err_fn = unknown_parameter_set)]
 pub enum ParameterSet {
     /// Friction only; the rigid-body torque is the model's.
     Friction,
@@ -71,26 +83,16 @@ pub enum ParameterSet {
 impl ParameterSet {
     /// CLI name.
     pub fn name(&self) -> &'static str {
-        match self {
-            ParameterSet::Friction => "friction",
-            ParameterSet::Full => "full",
-            ParameterSet::Auto => "auto",
-        }
+        self.into()
     }
 }
 
-impl core::str::FromStr for ParameterSet {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "friction" => Ok(Self::Friction),
-            "full" => Ok(Self::Full),
-            "auto" => Ok(Self::Auto),
-            _ => Err(format!(
-                "unknown parameter set {s:?} (one of: friction, full, auto)"
-            )),
-        }
-    }
+fn unknown_parameter_set(s: &str) -> UnknownName {
+    UnknownName::new(
+        "parameter set",
+        s,
+        <ParameterSet as strum::VariantNames>::VARIANTS,
+    )
 }
 
 /// Settings of [`identify`].
@@ -220,7 +222,7 @@ pub struct Validation {
 /// count, [`CalibError::NotEnoughData`] if too few equations remain,
 /// [`CalibError::RankDeficient`] if the run does not excite every fitted
 /// parameter (no motion, a joint that never moves in one direction),
-/// [`CalibError::Invalid`] for bad options.
+/// [`CalibError::OutOfRange`] for bad options.
 pub fn identify(
     records: &[TickRecord],
     robot: &Robot,
@@ -266,22 +268,26 @@ fn check_input(
 ) -> Result<(), CalibError> {
     let n = robot.dof();
     if !(opts.min_speed.is_finite() && opts.min_speed > 0.0) {
-        return Err(CalibError::Invalid(format!(
-            "min speed must be > 0 rad/s, got {}",
-            opts.min_speed
-        )));
+        return Err(CalibError::OutOfRange {
+            what: "min speed [rad/s]",
+            value: opts.min_speed,
+            reason: "> 0",
+        });
     }
     if !(opts.block_time.is_finite() && opts.block_time >= 0.0) {
-        return Err(CalibError::Invalid(format!(
-            "block time must be >= 0 s, got {}",
-            opts.block_time
-        )));
+        return Err(CalibError::OutOfRange {
+            what: "block time [s]",
+            value: opts.block_time,
+            reason: ">= 0",
+        });
     }
     if let Some(vs) = opts.stribeck_velocity {
         if !(vs.is_finite() && vs > 0.0) {
-            return Err(CalibError::Invalid(format!(
-                "Stribeck velocity must be > 0 rad/s, got {vs}"
-            )));
+            return Err(CalibError::OutOfRange {
+                what: "Stribeck velocity [rad/s]",
+                value: vs,
+                reason: "> 0",
+            });
         }
     }
     if let Some(r) = records.iter().find(|r| r.n != n) {

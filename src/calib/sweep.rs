@@ -137,7 +137,7 @@ struct ReversalProbe {
 }
 
 impl TickSink for ReversalProbe {
-    fn tick(&mut self, rec: &TickRecord) -> Result<(), String> {
+    fn tick(&mut self, rec: &TickRecord) -> Result<(), crate::SinkError> {
         if rec.t < self.window.0 || rec.t > self.window.1 || rec.tau_operator[self.joint] == 0.0 {
             return Ok(());
         }
@@ -162,8 +162,8 @@ impl TickSink for ReversalProbe {
 /// Runs the paper's calibration sweep (see the module documentation).
 /// `progress(done, total)` is called after each pair, from worker threads.
 ///
-/// Errors: [`CalibError::Invalid`] for an empty grid, a negative or
-/// non-finite gain or a joint out of range; [`CalibError::Sim`] if a run fails.
+/// Errors: [`CalibError::EmptyGrid`], [`CalibError::OutOfRange`] (a negative
+/// or non-finite gain), [`CalibError::NoSuchJoint`], [`CalibError::TooFewJoints`]; [`CalibError::Sim`] if a run fails.
 pub fn sweep(
     robot: &Robot,
     opts: &SweepOptions,
@@ -171,24 +171,24 @@ pub fn sweep(
 ) -> Result<SweepResult, CalibError> {
     let n = robot.dof();
     if opts.joint >= n {
-        return Err(CalibError::Invalid(format!(
-            "joint {} does not exist (the model has {n} joints: 1..{n})",
-            opts.joint + 1
-        )));
+        return Err(CalibError::NoSuchJoint {
+            joint: opts.joint + 1,
+            dof: n,
+        });
     }
     if n < 2 {
-        return Err(CalibError::Invalid(
-            "the drag scenarios need at least 2 joints".into(),
-        ));
+        return Err(CalibError::TooFewJoints(n));
     }
     if opts.coulomb_gains.is_empty() || opts.viscous_gains.is_empty() {
-        return Err(CalibError::Invalid("empty gain grid".into()));
+        return Err(CalibError::EmptyGrid);
     }
     for &g in opts.coulomb_gains.iter().chain(&opts.viscous_gains) {
         if !(g.is_finite() && g >= 0.0) {
-            return Err(CalibError::Invalid(format!(
-                "gains must be finite and >= 0, got {g}"
-            )));
+            return Err(CalibError::OutOfRange {
+                what: "a gain",
+                value: g,
+                reason: "finite and >= 0",
+            });
         }
     }
     let base = robot.friction()[opts.joint];

@@ -158,9 +158,8 @@ impl RunArgs {
     }
 }
 
-fn parse_mode(s: &str) -> Result<Mode, String> {
+fn parse_mode(s: &str) -> Result<Mode, zfd_core::UnknownName> {
     s.parse()
-        .map_err(|_| format!("unknown mode {s:?} (one of: gravity, gravity-friction, full)"))
 }
 
 /// `zfd calibrate sweep`: the grid of gains, the sweep (with a progress bar

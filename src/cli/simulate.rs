@@ -92,9 +92,9 @@ pub(crate) struct SimulateArgs {
 struct Logger(Option<McapLogger>);
 
 impl TickSink for Logger {
-    fn tick(&mut self, rec: &TickRecord) -> Result<(), String> {
+    fn tick(&mut self, rec: &TickRecord) -> Result<(), zfd::SinkError> {
         match self.0.as_mut() {
-            Some(l) => l.log(rec).map_err(|e| e.to_string()),
+            Some(l) => Ok(l.log(rec)?),
             None => Ok(()),
         }
     }

@@ -89,9 +89,17 @@ pub enum LogError {
         /// The record's `n`.
         found: usize,
     },
-    /// An option or argument is out of range.
-    #[error("invalid option: {0}")]
-    InvalidOption(String),
+    /// `decimate` was 0.
+    #[error("invalid option: decimate must be >= 1")]
+    ZeroDecimate,
+    /// A robot with more joints than a record holds.
+    #[error("invalid option: robot has {found} joints, the log handles at most {max}")]
+    TooManyJoints {
+        /// The robot's joints.
+        found: usize,
+        /// [`MAX_JOINTS`](zfd_control::MAX_JOINTS).
+        max: usize,
+    },
     /// The logger was used after [`McapLogger::finish`] or after its writer
     /// thread stopped on an error (that error was returned once, by the call
     /// that found it).

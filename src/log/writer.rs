@@ -199,7 +199,7 @@ impl McapLogger {
     /// [`log`](Self::log). `path` itself appears on [`finish`](Self::finish)
     /// (or drop).
     ///
-    /// Errors: [`LogError::InvalidOption`] for `decimate == 0`,
+    /// Errors: [`LogError::ZeroDecimate`] for `decimate == 0`, [`LogError::TooManyJoints`],
     /// [`LogError::Io`] if the file cannot be created (e.g. a missing
     /// directory; reported under `path`, not the `.partial` name),
     /// [`LogError::Mcap`] if writing the header fails.
@@ -474,13 +474,14 @@ impl Inner {
 /// `decimate >= 1`, and a robot the records can hold.
 fn check_options(robot: &Robot, opts: LogOptions) -> Result<(), LogError> {
     if opts.decimate == 0 {
-        return Err(LogError::InvalidOption("decimate must be >= 1".into()));
+        return Err(LogError::ZeroDecimate);
     }
     let n = robot.dof();
     if n > MAX_JOINTS {
-        return Err(LogError::InvalidOption(format!(
-            "robot has {n} joints, the log handles at most {MAX_JOINTS}"
-        )));
+        return Err(LogError::TooManyJoints {
+            found: n,
+            max: MAX_JOINTS,
+        });
     }
     Ok(())
 }

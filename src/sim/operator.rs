@@ -136,9 +136,7 @@ impl Task {
                 Task::TeachReplay(TeachReplay::new(cfg.robot.dof(), cfg.rate_hz))
             }
             ScenarioKind::Excitation => Task::Excitation(match &cfg.excitation {
-                Some(f) if !f.is_valid() => return Err(SimError::Invalid(
-                    "excitation trajectory: frequency, fade and periods must be positive, coefficients finite and of one shape".into(),
-                )),
+                Some(f) if !f.is_valid() => return Err(SimError::InvalidExcitation),
                 Some(f) => f.clone(),
                 None => FourierTrajectory::paper_arm().fitted(&cfg.robot, &scen.q0),
             }),

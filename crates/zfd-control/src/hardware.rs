@@ -4,7 +4,7 @@
 //! checks that a model can be driven at all.
 
 use crate::prelude::*;
-use zfd_core::{ModelError, Robot};
+use zfd_core::{ModelError, Robot, UnknownName};
 use zfd_pmsm::{Abc, Dq, MotorParams};
 
 use crate::record::{JointArray, MAX_JOINTS};
@@ -20,7 +20,23 @@ pub struct Sensors {
 
 /// What the drives take each period: the two ways a controller meets a
 /// servo drive.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    Hash,
+    strum::IntoStaticStr,
+    strum::EnumString,
+    strum::VariantNames,
+)]
+#[strum(
+    serialize_all = "kebab-case",
+    parse_err_ty = UnknownName,
+    parse_err_fn = unknown_drive_mode
+)]
 pub enum DriveMode {
     /// dq voltages: the controller runs every motor's FOC current loop at
     /// its own rate, the drive only modulates (the paper's structure, and
@@ -42,16 +58,16 @@ impl DriveMode {
 
     /// The name the CLI and Python use (`"voltage"`, `"torque"`).
     pub fn name(self) -> &'static str {
-        match self {
-            DriveMode::Voltage => "voltage",
-            DriveMode::Torque => "torque",
-        }
+        self.into()
     }
+}
 
-    /// The mode of a name (see [`DriveMode::name`]); `None` for any other.
-    pub fn from_name(name: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|m| m.name() == name)
-    }
+fn unknown_drive_mode(s: &str) -> UnknownName {
+    UnknownName::new(
+        "drive mode",
+        s,
+        <DriveMode as strum::VariantNames>::VARIANTS,
+    )
 }
 
 /// What the controller commands each period, for the drives to hold until

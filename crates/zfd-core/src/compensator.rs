@@ -21,13 +21,28 @@ use crate::prelude::*;
 use nalgebra::{DVector, Vector3};
 
 use crate::dynamics::{joint_transforms_local, rot_mul, rot_tr_mul};
-use crate::error::{ModelError, Result};
+use crate::error::{ModelError, Result, UnknownName};
 use crate::friction::{JointFriction, SignModel};
 use crate::model::{Body, JointType, Robot};
 use crate::workspace::{check_input, Workspace};
 
 /// Preset compensation modes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Default,
+    strum::IntoStaticStr,
+    strum::EnumString,
+    strum::VariantNames,
+)]
+#[strum(
+    serialize_all = "kebab-case",
+    parse_err_ty = UnknownName,
+    parse_err_fn = unknown_mode
+)]
 pub enum Mode {
     /// Gravity only: the classical drag (gains 1, 0, 0, 0).
     Gravity,
@@ -41,30 +56,15 @@ pub enum Mode {
 impl Mode {
     /// The mode's name as the CLI spells it: `gravity`, `gravity-friction`, `full`.
     pub fn name(&self) -> &'static str {
-        match self {
-            Mode::Gravity => "gravity",
-            Mode::GravityFriction => "gravity-friction",
-            Mode::Full => "full",
-        }
+        self.into()
     }
 
     /// All modes.
     pub const ALL: [Mode; 3] = [Mode::Gravity, Mode::GravityFriction, Mode::Full];
 }
 
-impl core::str::FromStr for Mode {
-    type Err = ModelError;
-    fn from_str(s: &str) -> Result<Self> {
-        Mode::ALL
-            .into_iter()
-            .find(|m| m.name() == s)
-            .ok_or(ModelError::InvalidParameter {
-                what: "compensation mode",
-                name: s.to_string(),
-                value: f64::NAN,
-                reason: "must be gravity, gravity-friction or full",
-            })
-    }
+fn unknown_mode(s: &str) -> UnknownName {
+    UnknownName::new("mode", s, <Mode as strum::VariantNames>::VARIANTS)
 }
 
 /// Per-term compensation gains (dimensionless; 1 = the model's value).

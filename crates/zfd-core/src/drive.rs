@@ -15,7 +15,8 @@ use crate::prelude::*;
 /// user of the model sees in `zfd model show`, and what decides whether the
 /// loop may run it (a [`DriveSource::Placeholder`] drive that cannot hold
 /// the arm is refused, never silently simulated).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, strum::IntoStaticStr)]
+#[strum(serialize_all = "kebab-case")]
 pub enum DriveSource {
     /// A drives file (`--drives FILE`), keyed by joint name.
     DrivesFile,
@@ -33,13 +34,7 @@ pub enum DriveSource {
 impl DriveSource {
     /// Short name, as `zfd model show` prints it.
     pub fn name(&self) -> &'static str {
-        match self {
-            DriveSource::DrivesFile => "drives-file",
-            DriveSource::Model => "model",
-            DriveSource::Urdf => "urdf",
-            DriveSource::Auto => "auto",
-            DriveSource::Placeholder => "placeholder",
-        }
+        self.into()
     }
 }
 

@@ -259,3 +259,27 @@ pub(crate) fn cut(s: &str, max: usize) -> String {
     let head: String = s.chars().take(max).collect();
     format!("{head}...")
 }
+
+/// A name that is not one of the names a setting takes (a mode, a
+/// scenario, a drive mode): what was given, and every name it could be.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown {what} {name:?} (one of: {})", .known.join(", "))]
+pub struct UnknownName {
+    /// What the name was for (`"mode"`).
+    pub what: &'static str,
+    /// The name given.
+    pub name: String,
+    /// The names it takes.
+    pub known: &'static [&'static str],
+}
+
+impl UnknownName {
+    /// `name`, not among `known`, for `what`.
+    pub fn new(what: &'static str, name: &str, known: &'static [&'static str]) -> Self {
+        Self {
+            what,
+            name: name.to_string(),
+            known,
+        }
+    }
+}

@@ -94,7 +94,7 @@ pub use dynamics::{
     coriolis_matrix, fk, forward_dynamics, forward_dynamics_armature, gravity_torque, jacobian,
     kinetic_energy, mass_matrix, nonlinear_effects, potential_energy, rnea,
 };
-pub use error::{ModelError, Result};
+pub use error::{ModelError, Result, UnknownName};
 pub use friction::{JointFriction, PreparedFriction, SignModel, Stribeck};
 pub use inertial::{Inertial, INERTIA_ABS_TOL_M2, INERTIA_REL_TOL};
 pub use io::{

@@ -133,11 +133,9 @@ impl PyCompensator {
         sign: &str,
         velocity_scale: f64,
     ) -> PyResult<Self> {
-        let m: Mode = mode.parse().map_err(|_| {
-            PyValueError::new_err(format!(
-                "unknown mode {mode:?} (one of: gravity, gravity-friction, full)"
-            ))
-        })?;
+        let m: Mode = mode
+            .parse()
+            .map_err(|e: zfd_core::UnknownName| PyValueError::new_err(e.to_string()))?;
         let mut g = Gains::for_mode(m);
         if let Some(x) = gain_arg("gravity_gain", gravity_gain)? {
             g.gravity = x;

@@ -109,12 +109,14 @@ pub(super) fn log_err(e: RsLogError) -> PyErr {
 pub(super) fn sim_err(e: SimError) -> PyErr {
     match e {
         SimError::Hardware(zfd::HardwareError::Model(m)) => model_err(m),
-        SimError::Invalid(m) => PyValueError::new_err(m),
+        e @ (SimError::InvalidSetting { .. } | SimError::InvalidExcitation) => {
+            PyValueError::new_err(e.to_string())
+        }
         e @ SimError::Hardware(
             zfd::HardwareError::InvalidSetting { .. }
             | zfd::HardwareError::UnsupportedDriveMode { .. },
         ) => PyValueError::new_err(e.to_string()),
-        SimError::Sink(m) => LogError::new_err(m),
+        SimError::Sink(m) => LogError::new_err(m.to_string()),
         other => SimulationError::new_err(other.to_string()),
     }
 }
@@ -135,7 +137,12 @@ pub(super) fn calib_err(e: zfd::CalibError) -> PyErr {
     match e {
         zfd::CalibError::Model(m) => model_err(m),
         zfd::CalibError::Log(l) => log_err(l),
-        zfd::CalibError::Invalid(m) => PyValueError::new_err(m),
+        e @ (zfd::CalibError::OutOfRange { .. }
+        | zfd::CalibError::NoSuchJoint { .. }
+        | zfd::CalibError::TooFewJoints(_)
+        | zfd::CalibError::EmptyGrid
+        | zfd::CalibError::ExcitationOptions
+        | zfd::CalibError::StartPose { .. }) => PyValueError::new_err(e.to_string()),
         other => IdentificationError::new_err(other.to_string()),
     }
 }

@@ -42,7 +42,7 @@ pub(super) fn identify(
     let mut opts = zfd::IdentifyOptions {
         parameters: params
             .parse()
-            .map_err(|e: String| PyValueError::new_err(e))?,
+            .map_err(|e: zfd_core::UnknownName| PyValueError::new_err(e.to_string()))?,
         stribeck_velocity,
         min_speed,
         ..zfd::IdentifyOptions::default()
@@ -57,7 +57,7 @@ pub(super) fn identify(
         }
         other => other
             .parse()
-            .map_err(|e: String| PyValueError::new_err(e))?,
+            .map_err(|e: zfd_core::UnknownName| PyValueError::new_err(e.to_string()))?,
     };
     let records = trace.records.clone();
     let (id, file) = py

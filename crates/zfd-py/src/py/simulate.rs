@@ -55,7 +55,8 @@ fn lock_pairs_arg(lock: &Bound<'_, PyAny>) -> PyResult<Vec<(String, f64)>> {
             "lock: joint names may not contain ',' or '='",
         ));
     }
-    zfd::parse_lock(&text.join(",")).map_err(|e| PyValueError::new_err(e.replace("--lock", "lock")))
+    zfd::parse_lock(&text.join(","))
+        .map_err(|e| PyValueError::new_err(e.to_string().replace("--lock", "lock")))
 }
 
 /// `robot` with the joints of `lock` locked (the CLI's `--lock`).
@@ -142,7 +143,9 @@ pub(super) fn simulate(
         drive_mode: drive_mode.into(),
         drive_loop_hz: drive_loop_rate,
     };
-    let mut cfg = opts.to_config(robot).map_err(PyValueError::new_err)?;
+    let mut cfg = opts
+        .to_config(robot)
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
     cfg.plant_friction = plant_friction;
     let info = RunInfo {
         scenario: cfg.scenario.name().into(),
