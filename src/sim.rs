@@ -411,7 +411,7 @@ impl<H: Hardware + PlantTruth> Loop<'_, '_, H> {
         let active = self.scen.hand_active(t) && self.task.hand_may_act(t);
         let hand = self.hand.act(&self.scen, t, &q, &qd, active)?;
         // metrics on the true state
-        self.metrics.observe(t, &q, &qd, &hand, tel.flags.0);
+        self.metrics.observe(t, &q, &qd, &hand, tel.flags);
         self.task.observe(t, tel, &q);
         self.recorder
             .record(k, t, (&q, &qd), tel, &hand, &*self.hw)?;

@@ -176,7 +176,7 @@ fn bad_sensor_values_stop_safely() {
     let stop = ctrl.step(&s, None);
     assert!(stop.brake);
     assert!(stop.u_dq.iter().all(|u| u.d == 0.0 && u.q == 0.0));
-    assert!(ctrl.telemetry().flags.0 & SafetyFlags::SENSOR_FAULT != 0);
+    assert!(ctrl.telemetry().flags.contains(SafetyFlags::SENSOR_FAULT));
     // and it stays stopped even when the sensors recover
     s.i_abc[2].a = 0.0;
     assert!(ctrl.step(&s, None).brake);

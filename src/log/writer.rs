@@ -8,7 +8,6 @@ use std::ffi::OsString;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::thread::JoinHandle;
 
 use mcap::records::{MessageHeader, Metadata};
@@ -18,7 +17,7 @@ use zfd_core::{fk, Robot, Workspace};
 use super::schema::{encode_robot_description, Channels, TickEncoder};
 use super::URDF_ATTACHMENT;
 use super::{LogError, LogOptions, LogStats, RunInfo, RUN_METADATA, SUMMARY_METADATA};
-use crate::log_ring::Ring;
+use crate::log_ring::{ring, Consumer, Producer};
 use zfd_control::{TickRecord, MAX_JOINTS};
 
 /// Target uncompressed chunk size \[bytes\] (about 1800 ticks of the paper
@@ -164,7 +163,7 @@ pub struct McapLogger {
 enum State {
     /// The writer thread formats and writes what the ring brings.
     Running {
-        ring: Arc<Ring>,
+        ring: Producer,
         writer: JoinHandle<(Inner, Result<(), LogError>)>,
     },
     /// The writer thread has stopped (an error); the file is to be closed.
@@ -241,11 +240,10 @@ impl McapLogger {
             messages: 1,
             run,
         };
-        let ring = Arc::new(Ring::new(RING_RECORDS));
-        let queue = Arc::clone(&ring);
+        let (ring, queue) = ring(RING_RECORDS);
         let spawned = std::thread::Builder::new()
             .name("zfd-mcap-writer".into())
-            .spawn(move || writer_thread(inner, &queue));
+            .spawn(move || writer_thread(inner, queue));
         let writer = spawned.map_err(|source| LogError::Io {
             path: partial_path(path),
             source,
@@ -270,7 +268,7 @@ impl McapLogger {
     /// [`LogError::Io`]) at the first call after it happened (the logger is
     /// then unusable; drop it to close the file as far as it goes).
     pub fn log(&mut self, rec: &TickRecord) -> Result<(), LogError> {
-        let State::Running { ring, writer } = &self.state else {
+        let State::Running { ring, writer } = &mut self.state else {
             return Err(LogError::Finished);
         };
         if !rec.tick.is_multiple_of(self.decimate) {
@@ -369,7 +367,7 @@ impl Drop for McapLogger {
 
 /// The writer thread: formats and writes each queued record until the queue
 /// is closed and empty, or a write fails.
-fn writer_thread(mut inner: Inner, ring: &Ring) -> (Inner, Result<(), LogError>) {
+fn writer_thread(mut inner: Inner, mut ring: Consumer) -> (Inner, Result<(), LogError>) {
     let mut rec = TickRecord::default();
     while ring.pop(&mut rec) {
         if let Err(e) = inner.log(&rec) {

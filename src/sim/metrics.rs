@@ -38,7 +38,7 @@ pub(super) struct Metrics {
     drift_disp: f64,
     events: u64,
     saturations: u64,
-    prev_flags: u32,
+    prev_flags: SafetyFlags,
 }
 
 /// How a run ended: what [`Metrics::finish`] needs besides the statistics.
@@ -101,7 +101,7 @@ impl Metrics {
             drift_disp: 0.0,
             events: 0,
             saturations: 0,
-            prev_flags: 0,
+            prev_flags: SafetyFlags::empty(),
         }
     }
 
@@ -114,7 +114,7 @@ impl Metrics {
         q: &JointArray,
         qd: &JointArray,
         hand: &HandAction,
-        flags: u32,
+        flags: SafetyFlags,
     ) {
         let n = self.n;
         if let Some((effort, target_err)) = hand.effort {
@@ -142,10 +142,12 @@ impl Metrics {
                 }
             }
         }
-        if flags & SafetyFlags::SATURATIONS != 0 {
+        if flags.intersects(SafetyFlags::SATURATIONS) {
             self.saturations += 1;
         }
-        self.events += (flags & !self.prev_flags & SafetyFlags::EVENTS).count_ones() as u64;
+        self.events += (flags & !self.prev_flags & SafetyFlags::EVENTS)
+            .bits()
+            .count_ones() as u64;
         self.prev_flags = flags;
     }
 

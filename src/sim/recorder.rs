@@ -84,7 +84,7 @@ impl<'s> Recorder<'s> {
             rec.tau_joint[j] = plant.joint_torque(j);
         }
         rec.force_operator = hand.force;
-        rec.safety = tel.flags.0;
+        rec.safety = tel.flags.bits();
         if let (true, Some(s)) = (to_sink, self.sink.as_mut()) {
             s.tick(&self.rec).map_err(SimError::Sink)?;
         }

@@ -10,34 +10,7 @@ use crate::hardware::{
     check_has_mass, motor_params_for, DriveCommand, DriveMode, HardwareError, Sensors,
 };
 use crate::record::{JointArray, TermsRecord, MAX_JOINTS};
-
-/// Safety and saturation bits of one tick.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct SafetyFlags(pub u32);
-
-impl SafetyFlags {
-    /// A virtual wall (position limit) pushed back.
-    pub const WALL: u32 = 1;
-    /// The velocity limit added damping.
-    pub const VELOCITY_LIMIT: u32 = 2;
-    /// A motor torque was saturated.
-    pub const TORQUE_SATURATED: u32 = 4;
-    /// A current reference was limited.
-    pub const CURRENT_SATURATED: u32 = 8;
-    /// An inverter voltage limit was active.
-    pub const VOLTAGE_SATURATED: u32 = 16;
-    /// The runaway detector fired (the arm is being brought to rest).
-    pub const RUNAWAY: u32 = 32;
-    /// A sensor value was NaN or out of range: safe stop.
-    pub const SENSOR_FAULT: u32 = 64;
-    /// The brakes are engaged.
-    pub const BRAKED: u32 = 128;
-    /// Any saturation bit.
-    pub const SATURATIONS: u32 =
-        Self::TORQUE_SATURATED | Self::CURRENT_SATURATED | Self::VOLTAGE_SATURATED;
-    /// Any safety-event bit.
-    pub const EVENTS: u32 = Self::WALL | Self::VELOCITY_LIMIT | Self::RUNAWAY | Self::SENSOR_FAULT;
-}
+use crate::safety::SafetyFlags;
 
 /// The state estimator: a third-order tracking observer per joint on the
 /// encoder angle,
@@ -395,14 +368,14 @@ impl Controller {
             // finite inputs of the right length cannot fail; be safe anyway
             self.phase = Phase::Stopped;
             cmd.brake = true;
-            self.telemetry.flags = SafetyFlags(SafetyFlags::SENSOR_FAULT | SafetyFlags::BRAKED);
+            self.telemetry.flags = SafetyFlags::SENSOR_FAULT | SafetyFlags::BRAKED;
             return cmd;
         }
         if !tracking {
             self.estimate_external_torque(&tau_model, &i_dq);
         }
         // 4. safety
-        let mut flags = 0u32;
+        let mut flags = SafetyFlags::empty();
         if !tracking && self.phase == Phase::Normal {
             flags |= self.limit(&mut tau_joint);
         }
@@ -419,7 +392,7 @@ impl Controller {
         t.qdd = self.qdd;
         t.i_meas = i_dq;
         t.tau_ext = self.tau_ext;
-        t.flags = SafetyFlags(flags);
+        t.flags = flags;
         cmd
     }
 
@@ -464,7 +437,7 @@ impl Controller {
         for foc in &mut self.foc {
             foc.reset();
         }
-        self.telemetry.flags = SafetyFlags(SafetyFlags::SENSOR_FAULT | SafetyFlags::BRAKED);
+        self.telemetry.flags = SafetyFlags::SENSOR_FAULT | SafetyFlags::BRAKED;
         self.telemetry.u = [Dq::default(); MAX_JOINTS];
         self.telemetry.tau_motor = [0.0; MAX_JOINTS];
     }
@@ -554,12 +527,12 @@ impl Controller {
     /// and the runaway detector (which starts the braking). Adds to
     /// `tau_joint`; returns the safety bits.
     #[inline]
-    fn limit(&mut self, tau_joint: &mut JointArray) -> u32 {
+    fn limit(&mut self, tau_joint: &mut JointArray) -> SafetyFlags {
         let n = self.n;
         let dt = self.cfg.period;
         let sc = self.cfg.safety;
         let (q, qd, qdd) = (&self.q, &self.qd, &self.qdd);
-        let mut flags = 0;
+        let mut flags = SafetyFlags::empty();
         for j in 0..n {
             let lo = self.lower[j] + self.wall_margin[j];
             let hi = self.upper[j] - self.wall_margin[j];
@@ -600,7 +573,7 @@ impl Controller {
     /// then holds it where it came to rest. Replaces `tau_joint`; returns
     /// the safety bits.
     #[inline]
-    fn brake(&mut self, tau_joint: &mut JointArray) -> u32 {
+    fn brake(&mut self, tau_joint: &mut JointArray) -> SafetyFlags {
         let n = self.n;
         let dt = self.cfg.period;
         let sc = self.cfg.safety;
@@ -633,7 +606,7 @@ impl Controller {
                 }
                 SafetyFlags::RUNAWAY
             }
-            _ => 0,
+            _ => SafetyFlags::empty(),
         }
     }
 
@@ -643,8 +616,13 @@ impl Controller {
     /// torque mode: the drives' own) and motor torques into the telemetry.
     /// Returns the saturation and fault bits.
     #[inline]
-    fn drive(&mut self, s: &Sensors, tau_joint: &JointArray, i_dq: &[Dq; MAX_JOINTS]) -> u32 {
-        let mut flags = 0;
+    fn drive(
+        &mut self,
+        s: &Sensors,
+        tau_joint: &JointArray,
+        i_dq: &[Dq; MAX_JOINTS],
+    ) -> SafetyFlags {
+        let mut flags = SafetyFlags::empty();
         let mut tau_motor = [0.0; MAX_JOINTS];
         for j in 0..self.n {
             let mut tm = tau_joint[j] / self.gear[j];

@@ -39,15 +39,16 @@ mod prelude {
 mod controller;
 mod hardware;
 mod record;
+mod safety;
 
 pub use controller::{
     check_model, loop_gains, Controller, ControllerConfig, Estimator, Reference, SafetyConfig,
-    SafetyFlags, Telemetry, FULL_MODE_INERTIA_GAIN,
+    Telemetry, FULL_MODE_INERTIA_GAIN,
 };
 pub use hardware::{
     check_has_mass, motor_params_for, DriveCommand, DriveMode, Hardware, HardwareError, Sensors,
 };
 pub use record::{
     JointArray, JointChannel, Message, TermsRecord, TickRecord, JOINT_CHANNELS, MAX_JOINTS,
-    RECORD_WORDS,
 };
+pub use safety::SafetyFlags;

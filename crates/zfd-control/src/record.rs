@@ -72,9 +72,6 @@ pub struct TickRecord {
     pub safety: u32,
 }
 
-/// Size of a [`TickRecord`] as 64-bit words (see `TickRecord::store_words`).
-pub const RECORD_WORDS: usize = 4 + JOINT_CHANNELS.len() * MAX_JOINTS + 3;
-
 /// The message of a log that carries a channel (the log's topic is
 /// `/` and the snake-case name: `/joint_states`, ...).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -109,8 +106,8 @@ impl Message {
 
 /// One per-joint channel of a tick: the one declaration of its name, where
 /// a log carries it, its unit and meaning, and its place in a
-/// [`TickRecord`], from which the record's word layout, the log's writer,
-/// schemas and reader, and Python's trace all take it.
+/// [`TickRecord`], from which the log's writer, schemas and reader and
+/// Python's trace all take it.
 #[derive(Clone, Copy, Debug)]
 pub struct JointChannel {
     /// The field of [`TickRecord`] (and of Python's `Trace`): `q_est`.
@@ -171,9 +168,8 @@ macro_rules! channel {
     };
 }
 
-/// Every per-joint channel of a [`TickRecord`], in the order of its words
-/// ([`TickRecord::store_words`]) and, within a message, of the message's
-/// fields.
+/// Every per-joint channel of a [`TickRecord`], within a message in the
+/// order of the message's fields.
 pub const JOINT_CHANNELS: [JointChannel; 20] = [
     channel!("q", JointStates."position", "True joint positions [rad]", q),
     channel!("qd", JointStates."velocity", "True joint velocities [rad/s]", qd),
@@ -197,90 +193,9 @@ pub const JOINT_CHANNELS: [JointChannel; 20] = [
     channel!("u_q", Motors."u_q", "Commanded q-axis voltages [V]", u_q),
 ];
 
-impl TickRecord {
-    /// Gives the record's words to `put`, every field bit for bit (floats by
-    /// `f64::to_bits`), in a fixed order of [`RECORD_WORDS`] words, so that
-    /// the record can cross a queue of atomics.
-    #[inline]
-    pub fn store_words(&self, mut put: impl FnMut(usize, u64)) {
-        put(0, self.tick);
-        put(1, self.t.to_bits());
-        put(2, self.n as u64);
-        put(3, u64::from(self.safety));
-        let mut i = 4;
-        for c in &JOINT_CHANNELS {
-            for &x in c.get(self) {
-                put(i, x.to_bits());
-                i += 1;
-            }
-        }
-        for &x in &self.force_operator {
-            put(i, x.to_bits());
-            i += 1;
-        }
-    }
-
-    /// The inverse of [`store_words`](Self::store_words): `get(i)` is the
-    /// word `i`.
-    #[inline]
-    pub fn load_words(&mut self, mut get: impl FnMut(usize) -> u64) {
-        self.tick = get(0);
-        self.t = f64::from_bits(get(1));
-        self.n = get(2) as usize;
-        self.safety = get(3) as u32;
-        let mut i = 4;
-        for c in &JOINT_CHANNELS {
-            for x in c.get_mut(self).iter_mut() {
-                *x = f64::from_bits(get(i));
-                i += 1;
-            }
-        }
-        for x in &mut self.force_operator {
-            *x = f64::from_bits(get(i));
-            i += 1;
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn words_round_trip_bit_for_bit() {
-        let mut r = TickRecord {
-            tick: u64::MAX - 3,
-            t: -0.0,
-            n: 6,
-            safety: u32::MAX,
-            force_operator: [1.0, f64::NAN, f64::NEG_INFINITY],
-            ..Default::default()
-        };
-        let mut k = 0.0;
-        for c in &JOINT_CHANNELS {
-            for x in c.get_mut(&mut r).iter_mut() {
-                k += 1.0;
-                *x = k * 1.1e-300;
-            }
-        }
-        let mut w = [0; RECORD_WORDS];
-        let mut count = 0;
-        r.store_words(|i, x| {
-            w[i] = x;
-            count += 1;
-        });
-        assert_eq!(count, RECORD_WORDS);
-        let mut back = TickRecord::default();
-        back.load_words(|i| w[i]);
-        let mut w2 = [0; RECORD_WORDS];
-        back.store_words(|i, x| w2[i] = x);
-        assert_eq!(w, w2);
-        assert!(back.t.is_sign_negative() && back.force_operator[1].is_nan());
-        assert_eq!(back.tick, r.tick);
-        assert_eq!(back.safety, r.safety);
-        assert_eq!(back.q, r.q);
-        assert_eq!(back.u_q, r.u_q);
-    }
 
     #[test]
     fn every_channel_is_its_own_field_and_named_once() {

@@ -56,17 +56,6 @@ pub(super) fn channel_descriptions() -> Vec<(&'static str, &'static str)> {
         .collect()
 }
 
-const SAFETY_FLAGS: [(&str, u32); 8] = [
-    ("wall", zfd::SafetyFlags::WALL),
-    ("velocity_limit", zfd::SafetyFlags::VELOCITY_LIMIT),
-    ("torque_saturated", zfd::SafetyFlags::TORQUE_SATURATED),
-    ("current_saturated", zfd::SafetyFlags::CURRENT_SATURATED),
-    ("voltage_saturated", zfd::SafetyFlags::VOLTAGE_SATURATED),
-    ("runaway", zfd::SafetyFlags::RUNAWAY),
-    ("sensor_fault", zfd::SafetyFlags::SENSOR_FAULT),
-    ("braked", zfd::SafetyFlags::BRAKED),
-];
-
 fn json_loads<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
     py.import("json")?.call_method1("loads", (text,))
 }
@@ -110,7 +99,8 @@ impl PyRawTrace {
             PyArray1::from_vec(py, recs.iter().map(|r| r.safety).collect()),
         )?;
         let flags = PyDict::new(py);
-        for (name, bit) in SAFETY_FLAGS {
+        for (name, bit) in zfd::SafetyFlags::named_bits() {
+            let bit = bit.bits();
             flags.set_item(
                 name,
                 PyArray1::from_vec(py, recs.iter().map(|r| r.safety & bit != 0).collect()),
