@@ -1,44 +1,39 @@
-//! A small deterministic random generator (xorshift64*), so that a seed gives
-//! the same run on every machine.
+//! The simulator's deterministic random generator: `rand_pcg`'s
+//! `Pcg64Mcg` (128-bit multiplicative congruential, PCG's XSL-RR output),
+//! so that a seed gives the same run on every machine.
 //!
 //! Normals come from `rand_distr`'s ziggurat ([`StandardNormal`]): one 64-bit
-//! draw, a table lookup and a compare in 99 % of the samples, where the
-//! polar method needed a rejection loop, a logarithm, a square root and a
-//! division per pair. The virtual hardware draws 18 of them per control
-//! tick (sensor noise), so this is about a tenth of a tick. Its rare tail
-//! uses `libm`'s `exp` and `ln` (`rand_distr` without `std_math`), which
-//! give the same bits on every platform.
+//! draw, a table lookup and a compare in 99 % of the samples. The virtual
+//! hardware draws 18 of them per control tick (sensor noise), so this is
+//! about a tenth of a tick. Its rare tail uses `libm`'s `exp` and `ln`
+//! (`rand_distr` without `std_math`), which give the same bits on every
+//! platform.
 
-use core::convert::Infallible;
-
+use rand_core::{Rng as _, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
+use rand_pcg::Pcg64Mcg;
 
-/// xorshift64* with ziggurat normals.
+/// The simulator's generator: `Pcg64Mcg` with ziggurat normals.
 #[derive(Clone, Debug)]
 pub struct Rng {
-    state: u64,
+    inner: Pcg64Mcg,
 }
 
 impl Rng {
-    /// A generator from a seed (any value, 0 included).
+    /// A generator from a seed (any value, 0 included; `seed_from_u64`).
     pub fn new(seed: u64) -> Self {
-        let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0xD1B5_4A32_D192_ED03;
-        if s == 0 {
-            s = 1;
+        Self {
+            inner: Pcg64Mcg::seed_from_u64(seed),
         }
-        Self { state: s }
     }
 
     /// The next 64 random bits.
     #[inline]
     pub fn next_bits(&mut self) -> u64 {
-        self.state ^= self.state >> 12;
-        self.state ^= self.state << 25;
-        self.state ^= self.state >> 27;
-        self.state.wrapping_mul(0x2545_F491_4F6C_DD1D)
+        self.inner.next_u64()
     }
 
-    /// Uniform in [0, 1).
+    /// Uniform in [0, 1): the top 53 bits of a draw.
     pub fn next_f64(&mut self) -> f64 {
         (self.next_bits() >> 11) as f64 / (1u64 << 53) as f64
     }
@@ -51,30 +46,7 @@ impl Rng {
     /// Standard normal (ziggurat, see the module docs).
     #[inline]
     pub fn normal(&mut self) -> f64 {
-        StandardNormal.sample(self)
-    }
-}
-
-/// The generator as a `rand` source (for `rand_distr`).
-impl rand_core::TryRng for Rng {
-    type Error = Infallible;
-
-    #[inline]
-    fn try_next_u32(&mut self) -> Result<u32, Infallible> {
-        Ok((self.next_bits() >> 32) as u32)
-    }
-
-    #[inline]
-    fn try_next_u64(&mut self) -> Result<u64, Infallible> {
-        Ok(self.next_bits())
-    }
-
-    fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Infallible> {
-        for chunk in dst.chunks_mut(8) {
-            let b = self.next_bits().to_le_bytes();
-            chunk.copy_from_slice(&b[..chunk.len()]);
-        }
-        Ok(())
+        StandardNormal.sample(&mut self.inner)
     }
 }
 
