@@ -93,7 +93,11 @@ fn main() -> ExitCode {
         }
     };
     let r = match cli.command {
-        Command::Simulate(a) => cli::simulate::simulate(a),
+        Command::Simulate(a) => match cli::simulate::simulate(a) {
+            Ok(true) => Ok(()),
+            Ok(false) => return ExitCode::from(3),
+            Err(e) => Err(e),
+        },
         Command::Scenarios => {
             for k in ScenarioKind::ALL {
                 println!(

@@ -120,30 +120,44 @@ pub struct Summary {
     /// Simulated duration \[s\].
     pub duration_s: f64,
     /// Whether the run's goal was reached (target within 1 deg / 1 cm at
-    /// the end, or held / replayed within tolerance).
+    /// the end, or held / replayed / tracked within tolerance) with no
+    /// safety reaction on the way and the drives saturated on at most 1 %
+    /// of the ticks (see `stopped_by`).
     pub reached_target: bool,
+    /// What made the result not count, if anything: the runaway detector,
+    /// a sensor fault, a virtual wall, or drive saturation on more than
+    /// 1 % of the ticks (`null` when nothing did).
+    pub stopped_by: Option<String>,
     /// RMS of the operator's effort while the hand touches the arm (N*m, or
-    /// N for Cartesian scenarios).
-    pub effort_rms: f64,
-    /// Peak operator effort.
-    pub effort_peak: f64,
+    /// N for Cartesian scenarios); `null` where no hand touches it.
+    pub effort_rms: Option<f64>,
+    /// Peak operator effort (`null` where no hand touches the arm).
+    pub effort_peak: Option<f64>,
     /// Unit of the effort: "N*m" or "N".
     pub effort_unit: String,
-    /// Energy the operator put into the arm \[J\].
-    pub operator_energy_j: f64,
-    /// RMS and max of the hand's target error while it pulls \[rad or m\].
-    pub target_error_rms: f64,
+    /// Energy the operator put into the arm \[J\] (`null` without a hand).
+    pub operator_energy_j: Option<f64>,
+    /// RMS of the hand's target error while it pulls \[rad or m\] (`null`
+    /// without a hand).
+    pub target_error_rms: Option<f64>,
     /// Max target error.
-    pub target_error_max: f64,
+    pub target_error_max: Option<f64>,
+    /// RMS over the ticks of the largest joint error against the tracking
+    /// reference, `max_j |q_j - q_ref,j|` \[rad or m\]: friction-sweep and
+    /// excitation (`null` elsewhere).
+    pub tracking_error_rms: Option<f64>,
+    /// Its largest value.
+    pub tracking_error_max: Option<f64>,
     /// Final joint positions \[rad\].
     pub final_q: Vec<f64>,
     /// Largest deviation from the start pose of the joints the hand does not
-    /// drive (every joint for `hold`) \[rad\].
-    pub max_hold_error: f64,
-    /// Largest joint speed in the second after the hand lets go \[rad/s\].
-    pub drift_speed: f64,
+    /// drive (every joint for `hold`) \[rad\]; `null` where no joint holds.
+    pub max_hold_error: Option<f64>,
+    /// Largest joint speed in the second after the hand lets go \[rad/s\]
+    /// (drag-release; `null` elsewhere).
+    pub drift_speed: Option<f64>,
     /// Largest displacement from the release pose in that second \[rad\].
-    pub drift_displacement: f64,
+    pub drift_displacement: Option<f64>,
     /// Whether the runaway detector fired.
     pub runaway: bool,
     /// Number of safety events (walls, velocity limit, runaway, sensor faults; rising edges).
@@ -158,10 +172,11 @@ pub struct Summary {
     pub wall_time_s: f64,
     /// Simulated seconds per wall second.
     pub realtime_factor: f64,
-    /// Replay error of teach-replay: max |q - q_recorded| \[rad\] (0 otherwise).
-    pub replay_error_max: f64,
+    /// Replay error of teach-replay: max |q - q_recorded| \[rad\] (`null`
+    /// elsewhere).
+    pub replay_error_max: Option<f64>,
     /// Replay error RMS \[rad\].
-    pub replay_error_rms: f64,
+    pub replay_error_rms: Option<f64>,
     /// Jitter statistics (real-time mode only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub realtime: Option<JitterStats>,
@@ -411,7 +426,8 @@ impl<H: Hardware + PlantTruth> Loop<'_, '_, H> {
         let active = self.scen.hand_active(t) && self.task.hand_may_act(t);
         let hand = self.hand.act(&self.scen, t, &q, &qd, active)?;
         // metrics on the true state
-        self.metrics.observe(t, &q, &qd, &hand, tel.flags);
+        self.metrics
+            .observe(t, &q, &qd, &hand, tel.flags, tracking.then_some(&self.r));
         self.task.observe(t, tel, &q);
         self.recorder
             .record(k, t, (&q, &qd), tel, &hand, &*self.hw)?;

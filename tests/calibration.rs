@@ -194,10 +194,11 @@ fn drag_with_identified_model_is_as_easy() {
     .unwrap();
     let model = ident.identified_robot(&robot).unwrap();
     let (t, m) = compare_drag(&robot, &model, Mode::Full, Some(SensorNoise::default()), 0).unwrap();
-    let ratio = m.effort_rms / t.effort_rms;
+    let ratio = m.effort_rms.unwrap() / t.effort_rms.unwrap();
     println!(
         "drag-j2 effort: true model {:.4} N*m, identified {:.4} N*m, ratio {ratio:.4}",
-        t.effort_rms, m.effort_rms
+        t.effort_rms.unwrap(),
+        m.effort_rms.unwrap()
     );
     assert!(m.reached_target && !m.runaway);
     assert!(ratio <= 1.10, "{ratio}");

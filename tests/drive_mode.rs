@@ -56,25 +56,25 @@ fn torque_mode_drags_like_voltage_mode_on_three_arms() {
         let t = sim(&robot, ScenarioKind::DragJ2, DriveMode::Torque, 1.0).summary;
         println!(
             "{label}: drag-j2 effort rms voltage {:.4} N*m, torque {:.4} N*m; target error max {:.2e} / {:.2e}",
-            v.effort_rms, t.effort_rms, v.target_error_max, t.target_error_max
+            v.effort_rms.unwrap(), t.effort_rms.unwrap(), v.target_error_max.unwrap(), t.target_error_max.unwrap()
         );
         assert_eq!(t.drive_mode, "torque");
         assert_eq!(v.drive_mode, "voltage");
         assert!(t.reached_target && !t.runaway, "{label}: {t:?}");
         assert_eq!(t.saturations, 0, "{label}: {t:?}");
-        let rel = (t.effort_rms - v.effort_rms).abs() / v.effort_rms;
+        let rel = (t.effort_rms.unwrap() - v.effort_rms.unwrap()).abs() / v.effort_rms.unwrap();
         assert!(
             rel < 0.10,
             "{label}: effort {} vs {}",
-            t.effort_rms,
-            v.effort_rms
+            t.effort_rms.unwrap(),
+            v.effort_rms.unwrap()
         );
         let hold = sim(&robot, ScenarioKind::Hold, DriveMode::Torque, 1.0).summary;
         println!(
             "{label}: hold in torque mode, max error {:.2e} rad",
-            hold.max_hold_error
+            hold.max_hold_error.unwrap()
         );
-        assert!(hold.max_hold_error < 1e-3, "{label}: {hold:?}");
+        assert!(hold.max_hold_error.unwrap() < 1e-3, "{label}: {hold:?}");
     }
 }
 

@@ -24,13 +24,13 @@ fn hold_keeps_the_pose() {
         println!(
             "hold {:<17} max error {:.2e} rad",
             mode.name(),
-            s.max_hold_error
+            s.max_hold_error.unwrap()
         );
         assert!(
-            s.max_hold_error < 1e-3,
+            s.max_hold_error.unwrap() < 1e-3,
             "{}: {}",
             mode.name(),
-            s.max_hold_error
+            s.max_hold_error.unwrap()
         );
         assert!(s.reached_target && !s.runaway);
         assert_eq!(s.duration_s, 5.0);
@@ -49,13 +49,13 @@ fn drag_j2_reaches_and_orders_effort() {
             "drag-j2 {:<17} q2 {:.3} deg, effort rms {:.3} N*m, peak {:.3}",
             mode.name(),
             q2,
-            s.effort_rms,
-            s.effort_peak
+            s.effort_rms.unwrap(),
+            s.effort_peak.unwrap()
         );
         assert!((q2 - 30.0).abs() <= 1.0, "{}: q2 = {q2}", mode.name());
         assert!(s.reached_target);
         assert!(!s.runaway);
-        effort.push(s.effort_rms);
+        effort.push(s.effort_rms.unwrap());
     }
     let (g, gf, full) = (effort[0], effort[1], effort[2]);
     println!(
@@ -88,9 +88,9 @@ fn friction_gain_regimes() {
         println!(
             "drag-release {:<17} effort nominal {:.3}, 0.5x {:.3} ({:.2}x), 1.5x runaway {}",
             mode.name(),
-            nominal.effort_rms,
-            low.effort_rms,
-            low.effort_rms / nominal.effort_rms,
+            nominal.effort_rms.unwrap(),
+            low.effort_rms.unwrap(),
+            low.effort_rms.unwrap() / nominal.effort_rms.unwrap(),
             high.runaway
         );
         assert!(
@@ -100,14 +100,14 @@ fn friction_gain_regimes() {
         );
         assert!(!low.runaway);
         assert!(
-            low.effort_rms > 1.5 * nominal.effort_rms,
+            low.effort_rms.unwrap() > 1.5 * nominal.effort_rms.unwrap(),
             "{}: {} vs {}",
             mode.name(),
-            low.effort_rms,
-            nominal.effort_rms
+            low.effort_rms.unwrap(),
+            nominal.effort_rms.unwrap()
         );
         assert!(
-            nominal.drift_speed < 0.05 && nominal.drift_displacement < 1e-3,
+            nominal.drift_speed.unwrap() < 0.05 && nominal.drift_displacement.unwrap() < 1e-3,
             "{nominal:?}"
         );
     }
@@ -196,15 +196,16 @@ fn other_scenarios() {
     let c = summary(ScenarioKind::CartesianDrag, Mode::Full, |_| {});
     println!(
         "cartesian-drag full: effort rms {:.2} N, reached {}",
-        c.effort_rms, c.reached_target
+        c.effort_rms.unwrap(),
+        c.reached_target
     );
     assert!(c.reached_target && c.effort_unit == "N");
     let t = summary(ScenarioKind::TeachReplay, Mode::Full, |_| {});
     println!(
         "teach-replay full: replay error max {:.2e} rad",
-        t.replay_error_max
+        t.replay_error_max.unwrap()
     );
-    assert!(t.reached_target && t.replay_error_max < 0.01);
+    assert!(t.reached_target && t.replay_error_max.unwrap() < 0.01);
     let f = summary(ScenarioKind::FrictionSweep, Mode::Full, |c| {
         c.duration = 5.0
     });

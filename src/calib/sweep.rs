@@ -254,8 +254,14 @@ fn sweep_point(
     };
     let (drag, rev) = run_one(ScenarioKind::DragJ2)?;
     let (rel, _) = run_one(ScenarioKind::DragRelease)?;
-    let jam = !drag.reached_target
-        || drag.target_error_max > opts.jam.target_error_max
+    // drag-j2 always has a hand and drag-release a release: the figures
+    // are there (NaN would show if not, never a silent 0)
+    let nan = f64::NAN;
+    let target_error_max = drag.target_error_max.unwrap_or(nan);
+    // jammed: the hand did not get the joint to its target (a run the
+    // runaway detector stopped counts as a runaway, not as a jam)
+    let jam = (!drag.reached_target && drag.stopped_by.is_none())
+        || target_error_max > opts.jam.target_error_max
         || rev >= opts.jam.reversals;
     let runaway = drag.runaway || rel.runaway;
     let f = robot.friction()[j];
@@ -264,13 +270,13 @@ fn sweep_point(
         viscous_gain: kv,
         coulomb_nm: kc * f.coulomb_positive,
         viscous_nms: kv * f.viscous,
-        effort_rms: drag.effort_rms,
-        effort_peak: drag.effort_peak,
+        effort_rms: drag.effort_rms.unwrap_or(nan),
+        effort_peak: drag.effort_peak.unwrap_or(nan),
         reached_target: drag.reached_target,
-        target_error_max: drag.target_error_max,
+        target_error_max,
         reversals: rev,
         release_holds: rel.reached_target,
-        drift_speed: rel.drift_speed,
+        drift_speed: rel.drift_speed.unwrap_or(nan),
         runaway,
         jam,
         acceptable: drag.reached_target && !jam && !runaway && rel.reached_target,

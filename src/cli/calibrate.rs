@@ -352,15 +352,15 @@ fn check(a: CheckArgs) -> Result<(), Error> {
         println!(
             "  {:<28} effort rms {:.4} N*m, peak {:.3} N*m, reached {}, runaway {}",
             name,
-            s.effort_rms,
-            s.effort_peak,
+            s.effort_rms.unwrap_or(f64::NAN),
+            s.effort_peak.unwrap_or(f64::NAN),
             if s.reached_target { "yes" } else { "NO" },
             if s.runaway { "DETECTED" } else { "no" }
         );
     }
     println!(
         "  effort ratio {:.4}",
-        m.effort_rms / t.effort_rms.max(1e-300)
+        m.effort_rms.unwrap_or(f64::NAN) / t.effort_rms.unwrap_or(f64::NAN).max(1e-300)
     );
     Ok(())
 }

@@ -39,6 +39,11 @@ pub(crate) struct SimulateArgs {
     /// Print the metrics as JSON on stdout.
     #[arg(long)]
     json: bool,
+    /// Exit 3 (after printing the metrics and writing the log) when the
+    /// run reports a safety event or an unreached target; without it a
+    /// completed run exits 0 whatever its result. For scripts.
+    #[arg(long)]
+    strict: bool,
     /// Seed of sensor noise and random mismatch.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -107,7 +112,10 @@ impl TickSink for Logger {
 /// `zfd simulate`: checks the options and the model, runs the scenario
 /// (with a progress bar on a terminal for long runs, the MCAP log if asked),
 /// prints the metrics.
-pub(crate) fn simulate(a: SimulateArgs) -> Result<(), Error> {
+///
+/// `Ok(false)`: the run completed but `--strict` refuses its result (a
+/// safety event or an unreached target); the binary exits 3.
+pub(crate) fn simulate(a: SimulateArgs) -> Result<bool, Error> {
     let opts = sim_options(&a);
     if let Some(path) = &a.out {
         check_log_path(path)?;
@@ -195,7 +203,19 @@ pub(crate) fn simulate(a: SimulateArgs) -> Result<(), Error> {
         println!("  drives                {}", drives_line(&cfg));
         print_summary(&out.summary, &out.joint_names, &prismatic, a.out.as_deref());
     }
-    Ok(())
+    let s = &out.summary;
+    if a.strict && (!s.reached_target || s.safety_events > 0 || s.runaway) {
+        eprintln!(
+            "zfd: --strict: {}",
+            match &s.stopped_by {
+                Some(why) => format!("stopped by the {why}"),
+                None if !s.reached_target => "the target was not reached".to_string(),
+                None => format!("{} safety events", s.safety_events),
+            }
+        );
+        return Ok(false);
+    }
+    Ok(true)
 }
 
 /// The options of the run as the library takes them (the mapping shared
@@ -284,35 +304,58 @@ fn drives_line(cfg: &SimConfig) -> String {
 
 /// The run's metrics as text (`zfd simulate` without `--json`).
 fn print_summary(s: &Summary, names: &[String], prismatic: &[bool], out: Option<&Path>) {
-    println!(
-        "  reached target        {}",
-        if s.reached_target { "yes" } else { "NO" }
-    );
-    println!(
-        "  operator effort       rms {:.3} {u}, peak {:.3} {u}",
-        s.effort_rms,
-        s.effort_peak,
-        u = s.effort_unit
-    );
-    println!("  operator energy       {:.4} J", s.operator_energy_j);
-    println!(
-        "  target error          rms {:.2e}, max {:.2e}",
-        s.target_error_rms, s.target_error_max
-    );
-    println!(
-        "  max hold error        {:.2e} rad (joints the hand does not drive)",
-        s.max_hold_error
-    );
-    if s.scenario == "drag-release" {
+    match (&s.stopped_by, s.reached_target) {
+        (_, true) => println!("  reached target        yes"),
+        (Some(why), false) => println!("  reached target        NO (stopped by the {why})"),
+        (None, false) => println!("  reached target        NO"),
+    }
+    let e = |x: Option<f64>| x.map_or("n/a".to_string(), |v| format!("{v:.3}"));
+    let g = |x: Option<f64>| x.map_or("n/a".to_string(), |v| format!("{v:.2e}"));
+    if s.effort_rms.is_some() {
         println!(
-            "  drift after release   speed {:.2e} rad/s, displacement {:.2e} rad",
-            s.drift_speed, s.drift_displacement
+            "  operator effort       rms {} {u}, peak {} {u}",
+            e(s.effort_rms),
+            e(s.effort_peak),
+            u = s.effort_unit
+        );
+        println!(
+            "  operator energy       {} J",
+            s.operator_energy_j
+                .map_or("n/a".into(), |v| format!("{v:.4}"))
+        );
+        println!(
+            "  target error          rms {}, max {}",
+            g(s.target_error_rms),
+            g(s.target_error_max)
+        );
+    } else {
+        println!("  operator effort       n/a (no hand touches the arm)");
+    }
+    if s.tracking_error_rms.is_some() {
+        println!(
+            "  tracking error        rms {}, max {} (largest joint error against the reference)",
+            g(s.tracking_error_rms),
+            g(s.tracking_error_max)
         );
     }
-    if s.scenario == "teach-replay" {
+    if s.max_hold_error.is_some() {
         println!(
-            "  replay error          max {:.2e} rad, rms {:.2e} rad",
-            s.replay_error_max, s.replay_error_rms
+            "  max hold error        {} rad (joints the hand does not drive)",
+            g(s.max_hold_error)
+        );
+    }
+    if s.drift_speed.is_some() {
+        println!(
+            "  drift after release   speed {} rad/s, displacement {} rad",
+            g(s.drift_speed),
+            g(s.drift_displacement)
+        );
+    }
+    if s.replay_error_max.is_some() {
+        println!(
+            "  replay error          max {} rad, rms {} rad",
+            g(s.replay_error_max),
+            g(s.replay_error_rms)
         );
     }
     println!(

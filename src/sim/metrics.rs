@@ -9,8 +9,8 @@ use super::realtime::JitterStats;
 use super::teach::ReplayError;
 use super::{SimConfig, Summary};
 use crate::scenario::{Hand, Scenario, ScenarioKind};
-use zfd_control::SafetyFlags;
 use zfd_control::{JointArray, MAX_JOINTS};
+use zfd_control::{Reference, SafetyFlags};
 
 /// The running statistics of a run.
 #[derive(Clone, Debug)]
@@ -39,6 +39,13 @@ pub(super) struct Metrics {
     events: u64,
     saturations: u64,
     prev_flags: SafetyFlags,
+    /// Every flag raised in the run.
+    seen: SafetyFlags,
+    /// Whether the tracking error is a metric (friction-sweep, excitation).
+    tracks: bool,
+    track_sq: f64,
+    track_n: u64,
+    track_max: f64,
 }
 
 /// How a run ended: what [`Metrics::finish`] needs besides the statistics.
@@ -101,6 +108,14 @@ impl Metrics {
             drift_disp: 0.0,
             events: 0,
             saturations: 0,
+            seen: SafetyFlags::empty(),
+            tracks: matches!(
+                cfg.scenario,
+                ScenarioKind::FrictionSweep | ScenarioKind::Excitation
+            ),
+            track_sq: 0.0,
+            track_n: 0,
+            track_max: 0.0,
             prev_flags: SafetyFlags::empty(),
         }
     }
@@ -115,8 +130,16 @@ impl Metrics {
         qd: &JointArray,
         hand: &HandAction,
         flags: SafetyFlags,
+        reference: Option<&Reference>,
     ) {
         let n = self.n;
+        if let (true, Some(r)) = (self.tracks, reference) {
+            let e = (0..n).map(|j| (q[j] - r.q[j]).abs()).fold(0.0, f64::max);
+            self.track_sq += e * e;
+            self.track_n += 1;
+            self.track_max = self.track_max.max(e);
+        }
+        self.seen |= flags;
         if let Some((effort, target_err)) = hand.effort {
             self.effort_sq += effort * effort;
             self.effort_n += 1;
@@ -151,6 +174,26 @@ impl Metrics {
         self.prev_flags = flags;
     }
 
+    /// Why the run's result does not count, if a safety reaction stopped
+    /// the arm or the drives saturated on more than 1 % of the ticks.
+    fn stopped_by(&self, runaway: bool, ticks: u64) -> Option<String> {
+        let share = self.saturations as f64 / ticks.max(1) as f64;
+        if runaway || self.seen.contains(SafetyFlags::RUNAWAY) {
+            Some("runaway detector".into())
+        } else if self.seen.contains(SafetyFlags::SENSOR_FAULT) {
+            Some("sensor fault".into())
+        } else if self.seen.contains(SafetyFlags::WALL) {
+            Some("virtual wall (a joint limit)".into())
+        } else if share > 0.01 {
+            Some(format!(
+                "drive saturation on {:.1} % of the ticks",
+                100.0 * share
+            ))
+        } else {
+            None
+        }
+    }
+
     /// The summary of `cfg`'s run of `scen`.
     pub(super) fn finish(self, cfg: &SimConfig, scen: &Scenario, end: RunEnd) -> Summary {
         let dt = self.dt;
@@ -175,27 +218,37 @@ impl Metrics {
             }
             ScenarioKind::TeachReplay => replay.n > 0 && replay.max <= 0.01,
         };
+        let rms = |sq: f64, n: u64| (n > 0).then(|| (sq / n as f64).sqrt());
+        let touched = self.effort_n > 0;
+        let stopped_by = self.stopped_by(end.runaway, ticks);
+        let replays = cfg.scenario == ScenarioKind::TeachReplay;
         Summary {
             scenario: cfg.scenario.name().into(),
             mode: cfg.mode.name().into(),
             drive_mode: cfg.drive_mode.name().into(),
             duration_s: ticks as f64 * dt,
-            reached_target: reached,
-            effort_rms: (self.effort_sq / self.effort_n.max(1) as f64).sqrt(),
-            effort_peak: self.effort_peak,
+            reached_target: reached && stopped_by.is_none(),
+            stopped_by,
+            effort_rms: rms(self.effort_sq, self.effort_n),
+            effort_peak: touched.then_some(self.effort_peak),
             effort_unit: if matches!(scen.hand, Hand::Cartesian { .. }) {
                 "N"
             } else {
                 "N*m"
             }
             .into(),
-            operator_energy_j: self.energy,
-            target_error_rms: (self.terr_sq / self.terr_n.max(1) as f64).sqrt(),
-            target_error_max: self.terr_max,
+            operator_energy_j: touched.then_some(self.energy),
+            target_error_rms: rms(self.terr_sq, self.terr_n),
+            target_error_max: (self.terr_n > 0).then_some(self.terr_max),
+            tracking_error_rms: rms(self.track_sq, self.track_n),
+            tracking_error_max: (self.track_n > 0).then_some(self.track_max),
             final_q,
-            max_hold_error: self.hold_err,
-            drift_speed: self.drift_speed,
-            drift_displacement: self.drift_disp,
+            max_hold_error: self.holds[..self.n]
+                .iter()
+                .any(|&h| h)
+                .then_some(self.hold_err),
+            drift_speed: self.release_q.is_some().then_some(self.drift_speed),
+            drift_displacement: self.release_q.is_some().then_some(self.drift_disp),
             runaway: end.runaway,
             safety_events: self.events,
             saturations: self.saturations,
@@ -203,8 +256,8 @@ impl Metrics {
             ticks,
             wall_time_s: end.wall,
             realtime_factor: ticks as f64 * dt / end.wall.max(1e-12),
-            replay_error_max: replay.max,
-            replay_error_rms: replay.rms(),
+            replay_error_max: (replays && replay.n > 0).then_some(replay.max),
+            replay_error_rms: (replays && replay.n > 0).then(|| replay.rms()),
             realtime: end.realtime,
         }
     }

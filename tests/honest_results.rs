@@ -1,0 +1,142 @@
+//! Honest results (issue 16, item 6): a run a safety reaction stopped, or
+//! whose drives saturated on more than 1 % of the ticks, has not reached
+//! its target; a figure a scenario does not measure is `null`, not 0; the
+//! tracking scenarios report their tracking error; `--strict` exits 3.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use zfd::{run, ScenarioKind, SimConfig, Summary};
+use zfd_core::{DrivesFile, Mode, Robot};
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
+}
+
+fn sim(robot: Robot, scenario: ScenarioKind, edit: impl FnOnce(&mut SimConfig)) -> Summary {
+    let mut cfg = SimConfig::new(scenario);
+    cfg.robot = robot;
+    edit(&mut cfg);
+    run(&cfg, None, None).unwrap().summary
+}
+
+fn ur10() -> Robot {
+    let r = Robot::from_urdf_file(data("ur10_robot.urdf")).unwrap();
+    r.with_drives_file(&DrivesFile::from_file(data("ur10.drives.json")).unwrap())
+        .unwrap()
+}
+
+#[test]
+fn a_run_the_runaway_detector_stopped_has_not_reached_its_target() {
+    // the README's over-compensated paper arm
+    let s = sim(Robot::paper_arm(), ScenarioKind::DragRelease, |c| {
+        c.mode = Mode::GravityFriction;
+        c.gains = zfd::loop_gains(Mode::GravityFriction);
+        c.gains.coulomb = 1.5;
+        c.gains.viscous = 1.5;
+    });
+    assert!(s.runaway && !s.reached_target, "{s:?}");
+    assert_eq!(s.stopped_by.as_deref(), Some("runaway detector"));
+    // the UR10 with its drives file and a 20 % heavier true arm: said
+    // "reached yes" with the detector fired before
+    let s = sim(ur10(), ScenarioKind::DragJ2, |c| {
+        c.mismatch.mass_scale = 1.2
+    });
+    assert!(s.runaway && !s.reached_target, "{s:?}");
+    // the right models still reach theirs
+    for robot in [Robot::paper_arm(), ur10()] {
+        let s = sim(robot, ScenarioKind::DragJ2, |_| {});
+        assert!(s.reached_target && s.stopped_by.is_none(), "{s:?}");
+    }
+}
+
+#[test]
+fn what_a_scenario_does_not_measure_is_null() {
+    let hold = sim(Robot::paper_arm(), ScenarioKind::Hold, |_| {});
+    assert!(hold.reached_target);
+    assert!(hold.max_hold_error.is_some_and(|e| e < 1e-3));
+    for (name, v) in [
+        ("effort_rms", hold.effort_rms),
+        ("effort_peak", hold.effort_peak),
+        ("operator_energy_j", hold.operator_energy_j),
+        ("target_error_max", hold.target_error_max),
+        ("drift_speed", hold.drift_speed),
+        ("replay_error_max", hold.replay_error_max),
+        ("tracking_error_max", hold.tracking_error_max),
+    ] {
+        assert_eq!(v, None, "hold's {name}");
+    }
+    let json = serde_json::to_value(&hold).unwrap();
+    assert!(json["effort_rms"].is_null() && json["drift_speed"].is_null());
+    let drag = sim(Robot::paper_arm(), ScenarioKind::DragJ2, |_| {});
+    assert!(drag.effort_rms.is_some() && drag.max_hold_error.is_some());
+    assert_eq!(drag.drift_speed, None, "drift is drag-release's");
+    let rel = sim(Robot::paper_arm(), ScenarioKind::DragRelease, |_| {});
+    assert!(rel.drift_speed.is_some() && rel.drift_displacement.is_some());
+}
+
+#[test]
+fn the_tracking_scenarios_report_their_tracking_error() {
+    for (label, robot) in [("paper arm", Robot::paper_arm()), ("UR10", ur10())] {
+        let s = sim(robot, ScenarioKind::FrictionSweep, |c| c.duration = 3.0);
+        let (rms, max) = (s.tracking_error_rms.unwrap(), s.tracking_error_max.unwrap());
+        println!("{label} friction-sweep (3 s): tracking error rms {rms:.2e}, max {max:.2e} rad");
+        assert!(rms > 0.0 && rms <= max && max < 0.05, "{label}: {s:?}");
+        assert_eq!(s.effort_rms, None, "{label}: no hand in the sweep");
+    }
+}
+
+fn zfd(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_zfd"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn strict_exits_3_on_an_unreached_target_and_0_otherwise() {
+    let over = [
+        "simulate",
+        "--scenario",
+        "drag-release",
+        "--mode",
+        "gravity-friction",
+        "--coulomb-gain",
+        "1.5",
+        "--viscous-gain",
+        "1.5",
+    ];
+    let o = zfd(&over);
+    assert_eq!(o.status.code(), Some(0), "a completed run exits 0");
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("reached target        NO (stopped by the runaway detector)"),
+        "{text}"
+    );
+    let o = zfd(&[&over[..], &["--strict"]].concat());
+    assert_eq!(o.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.trim(), "zfd: --strict: stopped by the runaway detector");
+    let o = zfd(&[
+        "simulate",
+        "--scenario",
+        "hold",
+        "--duration",
+        "0.5",
+        "--strict",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("operator effort       n/a (no hand touches the arm)"),
+        "{text}"
+    );
+}
