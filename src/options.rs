@@ -4,7 +4,7 @@
 //! the same thing.
 
 use crate::{loop_gains, DriveMode, Mismatch, ScenarioKind, SensorNoise, SimConfig};
-use zfd_core::{Mode, Robot, UnknownName};
+use zfd_core::{Gains, Mode, Robot, UnknownName};
 
 /// The options of `zfd simulate` (flags in snake_case), with the CLI's defaults.
 #[derive(Clone, Debug)]
@@ -19,14 +19,14 @@ pub struct SimOptions {
     pub seed: u64,
     /// `--ideal-sensors`.
     pub ideal_sensors: bool,
-    /// `--coulomb-gain`.
-    pub coulomb_gain: Option<f64>,
-    /// `--viscous-gain`.
-    pub viscous_gain: Option<f64>,
-    /// `--gravity-gain`.
-    pub gravity_gain: Option<f64>,
-    /// `--inertia-gain`.
-    pub inertia_gain: Option<f64>,
+    /// `--coulomb-gain`: one value for every joint, or one per joint.
+    pub coulomb_gain: Option<PerJoint>,
+    /// `--viscous-gain`: one value for every joint, or one per joint.
+    pub viscous_gain: Option<PerJoint>,
+    /// `--gravity-gain`: one value for every joint, or one per joint.
+    pub gravity_gain: Option<PerJoint>,
+    /// `--inertia-gain`: one value for every joint, or one per joint.
+    pub inertia_gain: Option<PerJoint>,
     /// `--mass-scale`.
     pub mass_scale: f64,
     /// `--friction-scale`.
@@ -77,6 +77,16 @@ pub enum OptionsError {
     /// A scenario, mode or drive mode that does not exist.
     #[error(transparent)]
     UnknownName(#[from] UnknownName),
+    /// A per-joint list of the wrong length.
+    #[error("{what}: {found} values for a robot of {expected} joints (give one value, or one per joint)")]
+    PerJointLength {
+        /// The option.
+        what: &'static str,
+        /// The robot's joints.
+        expected: usize,
+        /// Values given.
+        found: usize,
+    },
     /// A number out of its range.
     #[error("{what} must be {reason}, got {value}")]
     OutOfRange {
@@ -97,12 +107,72 @@ fn out_of_range(what: &'static str, value: f64, reason: &'static str) -> Options
     }
 }
 
-fn check_gain(name: &'static str, v: Option<f64>) -> Result<Option<f64>, OptionsError> {
-    match v {
-        Some(x) if !x.is_finite() => Err(out_of_range(name, x, "a finite number")),
-        Some(x) if x < 0.0 => Err(out_of_range(name, x, ">= 0")),
-        other => Ok(other),
+/// A setting given once for every joint or once per joint (`1.5`, or
+/// `1,1.5,1,1,1,1` on the command line, a list in Python).
+#[derive(Clone, Debug, PartialEq)]
+pub enum PerJoint {
+    /// The same value for every joint.
+    All(f64),
+    /// One value per joint, in the model's joint order.
+    Each(Vec<f64>),
+}
+
+impl PerJoint {
+    /// Joint `j`'s value.
+    fn get(&self, j: usize) -> f64 {
+        match self {
+            PerJoint::All(x) => *x,
+            PerJoint::Each(v) => v[j],
+        }
     }
+}
+
+impl core::str::FromStr for PerJoint {
+    type Err = String;
+
+    /// `X` or `X1,X2,...` (the command line's form).
+    fn from_str(s: &str) -> Result<Self, String> {
+        let parse = |t: &str| {
+            t.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("{t:?} is not a number"))
+        };
+        if s.contains(',') {
+            s.split(',')
+                .map(parse)
+                .collect::<Result<_, _>>()
+                .map(PerJoint::Each)
+        } else {
+            parse(s).map(PerJoint::All)
+        }
+    }
+}
+
+/// Checks a gain option against the robot's `n` joints.
+fn check_gain(name: &'static str, v: &Option<PerJoint>, n: usize) -> Result<(), OptionsError> {
+    let values: &[f64] = match v {
+        None => return Ok(()),
+        Some(PerJoint::All(x)) => core::slice::from_ref(x),
+        Some(PerJoint::Each(xs)) => {
+            if xs.len() != n {
+                return Err(OptionsError::PerJointLength {
+                    what: name,
+                    expected: n,
+                    found: xs.len(),
+                });
+            }
+            xs
+        }
+    };
+    for &x in values {
+        if !x.is_finite() {
+            return Err(out_of_range(name, x, "a finite number"));
+        }
+        if x < 0.0 {
+            return Err(out_of_range(name, x, ">= 0"));
+        }
+    }
+    Ok(())
 }
 
 impl SimOptions {
@@ -145,20 +215,21 @@ impl SimOptions {
         } else {
             Some(SensorNoise::default())
         };
-        let mut gains = loop_gains(mode);
-        if let Some(x) = check_gain("coulomb_gain", self.coulomb_gain)? {
-            gains.coulomb = x;
+        let n = cfg.robot.dof();
+        let options = [
+            ("coulomb_gain", &self.coulomb_gain),
+            ("viscous_gain", &self.viscous_gain),
+            ("gravity_gain", &self.gravity_gain),
+            ("inertia_gain", &self.inertia_gain),
+        ];
+        for (name, v) in options {
+            check_gain(name, v, n)?;
         }
-        if let Some(x) = check_gain("viscous_gain", self.viscous_gain)? {
-            gains.viscous = x;
-        }
-        if let Some(x) = check_gain("gravity_gain", self.gravity_gain)? {
-            gains.gravity = x;
-        }
-        if let Some(x) = check_gain("inertia_gain", self.inertia_gain)? {
-            gains.inertia = x;
-        }
-        cfg.gains = gains;
+        cfg.gains = self.joint_gains(mode, 0);
+        let per_joint = options
+            .iter()
+            .any(|(_, v)| matches!(v, Some(PerJoint::Each(_))));
+        cfg.joint_gains = per_joint.then(|| (0..n).map(|j| self.joint_gains(mode, j)).collect());
         cfg.mismatch = Mismatch {
             mass_scale: self.mass_scale,
             friction_scale: self.friction_scale,
@@ -168,11 +239,36 @@ impl SimOptions {
         Ok(cfg)
     }
 
+    /// Joint `j`'s gains: the mode's, with what the gain options give.
+    fn joint_gains(&self, mode: Mode, j: usize) -> Gains {
+        let mut g = loop_gains(mode);
+        let set = |v: &Option<PerJoint>, x: &mut f64| {
+            if let Some(p) = v {
+                *x = p.get(j);
+            }
+        };
+        set(&self.coulomb_gain, &mut g.coulomb);
+        set(&self.viscous_gain, &mut g.viscous);
+        set(&self.gravity_gain, &mut g.gravity);
+        set(&self.inertia_gain, &mut g.inertia);
+        g
+    }
+
     /// The options as the CLI writes them into a log's `zfd.run` record.
     pub fn options_json(&self, cfg: &SimConfig, robot_spec: &str) -> String {
         let g = cfg.gains;
+        // a gain given per joint is written as its list
+        let each = |v: &Option<PerJoint>, x: f64| match v {
+            Some(PerJoint::Each(xs)) => serde_json::json!(xs),
+            _ => serde_json::json!(x),
+        };
         serde_json::json!({
-            "gains": {"gravity": g.gravity, "viscous": g.viscous, "coulomb": g.coulomb, "inertia": g.inertia},
+            "gains": {
+                "gravity": each(&self.gravity_gain, g.gravity),
+                "viscous": each(&self.viscous_gain, g.viscous),
+                "coulomb": each(&self.coulomb_gain, g.coulomb),
+                "inertia": each(&self.inertia_gain, g.inertia),
+            },
             "ideal_sensors": self.ideal_sensors,
             "mass_scale": self.mass_scale,
             "friction_scale": self.friction_scale,

@@ -43,6 +43,9 @@ pub struct SimConfig {
     pub mode: Mode,
     /// Gains (default: [`crate::loop_gains`] of the mode).
     pub gains: Gains,
+    /// Gains joint by joint, in place of `gains` (`None`: `gains` for
+    /// every joint).
+    pub joint_gains: Option<Vec<Gains>>,
     /// Simulated duration \[s\] (default: the scenario's).
     pub duration: f64,
     /// Seed of noise and mismatch draws.
@@ -84,6 +87,7 @@ impl SimConfig {
             scenario,
             mode: Mode::Full,
             gains: zfd_control::loop_gains(Mode::Full),
+            joint_gains: None,
             duration: scenario.default_duration(),
             seed: 0,
             noise: Some(SensorNoise::default()),
@@ -103,6 +107,7 @@ impl SimConfig {
     pub fn with_mode(mut self, mode: Mode) -> Self {
         self.mode = mode;
         self.gains = zfd_control::loop_gains(mode);
+        self.joint_gains = None;
         self
     }
 }
@@ -345,6 +350,7 @@ fn run_on<H: Hardware + PlantTruth>(
     }
     let mut ccfg = ControllerConfig::for_mode(cfg.mode);
     ccfg.gains = cfg.gains;
+    ccfg.joint_gains = cfg.joint_gains.clone();
     ccfg.period = dt;
     ccfg.drive_mode = cfg.drive_mode;
     let ctrl = Controller::new(robot, hw.encoder_counts_per_rev(), ccfg)?;

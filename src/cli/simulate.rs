@@ -56,18 +56,20 @@ pub(crate) struct SimulateArgs {
     /// No sensor noise (encoders are still quantised).
     #[arg(long)]
     ideal_sensors: bool,
-    /// Coulomb compensation gain (1 = the model's friction).
-    #[arg(long, value_name = "X")]
-    coulomb_gain: Option<f64>,
-    /// Viscous compensation gain.
-    #[arg(long, value_name = "X")]
-    viscous_gain: Option<f64>,
-    /// Gravity compensation gain.
-    #[arg(long, value_name = "X")]
-    gravity_gain: Option<f64>,
-    /// Inertial (incl. Coriolis and rotor) compensation gain (full mode default 0.6).
-    #[arg(long, value_name = "X")]
-    inertia_gain: Option<f64>,
+    /// Coulomb compensation gain (1 = the model's friction): one value for
+    /// every joint, or a comma list with one per joint (1,1.5,1,1,1,1).
+    #[arg(long, value_name = "X|X1,X2,...")]
+    coulomb_gain: Option<zfd::PerJoint>,
+    /// Viscous compensation gain (one value, or one per joint).
+    #[arg(long, value_name = "X|X1,X2,...")]
+    viscous_gain: Option<zfd::PerJoint>,
+    /// Gravity compensation gain (one value, or one per joint).
+    #[arg(long, value_name = "X|X1,X2,...")]
+    gravity_gain: Option<zfd::PerJoint>,
+    /// Inertial (incl. Coriolis and rotor) compensation gain (full mode
+    /// default 0.6; one value, or one per joint).
+    #[arg(long, value_name = "X|X1,X2,...")]
+    inertia_gain: Option<zfd::PerJoint>,
     /// Mismatch: the true arm's masses and inertias are the model's times X.
     #[arg(long, default_value_t = 1.0, value_name = "X")]
     mass_scale: f64,
@@ -227,10 +229,10 @@ fn sim_options(a: &SimulateArgs) -> SimOptions {
         duration: a.duration,
         seed: a.seed,
         ideal_sensors: a.ideal_sensors,
-        coulomb_gain: a.coulomb_gain,
-        viscous_gain: a.viscous_gain,
-        gravity_gain: a.gravity_gain,
-        inertia_gain: a.inertia_gain,
+        coulomb_gain: a.coulomb_gain.clone(),
+        viscous_gain: a.viscous_gain.clone(),
+        gravity_gain: a.gravity_gain.clone(),
+        inertia_gain: a.inertia_gain.clone(),
         mass_scale: a.mass_scale,
         friction_scale: a.friction_scale,
         friction_spread: a.friction_spread,

@@ -193,3 +193,14 @@ def test_trace_attributes_follow_the_one_channel_declaration():
     assert list(tr.terms) == list(zfd.TERM_CHANNELS)
     assert set(zfd.CHANNEL_DESCRIPTIONS) == set(zfd.JOINT_CHANNELS) | set(zfd.TERM_CHANNELS)
     assert zfd.CHANNEL_DESCRIPTIONS["q_est"] == "Estimated joint positions [rad]"
+
+
+def test_per_joint_gains():
+    one = zfd.simulate("drag-release", duration=0.5, coulomb_gain=1.2).summary
+    each = zfd.simulate("drag-release", duration=0.5, coulomb_gain=[1.2] * 6).summary
+    for k in set(one) - WALL:
+        assert one[k] == each[k], k
+    with pytest.raises(ValueError, match="2 values for a robot of 6 joints"):
+        zfd.simulate("hold", duration=0.01, coulomb_gain=[1.0, 2.0])
+    with pytest.raises(TypeError, match="coulomb_gain"):
+        zfd.simulate("hold", duration=0.01, coulomb_gain="much")

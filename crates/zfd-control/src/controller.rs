@@ -102,6 +102,9 @@ pub struct ControllerConfig {
     pub mode: Mode,
     /// Gains (default: the mode's).
     pub gains: Gains,
+    /// Gains joint by joint, in place of `gains` (`None`: `gains` for
+    /// every joint).
+    pub joint_gains: Option<Vec<Gains>>,
     /// Sign model of the Coulomb compensation.
     pub sign: SignModel,
     /// Estimator.
@@ -126,6 +129,7 @@ impl ControllerConfig {
         Self {
             mode,
             gains: loop_gains(mode),
+            joint_gains: None,
             sign: SignModel::Tanh {
                 velocity_scale: 0.01,
             },
@@ -252,9 +256,12 @@ impl Controller {
                 reason: "must be > 0",
             });
         }
-        let comp = Compensator::new(model, cfg.mode)
+        let mut comp = Compensator::new(model, cfg.mode)
             .with_gains(cfg.gains)?
             .with_sign_model(cfg.sign)?;
+        if let Some(g) = &cfg.joint_gains {
+            comp = comp.with_joint_gains(g)?;
+        }
         // tracking is computed torque on the full model, whatever the drag mode
         let tracker = Compensator::new(model, Mode::Full).with_sign_model(cfg.sign)?;
         let mut motors = Vec::with_capacity(n);

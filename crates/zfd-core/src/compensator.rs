@@ -168,7 +168,8 @@ impl Terms {
 pub struct Compensator {
     robot: Robot,
     ws: Workspace,
-    gains: Gains,
+    /// The gains of each joint.
+    gains: Vec<Gains>,
     mode: Mode,
     sign: SignModel,
     friction: Vec<JointFriction>,
@@ -183,7 +184,7 @@ impl Compensator {
         Self {
             robot: robot.clone(),
             ws: Workspace::new(robot),
-            gains: Gains::for_mode(mode),
+            gains: vec![Gains::for_mode(mode); n],
             mode,
             sign: SignModel::Tanh {
                 velocity_scale: 0.01,
@@ -193,10 +194,28 @@ impl Compensator {
         }
     }
 
-    /// Replaces the gains (the mode's name is kept for reporting).
+    /// Replaces the gains of every joint (the mode's name is kept for
+    /// reporting).
     pub fn with_gains(mut self, gains: Gains) -> Result<Self> {
         gains.validate()?;
-        self.gains = gains;
+        self.gains.fill(gains);
+        Ok(self)
+    }
+
+    /// Replaces the gains joint by joint: `gains[i]` for joint `i` (a
+    /// calibration that found one joint's friction wrong, say).
+    pub fn with_joint_gains(mut self, gains: &[Gains]) -> Result<Self> {
+        if gains.len() != self.robot.dof() {
+            return Err(ModelError::DofMismatch {
+                what: "joint gains",
+                expected: self.robot.dof(),
+                found: gains.len(),
+            });
+        }
+        for g in gains {
+            g.validate()?;
+        }
+        self.gains.copy_from_slice(gains);
         Ok(self)
     }
 
@@ -223,9 +242,15 @@ impl Compensator {
         Ok(self)
     }
 
-    /// The gains in use.
+    /// The gains in use: the first joint's, which are every joint's unless
+    /// [`Compensator::with_joint_gains`] set them apart.
     pub fn gains(&self) -> Gains {
-        self.gains
+        self.gains[0]
+    }
+
+    /// The gains of each joint.
+    pub fn joint_gains(&self) -> &[Gains] {
+        &self.gains
     }
 
     /// The preset the compensator was made from.
@@ -258,7 +283,7 @@ impl Compensator {
         let (robot, ws) = (&self.robot, &mut self.ws);
         joint_transforms_local(robot, ws, q);
         split_rnea(robot, ws, qd, qdd);
-        let k = self.gains;
+        let gains = &self.gains[..n];
         let sign = &self.sign;
         // every slice cut to n, so the loop carries no bounds checks
         let (fr, dr) = (&self.friction[..n], &robot.drive[..n]);
@@ -279,7 +304,7 @@ impl Compensator {
         let onj = &mut o.nominal_joint.as_mut_slice()[..n];
         let otm = &mut o.tau_motor.as_mut_slice()[..n];
         for i in 0..n {
-            let (f, d) = (&fr[i], &dr[i]);
+            let (f, d, k) = (&fr[i], &dr[i], gains[i]);
             // the model's terms once, then the gains
             let viscous = f.viscous_torque(qd[i]);
             let coulomb = f.coulomb_torque(qd[i], sign);

@@ -172,8 +172,9 @@ def simulate(
     duration: simulated time [s] (default: the scenario's).
     seed: seed of sensor noise and random mismatch.
     options (the CLI's flags in snake_case): ideal_sensors (bool),
-    coulomb_gain, viscous_gain, gravity_gain, inertia_gain (float, default
-    the mode's loop gains), mass_scale, friction_scale, friction_spread
+    coulomb_gain, viscous_gain, gravity_gain, inertia_gain (a float for
+    every joint, or a list with one per joint; default the mode's loop
+    gains), mass_scale, friction_scale, friction_spread
     (plant mismatch), substeps (RK4 substeps per 100 us), robot (a Robot,
     "paper-arm" or a .json / .urdf path), plant (the true arm's friction from
     another model, same forms), drives (drive data for the robot: a drives

@@ -59,6 +59,24 @@ fn lock_pairs_arg(lock: &Bound<'_, PyAny>) -> PyResult<Vec<(String, f64)>> {
         .map_err(|e| PyValueError::new_err(e.to_string().replace("--lock", "lock")))
 }
 
+/// A gain argument: a number for every joint, or a sequence of numbers
+/// (one per joint); `None` for an absent or `None` argument.
+fn per_joint(name: &str, v: Option<&Bound<'_, PyAny>>) -> PyResult<Option<zfd::PerJoint>> {
+    let Some(v) = v.filter(|v| !v.is_none()) else {
+        return Ok(None);
+    };
+    if let Ok(x) = v.extract::<f64>() {
+        return Ok(Some(zfd::PerJoint::All(x)));
+    }
+    v.extract::<Vec<f64>>()
+        .map(|xs| Some(zfd::PerJoint::Each(xs)))
+        .map_err(|_| {
+            pyo3::exceptions::PyTypeError::new_err(format!(
+                "{name}: expected a number or a sequence of numbers (one per joint)"
+            ))
+        })
+}
+
 /// `robot` with the joints of `lock` locked (the CLI's `--lock`).
 fn apply_lock(robot: Robot, lock: &[(String, f64)]) -> PyResult<Robot> {
     if lock.is_empty() {
@@ -80,10 +98,10 @@ pub(super) fn simulate(
     duration: Option<f64>,
     seed: u64,
     ideal_sensors: bool,
-    coulomb_gain: Option<f64>,
-    viscous_gain: Option<f64>,
-    gravity_gain: Option<f64>,
-    inertia_gain: Option<f64>,
+    coulomb_gain: Option<&Bound<'_, PyAny>>,
+    viscous_gain: Option<&Bound<'_, PyAny>>,
+    gravity_gain: Option<&Bound<'_, PyAny>>,
+    inertia_gain: Option<&Bound<'_, PyAny>>,
     mass_scale: f64,
     friction_scale: f64,
     friction_spread: f64,
@@ -130,10 +148,10 @@ pub(super) fn simulate(
         duration,
         seed,
         ideal_sensors,
-        coulomb_gain,
-        viscous_gain,
-        gravity_gain,
-        inertia_gain,
+        coulomb_gain: per_joint("coulomb_gain", coulomb_gain)?,
+        viscous_gain: per_joint("viscous_gain", viscous_gain)?,
+        gravity_gain: per_joint("gravity_gain", gravity_gain)?,
+        inertia_gain: per_joint("inertia_gain", inertia_gain)?,
         mass_scale,
         friction_scale,
         friction_spread,
