@@ -6,7 +6,8 @@
 //!
 //! ```text
 //! kernel_count [KERNEL] [N] [min]
-//!   KERNEL  rnea (default) | mass | gravity | fd | fd-armature | coriolis | comp
+//!   KERNEL  rnea (default) | mass | gravity | fd | fd-armature | fd-cholesky
+//!           | coriolis | comp
 //!   N       calls per batch (default 10000)
 //!   min     time 2000 batches and print the fastest, in ns per call
 //! ```
@@ -18,12 +19,13 @@ use std::process::ExitCode;
 use std::time::Instant;
 use zfd_core::*;
 
-const KERNELS: [&str; 7] = [
+const KERNELS: [&str; 8] = [
     "rnea",
     "mass",
     "gravity",
     "fd",
     "fd-armature",
+    "fd-cholesky",
     "coriolis",
     "comp",
 ];
@@ -38,6 +40,9 @@ fn describe(which: &str) -> &'static str {
         "fd-armature" => {
             "forward dynamics with the rotor inertia on H's diagonal, the plant's call"
         }
+        "fd-cholesky" => {
+            "forward dynamics from the public pieces: mass matrix, nonlinear effects, nalgebra's fixed-size Cholesky"
+        }
         "coriolis" => "Coriolis matrix C(q, qd), Christoffel form",
         _ => "full-mode compensator, motor-side command",
     }
@@ -45,7 +50,8 @@ fn describe(which: &str) -> &'static str {
 
 fn main() -> ExitCode {
     let a: Vec<String> = std::env::args().collect();
-    let usage = "usage: kernel_count [rnea|mass|gravity|fd|fd-armature|coriolis|comp] [N] [min]";
+    let usage =
+        "usage: kernel_count [rnea|mass|gravity|fd|fd-armature|fd-cholesky|coriolis|comp] [N] [min]";
     let which = a.get(1).map(String::as_str).unwrap_or("rnea");
     if !KERNELS.contains(&which) {
         eprintln!(
@@ -107,6 +113,22 @@ fn main() -> ExitCode {
                     black_box(&qd),
                 )
                 .unwrap()[0]
+            }
+            // what forward_dynamics would be without zfd's LDLT: the same
+            // H and C qd + G, then nalgebra's Cholesky on a fixed 6 x 6
+            "fd-cholesky" => {
+                let h = nalgebra::Matrix6::from_column_slice(
+                    mass_matrix(&robot, &mut ws, black_box(&q))
+                        .unwrap()
+                        .as_slice(),
+                );
+                let nle = nalgebra::Vector6::from_column_slice(
+                    nonlinear_effects(&robot, &mut ws, black_box(&q), black_box(&qd))
+                        .unwrap()
+                        .as_slice(),
+                );
+                let tau = nalgebra::Vector6::from_column_slice(black_box(&qd));
+                h.cholesky().unwrap().solve(&(tau - nle))[0]
             }
             "coriolis" => {
                 coriolis_matrix(&robot, &mut ws, black_box(&q), black_box(&qd)).unwrap()[(0, 0)]

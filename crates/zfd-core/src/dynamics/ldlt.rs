@@ -2,6 +2,16 @@
 //! mass matrix, for forward dynamics: one implementation on flat
 //! column-major slices, for any `n` and, inlined with a constant `n`, for
 //! the fixed-size arrays of the 6- and 7-joint paths.
+//!
+//! Hand-written rather than nalgebra's `Cholesky` because it is inlined
+//! into forward dynamics' passes: `forward_dynamics` of the paper arm is
+//! 3 926 instructions per call (callgrind, `cargo run --release --example
+//! kernel_count -- fd 1000`, per-call difference of 1000 and 2000 calls)
+//! against 6 029 for the same result from the public pieces, mass matrix
+//! (2 402) and nonlinear effects (about 2 900) then nalgebra's fixed-size
+//! 6 x 6 Cholesky and solve (about 700; `kernel_count -- fd-cholesky`).
+//! Most of the 35 % is the fused passes the inlined solver allows, not
+//! the factorisation alone.
 
 use crate::error::{ModelError, Result};
 
