@@ -89,3 +89,22 @@ def test_full_mode_inertia_gain_differs_from_the_loops():
         np.testing.assert_array_equal(t[k], tr.terms[k], err_msg=k)
     paper = zfd.Compensator(r, "full").terms(tr.q_est, tr.qd_est, tr.qdd_est)
     assert np.abs(paper["inertial"] - tr.terms["inertial"]).max() > 0.1
+
+
+def test_per_joint_gains_scale_their_joint_only():
+    r = zfd.Robot.paper_arm()
+    q, qd, qdd = [0.1, 0.5, -0.4, 0.2, 0.3, 0.1], [0.2] * 6, [0.5] * 6
+    base = zfd.Compensator(r, "full").terms(q, qd, qdd)
+    c = zfd.Compensator(r, "full", coulomb_gain=[1, 2, 1, 1, 1, 1])
+    t = c.terms(q, qd, qdd)
+    assert t["coulomb"][1] == 2 * base["coulomb"][1]
+    np.testing.assert_array_equal(np.delete(t["tau_motor"], 1), np.delete(base["tau_motor"], 1))
+    assert [g["coulomb"] for g in c.joint_gains] == [1, 2, 1, 1, 1, 1]
+    same = zfd.Compensator(r, "full", coulomb_gain=[1.0] * 6).terms(q, qd, qdd)
+    np.testing.assert_array_equal(same["tau_motor"], base["tau_motor"])
+    with pytest.raises(ValueError, match="2 values for a robot of 6 joints"):
+        zfd.Compensator(r, "full", coulomb_gain=[1, 2])
+    with pytest.raises(ValueError, match="finite"):
+        zfd.Compensator(r, "full", gravity_gain=[1, 1, float("nan"), 1, 1, 1])
+    with pytest.raises(TypeError, match="viscous_gain"):
+        zfd.Compensator(r, "full", viscous_gain="x")

@@ -161,10 +161,10 @@ class Compensator:
         self,
         robot: Robot,
         mode: str = "full",
-        gravity_gain: Optional[float] = None,
-        viscous_gain: Optional[float] = None,
-        coulomb_gain: Optional[float] = None,
-        inertia_gain: Optional[float] = None,
+        gravity_gain: Union[float, Sequence[float], None] = None,
+        viscous_gain: Union[float, Sequence[float], None] = None,
+        coulomb_gain: Union[float, Sequence[float], None] = None,
+        inertia_gain: Union[float, Sequence[float], None] = None,
         *,
         sign: str = "tanh",
         velocity_scale: float = 0.01,
@@ -179,6 +179,8 @@ class Compensator:
     def mode(self) -> str: ...
     @property
     def gains(self) -> Dict[str, float]: ...
+    @property
+    def joint_gains(self) -> List[Dict[str, float]]: ...
     @property
     def sign(self) -> str: ...
     @property

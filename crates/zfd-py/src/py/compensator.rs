@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use zfd_core::{Compensator, Gains, Mode, SignModel};
 
-use super::convert::{arg, classify, emit, emit_slice, lock, owned, state};
+use super::convert::{arg, classify, emit, emit_slice, lock, owned, per_joint, state};
 use super::errors::{batch_err, input_err};
 use super::robot::PyRobot;
 use crate::batch::{self, TERM_NAMES};
@@ -20,7 +20,9 @@ use crate::batch::{self, TERM_NAMES};
 ///
 /// mode: "gravity" (gains 1, 0, 0, 0), "gravity-friction" (1, 1, 1, 0) or
 /// "full" (1, 1, 1, 1: the paper's model); a gain given overrides the
-/// mode's. sign: "tanh" (tanh(qd / velocity_scale), the default,
+/// mode's, as one number for every joint or a list with one per joint
+/// (``coulomb_gain=[1, 1.5, 1, 1, 1, 1]``; ``joint_gains`` reads them back).
+/// sign: "tanh" (tanh(qd / velocity_scale), the default,
 /// velocity_scale 0.01 rad/s), "sign" (exact, sign(0) = 0) or "linear"
 /// (saturated outside |qd| < velocity_scale).
 ///
@@ -110,13 +112,50 @@ fn sign_name(s: SignModel) -> &'static str {
     }
 }
 
-fn gain_arg(name: &str, v: Option<f64>) -> PyResult<Option<f64>> {
-    match v {
-        Some(x) if !x.is_finite() => Err(PyValueError::new_err(format!(
+/// A gain argument checked against `dof` joints: its value for joint `j`,
+/// or `None` when it was not given.
+fn gain_arg(
+    name: &str,
+    v: Option<&Bound<'_, PyAny>>,
+    dof: usize,
+) -> PyResult<Option<zfd::PerJoint>> {
+    let p = per_joint(name, v)?;
+    let values: Vec<f64> = match &p {
+        None => return Ok(None),
+        Some(zfd::PerJoint::All(x)) => vec![*x],
+        Some(zfd::PerJoint::Each(xs)) => {
+            if xs.len() != dof {
+                return Err(PyValueError::new_err(format!(
+                    "{name}: {} values for a robot of {dof} joints (give one value, or one per joint)",
+                    xs.len()
+                )));
+            }
+            xs.clone()
+        }
+    };
+    if let Some(x) = values.iter().find(|x| !x.is_finite()) {
+        return Err(PyValueError::new_err(format!(
             "{name} must be finite, got {x}"
-        ))),
-        other => Ok(other),
+        )));
     }
+    Ok(p)
+}
+
+fn gains_dict(py: Python<'_>, g: Gains) -> PyResult<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("gravity", g.gravity)?;
+    d.set_item("viscous", g.viscous)?;
+    d.set_item("coulomb", g.coulomb)?;
+    d.set_item("inertia", g.inertia)?;
+    Ok(d)
+}
+
+/// Joint `j`'s value of a gain argument, if it was given.
+fn gain_at(p: &Option<zfd::PerJoint>, j: usize) -> Option<f64> {
+    p.as_ref().map(|p| match p {
+        zfd::PerJoint::All(x) => *x,
+        zfd::PerJoint::Each(xs) => xs[j],
+    })
 }
 
 #[pymethods]
@@ -126,29 +165,44 @@ impl PyCompensator {
     fn py_new(
         robot: &PyRobot,
         mode: &str,
-        gravity_gain: Option<f64>,
-        viscous_gain: Option<f64>,
-        coulomb_gain: Option<f64>,
-        inertia_gain: Option<f64>,
+        gravity_gain: Option<&Bound<'_, PyAny>>,
+        viscous_gain: Option<&Bound<'_, PyAny>>,
+        coulomb_gain: Option<&Bound<'_, PyAny>>,
+        inertia_gain: Option<&Bound<'_, PyAny>>,
         sign: &str,
         velocity_scale: f64,
     ) -> PyResult<Self> {
         let m: Mode = mode
             .parse()
             .map_err(|e: zfd_core::UnknownName| PyValueError::new_err(e.to_string()))?;
-        let mut g = Gains::for_mode(m);
-        if let Some(x) = gain_arg("gravity_gain", gravity_gain)? {
-            g.gravity = x;
-        }
-        if let Some(x) = gain_arg("viscous_gain", viscous_gain)? {
-            g.viscous = x;
-        }
-        if let Some(x) = gain_arg("coulomb_gain", coulomb_gain)? {
-            g.coulomb = x;
-        }
-        if let Some(x) = gain_arg("inertia_gain", inertia_gain)? {
-            g.inertia = x;
-        }
+        let dof = robot.robot.dof();
+        let given = [
+            gain_arg("gravity_gain", gravity_gain, dof)?,
+            gain_arg("viscous_gain", viscous_gain, dof)?,
+            gain_arg("coulomb_gain", coulomb_gain, dof)?,
+            gain_arg("inertia_gain", inertia_gain, dof)?,
+        ];
+        // joint j's gains: the mode's, with what the arguments give
+        let joint = |j: usize| {
+            let mut g = Gains::for_mode(m);
+            let slots = [
+                &mut g.gravity,
+                &mut g.viscous,
+                &mut g.coulomb,
+                &mut g.inertia,
+            ];
+            for (slot, p) in slots.into_iter().zip(&given) {
+                if let Some(x) = gain_at(p, j) {
+                    *slot = x;
+                }
+            }
+            g
+        };
+        let per_joint = given
+            .iter()
+            .any(|p| matches!(p, Some(zfd::PerJoint::Each(_))));
+        let joint_gains: Vec<Gains> = (0..dof).map(joint).collect();
+        let g = joint_gains[0];
         let s = match sign {
             "tanh" => SignModel::Tanh { velocity_scale },
             "sign" => SignModel::Sign,
@@ -163,6 +217,13 @@ impl PyCompensator {
         };
         let comp = Compensator::new(&robot.robot, m)
             .with_gains(g)
+            .and_then(|c| {
+                if per_joint {
+                    c.with_joint_gains(&joint_gains)
+                } else {
+                    Ok(c)
+                }
+            })
             .and_then(|c| c.with_sign_model(s))
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok(Self {
@@ -210,16 +271,18 @@ impl PyCompensator {
         lock(&self.comp).mode().name()
     }
 
-    /// The gains in use: {"gravity", "viscous", "coulomb", "inertia"}.
+    /// The gains in use: {"gravity", "viscous", "coulomb", "inertia"} (the
+    /// first joint's, which are every joint's unless given per joint).
     #[getter]
     fn gains<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let g = lock(&self.comp).gains();
-        let d = PyDict::new(py);
-        d.set_item("gravity", g.gravity)?;
-        d.set_item("viscous", g.viscous)?;
-        d.set_item("coulomb", g.coulomb)?;
-        d.set_item("inertia", g.inertia)?;
-        Ok(d)
+        gains_dict(py, lock(&self.comp).gains())
+    }
+
+    /// The gains of each joint: a list of dicts as `gains`.
+    #[getter]
+    fn joint_gains<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        let c = lock(&self.comp);
+        c.joint_gains().iter().map(|g| gains_dict(py, *g)).collect()
     }
 
     /// The sign model: "sign", "tanh" or "linear".

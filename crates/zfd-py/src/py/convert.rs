@@ -177,3 +177,24 @@ pub(super) fn emit_slice<'py>(
     }
     emit(py, values.to_vec(), shape, out)
 }
+
+/// A gain argument: a number for every joint, or a sequence of numbers
+/// (one per joint); `None` for an absent or `None` argument.
+pub(super) fn per_joint(
+    name: &str,
+    v: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Option<zfd::PerJoint>> {
+    let Some(v) = v.filter(|v| !v.is_none()) else {
+        return Ok(None);
+    };
+    if let Ok(x) = v.extract::<f64>() {
+        return Ok(Some(zfd::PerJoint::All(x)));
+    }
+    v.extract::<Vec<f64>>()
+        .map(|xs| Some(zfd::PerJoint::Each(xs)))
+        .map_err(|_| {
+            pyo3::exceptions::PyTypeError::new_err(format!(
+                "{name}: expected a number or a sequence of numbers (one per joint)"
+            ))
+        })
+}

@@ -9,6 +9,7 @@ use pyo3::types::PyDict;
 use zfd::{RunInfo, SimOptions};
 use zfd_core::Robot;
 
+use super::convert::per_joint;
 use super::errors::{input_err, sim_err, ModelError, SimulationError};
 use super::load::{load_robot_spec, locked_pairs, text_or_path, with_drives};
 use super::robot::PyRobot;
@@ -57,24 +58,6 @@ fn lock_pairs_arg(lock: &Bound<'_, PyAny>) -> PyResult<Vec<(String, f64)>> {
     }
     zfd::parse_lock(&text.join(","))
         .map_err(|e| PyValueError::new_err(e.to_string().replace("--lock", "lock")))
-}
-
-/// A gain argument: a number for every joint, or a sequence of numbers
-/// (one per joint); `None` for an absent or `None` argument.
-fn per_joint(name: &str, v: Option<&Bound<'_, PyAny>>) -> PyResult<Option<zfd::PerJoint>> {
-    let Some(v) = v.filter(|v| !v.is_none()) else {
-        return Ok(None);
-    };
-    if let Ok(x) = v.extract::<f64>() {
-        return Ok(Some(zfd::PerJoint::All(x)));
-    }
-    v.extract::<Vec<f64>>()
-        .map(|xs| Some(zfd::PerJoint::Each(xs)))
-        .map_err(|_| {
-            pyo3::exceptions::PyTypeError::new_err(format!(
-                "{name}: expected a number or a sequence of numbers (one per joint)"
-            ))
-        })
 }
 
 /// `robot` with the joints of `lock` locked (the CLI's `--lock`).
