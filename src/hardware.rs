@@ -37,6 +37,9 @@ pub trait PlantTruth {
     /// period: its current reference and the dq voltage it applied \[A, V\];
     /// `None` when the controller runs the current loops (voltage mode).
     fn drive_loop(&self, j: usize) -> Option<(Dq, Dq)>;
+    /// Whether the operator holds the guiding button from the next
+    /// [`Hardware::read`] on.
+    fn set_guide_button(&mut self, pressed: bool);
 }
 
 /// Sensor noise of the virtual drives.
@@ -164,6 +167,8 @@ pub struct VirtualHardware {
     /// The mode of the last command, and the drives' loops for torque mode.
     mode: DriveMode,
     drives: DriveLoops,
+    /// The guiding button, as the operator holds it.
+    guide_button: bool,
     tau_ext: JointArray,
     braked: bool,
     t: f64,
@@ -307,6 +312,7 @@ impl VirtualHardware {
             u: [Dq::default(); MAX_JOINTS],
             mode: DriveMode::Voltage,
             drives,
+            guide_button: false,
             tau_ext: [0.0; MAX_JOINTS],
             braked: false,
             t: 0.0,
@@ -555,6 +561,7 @@ impl Hardware for VirtualHardware {
             }
             out.i_abc[j] = abc;
         }
+        out.guide_button = self.guide_button;
     }
 
     fn supports(&self, _mode: DriveMode) -> bool {
@@ -571,9 +578,9 @@ impl Hardware for VirtualHardware {
             }
             DriveMode::Torque => self.drives.set_torque(&cmd.tau_motor),
         }
-        if cmd.brake {
-            self.braked = true;
-        }
+        // the brakes hold while the controller asks for them (a safe stop
+        // asks on every tick after it)
+        self.braked = cmd.brake;
         if self.braked {
             self.drives.stop();
         }
@@ -605,6 +612,11 @@ impl PlantTruth for VirtualHardware {
     #[inline]
     fn set_external_torque(&mut self, tau: &JointArray) {
         VirtualHardware::set_external_torque(self, tau)
+    }
+
+    #[inline]
+    fn set_guide_button(&mut self, pressed: bool) {
+        self.guide_button = pressed;
     }
 
     #[inline]

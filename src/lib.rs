@@ -53,8 +53,9 @@ pub use sim::{
     check_start, run, JitterStats, RunOutput, SimConfig, SimError, SinkError, Summary, TickSink,
 };
 pub use zfd_control::{
-    check_has_mass, motor_params_for, DriveCommand, DriveMode, Hardware, HardwareError, JointArray,
-    JointChannel, Message, Sensors, TermsRecord, TickRecord, JOINT_CHANNELS, MAX_JOINTS,
+    check_has_mass, motor_params_for, DriveCommand, DriveMode, GuideHoldConfig, Guiding, Hardware,
+    HardwareError, JointArray, JointChannel, Message, Sensors, TermsRecord, TickRecord,
+    JOINT_CHANNELS, MAX_JOINTS,
 };
 pub use zfd_control::{
     check_model, loop_gains, Controller, ControllerConfig, Estimator, Reference, SafetyConfig,

@@ -44,6 +44,8 @@ pub struct SimOptions {
     pub drive_mode: String,
     /// `--drive-loop-rate` \[Hz\]: the drives' current loops in torque mode.
     pub drive_loop_hz: f64,
+    /// `--guiding`: `always` or `button`.
+    pub guiding: String,
 }
 
 impl Default for SimOptions {
@@ -66,6 +68,7 @@ impl Default for SimOptions {
             decimate: 1,
             drive_mode: DriveMode::default().name().into(),
             drive_loop_hz: crate::drive_loops::DEFAULT_DRIVE_LOOP_HZ,
+            guiding: zfd_control::Guiding::default().name().into(),
         }
     }
 }
@@ -200,12 +203,14 @@ impl SimOptions {
             return Err(out_of_range("substeps", 0.0, ">= 1"));
         }
         let drive_mode: DriveMode = self.drive_mode.parse()?;
+        let guiding: zfd_control::Guiding = self.guiding.parse()?;
         let mut cfg = SimConfig::new(scenario).with_mode(mode);
         cfg.robot = robot;
         cfg.seed = self.seed;
         cfg.realtime = self.realtime;
         cfg.substeps = self.substeps;
         cfg.drive_mode = drive_mode;
+        cfg.guiding = guiding;
         cfg.drive_loop_hz = self.drive_loop_hz;
         if let Some(d) = self.duration {
             cfg.duration = d;
@@ -276,6 +281,7 @@ impl SimOptions {
             "substeps": self.substeps,
             "drive_mode": cfg.drive_mode.name(),
             "drive_loop_hz": cfg.drive_loop_hz,
+            "guiding": cfg.guiding.name(),
             "decimate": self.decimate,
             "robot": robot_spec,
         })

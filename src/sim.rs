@@ -22,7 +22,7 @@ use zfd_core::{Gains, JointFriction, Mode, Robot};
 use crate::hardware::{Mismatch, PlantOptions, PlantTruth, SensorNoise, VirtualHardware};
 use crate::preflight::{check_inertia_at, first_non_finite};
 use crate::scenario::{FourierTrajectory, Scenario, ScenarioError, ScenarioKind};
-use zfd_control::{check_has_mass, DriveMode, Hardware, HardwareError, Sensors};
+use zfd_control::{check_has_mass, DriveMode, Guiding, Hardware, HardwareError, Sensors};
 use zfd_control::{Controller, ControllerConfig, Reference};
 use zfd_control::{JointArray, TickRecord, MAX_JOINTS};
 
@@ -76,6 +76,9 @@ pub struct SimConfig {
     /// Rate of the drives' current loops in torque mode \[Hz\] (a whole
     /// multiple of `rate_hz`; default 20 kHz).
     pub drive_loop_hz: f64,
+    /// When the controller compensates: always (default), or while the
+    /// hand holds the guiding button (the hand holds it while it guides).
+    pub guiding: Guiding,
 }
 
 impl SimConfig {
@@ -100,6 +103,7 @@ impl SimConfig {
             excitation: None,
             drive_mode: DriveMode::Voltage,
             drive_loop_hz: crate::drive_loops::DEFAULT_DRIVE_LOOP_HZ,
+            guiding: Guiding::Always,
         }
     }
 
@@ -122,6 +126,9 @@ pub struct Summary {
     /// What the controller sent the drives: `voltage` (its own FOC) or
     /// `torque` (set-points for the drives' current loops).
     pub drive_mode: String,
+    /// When the controller compensated: `always` or `button` (while the
+    /// hand held the guiding button).
+    pub guiding: String,
     /// Simulated duration \[s\].
     pub duration_s: f64,
     /// Whether the run's goal was reached (target within 1 deg / 1 cm at
@@ -353,6 +360,7 @@ fn run_on<H: Hardware + PlantTruth>(
     ccfg.joint_gains = cfg.joint_gains.clone();
     ccfg.period = dt;
     ccfg.drive_mode = cfg.drive_mode;
+    ccfg.guiding = cfg.guiding;
     let ctrl = Controller::new(robot, hw.encoder_counts_per_rev(), ccfg)?;
     let hand = Operator::new(robot, &mut scen)?;
     let task = Task::new(cfg, &scen)?;
@@ -438,6 +446,8 @@ impl<H: Hardware + PlantTruth> Loop<'_, '_, H> {
         self.recorder
             .record(k, t, (&q, &qd), tel, &hand, &*self.hw)?;
         self.hw.set_external_torque(&hand.tau);
+        // the hand holds the guiding button while it guides
+        self.hw.set_guide_button(active);
         self.hw.write(&cmd);
         Ok(())
     }

@@ -93,6 +93,12 @@ pub(crate) struct SimulateArgs {
     /// of the 10 kHz control rate.
     #[arg(long, default_value_t = 20_000.0, value_name = "HZ")]
     drive_loop_rate: f64,
+    /// When the controller compensates: always (the paper's behaviour, the
+    /// default) or button (only while the hand holds the flange's guiding
+    /// button; released, the arm holds the pose where it was let go, with
+    /// the brakes after 2 s, whatever the model's error).
+    #[arg(long, default_value = "always", value_name = "always|button")]
+    guiding: String,
 }
 
 /// The run's MCAP log, if `--out` asked for one, as the loop's tick sink.
@@ -241,6 +247,7 @@ fn sim_options(a: &SimulateArgs) -> SimOptions {
         decimate: a.decimate,
         drive_mode: a.drive_mode.clone(),
         drive_loop_hz: a.drive_loop_rate,
+        guiding: a.guiding.clone(),
     }
 }
 

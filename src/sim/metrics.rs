@@ -226,6 +226,7 @@ impl Metrics {
             scenario: cfg.scenario.name().into(),
             mode: cfg.mode.name().into(),
             drive_mode: cfg.drive_mode.name().into(),
+            guiding: cfg.guiding.name().into(),
             duration_s: ticks as f64 * dt,
             reached_target: reached && stopped_by.is_none(),
             stopped_by,

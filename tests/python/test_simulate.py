@@ -204,3 +204,10 @@ def test_per_joint_gains():
         zfd.simulate("hold", duration=0.01, coulomb_gain=[1.0, 2.0])
     with pytest.raises(TypeError, match="coulomb_gain"):
         zfd.simulate("hold", duration=0.01, coulomb_gain="much")
+
+
+def test_guiding_button_holds_after_release():
+    s = zfd.simulate("drag-release", mass_scale=1.2, guiding="button").summary
+    assert s["guiding"] == "button" and s["drift_displacement"] < 1e-3
+    with pytest.raises(ValueError, match="unknown guiding"):
+        zfd.simulate("hold", duration=0.01, guiding="sometimes")

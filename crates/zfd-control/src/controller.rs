@@ -3,9 +3,10 @@
 //! the FOC current loops.
 
 use alloc::vec::Vec;
-use zfd_core::{Compensator, Gains, Mode, ModelError, Robot, SignModel};
+use zfd_core::{Compensator, Gains, Mode, ModelError, Robot, SignModel, Workspace};
 use zfd_pmsm::{CurrentController, CurrentStrategy, Dq, FocConfig, Pmsm};
 
+use crate::guiding::{GuideHold, GuideHoldConfig, Guiding};
 use crate::hardware::{
     check_has_mass, motor_params_for, DriveCommand, DriveMode, HardwareError, Sensors,
 };
@@ -121,6 +122,11 @@ pub struct ControllerConfig {
     /// What the drives take: dq voltages from the controller's own FOC
     /// (default) or motor torque set-points for the drives' current loops.
     pub drive_mode: DriveMode,
+    /// When the controller compensates: always (default), or while the
+    /// guiding button is held (released: hold the pose, then brake).
+    pub guiding: Guiding,
+    /// The hold after the guiding button is released.
+    pub guide_hold: GuideHoldConfig,
 }
 
 impl ControllerConfig {
@@ -139,6 +145,8 @@ impl ControllerConfig {
             tracking_kp: 400.0,
             tracking_kd: 40.0,
             drive_mode: DriveMode::Voltage,
+            guiding: Guiding::Always,
+            guide_hold: GuideHoldConfig::default(),
         }
     }
 }
@@ -226,6 +234,12 @@ pub struct Controller {
     rest_timer: f64,
     runaway_fired: bool,
     telemetry: Telemetry,
+    /// The model's workspace, for the hold's inertia (`Guiding::Button`).
+    ws: Workspace,
+    /// Rotor inertia seen at each joint, `Jm r^2`.
+    armature: JointArray,
+    /// The hold while the guiding button is released.
+    hold: Option<GuideHold>,
 }
 
 impl Controller {
@@ -303,6 +317,10 @@ impl Controller {
             let f = model.friction()[j];
             coulomb[j] = f.coulomb_positive.max(f.coulomb_negative);
         }
+        let mut armature = [0.0; MAX_JOINTS];
+        for (j, a) in model.armature().into_iter().enumerate().take(n) {
+            armature[j] = a;
+        }
         Ok(Self {
             n,
             comp,
@@ -329,6 +347,9 @@ impl Controller {
             rest_timer: 0.0,
             runaway_fired: false,
             telemetry: Telemetry::default(),
+            ws: Workspace::new(model),
+            armature,
+            hold: None,
             cfg,
         })
     }
@@ -381,6 +402,10 @@ impl Controller {
         if !tracking {
             self.estimate_external_torque(&tau_model, &i_dq);
         }
+        // the guiding button: released, hold the pose (then brake)
+        if !tracking && self.cfg.guiding == Guiding::Button && self.phase == Phase::Normal {
+            cmd.brake = self.guide(s.guide_button, &q_meas, &mut tau_joint);
+        }
         // 4. safety
         let mut flags = SafetyFlags::empty();
         if !tracking && self.phase == Phase::Normal {
@@ -399,6 +424,9 @@ impl Controller {
         t.qdd = self.qdd;
         t.i_meas = i_dq;
         t.tau_ext = self.tau_ext;
+        if cmd.brake {
+            flags |= SafetyFlags::BRAKED;
+        }
         t.flags = flags;
         cmd
     }
@@ -527,6 +555,32 @@ impl Controller {
             let delivered = self.gear[j] * self.motors[j].torque(i_dq[j]);
             let est = tau_model[j] - delivered;
             self.tau_ext[j] += alpha * (est - self.tau_ext[j]);
+        }
+    }
+
+    /// [`Guiding::Button`]: nothing while the button is held; released,
+    /// the hold of the pose where it was released added to `tau_joint`.
+    /// Returns whether the brakes are due.
+    fn guide(&mut self, pressed: bool, q_meas: &JointArray, tau_joint: &mut JointArray) -> bool {
+        if pressed {
+            self.hold = None;
+            return false;
+        }
+        let n = self.n;
+        if self.hold.is_none() {
+            // the joint inertias at the pose: H's diagonal plus the rotors'
+            let mut m = self.armature;
+            if let Ok(h) = zfd_core::mass_matrix(self.comp.robot(), &mut self.ws, &q_meas[..n]) {
+                for j in 0..n {
+                    m[j] += h[(j, j)];
+                }
+            }
+            self.hold = Some(GuideHold::new(q_meas, &m, n, &self.cfg.guide_hold));
+        }
+        let (dt, cfg) = (self.cfg.period, self.cfg.guide_hold);
+        match &mut self.hold {
+            Some(h) => h.step(q_meas, &self.qd, n, dt, &cfg, tau_joint),
+            None => false,
         }
     }
 

@@ -16,6 +16,10 @@ pub struct Sensors {
     pub encoder_counts: [i64; MAX_JOINTS],
     /// Measured phase currents \[A\].
     pub i_abc: [Abc; MAX_JOINTS],
+    /// The guiding (enabling) button on the flange is held: a drive's
+    /// digital input (CiA 402 0x60FD) on a real arm. Read only with
+    /// [`Guiding::Button`](crate::Guiding).
+    pub guide_button: bool,
 }
 
 /// What the drives take each period: the two ways a controller meets a

@@ -37,6 +37,7 @@ mod prelude {
 }
 
 mod controller;
+mod guiding;
 mod hardware;
 mod record;
 mod safety;
@@ -45,6 +46,7 @@ pub use controller::{
     check_model, loop_gains, Controller, ControllerConfig, Estimator, Reference, SafetyConfig,
     Telemetry, FULL_MODE_INERTIA_GAIN,
 };
+pub use guiding::{GuideHoldConfig, Guiding};
 pub use hardware::{
     check_has_mass, motor_params_for, DriveCommand, DriveMode, Hardware, HardwareError, Sensors,
 };

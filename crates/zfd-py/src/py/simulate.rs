@@ -73,7 +73,7 @@ fn apply_lock(robot: Robot, lock: &[(String, f64)]) -> PyResult<Robot> {
 /// does with the same options (the CLI's flags in snake_case). Returns the
 /// raw trace (every `decimate`-th tick). Releases the GIL.
 #[pyfunction]
-#[pyo3(signature = (scenario = "drag-j2", mode = "full", duration = None, seed = 0, *, ideal_sensors = false, coulomb_gain = None, viscous_gain = None, gravity_gain = None, inertia_gain = None, mass_scale = 1.0, friction_scale = 1.0, friction_spread = 0.0, substeps = 1, robot = None, plant = None, decimate = 1, realtime = false, drives = None, lock = None, drive_mode = "voltage", drive_loop_rate = 20000.0))]
+#[pyo3(signature = (scenario = "drag-j2", mode = "full", duration = None, seed = 0, *, ideal_sensors = false, coulomb_gain = None, viscous_gain = None, gravity_gain = None, inertia_gain = None, mass_scale = 1.0, friction_scale = 1.0, friction_spread = 0.0, substeps = 1, robot = None, plant = None, decimate = 1, realtime = false, drives = None, lock = None, drive_mode = "voltage", drive_loop_rate = 20000.0, guiding = "always"))]
 pub(super) fn simulate(
     py: Python<'_>,
     scenario: &str,
@@ -97,6 +97,7 @@ pub(super) fn simulate(
     lock: Option<&Bound<'_, PyAny>>,
     drive_mode: &str,
     drive_loop_rate: f64,
+    guiding: &str,
 ) -> PyResult<PyRawTrace> {
     let lock = match lock {
         Some(l) if !l.is_none() => lock_pairs_arg(l)?,
@@ -143,6 +144,7 @@ pub(super) fn simulate(
         decimate,
         drive_mode: drive_mode.into(),
         drive_loop_hz: drive_loop_rate,
+        guiding: guiding.into(),
     };
     let mut cfg = opts
         .to_config(robot)
