@@ -1,7 +1,7 @@
 //! The tick allocates nothing: a counting global allocator around
 //! `Controller::step`, in drag (compensation) and in tracking (a
-//! reference), on the paper arm and on the stock Panda, through a sensor
-//! fault's safe stop as well.
+//! reference, the guiding button's hold), on the paper arm and on the stock
+//! Panda, through a sensor fault's safe stop as well.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -47,9 +47,13 @@ static GLOBAL: Counting = Counting;
 /// compensator and the FOC all see changing input) and returns how many
 /// allocations they made.
 fn allocations_in_ticks(robot: &Robot, mode: Mode, reference: Option<&Reference>) -> usize {
+    allocations_with(robot, ControllerConfig::for_mode(mode), reference)
+}
+
+fn allocations_with(robot: &Robot, cfg: ControllerConfig, reference: Option<&Reference>) -> usize {
     let counts_per_rev = 1 << 17;
     let at_start = allocations();
-    let mut c = Controller::new(robot, counts_per_rev, ControllerConfig::for_mode(mode)).unwrap();
+    let mut c = Controller::new(robot, counts_per_rev, cfg).unwrap();
     assert!(
         allocations() > at_start,
         "the counter sees the construction's allocations"
@@ -62,6 +66,8 @@ fn allocations_in_ticks(robot: &Robot, mode: Mode, reference: Option<&Reference>
         for j in 0..robot.dof() {
             s.encoder_counts[j] = (k * (j as i64 + 1) * 37) % 40_000;
         }
+        // pressed and let go every 500 ticks: each release starts a hold
+        s.guide_button = (k / 500) % 2 == 1;
         let cmd = c.step(&s, reference);
         std::hint::black_box(cmd);
     }
