@@ -7,12 +7,11 @@
 //! (MTPA on a salient motor, `id = 0` otherwise) -> the FOC PI loop on the
 //! drive's own measurement of the currents and the rotor angle and speed
 //! (exact: a drive samples them itself, faster than the bus) -> a dq voltage
-//! held for that drive period. The loop is `zfd_pmsm`'s, tuned by the same
-//! rule as the controller's ([`zfd_pmsm::DEFAULT_BANDWIDTH_DIVISOR`] of the
-//! drive's rate).
+//! held for that drive period. The loop is the controller's
+//! ([`zfd_control::current_loop`]), at the drive's rate.
 
-use zfd_control::{HardwareError, MAX_JOINTS};
-use zfd_pmsm::{CurrentController, CurrentStrategy, Dq, FocConfig, Pmsm};
+use zfd_control::{current_loop, HardwareError, MAX_JOINTS};
+use zfd_pmsm::{CurrentController, CurrentStrategy, Dq, Pmsm};
 
 /// Default rate of the drives' current loops in torque mode \[Hz\]: 20 kHz,
 /// a common PWM and current-loop rate of servo drives.
@@ -54,19 +53,9 @@ impl DriveLoops {
         let mut foc = Vec::with_capacity(motors.len());
         let mut strategy = Vec::with_capacity(motors.len());
         for (j, m) in motors.iter().enumerate() {
-            let p = m.params();
-            let wc = core::f64::consts::TAU * rate / zfd_pmsm::DEFAULT_BANDWIDTH_DIVISOR;
-            let cfg = FocConfig::from_bandwidth(p, rate, wc)
-                .map_err(|source| HardwareError::Motor { joint: j, source })?;
-            foc.push(
-                CurrentController::new(m, cfg)
-                    .map_err(|source| HardwareError::Motor { joint: j, source })?,
-            );
-            strategy.push(if p.is_salient() {
-                CurrentStrategy::Mtpa
-            } else {
-                CurrentStrategy::ZeroD
-            });
+            let (f, s) = current_loop(m, j, rate)?;
+            foc.push(f);
+            strategy.push(s);
         }
         Ok(Self {
             foc,

@@ -122,10 +122,31 @@ pub enum PerJoint {
 
 impl PerJoint {
     /// Joint `j`'s value.
-    fn get(&self, j: usize) -> f64 {
+    pub fn get(&self, j: usize) -> f64 {
         match self {
             PerJoint::All(x) => *x,
             PerJoint::Each(v) => v[j],
+        }
+    }
+
+    /// Its values (one for [`PerJoint::All`]).
+    pub fn values(&self) -> &[f64] {
+        match self {
+            PerJoint::All(x) => core::slice::from_ref(x),
+            PerJoint::Each(v) => v,
+        }
+    }
+
+    /// Checks that it gives one value, or one for each of `n` joints
+    /// (option `what`, for the error).
+    pub fn check_len(&self, what: &'static str, n: usize) -> Result<(), OptionsError> {
+        match self {
+            PerJoint::Each(xs) if xs.len() != n => Err(OptionsError::PerJointLength {
+                what,
+                expected: n,
+                found: xs.len(),
+            }),
+            _ => Ok(()),
         }
     }
 }
@@ -153,21 +174,11 @@ impl core::str::FromStr for PerJoint {
 
 /// Checks a gain option against the robot's `n` joints.
 fn check_gain(name: &'static str, v: &Option<PerJoint>, n: usize) -> Result<(), OptionsError> {
-    let values: &[f64] = match v {
-        None => return Ok(()),
-        Some(PerJoint::All(x)) => core::slice::from_ref(x),
-        Some(PerJoint::Each(xs)) => {
-            if xs.len() != n {
-                return Err(OptionsError::PerJointLength {
-                    what: name,
-                    expected: n,
-                    found: xs.len(),
-                });
-            }
-            xs
-        }
+    let Some(v) = v else {
+        return Ok(());
     };
-    for &x in values {
+    v.check_len(name, n)?;
+    for &x in v.values() {
         if !x.is_finite() {
             return Err(out_of_range(name, x, "a finite number"));
         }

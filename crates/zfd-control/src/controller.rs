@@ -4,11 +4,11 @@
 
 use alloc::vec::Vec;
 use zfd_core::{Compensator, Gains, Mode, ModelError, Robot, SignModel, Workspace};
-use zfd_pmsm::{CurrentController, CurrentStrategy, Dq, FocConfig, Pmsm};
+use zfd_pmsm::{CurrentController, CurrentStrategy, Dq, Pmsm};
 
 use crate::guiding::{GuideHold, GuideHoldConfig, Guiding};
 use crate::hardware::{
-    check_has_mass, motor_params_for, DriveCommand, DriveMode, HardwareError, Sensors,
+    check_has_mass, current_loop, motor_params_for, DriveCommand, DriveMode, HardwareError, Sensors,
 };
 use crate::record::{JointArray, TermsRecord, MAX_JOINTS};
 use crate::safety::SafetyFlags;
@@ -285,18 +285,9 @@ impl Controller {
         for j in 0..n {
             let p = motor_params_for(model, j)?;
             let m = Pmsm::new(p).map_err(|source| HardwareError::Motor { joint: j, source })?;
-            let wc = core::f64::consts::TAU * fs / zfd_pmsm::DEFAULT_BANDWIDTH_DIVISOR;
-            let fc = FocConfig::from_bandwidth(&p, fs, wc)
-                .map_err(|source| HardwareError::Motor { joint: j, source })?;
-            foc.push(
-                CurrentController::new(&m, fc)
-                    .map_err(|source| HardwareError::Motor { joint: j, source })?,
-            );
-            strategy.push(if p.is_salient() {
-                CurrentStrategy::Mtpa
-            } else {
-                CurrentStrategy::ZeroD
-            });
+            let (f, s) = current_loop(&m, j, fs)?;
+            foc.push(f);
+            strategy.push(s);
             motors.push(m);
         }
         let mut gear = [1.0; MAX_JOINTS];

@@ -5,7 +5,7 @@
 
 use crate::prelude::*;
 use zfd_core::{ModelError, Robot, UnknownName};
-use zfd_pmsm::{Abc, Dq, MotorParams};
+use zfd_pmsm::{Abc, CurrentController, CurrentStrategy, Dq, FocConfig, MotorParams, Pmsm};
 
 use crate::record::{JointArray, MAX_JOINTS};
 
@@ -57,9 +57,6 @@ pub enum DriveMode {
 }
 
 impl DriveMode {
-    /// Every mode, in the order of the CLI's help.
-    pub const ALL: [DriveMode; 2] = [DriveMode::Torque, DriveMode::Voltage];
-
     /// The name the CLI and Python use (`"voltage"`, `"torque"`).
     pub fn name(self) -> &'static str {
         self.into()
@@ -150,6 +147,30 @@ pub fn motor_params_for(robot: &Robot, joint: usize) -> Result<MotorParams, Mode
     } else {
         base
     })
+}
+
+/// The current loop of `motor` (joint `joint`) sampled at `rate` \[Hz\]:
+/// `zfd_pmsm`'s FOC with a bandwidth of
+/// [`zfd_pmsm::DEFAULT_BANDWIDTH_DIVISOR`] of the rate, and its current
+/// strategy (MTPA on a salient motor, `id = 0` otherwise). What the
+/// controller runs in [`DriveMode::Voltage`] and a drive runs in
+/// [`DriveMode::Torque`].
+pub fn current_loop(
+    motor: &Pmsm,
+    joint: usize,
+    rate: f64,
+) -> Result<(CurrentController, CurrentStrategy), HardwareError> {
+    let p = motor.params();
+    let err = |source| HardwareError::Motor { joint, source };
+    let wc = core::f64::consts::TAU * rate / zfd_pmsm::DEFAULT_BANDWIDTH_DIVISOR;
+    let cfg = FocConfig::from_bandwidth(p, rate, wc).map_err(err)?;
+    let foc = CurrentController::new(motor, cfg).map_err(err)?;
+    let strategy = if p.is_salient() {
+        CurrentStrategy::Mtpa
+    } else {
+        CurrentStrategy::ZeroD
+    };
+    Ok((foc, strategy))
 }
 
 /// Errors of building the virtual hardware or the loop.

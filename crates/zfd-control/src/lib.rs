@@ -48,7 +48,8 @@ pub use controller::{
 };
 pub use guiding::{GuideHoldConfig, Guiding};
 pub use hardware::{
-    check_has_mass, motor_params_for, DriveCommand, DriveMode, Hardware, HardwareError, Sensors,
+    check_has_mass, current_loop, motor_params_for, DriveCommand, DriveMode, Hardware,
+    HardwareError, Sensors,
 };
 pub use record::{
     JointArray, JointChannel, Message, TermsRecord, TickRecord, JOINT_CHANNELS, MAX_JOINTS,

@@ -112,33 +112,24 @@ fn sign_name(s: SignModel) -> &'static str {
     }
 }
 
-/// A gain argument checked against `dof` joints: its value for joint `j`,
-/// or `None` when it was not given.
+/// A gain argument checked against `dof` joints (one value or one per
+/// joint, finite); `None` when it was not given.
 fn gain_arg(
-    name: &str,
+    name: &'static str,
     v: Option<&Bound<'_, PyAny>>,
     dof: usize,
 ) -> PyResult<Option<zfd::PerJoint>> {
-    let p = per_joint(name, v)?;
-    let values: Vec<f64> = match &p {
-        None => return Ok(None),
-        Some(zfd::PerJoint::All(x)) => vec![*x],
-        Some(zfd::PerJoint::Each(xs)) => {
-            if xs.len() != dof {
-                return Err(PyValueError::new_err(format!(
-                    "{name}: {} values for a robot of {dof} joints (give one value, or one per joint)",
-                    xs.len()
-                )));
-            }
-            xs.clone()
-        }
+    let Some(p) = per_joint(name, v)? else {
+        return Ok(None);
     };
-    if let Some(x) = values.iter().find(|x| !x.is_finite()) {
+    p.check_len(name, dof)
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    if let Some(x) = p.values().iter().find(|x| !x.is_finite()) {
         return Err(PyValueError::new_err(format!(
             "{name} must be finite, got {x}"
         )));
     }
-    Ok(p)
+    Ok(Some(p))
 }
 
 fn gains_dict(py: Python<'_>, g: Gains) -> PyResult<Bound<'_, PyDict>> {
@@ -148,14 +139,6 @@ fn gains_dict(py: Python<'_>, g: Gains) -> PyResult<Bound<'_, PyDict>> {
     d.set_item("coulomb", g.coulomb)?;
     d.set_item("inertia", g.inertia)?;
     Ok(d)
-}
-
-/// Joint `j`'s value of a gain argument, if it was given.
-fn gain_at(p: &Option<zfd::PerJoint>, j: usize) -> Option<f64> {
-    p.as_ref().map(|p| match p {
-        zfd::PerJoint::All(x) => *x,
-        zfd::PerJoint::Each(xs) => xs[j],
-    })
 }
 
 #[pymethods]
@@ -192,8 +175,8 @@ impl PyCompensator {
                 &mut g.inertia,
             ];
             for (slot, p) in slots.into_iter().zip(&given) {
-                if let Some(x) = gain_at(p, j) {
-                    *slot = x;
+                if let Some(p) = p {
+                    *slot = p.get(j);
                 }
             }
             g
