@@ -23,7 +23,7 @@ use crate::hardware::{Mismatch, PlantOptions, PlantTruth, SensorNoise, VirtualHa
 use crate::preflight::{check_inertia_at, first_non_finite};
 use crate::scenario::{FourierTrajectory, Scenario, ScenarioError, ScenarioKind};
 use zfd_control::{check_has_mass, DriveMode, Guiding, Hardware, HardwareError, Sensors};
-use zfd_control::{Controller, ControllerConfig, Reference};
+use zfd_control::{Controller, ControllerConfig, Reference, SafetyConfig};
 use zfd_control::{JointArray, TickRecord, MAX_JOINTS};
 
 use metrics::{Metrics, RunEnd};
@@ -79,6 +79,10 @@ pub struct SimConfig {
     /// When the controller compensates: always (default), or while the
     /// hand holds the guiding button (the hand holds it while it guides).
     pub guiding: Guiding,
+    /// The controller's safety settings: walls, velocity limit, the
+    /// runaway, fall and collision detectors (`None`: the mode's,
+    /// [`SafetyConfig::for_mode`]).
+    pub safety: Option<SafetyConfig>,
 }
 
 impl SimConfig {
@@ -104,6 +108,7 @@ impl SimConfig {
             drive_mode: DriveMode::Voltage,
             drive_loop_hz: crate::drive_loops::DEFAULT_DRIVE_LOOP_HZ,
             guiding: Guiding::Always,
+            safety: None,
         }
     }
 
@@ -172,6 +177,11 @@ pub struct Summary {
     pub drift_displacement: Option<f64>,
     /// Whether the runaway detector fired.
     pub runaway: bool,
+    /// Whether the fall detector fired (`stopped_by` names the cause).
+    pub fall_detected: bool,
+    /// When the first runaway, fall or collision reaction began \[s\]
+    /// (null: none).
+    pub stopped_at_s: Option<f64>,
     /// Number of safety events (walls, velocity limit, runaway, sensor faults; rising edges).
     pub safety_events: u64,
     /// Ticks with a torque, current or voltage saturation.
@@ -361,6 +371,9 @@ fn run_on<H: Hardware + PlantTruth>(
     ccfg.period = dt;
     ccfg.drive_mode = cfg.drive_mode;
     ccfg.guiding = cfg.guiding;
+    if let Some(s) = cfg.safety {
+        ccfg.safety = s;
+    }
     let ctrl = Controller::new(robot, hw.encoder_counts_per_rev(), ccfg)?;
     let hand = Operator::new(robot, &mut scen)?;
     let task = Task::new(cfg, &scen)?;
@@ -483,6 +496,7 @@ impl<H: Hardware + PlantTruth> Loop<'_, '_, H> {
             final_q,
             final_x,
             runaway: self.ctrl.runaway_fired(),
+            event: self.ctrl.safety_event(),
             replay: self.task.replay_error(),
             wall,
             deadline_misses: rt.as_ref().map_or(0, |r| r.misses),

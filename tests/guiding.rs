@@ -50,9 +50,13 @@ fn a_released_button_holds_the_pose_whatever_the_mass_error() {
             held.drift_displacement.unwrap(),
             always.drift_displacement.unwrap(),
         );
-        println!("{label}, mass x1.2: drift after release {d_held:.2e} rad with the button, {d_always:.2e} rad always on");
+        println!("{label}, mass x1.2: drift after release {d_held:.2e} rad with the button, {d_always:.2e} rad always on ({:?})", always.stopped_by);
         assert!(d_held < 1e-3, "{label}: {held:?}");
-        assert!(d_always > 0.1, "{label}: always-on falls: {always:?}");
+        // always on, the fall detector stops it (tests/fall_detection.rs)
+        assert!(
+            always.fall_detected && !always.reached_target,
+            "{label}: {always:?}"
+        );
         assert!(held.reached_target, "{label}: {held:?}");
     }
     // the stock arm with no hand at all: held from the start

@@ -38,7 +38,7 @@ fn a_run_the_runaway_detector_stopped_has_not_reached_its_target() {
         c.gains.viscous = 1.5;
     });
     assert!(s.runaway && !s.reached_target, "{s:?}");
-    assert_eq!(s.stopped_by.as_deref(), Some("runaway detector"));
+    assert_eq!(s.stopped_by.as_deref(), Some("runaway on joint 2 (joint2)"));
     // the UR10 with its drives file and a 20 % heavier true arm: said
     // "reached yes" with the detector fired before
     let s = sim(ur10(), ScenarioKind::DragJ2, |c| {
@@ -113,13 +113,16 @@ fn strict_exits_3_on_an_unreached_target_and_0_otherwise() {
     assert_eq!(o.status.code(), Some(0), "a completed run exits 0");
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(
-        text.contains("reached target        NO (stopped by the runaway detector)"),
+        text.contains("reached target        NO (stopped: runaway on joint 2 (joint2))"),
         "{text}"
     );
     let o = zfd(&[&over[..], &["--strict"]].concat());
     assert_eq!(o.status.code(), Some(3));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(err.trim(), "zfd: --strict: stopped by the runaway detector");
+    assert_eq!(
+        err.trim(),
+        "zfd: --strict: stopped: runaway on joint 2 (joint2)"
+    );
     let o = zfd(&[
         "simulate",
         "--scenario",

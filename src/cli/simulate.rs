@@ -212,11 +212,11 @@ pub(crate) fn simulate(a: SimulateArgs) -> Result<bool, Error> {
         print_summary(&out.summary, &out.joint_names, &prismatic, a.out.as_deref());
     }
     let s = &out.summary;
-    if a.strict && (!s.reached_target || s.safety_events > 0 || s.runaway) {
+    if a.strict && (!s.reached_target || s.safety_events > 0 || s.runaway || s.fall_detected) {
         eprintln!(
             "zfd: --strict: {}",
             match &s.stopped_by {
-                Some(why) => format!("stopped by the {why}"),
+                Some(why) => format!("stopped: {why}"),
                 None if !s.reached_target => "the target was not reached".to_string(),
                 None => format!("{} safety events", s.safety_events),
             }
@@ -315,7 +315,7 @@ fn drives_line(cfg: &SimConfig) -> String {
 fn print_summary(s: &Summary, names: &[String], prismatic: &[bool], out: Option<&Path>) {
     match (&s.stopped_by, s.reached_target) {
         (_, true) => println!("  reached target        yes"),
-        (Some(why), false) => println!("  reached target        NO (stopped by the {why})"),
+        (Some(why), false) => println!("  reached target        NO (stopped: {why})"),
         (None, false) => println!("  reached target        NO"),
     }
     let e = |x: Option<f64>| x.map_or("n/a".to_string(), |v| format!("{v:.3}"));
@@ -367,9 +367,11 @@ fn print_summary(s: &Summary, names: &[String], prismatic: &[bool], out: Option<
             g(s.replay_error_rms)
         );
     }
+    let yes_no = |b: bool| if b { "DETECTED" } else { "no" };
     println!(
-        "  runaway               {}   safety events {}   saturated ticks {}   deadline misses {}",
-        if s.runaway { "DETECTED" } else { "no" },
+        "  runaway               {}   fall {}   safety events {}   saturated ticks {}   deadline misses {}",
+        yes_no(s.runaway),
+        yes_no(s.fall_detected),
         s.safety_events,
         s.saturations,
         s.deadline_misses

@@ -66,7 +66,7 @@ struct Inner {
 /// | topic | schema | content (per joint unless stated) |
 /// | --- | --- | --- |
 /// | `/joint_states` | `zfd.JointStates` | `name`, true `position` \[rad\], `velocity` \[rad/s\], `effort` = `tau_joint` \[N*m\]; plus `tick` and `t` \[s\] |
-/// | `/joint_estimate` | `zfd.JointEstimate` | `position` = `q_est` \[rad\], `velocity` = `qd_est` \[rad/s\], `acceleration` = `qdd_est` \[rad/s^2\] |
+/// | `/joint_estimate` | `zfd.JointEstimate` | `position` = `q_est` \[rad\], `velocity` = `qd_est` \[rad/s\], `acceleration` = `qdd_est` \[rad/s^2\], `external_torque` = `tau_ext_est` (the momentum observer) \[N*m\] |
 /// | `/compensator` | `zfd.Compensator` | `gravity`, `coulomb`, `viscous`, `inertial`, `coriolis`, `rotor` \[N*m, joint side\], `tau_motor_cmd` \[N*m, motor side\], `safety` (bits) |
 /// | `/motors` | `zfd.Motors` | `i_d`, `i_q`, `i_d_ref`, `i_q_ref` \[A\], `u_d`, `u_q` \[V\] |
 /// | `/operator` | `zfd.Operator` | `tau_operator` \[N*m\], `force_operator` (3, base frame) \[N\] |

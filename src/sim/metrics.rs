@@ -9,8 +9,8 @@ use super::realtime::JitterStats;
 use super::teach::ReplayError;
 use super::{SimConfig, Summary};
 use crate::scenario::{Hand, Scenario, ScenarioKind};
+use zfd_control::{FallCause, Reference, SafetyEvent, SafetyFlags};
 use zfd_control::{JointArray, MAX_JOINTS};
-use zfd_control::{Reference, SafetyFlags};
 
 /// The running statistics of a run.
 #[derive(Clone, Debug)]
@@ -41,6 +41,8 @@ pub(super) struct Metrics {
     prev_flags: SafetyFlags,
     /// Every flag raised in the run.
     seen: SafetyFlags,
+    /// When the first runaway, fall or collision reaction began.
+    reaction_at: Option<f64>,
     /// Whether the tracking error is a metric (friction-sweep, excitation).
     tracks: bool,
     track_sq: f64,
@@ -58,6 +60,8 @@ pub(super) struct RunEnd {
     pub(super) final_x: Option<Vector3<f64>>,
     /// Whether the runaway detector fired.
     pub(super) runaway: bool,
+    /// The controller's first safety reaction.
+    pub(super) event: Option<SafetyEvent>,
     /// Teach-replay's replay error (zero otherwise).
     pub(super) replay: ReplayError,
     /// Wall-clock time of the run \[s\].
@@ -109,6 +113,7 @@ impl Metrics {
             events: 0,
             saturations: 0,
             seen: SafetyFlags::empty(),
+            reaction_at: None,
             tracks: matches!(
                 cfg.scenario,
                 ScenarioKind::FrictionSweep | ScenarioKind::Excitation
@@ -140,6 +145,10 @@ impl Metrics {
             self.track_max = self.track_max.max(e);
         }
         self.seen |= flags;
+        let reactions = SafetyFlags::RUNAWAY | SafetyFlags::FALL | SafetyFlags::COLLISION;
+        if self.reaction_at.is_none() && flags.intersects(reactions) {
+            self.reaction_at = Some(t);
+        }
         if let Some((effort, target_err)) = hand.effort {
             self.effort_sq += effort * effort;
             self.effort_n += 1;
@@ -176,9 +185,11 @@ impl Metrics {
 
     /// Why the run's result does not count, if a safety reaction stopped
     /// the arm or the drives saturated on more than 1 % of the ticks.
-    fn stopped_by(&self, runaway: bool, ticks: u64) -> Option<String> {
-        let share = self.saturations as f64 / ticks.max(1) as f64;
-        if runaway || self.seen.contains(SafetyFlags::RUNAWAY) {
+    fn stopped_by(&self, end: &RunEnd, names: &[String]) -> Option<String> {
+        let share = self.saturations as f64 / end.ticks.max(1) as f64;
+        if let Some(e) = end.event {
+            Some(describe(e, names))
+        } else if end.runaway || self.seen.contains(SafetyFlags::RUNAWAY) {
             Some("runaway detector".into())
         } else if self.seen.contains(SafetyFlags::SENSOR_FAULT) {
             Some("sensor fault".into())
@@ -198,6 +209,7 @@ impl Metrics {
     pub(super) fn finish(self, cfg: &SimConfig, scen: &Scenario, end: RunEnd) -> Summary {
         let dt = self.dt;
         let ticks = end.ticks;
+        let stopped_by = self.stopped_by(&end, cfg.robot.joint_names());
         let final_q = end.final_q;
         let replay = end.replay;
         let reached = match cfg.scenario {
@@ -220,7 +232,7 @@ impl Metrics {
         };
         let rms = |sq: f64, n: u64| (n > 0).then(|| (sq / n as f64).sqrt());
         let touched = self.effort_n > 0;
-        let stopped_by = self.stopped_by(end.runaway, ticks);
+
         let replays = cfg.scenario == ScenarioKind::TeachReplay;
         Summary {
             scenario: cfg.scenario.name().into(),
@@ -251,6 +263,8 @@ impl Metrics {
             drift_speed: self.release_q.is_some().then_some(self.drift_speed),
             drift_displacement: self.release_q.is_some().then_some(self.drift_disp),
             runaway: end.runaway,
+            fall_detected: matches!(end.event, Some(SafetyEvent::Fall(_))),
+            stopped_at_s: self.reaction_at,
             safety_events: self.events,
             saturations: self.saturations,
             deadline_misses: end.deadline_misses,
@@ -261,5 +275,34 @@ impl Metrics {
             replay_error_rms: (replays && replay.n > 0).then(|| replay.rms()),
             realtime: end.realtime,
         }
+    }
+}
+
+/// The safety reaction `e` in words, joints numbered from 1 with their
+/// names: "runaway on joint 2 (joint2)", "fall: unmodelled load of about
+/// 2.1 kg at the flange".
+fn describe(e: SafetyEvent, names: &[String]) -> String {
+    let joint = |j: usize| match names.get(j) {
+        Some(n) => format!("joint {} ({n})", j + 1),
+        None => format!("joint {}", j + 1),
+    };
+    match e {
+        SafetyEvent::Runaway { joint: j } => format!("runaway on {}", joint(j)),
+        SafetyEvent::Fall(FallCause::Load { mass }) if mass >= 0.0 => {
+            format!("fall: unmodelled load of about {mass:.1} kg at the flange")
+        }
+        SafetyEvent::Fall(FallCause::Load { mass }) => format!(
+            "fall: the model carries about {:.1} kg at the flange that the arm does not",
+            -mass
+        ),
+        SafetyEvent::Fall(FallCause::MassError { scale }) if scale >= 1.0 => format!(
+            "fall: the arm is about {:.0} % heavier than its model",
+            100.0 * (scale - 1.0)
+        ),
+        SafetyEvent::Fall(FallCause::MassError { scale }) => format!(
+            "fall: the arm is about {:.0} % lighter than its model",
+            100.0 * (1.0 - scale)
+        ),
+        SafetyEvent::Collision { joint: j } => format!("collision, seen first on {}", joint(j)),
     }
 }

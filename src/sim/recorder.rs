@@ -67,6 +67,7 @@ impl<'s> Recorder<'s> {
         rec.q_est = tel.q;
         rec.qd_est = tel.qd;
         rec.qdd_est = tel.qdd;
+        rec.tau_ext_est = tel.tau_obs;
         rec.tau_operator = hand.tau;
         rec.tau_motor_cmd = tel.tau_motor;
         rec.terms = tel.terms;

@@ -6,10 +6,12 @@ use alloc::vec::Vec;
 use zfd_core::{Compensator, Gains, Mode, ModelError, Robot, SignModel, Workspace};
 use zfd_pmsm::{CurrentController, CurrentStrategy, Dq, Pmsm};
 
+use crate::fall::{FallCause, FallConfig, FallDetector, FallInputs};
 use crate::guiding::{GuideHold, GuideHoldConfig, Guiding};
 use crate::hardware::{
     check_has_mass, current_loop, motor_params_for, DriveCommand, DriveMode, HardwareError, Sensors,
 };
+use crate::observer::{MomentumObserver, ObserverConfig};
 use crate::record::{JointArray, TermsRecord, MAX_JOINTS};
 use crate::safety::SafetyFlags;
 
@@ -66,6 +68,8 @@ pub struct SafetyConfig {
     pub brake_damping: f64,
     /// Whether the runaway detector is on.
     pub runaway_detection: bool,
+    /// The fall detector.
+    pub fall: FallConfig,
 }
 
 impl Default for SafetyConfig {
@@ -81,7 +85,25 @@ impl Default for SafetyConfig {
             runaway_time: 0.1,
             brake_damping: 30.0,
             runaway_detection: true,
+            fall: FallConfig::default(),
         }
+    }
+}
+
+impl SafetyConfig {
+    /// The defaults for a compensation mode: every detector on, but the
+    /// fall detector in [`Mode::Full`] only. In `gravity` and
+    /// `gravity-friction` the hand carries the arm's inertia (and in
+    /// `gravity` its friction): a drag's push then shows in the momentum
+    /// observer as a torque of a fifth of the arm's gravity, shaped like it
+    /// (the joints it does not push are held by their static friction in
+    /// the ratio of the inertia coupling, which is close to gravity's),
+    /// and the detector cannot tell it from a 20 % mass error (measured on
+    /// the paper arm's drag-j2: 3.9 N*m against |G| = 19.6 N*m).
+    pub fn for_mode(mode: Mode) -> Self {
+        let mut s = Self::default();
+        s.fall.enabled = mode == Mode::Full;
+        s
     }
 }
 
@@ -127,6 +149,8 @@ pub struct ControllerConfig {
     pub guiding: Guiding,
     /// The hold after the guiding button is released.
     pub guide_hold: GuideHoldConfig,
+    /// The momentum observer of the external torque.
+    pub observer: ObserverConfig,
 }
 
 impl ControllerConfig {
@@ -140,13 +164,14 @@ impl ControllerConfig {
                 velocity_scale: 0.01,
             },
             estimator: Estimator::default(),
-            safety: SafetyConfig::default(),
+            safety: SafetyConfig::for_mode(mode),
             period: 1e-4,
             tracking_kp: 400.0,
             tracking_kd: 40.0,
             drive_mode: DriveMode::Voltage,
             guiding: Guiding::Always,
             guide_hold: GuideHoldConfig::default(),
+            observer: ObserverConfig::default(),
         }
     }
 }
@@ -193,6 +218,8 @@ pub struct Telemetry {
     pub u: [Dq; MAX_JOINTS],
     /// Estimated external torque, low-pass filtered \[N*m\].
     pub tau_ext: JointArray,
+    /// External torque by the momentum observer \[N*m\].
+    pub tau_obs: JointArray,
     /// Safety bits.
     pub flags: SafetyFlags,
 }
@@ -202,7 +229,28 @@ enum Phase {
     Normal,
     Braking,
     Holding,
+    /// A fall or a collision: the hold of a pose, then the brakes.
+    SafeHold,
     Stopped,
+}
+
+/// The first safety reaction of a run: what stopped the drag.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SafetyEvent {
+    /// A joint sped up against the external torque (over-compensation):
+    /// braked to rest and held there.
+    Runaway {
+        /// The joint (index from 0).
+        joint: usize,
+    },
+    /// The arm accelerated with no operator (see `FallConfig`): held where
+    /// the fall began, then braked.
+    Fall(FallCause),
+    /// A collision: held where it was detected, then braked.
+    Collision {
+        /// The joint whose residual crossed its threshold first.
+        joint: usize,
+    },
 }
 
 /// The zero-force-drag controller. One [`Controller::step`] per period.
@@ -221,6 +269,8 @@ pub struct Controller {
     wall_margin: JointArray,
     vmax: JointArray,
     tau_max_motor: JointArray,
+    /// Effort limits, joint side \[N*m or N\].
+    effort: JointArray,
     coulomb: JointArray,
     counts_to_rad: f64,
     initialised: bool,
@@ -233,6 +283,10 @@ pub struct Controller {
     hold_q: JointArray,
     rest_timer: f64,
     runaway_fired: bool,
+    event: Option<SafetyEvent>,
+    fall: FallDetector,
+    /// The fastest joint when the fall detector fired.
+    fall_joint: usize,
     telemetry: Telemetry,
     /// The model's workspace, for the hold's inertia (`Guiding::Button`).
     ws: Workspace,
@@ -240,6 +294,14 @@ pub struct Controller {
     armature: JointArray,
     /// The hold while the guiding button is released.
     hold: Option<GuideHold>,
+    /// The momentum observer.
+    observer: MomentumObserver,
+    /// The model's `G + C qd + F` at the estimate (this tick).
+    nonlinear: JointArray,
+    /// The model's `G` at the estimate (this tick).
+    gravity_model: JointArray,
+    /// Rotor viscous loss seen at each joint, `r^2 b` \[N*m*s/rad\].
+    rotor_damping: JointArray,
 }
 
 impl Controller {
@@ -296,6 +358,7 @@ impl Controller {
         let mut vmax = [f64::INFINITY; MAX_JOINTS];
         let mut wall_margin = [0.0; MAX_JOINTS];
         let mut tau_max_motor = [f64::INFINITY; MAX_JOINTS];
+        let mut effort = [f64::INFINITY; MAX_JOINTS];
         let mut coulomb = [0.0; MAX_JOINTS];
         for j in 0..n {
             gear[j] = model.drive()[j].gear_ratio;
@@ -305,12 +368,17 @@ impl Controller {
             wall_margin[j] = cfg.safety.wall_margin.min(0.25 * (l.upper - l.lower));
             vmax[j] = l.velocity;
             tau_max_motor[j] = l.effort / gear[j];
+            effort[j] = l.effort;
             let f = model.friction()[j];
             coulomb[j] = f.coulomb_positive.max(f.coulomb_negative);
         }
         let mut armature = [0.0; MAX_JOINTS];
         for (j, a) in model.armature().into_iter().enumerate().take(n) {
             armature[j] = a;
+        }
+        let mut rotor_damping = [0.0; MAX_JOINTS];
+        for j in 0..n {
+            rotor_damping[j] = gear[j] * gear[j] * motors[j].params().viscous_loss;
         }
         Ok(Self {
             n,
@@ -325,6 +393,7 @@ impl Controller {
             wall_margin,
             vmax,
             tau_max_motor,
+            effort,
             coulomb,
             counts_to_rad: core::f64::consts::TAU / counts_per_rev as f64,
             initialised: false,
@@ -337,10 +406,17 @@ impl Controller {
             hold_q: [0.0; MAX_JOINTS],
             rest_timer: 0.0,
             runaway_fired: false,
+            event: None,
+            fall: FallDetector::new(),
+            fall_joint: 0,
             telemetry: Telemetry::default(),
             ws: Workspace::new(model),
             armature,
             hold: None,
+            observer: MomentumObserver::new(&cfg.observer),
+            nonlinear: [0.0; MAX_JOINTS],
+            gravity_model: [0.0; MAX_JOINTS],
+            rotor_damping,
             cfg,
         })
     }
@@ -348,6 +424,11 @@ impl Controller {
     /// Whether the runaway detector has fired in this run.
     pub fn runaway_fired(&self) -> bool {
         self.runaway_fired
+    }
+
+    /// The first safety reaction of the run, if any.
+    pub fn safety_event(&self) -> Option<SafetyEvent> {
+        self.event
     }
 
     /// The last tick's telemetry.
@@ -390,15 +471,32 @@ impl Controller {
             self.telemetry.flags = SafetyFlags::SENSOR_FAULT | SafetyFlags::BRAKED;
             return cmd;
         }
+        let delivered = self.delivered(&i_dq);
         if !tracking {
-            self.estimate_external_torque(&tau_model, &i_dq);
+            self.estimate_external_torque(&tau_model, &delivered);
+        }
+        self.observe(&delivered);
+        // with the guiding button the operator's hand is on the arm while
+        // it compensates, and the button's release holds it: no fall to
+        // look for
+        let always_on = self.cfg.guiding == Guiding::Always;
+        if !tracking && always_on && self.phase == Phase::Normal && self.cfg.safety.fall.enabled {
+            self.detect_fall();
+        }
+        let mut flags = SafetyFlags::empty();
+        if self.phase == Phase::SafeHold {
+            self.refine_fall();
+            cmd.brake = self.safe_hold(&q_meas, &mut tau_joint);
+            flags |= match self.event {
+                Some(SafetyEvent::Collision { .. }) => SafetyFlags::COLLISION,
+                _ => SafetyFlags::FALL,
+            };
         }
         // the guiding button: released, hold the pose (then brake)
         if !tracking && self.cfg.guiding == Guiding::Button && self.phase == Phase::Normal {
             cmd.brake = self.guide(s.guide_button, &q_meas, &mut tau_joint);
         }
         // 4. safety
-        let mut flags = SafetyFlags::empty();
         if !tracking && self.phase == Phase::Normal {
             flags |= self.limit(&mut tau_joint);
         }
@@ -531,22 +629,54 @@ impl Controller {
         }
         for j in 0..n {
             tau_model[j] = terms.nominal_joint[j];
+            self.nonlinear[j] = terms.nominal_nonlinear[j];
+            self.gravity_model[j] = terms.nominal_gravity[j];
         }
         true
     }
 
+    /// The joint torque the motors deliver through the gears, `r Te`, from
+    /// the measured currents `i_dq`.
+    #[inline]
+    fn delivered(&self, i_dq: &[Dq; MAX_JOINTS]) -> JointArray {
+        let mut d = [0.0; MAX_JOINTS];
+        for j in 0..self.n {
+            d[j] = self.gear[j] * self.motors[j].torque(i_dq[j]);
+        }
+        d
+    }
+
     /// The estimated external torque, low-pass filtered (10 ms): what the
     /// model says the motion needs (`tau_model`) minus what the motors
-    /// deliver (from the measured currents `i_dq`).
+    /// deliver (`delivered`). The runaway detector reads it.
     #[inline]
-    fn estimate_external_torque(&mut self, tau_model: &JointArray, i_dq: &[Dq; MAX_JOINTS]) {
+    fn estimate_external_torque(&mut self, tau_model: &JointArray, delivered: &JointArray) {
         let dt = self.cfg.period;
         let alpha = dt / (dt + 0.01);
         for j in 0..self.n {
-            let delivered = self.gear[j] * self.motors[j].torque(i_dq[j]);
-            let est = tau_model[j] - delivered;
+            let est = tau_model[j] - delivered[j];
             self.tau_ext[j] += alpha * (est - self.tau_ext[j]);
         }
+    }
+
+    /// One step of the momentum observer on the motors' torque
+    /// (`delivered`, less the rotors' viscous loss) and the model at the
+    /// estimate; its residual into the telemetry.
+    #[inline]
+    fn observe(&mut self, delivered: &JointArray) {
+        let n = self.n;
+        let mut tau = [0.0; MAX_JOINTS];
+        for j in 0..n {
+            tau[j] = delivered[j] - self.rotor_damping[j] * self.qd[j];
+        }
+        // a state the compensator took is finite: CRBA cannot fail on it
+        if let Ok(h) = zfd_core::mass_matrix(self.comp.robot(), &mut self.ws, &self.q[..n]) {
+            let arm = &self.armature;
+            let m = |i: usize, j: usize| h[(i, j)] + if i == j { arm[i] } else { 0.0 };
+            self.observer
+                .step(m, &self.qd, &tau, &self.nonlinear, n, self.cfg.period);
+        }
+        self.telemetry.tau_obs = *self.observer.residual();
     }
 
     /// [`Guiding::Button`]: nothing while the button is held; released,
@@ -566,12 +696,160 @@ impl Controller {
                     m[j] += h[(j, j)];
                 }
             }
-            self.hold = Some(GuideHold::new(q_meas, &m, n, &self.cfg.guide_hold));
+            self.hold = Some(GuideHold::new(
+                q_meas,
+                &m,
+                &self.effort,
+                n,
+                &self.cfg.guide_hold,
+            ));
         }
         let (dt, cfg) = (self.cfg.period, self.cfg.guide_hold);
         match &mut self.hold {
             Some(h) => h.step(q_meas, &self.qd, n, dt, &cfg, tau_joint),
             None => false,
+        }
+    }
+
+    /// The fall detector's evaluation on this tick's residual (the fit
+    /// only when the motion is driven by it and speeding up); on a fall,
+    /// the hold of the pose where it began.
+    fn detect_fall(&mut self) {
+        let n = self.n;
+        let cfg = self.cfg.safety.fall;
+        let r = *self.observer.residual();
+        self.fall.track_rest(&cfg, &self.qd, n, self.cfg.period);
+        self.fall.track_residual(&r, n);
+        if !FallDetector::may_be_falling(&cfg, &r, &self.qd, &self.qdd, n) {
+            self.fall.clear();
+            return;
+        }
+        let hand_budget = self.hand_budget();
+        let robot = self.comp.robot();
+        let g = robot.gravity();
+        let Ok(jac) = zfd_core::jacobian(robot, &mut self.ws, &self.q[..n], n - 1) else {
+            return;
+        };
+        let jf = |a: usize, j: usize| jac[(a, j)];
+        let x = FallInputs {
+            r: &r,
+            gravity_model: &self.gravity_model,
+            jacobian: &jf,
+            g,
+            hand_budget,
+            n,
+        };
+        if let Some((cause, start)) = self.fall.evaluate(&cfg, &x, &self.q, self.cfg.period) {
+            self.event.get_or_insert(SafetyEvent::Fall(cause));
+            self.fall_joint = (0..n)
+                .max_by(|&a, &b| self.qd[a].abs().total_cmp(&self.qd[b].abs()))
+                .unwrap_or(0);
+            self.start_safe_hold(&start);
+        }
+    }
+
+    /// While a fall's hold keeps the arm at rest, before the brakes, the
+    /// cause's estimate from the residual there (the gravity error alone,
+    /// no motion, no lag), low-pass filtered over 50 ms. A residual that
+    /// has gone at rest (under the detector's smallest share of `|G|`, half
+    /// a second into the hold) was no gravity error but over-compensated
+    /// friction: the event becomes a runaway of the joint that was fastest.
+    fn refine_fall(&mut self) {
+        let n = self.n;
+        let Some(SafetyEvent::Fall(old)) = self.event else {
+            return;
+        };
+        let settling = self.hold.map_or(0.0, |h| h.elapsed());
+        let braking = settling + self.cfg.period >= self.cfg.guide_hold.brake_after;
+        if settling < 0.3 || braking || self.qd[..n].iter().any(|v| v.abs() > 0.005) {
+            return;
+        }
+        let robot = self.comp.robot();
+        let g = robot.gravity();
+        let Ok(jac) = zfd_core::jacobian(robot, &mut self.ws, &self.q[..n], n - 1) else {
+            return;
+        };
+        let jf = |a: usize, j: usize| jac[(a, j)];
+        let x = FallInputs {
+            r: self.observer.residual(),
+            gravity_model: &self.gravity_model,
+            jacobian: &jf,
+            g,
+            hand_budget: 0.0,
+            n,
+        };
+        let r_size = x.r[..n].iter().map(|v| v * v).sum::<f64>().sqrt();
+        let g_size = self.gravity_model[..n]
+            .iter()
+            .map(|v| v * v)
+            .sum::<f64>()
+            .sqrt();
+        if settling >= 0.5 && r_size < self.cfg.safety.fall.min_share * g_size {
+            self.event = Some(SafetyEvent::Runaway {
+                joint: self.fall_joint,
+            });
+            self.runaway_fired = true;
+            return;
+        }
+        let a = self.cfg.period / 0.05;
+        let new = match (old, crate::fall::refit(old, &x)) {
+            (FallCause::MassError { scale: s0 }, Some(FallCause::MassError { scale })) => {
+                FallCause::MassError {
+                    scale: s0 + a * (scale - s0),
+                }
+            }
+            (FallCause::Load { mass: m0 }, Some(FallCause::Load { mass })) => FallCause::Load {
+                mass: m0 + a * (mass - m0),
+            },
+            (o, _) => o,
+        };
+        self.event = Some(SafetyEvent::Fall(new));
+    }
+
+    /// The size of the friction the compensator leaves to the hand at
+    /// the estimated speed: `(1 - kc) Fc + (1 - kv) Fv |qd|` on the joints
+    /// whose gains are under 1.
+    fn hand_budget(&self) -> f64 {
+        let gains = self.comp.joint_gains();
+        let fr = self.comp.robot().friction();
+        let mut sq = 0.0;
+        for j in 0..self.n {
+            let (k, f) = (gains[j], fr[j]);
+            let b = (1.0 - k.coulomb).max(0.0) * self.coulomb[j]
+                + (1.0 - k.viscous).max(0.0) * f.viscous * self.qd[j].abs();
+            sq += b * b;
+        }
+        sq.sqrt()
+    }
+
+    /// Starts the hold of `pose` (the guiding button's hold: PID on the
+    /// encoder angles, brakes after its time) that a fall or a collision
+    /// ends the drag with.
+    fn start_safe_hold(&mut self, pose: &JointArray) {
+        let n = self.n;
+        let mut m = self.armature;
+        if let Ok(h) = zfd_core::mass_matrix(self.comp.robot(), &mut self.ws, &pose[..n]) {
+            for j in 0..n {
+                m[j] += h[(j, j)];
+            }
+        }
+        self.hold = Some(GuideHold::new(
+            pose,
+            &m,
+            &self.effort,
+            n,
+            &self.cfg.guide_hold,
+        ));
+        self.phase = Phase::SafeHold;
+    }
+
+    /// The hold of a fall or a collision, added to the compensation;
+    /// whether the brakes are due.
+    fn safe_hold(&mut self, q_meas: &JointArray, tau_joint: &mut JointArray) -> bool {
+        let (n, dt, cfg) = (self.n, self.cfg.period, self.cfg.guide_hold);
+        match &mut self.hold {
+            Some(h) => h.step(q_meas, &self.qd, n, dt, &cfg, tau_joint),
+            None => true,
         }
     }
 
@@ -612,9 +890,10 @@ impl Controller {
                 } else {
                     self.runaway_timer[j] = 0.0;
                 }
-                if self.runaway_timer[j] >= sc.runaway_time {
+                if self.runaway_timer[j] >= sc.runaway_time && self.phase == Phase::Normal {
                     self.phase = Phase::Braking;
                     self.runaway_fired = true;
+                    self.event.get_or_insert(SafetyEvent::Runaway { joint: j });
                 }
             }
         }

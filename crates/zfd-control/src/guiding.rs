@@ -77,6 +77,9 @@ impl Default for GuideHoldConfig {
     }
 }
 
+/// The largest error of a hold \[rad or m\]: pushed farther, it gives way.
+pub(crate) const MAX_HOLD_ERROR: f64 = 0.02;
+
 /// The state of a hold.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct GuideHold {
@@ -85,12 +88,22 @@ pub(crate) struct GuideHold {
     kp: JointArray,
     ki: JointArray,
     kd: JointArray,
+    /// Bound of the integral term \[N*m or N\]: half the joint's effort
+    /// limit, so that a hand pushing against the hold does not wind it up.
+    i_max: JointArray,
     timer: f64,
 }
 
 impl GuideHold {
-    /// A hold of the pose `q` for joints of inertia `m` \[kg*m^2 or kg\].
-    pub(crate) fn new(q: &JointArray, m: &JointArray, n: usize, cfg: &GuideHoldConfig) -> Self {
+    /// A hold of the pose `q` for joints of inertia `m` \[kg*m^2 or kg\]
+    /// and effort limits `effort` \[N*m or N\].
+    pub(crate) fn new(
+        q: &JointArray,
+        m: &JointArray,
+        effort: &JointArray,
+        n: usize,
+        cfg: &GuideHoldConfig,
+    ) -> Self {
         let w = core::f64::consts::TAU * cfg.bandwidth_hz;
         let mut h = Self {
             q: *q,
@@ -98,14 +111,21 @@ impl GuideHold {
             kp: [0.0; MAX_JOINTS],
             ki: [0.0; MAX_JOINTS],
             kd: [0.0; MAX_JOINTS],
+            i_max: [0.0; MAX_JOINTS],
             timer: 0.0,
         };
         for j in 0..n {
             h.kp[j] = 3.0 * m[j] * w * w;
             h.ki[j] = m[j] * w * w * w;
             h.kd[j] = 3.0 * m[j] * w;
+            h.i_max[j] = 0.5 * effort[j];
         }
         h
+    }
+
+    /// Time since the hold began \[s\].
+    pub(crate) fn elapsed(&self) -> f64 {
+        self.timer
     }
 
     /// One period `dt` at the measured `q` and estimated `qd`: adds the
@@ -121,8 +141,20 @@ impl GuideHold {
     ) -> bool {
         self.timer += dt;
         for j in 0..n {
-            let e = self.q[j] - q[j];
+            // pushed farther than MAX_HOLD_ERROR, the hold gives way and
+            // holds where it was pushed to (it never swings the arm back
+            // from afar)
+            let mut e = self.q[j] - q[j];
+            if e.abs() > MAX_HOLD_ERROR {
+                self.q[j] = q[j] + MAX_HOLD_ERROR.copysign(e);
+                e = MAX_HOLD_ERROR.copysign(e);
+            }
             self.integral[j] += e * dt;
+            // anti-windup: the integral term stays within +-i_max
+            if self.ki[j] > 0.0 {
+                let lim = self.i_max[j] / self.ki[j];
+                self.integral[j] = self.integral[j].clamp(-lim, lim);
+            }
             tau_joint[j] += self.kp[j] * e + self.ki[j] * self.integral[j] - self.kd[j] * qd[j];
         }
         self.timer >= cfg.brake_after

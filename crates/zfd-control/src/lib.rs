@@ -37,20 +37,24 @@ mod prelude {
 }
 
 mod controller;
+mod fall;
 mod guiding;
 mod hardware;
+mod observer;
 mod record;
 mod safety;
 
 pub use controller::{
     check_model, loop_gains, Controller, ControllerConfig, Estimator, Reference, SafetyConfig,
-    Telemetry, FULL_MODE_INERTIA_GAIN,
+    SafetyEvent, Telemetry, FULL_MODE_INERTIA_GAIN,
 };
+pub use fall::{FallCause, FallConfig};
 pub use guiding::{GuideHoldConfig, Guiding};
 pub use hardware::{
     check_has_mass, current_loop, motor_params_for, DriveCommand, DriveMode, Hardware,
     HardwareError, Sensors,
 };
+pub use observer::ObserverConfig;
 pub use record::{
     JointArray, JointChannel, Message, TermsRecord, TickRecord, JOINT_CHANNELS, MAX_JOINTS,
 };

@@ -46,6 +46,10 @@ pub struct TickRecord {
     pub qd_est: JointArray,
     /// Estimated joint accelerations \[rad/s^2\].
     pub qdd_est: JointArray,
+    /// External joint torque the controller's momentum observer estimates
+    /// (what the model does not explain: the hand, a collision, a model
+    /// error) \[N*m\].
+    pub tau_ext_est: JointArray,
     /// Torque the operator's hand applies, joint side \[N*m\].
     pub tau_operator: JointArray,
     /// Joint torque the motors deliver through the gears, `r Te` \[N*m\].
@@ -170,12 +174,13 @@ macro_rules! channel {
 
 /// Every per-joint channel of a [`TickRecord`], within a message in the
 /// order of the message's fields.
-pub const JOINT_CHANNELS: [JointChannel; 20] = [
+pub const JOINT_CHANNELS: [JointChannel; 21] = [
     channel!("q", JointStates."position", "True joint positions [rad]", q),
     channel!("qd", JointStates."velocity", "True joint velocities [rad/s]", qd),
     channel!("q_est", JointEstimate."position", "Estimated joint positions [rad]", q_est),
     channel!("qd_est", JointEstimate."velocity", "Estimated joint velocities [rad/s]", qd_est),
     channel!("qdd_est", JointEstimate."acceleration", "Estimated joint accelerations [rad/s^2]", qdd_est),
+    channel!("tau_ext_est", JointEstimate."external_torque", "External joint torque by the momentum observer [N*m]", tau_ext_est),
     channel!("tau_operator", Operator."tau_operator", "Operator torque, joint side [N*m]", tau_operator),
     channel!("tau_joint", JointStates."effort", "Joint torque the motors deliver through the gears [N*m]", tau_joint),
     channel!(term gravity, "Gravity term [N*m]"),

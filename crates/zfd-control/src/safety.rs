@@ -21,6 +21,11 @@ bitflags::bitflags! {
         const SENSOR_FAULT = 1 << 6;
         /// The brakes are engaged.
         const BRAKED = 1 << 7;
+        /// The fall detector fired (the arm holds the pose where it began
+        /// to fall).
+        const FALL = 1 << 8;
+        /// The collision detector fired (the arm holds where it was).
+        const COLLISION = 1 << 9;
         /// Any saturation bit.
         const SATURATIONS = Self::TORQUE_SATURATED.bits()
             | Self::CURRENT_SATURATED.bits()
@@ -29,7 +34,9 @@ bitflags::bitflags! {
         const EVENTS = Self::WALL.bits()
             | Self::VELOCITY_LIMIT.bits()
             | Self::RUNAWAY.bits()
-            | Self::SENSOR_FAULT.bits();
+            | Self::SENSOR_FAULT.bits()
+            | Self::FALL.bits()
+            | Self::COLLISION.bits();
     }
 }
 
@@ -37,7 +44,7 @@ impl SafetyFlags {
     /// The single bits with their names in snake case (`wall`,
     /// `velocity_limit`, ...; Python's `trace.flags`), in bit order.
     pub fn named_bits() -> impl Iterator<Item = (&'static str, SafetyFlags)> {
-        const SNAKE: [&str; 8] = [
+        const SNAKE: [&str; 10] = [
             "wall",
             "velocity_limit",
             "torque_saturated",
@@ -46,6 +53,8 @@ impl SafetyFlags {
             "runaway",
             "sensor_fault",
             "braked",
+            "fall",
+            "collision",
         ];
         SNAKE
             .into_iter()

@@ -143,6 +143,13 @@ pub struct Terms {
     /// it with the torque the motors deliver to estimate external (operator)
     /// torque.
     pub nominal_joint: DVector<f64>,
+    /// The model's gravity `G(q)` with gain 1, whatever the gains (the fall
+    /// detector's hypothesis of a mass error).
+    pub nominal_gravity: DVector<f64>,
+    /// The model's `G(q) + C(q, qd) qd + F(qd)` with every gain at 1:
+    /// `nominal_joint` without the acceleration's `H qdd` and rotor terms
+    /// (a momentum observer's input).
+    pub nominal_nonlinear: DVector<f64>,
 }
 
 impl Terms {
@@ -157,7 +164,9 @@ impl Terms {
             rotor: z.clone(),
             tau_joint: z.clone(),
             tau_motor: z.clone(),
-            nominal_joint: z,
+            nominal_joint: z.clone(),
+            nominal_gravity: z.clone(),
+            nominal_nonlinear: z,
         }
     }
 }
@@ -303,6 +312,8 @@ impl Compensator {
         let otj = &mut o.tau_joint.as_mut_slice()[..n];
         let onj = &mut o.nominal_joint.as_mut_slice()[..n];
         let otm = &mut o.tau_motor.as_mut_slice()[..n];
+        let ong = &mut o.nominal_gravity.as_mut_slice()[..n];
+        let onl = &mut o.nominal_nonlinear.as_mut_slice()[..n];
         for i in 0..n {
             let (f, d, k) = (&fr[i], &dr[i], gains[i]);
             // the model's terms once, then the gains
@@ -322,6 +333,8 @@ impl Compensator {
                 + k.coulomb * coulomb;
             otj[i] = t;
             onj[i] = g + hq + cq + viscous + coulomb + rotor;
+            ong[i] = g;
+            onl[i] = g + cq + viscous + coulomb;
             otm[i] = t / d.gear_ratio;
         }
         Ok(&self.out)

@@ -78,7 +78,8 @@ class Trace:
 
     * ``t`` (N,) simulated time at the start of the tick [s]; ``tick`` (N,) tick index.
     * ``q``, ``qd`` (N, n) the true joint state [rad, rad/s].
-    * ``q_est``, ``qd_est``, ``qdd_est`` (N, n) the controller's estimate [rad, rad/s, rad/s^2].
+    * ``q_est``, ``qd_est``, ``qdd_est`` (N, n) the controller's estimate [rad, rad/s, rad/s^2];
+      ``tau_ext_est`` (N, n) the external torque its momentum observer estimates [N*m].
     * ``tau_operator`` (N, n) the operator's hand, joint side [N*m];
       ``force_operator`` (N, 3) at the flange, base frame [N] (Cartesian scenarios).
     * ``tau_joint`` (N, n) the torque the motors deliver through the gears [N*m];
@@ -89,7 +90,7 @@ class Trace:
       gravity, coulomb, viscous, inertial, coriolis, rotor.
     * ``safety`` (N,) uint32 bits; ``flags`` dict of (N,) bool arrays by
       name (wall, velocity_limit, torque_saturated, current_saturated,
-      voltage_saturated, runaway, sensor_fault, braked).
+      voltage_saturated, runaway, sensor_fault, braked, fall, collision).
     * ``summary`` the run's metrics (the CLI's ``--json``), ``run`` its
       description, ``joint_names``, ``robot`` (or None).
     """
@@ -101,6 +102,7 @@ class Trace:
     q_est: np.ndarray
     qd_est: np.ndarray
     qdd_est: np.ndarray
+    tau_ext_est: np.ndarray
     tau_operator: np.ndarray
     tau_joint: np.ndarray
     tau_motor_cmd: np.ndarray
