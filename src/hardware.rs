@@ -4,8 +4,8 @@
 //! the arm, quantised motor encoders and optional sensor noise.
 
 use zfd_core::{
-    forward_dynamics_armature, mass_matrix, JointFriction, ModelError, PreparedFriction, Robot,
-    SignModel, Stribeck, Workspace,
+    forward_dynamics_armature, mass_matrix, JointFriction, ModelError, Payload, PreparedFriction,
+    Robot, SignModel, Stribeck, Workspace,
 };
 use zfd_pmsm::{inverse_clarke, inverse_park, Dq, Pmsm};
 
@@ -71,6 +71,11 @@ pub struct Mismatch {
     /// Relative spread of a random per-joint friction scale (uniform in
     /// `1 +- spread`, drawn from the seed).
     pub friction_spread: f64,
+    /// A load the true arm carries at its flange that the controller's
+    /// model does not have (0 kg: none): mass, centre of mass and inertia
+    /// in the flange frame (the last moving joint's child link; see
+    /// [`Payload`]).
+    pub payload: Payload,
 }
 
 impl Default for Mismatch {
@@ -79,6 +84,7 @@ impl Default for Mismatch {
             mass_scale: 1.0,
             friction_scale: 1.0,
             friction_spread: 0.0,
+            payload: Payload::default(),
         }
     }
 }
@@ -255,11 +261,14 @@ impl VirtualHardware {
     pub fn new(model: &Robot, q0: &[f64], opts: PlantOptions) -> Result<Self, HardwareError> {
         let n = check_plant_options(model, q0, &opts)?;
         let mut rng = Rng::new(opts.seed ^ 0x5eed_0fa1);
-        let robot = if opts.mismatch.mass_scale != 1.0 {
+        let mut robot = if opts.mismatch.mass_scale != 1.0 {
             model.with_scaled_inertials(opts.mismatch.mass_scale)?
         } else {
             model.clone()
         };
+        if !opts.mismatch.payload.is_none() {
+            robot = robot.with_payload(&opts.mismatch.payload)?;
+        }
         let friction = true_friction(model, &opts, &mut rng);
         let mut motors = Vec::with_capacity(n);
         for j in 0..n {

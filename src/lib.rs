@@ -40,7 +40,7 @@ pub use hardware::{
     stiff_substeps, Mismatch, PlantOptions, SensorNoise, VirtualHardware, STIFF_STEP_LIMIT,
 };
 pub use log::{read_log, LogError, LogOptions, LogStats, LoggedRun, McapLogger, RunInfo};
-pub use options::{OptionsError, PerJoint, SimOptions};
+pub use options::{load_tool, OptionsError, PerJoint, SimOptions};
 pub use preflight::{check_inertia_at, PIVOT_TOLERANCE};
 pub use rng::Rng;
 pub use robot_spec::{load_robot, load_robot_with_report, parse_lock, LoadError, RobotSpec};

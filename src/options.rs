@@ -4,7 +4,7 @@
 //! the same thing.
 
 use crate::{loop_gains, DriveMode, Mismatch, ScenarioKind, SensorNoise, SimConfig};
-use zfd_core::{Gains, Mode, Robot, UnknownName};
+use zfd_core::{Gains, Mode, Payload, PayloadError, Robot, ToolFile, UnknownName};
 
 /// The options of `zfd simulate` (flags in snake_case), with the CLI's defaults.
 #[derive(Clone, Debug)]
@@ -46,6 +46,12 @@ pub struct SimOptions {
     pub drive_loop_hz: f64,
     /// `--guiding`: `always` or `button`.
     pub guiding: String,
+    /// `--payload`: a load on the true arm's flange that the controller's
+    /// model does not have (`None` or 0 kg: none).
+    pub payload: Option<Payload>,
+    /// `--tool`: the controller's model of the tool at the flange (`None`:
+    /// none), e.g. an identified payload ([`load_tool`]).
+    pub tool: Option<Payload>,
 }
 
 impl Default for SimOptions {
@@ -69,6 +75,8 @@ impl Default for SimOptions {
             drive_mode: DriveMode::default().name().into(),
             drive_loop_hz: crate::drive_loops::DEFAULT_DRIVE_LOOP_HZ,
             guiding: zfd_control::Guiding::default().name().into(),
+            payload: None,
+            tool: None,
         }
     }
 }
@@ -100,6 +108,41 @@ pub enum OptionsError {
         /// What it must be.
         reason: &'static str,
     },
+    /// A payload or tool refused (bad number, impossible inertia).
+    #[error(transparent)]
+    Payload(#[from] PayloadError),
+    /// A tool file that could not be read.
+    #[error("--tool {path}: {message}")]
+    ToolRead {
+        /// The file.
+        path: String,
+        /// The OS error.
+        message: String,
+    },
+    /// A tool file whose content was refused.
+    #[error("--tool {path}: {source}")]
+    Tool {
+        /// The file.
+        path: String,
+        /// What is wrong with it.
+        source: PayloadError,
+    },
+}
+
+/// Reads a tool file (`zfd simulate --tool FILE`, `zfd calibrate payload
+/// --out` writes one): JSON with `mass` \[kg\], `com` (three numbers, m,
+/// flange frame) and optionally `inertia` (`[ixx, ixy, ixz, iyy, iyz,
+/// izz]` about the COM, kg*m^2; `null`: a point mass); see [`ToolFile`].
+pub fn load_tool(path: &std::path::Path) -> Result<Payload, OptionsError> {
+    let shown = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| OptionsError::ToolRead {
+        path: shown.clone(),
+        message: e.to_string(),
+    })?;
+    ToolFile::parse(&text).map_err(|source| OptionsError::Tool {
+        path: shown,
+        source,
+    })
 }
 
 fn out_of_range(what: &'static str, value: f64, reason: &'static str) -> OptionsError {
@@ -250,7 +293,11 @@ impl SimOptions {
             mass_scale: self.mass_scale,
             friction_scale: self.friction_scale,
             friction_spread: self.friction_spread,
+            payload: self.payload.unwrap_or_default(),
         };
+        cfg.mismatch.payload.validate()?;
+        cfg.tool = self.tool.unwrap_or_default();
+        cfg.tool.validate()?;
         cfg.trace_decimate = self.decimate;
         Ok(cfg)
     }
@@ -278,7 +325,7 @@ impl SimOptions {
             Some(PerJoint::Each(xs)) => serde_json::json!(xs),
             _ => serde_json::json!(x),
         };
-        serde_json::json!({
+        let mut js = serde_json::json!({
             "gains": {
                 "gravity": each(&self.gravity_gain, g.gravity),
                 "viscous": each(&self.viscous_gain, g.viscous),
@@ -295,7 +342,17 @@ impl SimOptions {
             "guiding": cfg.guiding.name(),
             "decimate": self.decimate,
             "robot": robot_spec,
-        })
-        .to_string()
+        });
+        // written only when given, so that a run without them logs what it did before
+        let body =
+            |p: &Payload| serde_json::json!({"mass": p.mass, "com": p.com, "inertia": p.inertia});
+        if let Some(o) = js.as_object_mut() {
+            for (key, p) in [("payload", &self.payload), ("tool", &self.tool)] {
+                if let Some(p) = p.filter(|p| !p.is_none()) {
+                    o.insert(key.into(), body(&p));
+                }
+            }
+        }
+        js.to_string()
     }
 }

@@ -17,7 +17,7 @@ mod teach;
 use std::time::Instant;
 
 use serde::Serialize;
-use zfd_core::{Gains, JointFriction, Mode, Robot};
+use zfd_core::{Gains, JointFriction, Mode, Payload, Robot};
 
 use crate::hardware::{Mismatch, PlantOptions, PlantTruth, SensorNoise, VirtualHardware};
 use crate::preflight::{check_inertia_at, first_non_finite};
@@ -79,6 +79,10 @@ pub struct SimConfig {
     /// When the controller compensates: always (default), or while the
     /// hand holds the guiding button (the hand holds it while it guides).
     pub guiding: Guiding,
+    /// The controller's model of the tool at the flange (0 kg: none): the
+    /// controller runs on `robot` with it ([`Robot::with_payload`]), the
+    /// plant is `robot` without it, with `mismatch.payload` instead.
+    pub tool: Payload,
 }
 
 impl SimConfig {
@@ -104,6 +108,7 @@ impl SimConfig {
             drive_mode: DriveMode::Voltage,
             drive_loop_hz: crate::drive_loops::DEFAULT_DRIVE_LOOP_HZ,
             guiding: Guiding::Always,
+            tool: Payload::default(),
         }
     }
 
@@ -319,6 +324,21 @@ pub fn run(
         }
         .into());
     }
+    // the plant: the model without the controller's tool
+    let plant_robot = match &cfg.plant_friction {
+        Some(f) => Some(robot.with_friction(f).map_err(HardwareError::from)?),
+        None => None,
+    };
+    let with_tool;
+    let cfg = if cfg.tool.is_none() {
+        cfg
+    } else {
+        with_tool = SimConfig {
+            robot: robot.with_payload(&cfg.tool).map_err(HardwareError::from)?,
+            ..cfg.clone()
+        };
+        &with_tool
+    };
     let scen = start(cfg)?;
     let plant_opts = PlantOptions {
         period: 1.0 / cfg.rate_hz,
@@ -328,10 +348,6 @@ pub fn run(
         seed: cfg.seed,
         drive_loop_hz: cfg.drive_loop_hz,
         ..PlantOptions::default()
-    };
-    let plant_robot = match &cfg.plant_friction {
-        Some(f) => Some(robot.with_friction(f).map_err(HardwareError::from)?),
-        None => None,
     };
     let mut hw = VirtualHardware::new(plant_robot.as_ref().unwrap_or(robot), &scen.q0, plant_opts)?;
     run_on(cfg, scen, &mut hw, sink, progress)

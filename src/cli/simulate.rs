@@ -99,6 +99,19 @@ pub(crate) struct SimulateArgs {
     /// the brakes after 2 s, whatever the model's error).
     #[arg(long, default_value = "always", value_name = "always|button")]
     guiding: String,
+    /// Mismatch: the true arm carries a load at its flange that the
+    /// controller's model does not have: MASS@X,Y,Z (kg; its centre of
+    /// mass in m in the flange frame, the last joint's child link), or
+    /// MASS@X,Y,Z@IXX,IXY,IXZ,IYY,IYZ,IZZ with its inertia about the centre
+    /// of mass (kg*m^2, flange axes; default a point mass). docs/payload.md.
+    #[arg(long, value_name = "MASS@X,Y,Z")]
+    payload: Option<zfd_core::Payload>,
+    /// The controller's model of the tool at the flange: a JSON file with
+    /// mass (kg), com (three numbers, m, flange frame) and optionally
+    /// inertia ([ixx, ixy, ixz, iyy, iyz, izz] about the COM, kg*m^2),
+    /// e.g. the file `zfd calibrate payload --out` writes.
+    #[arg(long, value_name = "FILE.json")]
+    tool: Option<PathBuf>,
 }
 
 /// The run's MCAP log, if `--out` asked for one, as the loop's tick sink.
@@ -124,7 +137,10 @@ impl TickSink for Logger {
 /// `Ok(false)`: the run completed but `--strict` refuses its result (a
 /// safety event or an unreached target); the binary exits 3.
 pub(crate) fn simulate(a: SimulateArgs) -> Result<bool, Error> {
-    let opts = sim_options(&a);
+    let mut opts = sim_options(&a);
+    if let Some(path) = &a.tool {
+        opts.tool = Some(zfd::load_tool(path)?);
+    }
     if let Some(path) = &a.out {
         check_log_path(path)?;
     }
@@ -248,6 +264,8 @@ fn sim_options(a: &SimulateArgs) -> SimOptions {
         drive_mode: a.drive_mode.clone(),
         drive_loop_hz: a.drive_loop_rate,
         guiding: a.guiding.clone(),
+        payload: a.payload,
+        tool: None,
     }
 }
 

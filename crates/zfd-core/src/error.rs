@@ -66,6 +66,9 @@ pub enum ModelError {
         /// The principal moments, ascending.
         moments: [f64; 3],
     },
+    /// A payload refused ([`Robot::with_payload`](crate::Robot::with_payload)).
+    #[error(transparent)]
+    Payload(#[from] crate::payload::PayloadError),
     /// A parameter was outside its valid range (a non-positive gear ratio,
     /// a negative friction coefficient, an inverted limit, ...).
     #[error("{what} of {name} = {value} is invalid: {reason}")]

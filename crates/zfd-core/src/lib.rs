@@ -79,6 +79,7 @@ mod io;
 mod lock;
 mod model;
 mod model_json;
+mod payload;
 mod regressor;
 #[cfg(feature = "std")]
 mod urdf;
@@ -102,6 +103,7 @@ pub use io::{
 };
 pub use model::{Frame, JointLimits, JointType, MdhExtras, MdhJoint, MotorSpec, Robot, MAX_DOF};
 pub use model_json::{InertiaSpec, OriginSpec, TreeInertial, TreeJoint, TreeSpec};
+pub use payload::{Payload, PayloadError, ToolFile, MAX_PAYLOAD_COM_M, MAX_PAYLOAD_KG};
 pub use regressor::{
     regressor, BaseParameters, RegressorWorkspace, PARAMETER_NAMES, PARAMETER_UNITS,
     PARAMS_PER_BODY,

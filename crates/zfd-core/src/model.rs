@@ -26,6 +26,7 @@ use crate::drive::{DriveSource, DriveTrain};
 use crate::error::{ModelError, Result};
 use crate::friction::JointFriction;
 use crate::inertial::Inertial;
+use crate::payload::Payload;
 use crate::warning::ModelWarning;
 
 mod build;
@@ -512,19 +513,34 @@ impl Robot {
             rj.inertial.mass *= factor;
             rj.inertial.inertia *= factor;
         }
-        let mut r = Self::from_raw(
-            self.name.clone(),
-            self.base_link.clone(),
-            self.gravity,
-            raw,
-            self.motors.clone(),
-            self.encoder_counts_per_rev,
-            self.control_rate_hz,
-            None,
-        )?;
-        if let Some(t) = &self.mdh {
-            r.mdh = Some(t.clone());
+        self.with_raw_inertials(raw)
+    }
+
+    /// The same robot carrying `payload` at its flange: the payload's
+    /// mass, centre of mass and inertia (in the flange frame, the last
+    /// moving joint's child link; see [`Payload`]) combined with that
+    /// link's by the parallel-axis theorem. A payload of 0 kg gives the
+    /// robot unchanged (bit for bit).
+    pub fn with_payload(&self, payload: &Payload) -> Result<Self> {
+        payload.validate()?;
+        if payload.is_none() {
+            return Ok(self.clone());
         }
+        let mut raw = self.raw.clone();
+        let Some(last) = raw.iter_mut().filter(|rj| rj.kind.is_some()).last() else {
+            return Err(ModelError::UnsupportedDof {
+                found: 0,
+                max: MAX_DOF,
+            });
+        };
+        last.inertial = last.inertial.combined(&payload.inertial());
+        self.with_raw_inertials(raw)
+    }
+
+    /// The robot rebuilt with other inertials in `raw` (the rest, the MDH
+    /// table and the loader's warnings kept).
+    fn with_raw_inertials(&self, raw: Vec<RawJoint>) -> Result<Self> {
+        let mut r = self.rebuilt(raw, self.motors.clone(), self.encoder_counts_per_rev)?;
         r.keep_loader_warnings(&self.warnings);
         Ok(r)
     }
