@@ -49,7 +49,8 @@
 //! identification's columns and block-averaged equations from the records),
 //! `least_squares` (normal equations and their column-scaled solve),
 //! `from_log` (reading a run's MCAP log for identification), `excitation`
-//! (designing an exciting trajectory) and `runs` (the simulations for
+//! (designing an exciting trajectory), `payload` and `payload_fit` (the
+//! payload wizard and its least squares) and `runs` (the simulations for
 //! identification and for comparing two controller models).
 
 use std::path::PathBuf;
@@ -63,6 +64,8 @@ mod excitation;
 mod from_log;
 mod identify;
 mod least_squares;
+mod payload;
+mod payload_fit;
 mod regressor;
 mod runs;
 mod sweep;
@@ -73,6 +76,7 @@ pub use identify::{
     identification_json, identify, Identification, IdentifyOptions, Parameter, ParameterSet,
     StateSource, Validation,
 };
+pub use payload::{identify_payload, PayloadIdentification, PayloadOptions, PayloadReport};
 pub use runs::{compare_drag, record_run};
 pub use sweep::{sweep, JamCriteria, SweepOptions, SweepPoint, SweepResult};
 
@@ -165,6 +169,12 @@ pub enum CalibError {
     /// No candidate trajectory stayed within the torque limits.
     #[error("excitation: no trajectory within the torque limits was found")]
     NoFeasibleExcitation,
+    /// Building the virtual hardware or the controller failed.
+    #[error(transparent)]
+    Hardware(#[from] zfd_control::HardwareError),
+    /// The payload wizard's run failed.
+    #[error("payload wizard: {0}")]
+    Wizard(String),
     /// Writing a file failed.
     #[error("{path}: {message}")]
     Io {

@@ -12,6 +12,7 @@ use zfd_core::{AutoDriveReport, Robot};
 
 pub(crate) mod calibrate;
 pub(crate) mod model;
+pub(crate) mod payload;
 pub(crate) mod simulate;
 
 // The doc comments of the CLI's types are its help texts (see main.rs): no

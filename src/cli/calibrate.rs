@@ -28,6 +28,10 @@ pub(crate) enum CalibrateAction {
     /// Drag-j2 with the true model and with another (e.g. identified) model
     /// as the controller's, on the same plant: compare the operator's effort.
     Check(CheckArgs),
+    /// The payload wizard: identify the mass and centre of mass of a load
+    /// at the flange on the virtual arm from a few poses, with standard
+    /// errors; write a tool file for `zfd simulate --tool`.
+    Payload(crate::cli::payload::PayloadArgs),
 }
 
 #[derive(Args, Debug)]
@@ -137,6 +141,7 @@ pub(crate) fn calibrate(action: CalibrateAction) -> Result<(), Error> {
         CalibrateAction::Identify(a) => identify(a),
         CalibrateAction::Excitation(a) => excitation(a),
         CalibrateAction::Check(a) => check(a),
+        CalibrateAction::Payload(a) => crate::cli::payload::payload(a),
     }
 }
 

@@ -1,0 +1,96 @@
+//! `zfd calibrate payload`: the payload wizard on the virtual arm
+//! (`zfd::identify_payload`), its summary or JSON, and the tool file
+//! `--tool` reads back.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use zfd::{PayloadIdentification, PayloadOptions};
+
+use crate::cli::{self, Error, RobotArgs};
+
+#[derive(Args, Debug)]
+#[command(
+    allow_negative_numbers = true,
+    after_help = "Example:\n  zfd calibrate payload --payload 2.0@0,0,0.05 --out tool.json\n  zfd simulate --scenario drag-release --payload 2.0@0,0,0.05 --tool tool.json\n\nThe true arm carries --payload; the controller does not know it (or knows --tool as a prior).\nThe wizard visits --poses poses chosen for what they tell of the mass and centre of mass\n(different wrist orientations), sweeps every joint slowly through +-0.06 rad and back at each\n(a sliding joint's friction has a known sign and cancels between the two passes, a joint at rest\nholds anything within its static friction), and fits the torques the model does not explain to\nthe gravity of a point mass at the flange, with standard errors from the fit's residuals. The\ncentre of mass is in the flange frame: the last joint's child link. The inertia is not\nidentified (null). docs/payload.md."
+)]
+pub(crate) struct PayloadArgs {
+    /// The arm (the controller's model, without the payload).
+    #[command(flatten)]
+    robot: RobotArgs,
+    /// The load the virtual arm carries: MASS@X,Y,Z (kg; centre of mass in
+    /// m, flange frame) or MASS@X,Y,Z@IXX,IXY,IXZ,IYY,IYZ,IZZ.
+    #[arg(long, value_name = "MASS@X,Y,Z")]
+    payload: Option<zfd_core::Payload>,
+    /// The controller's prior model of the load during the wizard (a tool
+    /// file); the result is the whole payload either way.
+    #[arg(long, value_name = "FILE.json")]
+    tool: Option<PathBuf>,
+    /// Poses the wizard visits (3 to 64).
+    #[arg(long, default_value_t = 8, value_name = "N")]
+    poses: usize,
+    /// No sensor noise (encoders are still quantised).
+    #[arg(long)]
+    ideal_sensors: bool,
+    /// Seed of the sensor noise.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Print the identification as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Write the identification as a tool file (JSON; --tool reads it).
+    #[arg(long, value_name = "FILE.json")]
+    out: Option<PathBuf>,
+}
+
+/// `zfd calibrate payload`.
+pub(crate) fn payload(a: PayloadArgs) -> Result<(), Error> {
+    let robot = cli::load(&a.robot)?;
+    zfd::check_model(&robot)?;
+    let prior = match &a.tool {
+        Some(p) => zfd::load_tool(p)?,
+        None => zfd_core::Payload::default(),
+    };
+    let opts = PayloadOptions {
+        payload: a.payload.unwrap_or_default(),
+        prior,
+        poses: a.poses,
+        noise: (!a.ideal_sensors).then(zfd::SensorNoise::default),
+        seed: a.seed,
+        ..PayloadOptions::default()
+    };
+    let id = zfd::identify_payload(&robot, &opts)?;
+    let js = serde_json::to_string_pretty(&id)?;
+    if let Some(path) = &a.out {
+        cli::write_atomically(path, format!("{js}\n").as_bytes())?;
+    }
+    if a.json {
+        println!("{js}");
+    } else {
+        print_summary(&id, a.out.as_deref());
+    }
+    Ok(())
+}
+
+fn print_summary(id: &PayloadIdentification, out: Option<&std::path::Path>) {
+    let r = &id.identification;
+    println!(
+        "zfd calibrate payload: {} poses, {:.1} s simulated, joints {}",
+        r.poses.len(),
+        r.duration_s,
+        r.joints.join(", ")
+    );
+    println!(
+        "  mass                  {:.4} +- {:.4} kg",
+        id.mass, id.mass_std
+    );
+    let c = id.com.map(|x| format!("{:.4}", x)).join(", ");
+    let s = id.com_std.map(|x| format!("{:.4}", x)).join(", ");
+    println!("  centre of mass        ({c}) +- ({s}) m, flange frame");
+    println!("  inertia               not identified");
+    let res: Vec<String> = r.residual_rms.iter().map(|x| format!("{x:.2e}")).collect();
+    println!("  residual rms [N*m]    {}", res.join(", "));
+    if let Some(p) = out {
+        println!("  tool file             {}", p.display());
+    }
+}
