@@ -20,7 +20,7 @@ pub(crate) struct PayloadArgs {
     robot: RobotArgs,
     /// The load the virtual arm carries: MASS@X,Y,Z (kg; centre of mass in
     /// m, flange frame) or MASS@X,Y,Z@IXX,IXY,IXZ,IYY,IYZ,IZZ.
-    #[arg(long, value_name = "MASS@X,Y,Z")]
+    #[arg(long, value_name = "MASS@X,Y,Z", allow_hyphen_values = true)]
     payload: Option<zfd_core::Payload>,
     /// The controller's prior model of the load during the wizard (a tool
     /// file); the result is the whole payload either way.

@@ -104,7 +104,7 @@ pub(crate) struct SimulateArgs {
     /// mass in m in the flange frame, the last joint's child link), or
     /// MASS@X,Y,Z@IXX,IXY,IXZ,IYY,IYZ,IZZ with its inertia about the centre
     /// of mass (kg*m^2, flange axes; default a point mass). docs/payload.md.
-    #[arg(long, value_name = "MASS@X,Y,Z")]
+    #[arg(long, value_name = "MASS@X,Y,Z", allow_hyphen_values = true)]
     payload: Option<zfd_core::Payload>,
     /// The controller's model of the tool at the flange: a JSON file with
     /// mass (kg), com (three numbers, m, flange frame) and optionally

@@ -1,0 +1,299 @@
+//! Payload and tool (issue 16, item 1): `zfd calibrate payload` identifies
+//! the mass within 3 % and the centre of mass within 5 mm over 5 seeds with
+//! the default sensor noise, on the paper arm and the UR10; the identified
+//! tool makes `drag-release` with the payload reach its target and hold
+//! within 1e-3 rad; bad payloads and tool files are refused with one line
+//! and exit 2; no payload (or 0 kg) leaves every output as it was.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use zfd::{identify_payload, run, PayloadOptions, ScenarioKind, SimConfig, SimOptions, Summary};
+use zfd_core::{gravity_torque, DrivesFile, Payload, Robot, Workspace};
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
+}
+
+fn ur10() -> Robot {
+    let r = Robot::from_urdf_file(data("ur10_robot.urdf")).unwrap();
+    r.with_drives_file(&DrivesFile::from_file(data("ur10.drives.json")).unwrap())
+        .unwrap()
+}
+
+fn zfd(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_zfd"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// The goal: mass within 3 %, COM within 5 mm, on 5 seeds. Prints the
+/// figures (`cargo test --release --test payload -- --nocapture`).
+fn check_accuracy(label: &str, robot: &Robot, payload: Payload) {
+    for seed in 0..5 {
+        let opts = PayloadOptions {
+            payload,
+            seed,
+            ..PayloadOptions::default()
+        };
+        let id = identify_payload(robot, &opts).unwrap();
+        let dm = (id.mass - payload.mass) / payload.mass;
+        let dc: f64 = (0..3)
+            .map(|i| (id.com[i] - payload.com[i]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        eprintln!(
+            "{label} {}@{:?} seed {seed}: mass {:.5} kg ({:+.3} %, std {:.5}), com {:?} (error {:.3} mm, std {:?} mm)",
+            payload.mass,
+            payload.com,
+            id.mass,
+            100.0 * dm,
+            id.mass_std,
+            id.com.map(|x| (x * 1e5).round() / 1e5),
+            dc * 1e3,
+            id.com_std.map(|x| (x * 1e6).round() / 1e3),
+        );
+        assert!(dm.abs() < 0.03, "{label} seed {seed}: mass {}", id.mass);
+        assert!(dc < 5e-3, "{label} seed {seed}: com {:?}", id.com);
+        assert!(id.inertia.is_none() && id.inertia_std.is_none());
+        assert!(id.mass_std > 0.0 && id.mass_std.is_finite());
+        assert!(id.com_std.iter().all(|s| *s > 0.0 && s.is_finite()));
+    }
+}
+
+fn centred() -> Payload {
+    Payload::point(2.0, [0.0, 0.0, 0.05]).unwrap()
+}
+
+fn offset() -> Payload {
+    Payload::point(1.5, [0.03, -0.02, 0.08]).unwrap()
+}
+
+#[test]
+fn paper_arm_centred_payload_within_3_percent_and_5_mm() {
+    check_accuracy("paper-arm", &Robot::paper_arm(), centred());
+}
+
+#[test]
+fn paper_arm_offset_payload_within_3_percent_and_5_mm() {
+    check_accuracy("paper-arm", &Robot::paper_arm(), offset());
+}
+
+#[test]
+fn ur10_centred_payload_within_3_percent_and_5_mm() {
+    check_accuracy("ur10", &ur10(), centred());
+}
+
+#[test]
+fn ur10_offset_payload_within_3_percent_and_5_mm() {
+    check_accuracy("ur10", &ur10(), offset());
+}
+
+fn drag_release(payload: Payload, tool: Payload) -> Summary {
+    let mut cfg = SimConfig::new(ScenarioKind::DragRelease);
+    cfg.mismatch.payload = payload;
+    cfg.tool = tool;
+    run(&cfg, None, None).unwrap().summary
+}
+
+/// The CLI's round trip: `calibrate payload --out`, then `simulate --tool`.
+#[test]
+fn drag_release_with_the_identified_tool_reaches_and_holds() {
+    let dir = tempfile::tempdir().unwrap();
+    let tool = dir.path().join("identified.json");
+    let tool = tool.to_str().unwrap();
+    let out = zfd(&[
+        "calibrate",
+        "payload",
+        "--payload",
+        "2.0@0,0,0.05",
+        "--out",
+        tool,
+    ]);
+    assert!(out.status.success(), "{out:?}");
+    let run = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec![
+            "simulate",
+            "--scenario",
+            "drag-release",
+            "--payload",
+            "2.0@0,0,0.05",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        let out = zfd(&args);
+        assert!(out.status.success(), "{out:?}");
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let with = run(&["--tool", tool]);
+    eprintln!(
+        "drag-release --payload 2.0@0,0,0.05 --tool identified.json: reached {}, drift speed {}, displacement {}",
+        with["reached_target"], with["drift_speed"], with["drift_displacement"]
+    );
+    assert_eq!(with["reached_target"], true, "{with}");
+    assert!(
+        with["drift_displacement"].as_f64().unwrap() < 1e-3,
+        "{with}"
+    );
+    // without the tool: only recorded (fall detection is another item)
+    let without = run(&[]);
+    eprintln!(
+        "drag-release --payload 2.0@0,0,0.05 without --tool: reached {}, drift speed {}, displacement {}, safety events {}",
+        without["reached_target"],
+        without["drift_speed"],
+        without["drift_displacement"],
+        without["safety_events"]
+    );
+}
+
+#[test]
+fn a_tool_equal_to_the_payload_is_no_mismatch() {
+    // the controller's model with the tool is the true arm: the drift is
+    // what it is without any payload
+    let p = centred();
+    let s = drag_release(p, p);
+    assert!(s.reached_target, "{s:?}");
+    assert!(s.drift_displacement.unwrap() < 1e-4, "{s:?}");
+}
+
+fn same_but_wall_clock(a: &Summary, b: &Summary) {
+    let mut a = a.clone();
+    let mut b = b.clone();
+    a.wall_time_s = 0.0;
+    b.wall_time_s = 0.0;
+    a.realtime_factor = 0.0;
+    b.realtime_factor = 0.0;
+    assert_eq!(a, b);
+}
+
+#[test]
+fn no_payload_or_zero_kg_changes_nothing() {
+    let base = drag_release(Payload::default(), Payload::default());
+    let zero = Payload::point(0.0, [0.1, 0.2, 0.3]).unwrap();
+    same_but_wall_clock(&base, &drag_release(zero, zero));
+    // the model itself, bit for bit
+    let r = Robot::paper_arm();
+    let z = r.with_payload(&zero).unwrap();
+    let q = [0.3, 0.6, -0.9, 0.3, 1.2, 0.4];
+    let g = |r: &Robot| {
+        gravity_torque(r, &mut Workspace::new(r), &q)
+            .unwrap()
+            .clone()
+    };
+    assert_eq!(g(&r), g(&z));
+    assert_eq!(r.body_inertials(), z.body_inertials());
+    // and the options written into a log
+    let opts = SimOptions::default();
+    let cfg = opts.to_config(Robot::paper_arm()).unwrap();
+    let with_zero = SimOptions {
+        payload: Some(zero),
+        tool: Some(zero),
+        ..SimOptions::default()
+    };
+    assert_eq!(
+        opts.options_json(&cfg, "paper-arm"),
+        with_zero.options_json(&cfg, "paper-arm")
+    );
+}
+
+#[test]
+fn with_payload_combines_by_the_parallel_axis_theorem() {
+    let r = Robot::paper_arm();
+    let p = Payload::new(1.0, [0.0, 0.0, 0.1], [0.01, 0.0, 0.0, 0.02, 0.0, 0.03]).unwrap();
+    let loaded = r.with_payload(&p).unwrap();
+    let (a, b) = (r.body_inertials()[5], loaded.body_inertials()[5]);
+    assert!((b.mass - a.mass - 1.0).abs() < 1e-12);
+    let h = a.first_moment() + nalgebra::Vector3::new(0.0, 0.0, 0.1);
+    assert!((b.first_moment() - h).norm() < 1e-12);
+    // about the flange origin the inertias add, the payload's shifted by m d^2
+    let i = a.inertia_about_origin()
+        + nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(0.02, 0.03, 0.03));
+    assert!((b.inertia_about_origin() - i).amax() < 1e-12);
+    assert!((r.total_mass() + 1.0 - loaded.total_mass()).abs() < 1e-12);
+}
+
+fn refused(args: &[&str], needle: &str) {
+    let out = zfd(args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+    assert!(err.starts_with("zfd: error: "), "{args:?}: {err}");
+    assert!(err.contains(needle), "{args:?}: {err} lacks {needle}");
+    assert!(out.stdout.is_empty(), "{args:?}");
+}
+
+#[test]
+fn hostile_payloads_and_tool_files_are_refused_with_one_line() {
+    for (p, needle) in [
+        ("2.0", "separated by @"),
+        ("2@1,2", "needs 3 numbers"),
+        ("-1@0,0,0", "negative"),
+        ("nan@0,0,0", "not finite"),
+        ("1@0,0,inf", "not finite"),
+        ("1e9@0,0,0", "more than"),
+        ("1@0,0,0@-1,0,0,1,0,1", "positive semi-definite"),
+        ("1@0,0,0@1,0,0,1,0,5", "triangle"),
+    ] {
+        refused(&["simulate", "--payload", p], needle);
+        refused(&["calibrate", "payload", "--payload", p], needle);
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let file = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let missing = dir.path().join("missing.json");
+    let cases = [
+        (missing.to_str().unwrap().to_string(), "--tool"),
+        (file("bad.json", "{not json"), "tool file"),
+        (
+            file("nomass.json", r#"{"com": [0, 0, 0]}"#),
+            "missing field `mass`",
+        ),
+        (file("nocom.json", r#"{"mass": 1}"#), "missing field `com`"),
+        (
+            file("neg.json", r#"{"mass": -2, "com": [0, 0, 0]}"#),
+            "negative",
+        ),
+        (
+            file(
+                "extra.json",
+                r#"{"mass": 1, "com": [0, 0, 0], "inertai": null}"#,
+            ),
+            "unknown field",
+        ),
+    ];
+    for (path, needle) in &cases {
+        refused(&["simulate", "--tool", path], needle);
+        refused(&["calibrate", "payload", "--tool", path], needle);
+    }
+    refused(&["calibrate", "payload", "--poses", "2"], "poses");
+}
+
+#[test]
+fn the_json_has_the_documented_keys() {
+    let out = zfd(&[
+        "calibrate",
+        "payload",
+        "--payload",
+        "1.0@0,0,0.1",
+        "--poses",
+        "4",
+        "--ideal-sensors",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{out:?}");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for k in ["mass", "com", "mass_std", "com_std"] {
+        assert!(!v[k].is_null(), "{k}: {v}");
+    }
+    assert_eq!(v["com"].as_array().unwrap().len(), 3);
+    assert_eq!(v["com_std"].as_array().unwrap().len(), 3);
+    // not identified: null, not 0
+    assert!(v["inertia"].is_null() && v["inertia_std"].is_null(), "{v}");
+    assert_eq!(v["identification"]["poses"].as_array().unwrap().len(), 4);
+}
