@@ -6,6 +6,7 @@ mod convert;
 mod errors;
 mod identify;
 mod load;
+mod payload;
 mod pmsm;
 mod robot;
 mod simulate;
@@ -13,7 +14,9 @@ mod trace;
 
 use pyo3::prelude::*;
 
-use errors::{IdentificationError, LogError, ModelError, SimulationError, UrdfError, ZfdError};
+use errors::{
+    IdentificationError, LogError, ModelError, PayloadError, SimulationError, UrdfError, ZfdError,
+};
 
 /// The native module `zfd._zfd` (import `zfd`, which re-exports it).
 #[pymodule]
@@ -25,6 +28,7 @@ pub fn _zfd(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SimulationError", py.get_type::<SimulationError>())?;
     m.add("LogError", py.get_type::<LogError>())?;
     m.add("IdentificationError", py.get_type::<IdentificationError>())?;
+    m.add("PayloadError", py.get_type::<PayloadError>())?;
     m.add_class::<robot::PyRobot>()?;
     m.add_class::<compensator::PyCompensator>()?;
     m.add_class::<pmsm::PyPmsm>()?;
@@ -32,6 +36,7 @@ pub fn _zfd(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(trace::read_mcap, m)?)?;
     m.add_function(wrap_pyfunction!(identify::identify, m)?)?;
+    m.add_function(wrap_pyfunction!(payload::identify_payload, m)?)?;
     m.add("JOINT_CHANNELS", trace::joint_channels())?;
     m.add("TERM_CHANNELS", trace::term_channels())?;
     m.add("CHANNEL_DESCRIPTIONS", trace::channel_descriptions())?;

@@ -28,6 +28,7 @@ from ._zfd import (
     IdentificationError,
     LogError,
     ModelError,
+    PayloadError,
     Pmsm,
     Robot,
     SimulationError,
@@ -47,6 +48,7 @@ __all__ = [
     "simulate",
     "read_mcap",
     "identify",
+    "identify_payload",
     "scenarios",
     "ZfdError",
     "ModelError",
@@ -54,6 +56,7 @@ __all__ = [
     "SimulationError",
     "LogError",
     "IdentificationError",
+    "PayloadError",
     "MAX_JOINTS",
     "JOINT_CHANNELS",
     "TERM_CHANNELS",
@@ -188,7 +191,16 @@ def simulate(
     motor torque set-points, each drive closes its own current loop as a
     CiA 402 drive in cyclic synchronous torque mode does), drive_loop_rate
     (the drives' current-loop rate in torque mode [Hz], a whole multiple of
-    the 10 kHz control rate, default 20000).
+    the 10 kHz control rate, default 20000), guiding ("always" or
+    "button"), payload (a load the true arm carries at its flange that the
+    controller's model does not have: ``(mass, (x, y, z))``, ``(mass, (x,
+    y, z), (ixx, ixy, ixz, iyy, iyz, izz))``, a dict with ``mass``, ``com``
+    and optionally ``inertia``, or ``"MASS@X,Y,Z"``; kg, the centre of mass
+    in m in the flange frame (the last joint's child link), the inertia
+    about it in kg*m^2; as ``--payload``), tool (the controller's model of
+    the tool: the same forms, or a tool file's path, e.g. what
+    ``identify_payload`` returns or ``zfd calibrate payload --out``
+    writes; as ``--tool``). A bad payload or tool raises PayloadError.
 
     Returns a SimulatedTrace (a Trace); ``trace.summary`` is the CLI's
     ``--json``. Releases the GIL.
@@ -246,4 +258,55 @@ def identify(
     out: Dict[str, Any] = json.loads(report_json)
     out["model_json"] = model_json
     out["report"] = report
+    return out
+
+
+def identify_payload(
+    robot: Union[Robot, str, "os.PathLike[str]", None] = None,
+    payload: Any = None,
+    seed: int = 0,
+    *,
+    tool: Any = None,
+    poses: int = 8,
+    ideal_sensors: bool = False,
+    drives: Union[str, Dict[str, Any], "os.PathLike[str]", None] = None,
+    lock: Any = None,
+) -> Dict[str, Any]:
+    """The payload wizard on the virtual arm, as ``zfd calibrate payload``:
+    identifies the mass and centre of mass of a load at the flange from a
+    few well-spread poses, with standard errors.
+
+    robot: a Robot, "paper-arm" (default) or a model path (the controller's
+    model, without the payload); drives, lock: as for ``simulate``.
+    payload: the load the virtual arm carries (the forms of
+    ``simulate(payload=...)``).
+    tool: the controller's prior model of it during the wizard (the forms
+    of ``simulate(tool=...)``); the result is the whole payload either way.
+    poses: poses visited (3 to 64). seed, ideal_sensors: the sensor noise.
+
+    Returns a dict: ``mass`` [kg], ``com`` (three floats [m], flange frame:
+    the last joint's child link), ``mass_std``, ``com_std`` (standard
+    errors from the fit's residuals), ``inertia`` and ``inertia_std``
+    (None: not identified) and ``identification`` (poses, joints used,
+    residual RMS [N*m], ...). ``simulate(tool=...)`` takes the dict as it is.
+    Raises PayloadError for a bad payload or tool. Releases the GIL.
+    """
+    import json
+
+    if robot is not None and not isinstance(robot, Robot):
+        robot = os.fspath(robot)
+    if drives is not None and not isinstance(drives, (str, dict)):
+        drives = os.fspath(drives)
+    out: Dict[str, Any] = json.loads(
+        _zfd.identify_payload(
+            robot,
+            payload,
+            seed,
+            tool=tool,
+            poses=poses,
+            ideal_sensors=ideal_sensors,
+            drives=drives,
+            lock=lock,
+        )
+    )
     return out

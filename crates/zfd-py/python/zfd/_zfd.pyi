@@ -15,6 +15,16 @@ import numpy.typing as npt
 ArrayLike = npt.ArrayLike
 NDArray = npt.NDArray[np.float64]
 PathLike = Union[str, "os.PathLike[str]"]
+#: A payload or tool: (mass, (x, y, z)), (mass, (x, y, z), (ixx, ixy, ixz,
+#: iyy, iyz, izz)), a dict with mass, com and optionally inertia, or
+#: "MASS@X,Y,Z" (kg, m in the flange frame, kg*m^2 about the COM).
+PayloadArg = Union[
+    Tuple[float, Sequence[float]],
+    Tuple[float, Sequence[float], Sequence[float]],
+    Dict[str, Any],
+    str,
+    None,
+]
 Frame = Union[int, str]
 
 __version__: str
@@ -263,6 +273,9 @@ def simulate(
     lock: Union[Mapping[str, float], Sequence[Tuple[str, float]], None] = None,
     drive_mode: str = "voltage",
     drive_loop_rate: float = 20000.0,
+    guiding: str = "always",
+    payload: PayloadArg = None,
+    tool: Union[PayloadArg, PathLike] = None,
 ) -> RawTrace: ...
 def read_mcap(path: PathLike) -> RawTrace: ...
 def scenarios() -> List[Tuple[str, float, str]]:
@@ -279,6 +292,22 @@ def identify(
     min_speed: float = 0.04,
 ) -> Tuple[str, str, str]:
     """(report JSON, identified model file JSON or None, report text)."""
+    ...
+
+class PayloadError(ModelError): ...
+
+def identify_payload(
+    robot: Union[Robot, str, None] = None,
+    payload: PayloadArg = None,
+    seed: int = 0,
+    *,
+    tool: Union[PayloadArg, PathLike] = None,
+    poses: int = 8,
+    ideal_sensors: bool = False,
+    drives: Union[str, Dict[str, Any], None] = None,
+    lock: Union[Mapping[str, float], Sequence[Tuple[str, float]], None] = None,
+) -> str:
+    """The payload wizard's identification as JSON."""
     ...
 
 JOINT_CHANNELS: List[str]

@@ -50,6 +50,18 @@ create_exception!(
     "Parameters could not be identified from a trace (too little motion, a rank-deficient regressor)."
 );
 
+create_exception!(
+    zfd,
+    PayloadError,
+    ModelError,
+    "A payload or tool was refused: a malformed or non-finite number, a negative or huge mass, an inertia no body has, a tool file that is not JSON with mass and com."
+);
+
+/// A payload refused.
+pub(super) fn payload_err(e: zfd_core::PayloadError) -> PyErr {
+    PayloadError::new_err(e.to_string())
+}
+
 /// A model error from loading or building a model.
 pub(super) fn model_err(e: RsModelError) -> PyErr {
     match e {
@@ -64,6 +76,7 @@ pub(super) fn model_err(e: RsModelError) -> PyErr {
         | RsModelError::UnsupportedJoint { .. }
         | RsModelError::ZeroAxis { .. } => UrdfError::new_err(e.to_string()),
         RsModelError::Io { .. } => PyOSError::new_err(e.to_string()),
+        RsModelError::Payload(p) => payload_err(p),
         _ => ModelError::new_err(e.to_string()),
     }
 }

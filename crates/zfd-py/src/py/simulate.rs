@@ -12,11 +12,12 @@ use zfd_core::Robot;
 use super::convert::per_joint;
 use super::errors::{input_err, sim_err, ModelError, SimulationError};
 use super::load::{load_robot_spec, locked_pairs, text_or_path, with_drives};
+use super::payload::payload_arg;
 use super::robot::PyRobot;
 use super::trace::PyRawTrace;
 
 /// A robot argument: a `Robot`, `"paper-arm"` or a model file path (with the spec string).
-fn robot_arg(what: &str, r: &Bound<'_, PyAny>) -> PyResult<(Robot, String)> {
+pub(super) fn robot_arg(what: &str, r: &Bound<'_, PyAny>) -> PyResult<(Robot, String)> {
     if let Ok(r) = r.cast::<PyRobot>() {
         let r = r.get();
         return Ok((r.robot.clone(), r.robot.name().to_string()));
@@ -31,7 +32,7 @@ fn robot_arg(what: &str, r: &Bound<'_, PyAny>) -> PyResult<(Robot, String)> {
 /// `simulate(lock=...)`: a dict `{name: value}` or a sequence of
 /// `(name, value)` pairs \[rad or m\], checked as `--lock` is (finite
 /// values, no name twice).
-fn lock_pairs_arg(lock: &Bound<'_, PyAny>) -> PyResult<Vec<(String, f64)>> {
+pub(super) fn lock_pairs_arg(lock: &Bound<'_, PyAny>) -> PyResult<Vec<(String, f64)>> {
     let pairs = if let Ok(d) = lock.cast::<PyDict>() {
         locked_pairs(d)?
     } else {
@@ -61,7 +62,7 @@ fn lock_pairs_arg(lock: &Bound<'_, PyAny>) -> PyResult<Vec<(String, f64)>> {
 }
 
 /// `robot` with the joints of `lock` locked (the CLI's `--lock`).
-fn apply_lock(robot: Robot, lock: &[(String, f64)]) -> PyResult<Robot> {
+pub(super) fn apply_lock(robot: Robot, lock: &[(String, f64)]) -> PyResult<Robot> {
     if lock.is_empty() {
         return Ok(robot);
     }
@@ -73,7 +74,7 @@ fn apply_lock(robot: Robot, lock: &[(String, f64)]) -> PyResult<Robot> {
 /// does with the same options (the CLI's flags in snake_case). Returns the
 /// raw trace (every `decimate`-th tick). Releases the GIL.
 #[pyfunction]
-#[pyo3(signature = (scenario = "drag-j2", mode = "full", duration = None, seed = 0, *, ideal_sensors = false, coulomb_gain = None, viscous_gain = None, gravity_gain = None, inertia_gain = None, mass_scale = 1.0, friction_scale = 1.0, friction_spread = 0.0, substeps = 1, robot = None, plant = None, decimate = 1, realtime = false, drives = None, lock = None, drive_mode = "voltage", drive_loop_rate = 20000.0, guiding = "always"))]
+#[pyo3(signature = (scenario = "drag-j2", mode = "full", duration = None, seed = 0, *, ideal_sensors = false, coulomb_gain = None, viscous_gain = None, gravity_gain = None, inertia_gain = None, mass_scale = 1.0, friction_scale = 1.0, friction_spread = 0.0, substeps = 1, robot = None, plant = None, decimate = 1, realtime = false, drives = None, lock = None, drive_mode = "voltage", drive_loop_rate = 20000.0, guiding = "always", payload = None, tool = None))]
 pub(super) fn simulate(
     py: Python<'_>,
     scenario: &str,
@@ -98,6 +99,8 @@ pub(super) fn simulate(
     drive_mode: &str,
     drive_loop_rate: f64,
     guiding: &str,
+    payload: Option<&Bound<'_, PyAny>>,
+    tool: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PyRawTrace> {
     let lock = match lock {
         Some(l) if !l.is_none() => lock_pairs_arg(l)?,
@@ -145,6 +148,8 @@ pub(super) fn simulate(
         drive_mode: drive_mode.into(),
         drive_loop_hz: drive_loop_rate,
         guiding: guiding.into(),
+        payload: payload_arg("payload", payload, false)?,
+        tool: payload_arg("tool", tool, true)?,
     };
     let mut cfg = opts
         .to_config(robot)
