@@ -198,7 +198,7 @@ fn solve(rows: &[Row], w: &[f64]) -> Result<(Vector4<f64>, Matrix4<f64>), CalibE
     } else {
         f64::INFINITY
     };
-    if !(condition < 1e6) {
+    if condition.is_nan() || condition >= 1e6 {
         return Err(rank_deficient(condition));
     }
     let sinv = s.try_inverse().ok_or_else(|| rank_deficient(condition))?;

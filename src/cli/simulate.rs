@@ -104,14 +104,19 @@ pub(crate) struct SimulateArgs {
     /// mass in m in the flange frame, the last joint's child link), or
     /// MASS@X,Y,Z@IXX,IXY,IXZ,IYY,IYZ,IZZ with its inertia about the centre
     /// of mass (kg*m^2, flange axes; default a point mass). docs/payload.md.
-    #[arg(long, value_name = "MASS@X,Y,Z", allow_hyphen_values = true)]
-    payload: Option<zfd_core::Payload>,
+    #[arg(long, value_name = "MASS@X,Y,Z", allow_hyphen_values = true, value_parser = parse_payload)]
+    payload: Option<Box<zfd_core::Payload>>,
     /// The controller's model of the tool at the flange: a JSON file with
     /// mass (kg), com (three numbers, m, flange frame) and optionally
     /// inertia ([ixx, ixy, ixz, iyy, iyz, izz] about the COM, kg*m^2),
     /// e.g. the file `zfd calibrate payload --out` writes.
     #[arg(long, value_name = "FILE.json")]
     tool: Option<PathBuf>,
+}
+
+/// `--payload`, boxed (the arguments stay small beside the other subcommands').
+fn parse_payload(s: &str) -> Result<Box<zfd_core::Payload>, zfd_core::PayloadError> {
+    s.parse().map(Box::new)
 }
 
 /// The run's MCAP log, if `--out` asked for one, as the loop's tick sink.
@@ -264,7 +269,7 @@ fn sim_options(a: &SimulateArgs) -> SimOptions {
         drive_mode: a.drive_mode.clone(),
         drive_loop_hz: a.drive_loop_rate,
         guiding: a.guiding.clone(),
-        payload: a.payload,
+        payload: a.payload.as_deref().copied(),
         tool: None,
     }
 }
