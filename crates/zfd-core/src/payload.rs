@@ -22,6 +22,8 @@
 
 use crate::prelude::*;
 use core::str::FromStr;
+#[cfg(not(feature = "std"))]
+use nalgebra::ComplexField as _; // sqrt through libm
 
 use crate::inertial::Inertial;
 
@@ -35,7 +37,20 @@ pub const MAX_PAYLOAD_KG: f64 = 1e4;
 pub const MAX_PAYLOAD_COM_M: f64 = 10.0;
 
 /// A rigid body at the flange: mass, centre of mass and inertia in the
-/// flange frame (see the [module](self) for the conventions).
+/// flange frame.
+///
+/// * The flange frame is the frame of the last moving joint's child link
+///   (joint `dof - 1`'s frame, the last joint frame [`fk`](crate::fk)
+///   returns): Craig's frame `n` for an MDH table; for a URDF the child
+///   link of the last moving joint (`wrist_3_link` on a UR, `panda_link7`
+///   on a Panda, whose `panda_link8` flange is 0.107 m further along z).
+/// * `com` is the centre of mass in that frame \[m\].
+/// * `inertia` is about the centre of mass, axes parallel to the flange
+///   frame, `[ixx, ixy, ixz, iyy, iyz, izz]` (URDF's attribute order,
+///   `+Ixy` off-diagonals as in URDF) \[kg*m^2\]; all zero is a point mass.
+///
+/// [`Robot::with_payload`](crate::Robot::with_payload) combines it with the
+/// last link by the parallel-axis theorem ([`Inertial::combined`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Payload {
     /// Mass \[kg\].
