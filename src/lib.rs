@@ -31,16 +31,17 @@ mod sim;
 
 pub use calib::{
     compare_drag, excitation_condition, identification_json, identify, identify_log,
-    optimise_excitation, read_records, record_run, sweep, CalibError, ExcitationOptions,
-    Identification, IdentifyOptions, JamCriteria, LoggedRunInfo, Parameter, ParameterSet,
-    StateSource, SweepOptions, SweepPoint, SweepResult, Validation,
+    identify_payload, optimise_excitation, read_records, record_run, sweep, CalibError,
+    ExcitationOptions, Identification, IdentifyOptions, JamCriteria, LoggedRunInfo, Parameter,
+    ParameterSet, PayloadIdentification, PayloadOptions, PayloadReport, StateSource, SweepOptions,
+    SweepPoint, SweepResult, Validation,
 };
 pub use hardware::PlantTruth;
 pub use hardware::{
     stiff_substeps, Mismatch, PlantOptions, SensorNoise, VirtualHardware, STIFF_STEP_LIMIT,
 };
 pub use log::{read_log, LogError, LogOptions, LogStats, LoggedRun, McapLogger, RunInfo};
-pub use options::{OptionsError, PerJoint, SimOptions};
+pub use options::{load_tool, OptionsError, PerJoint, SimOptions};
 pub use preflight::{check_inertia_at, PIVOT_TOLERANCE};
 pub use rng::Rng;
 pub use robot_spec::{load_robot, load_robot_with_report, parse_lock, LoadError, RobotSpec};
