@@ -72,17 +72,11 @@ fn a_mass_error_is_caught_and_named() {
                 s.max_hold_error.unwrap_or(f64::NAN)
             );
             assert!(!s.reached_target, "{label}: {s:?}");
-            if label == "UR10" && scenario == ScenarioKind::DragRelease {
-                // Known limit: while the hand holds the shoulder (joint 2)
-                // from t = 0, the weight left to the other joints rests on
-                // the elbow alone, and a residual on one joint is not told
-                // from a hand's push on it: the elbow falls (1.3 rad) and
-                // the runaway detector stops the drag later.
-                assert!(s.stopped_by.is_some(), "{s:?}");
-                continue;
-            }
             assert!(s.fall_detected, "{label} {}: {s:?}", scenario.name());
-            assert!(excursion(&s) < 0.05, "{label}: {s:?}");
+            // within 0.05 rad of where it began to go, also the joints a
+            // hand does not hold while it drags
+            let held_off = s.max_hold_error.unwrap_or(0.0);
+            assert!(excursion(&s).max(held_off) < 0.05, "{label}: {s:?}");
             // named: at rest, held, the residual is the gravity error alone
             let why = s.stopped_by.as_deref().unwrap();
             let named = if scenario == ScenarioKind::Hold {
@@ -91,6 +85,43 @@ fn a_mass_error_is_caught_and_named() {
                 "fall: "
             };
             assert!(why.starts_with(named), "{why}");
+        }
+    }
+}
+
+/// The payload: 2 kg at 5 cm from the flange that the controller
+/// does not know of, with no hand (hold) and with a hand on joint 2 while
+/// the rest of the arm carries it (drag-release); named with its mass.
+#[test]
+fn an_unmodelled_payload_is_caught_and_weighed() {
+    let payload = zfd_core::Payload::point(2.0, [0.0, 0.0, 0.05]).unwrap();
+    for (label, robot) in robots() {
+        for scenario in [ScenarioKind::Hold, ScenarioKind::DragRelease] {
+            let mut cfg = SimConfig::new(scenario);
+            cfg.robot = robot.clone();
+            cfg.mismatch.payload = payload;
+            let s = run(&cfg, None, None).unwrap().summary;
+            let moved = excursion(&s).max(s.max_hold_error.unwrap_or(0.0));
+            println!(
+                "{label} {} with 2 kg at 5 cm: {:?} at {:?} s, moved {moved:.2e} rad",
+                scenario.name(),
+                s.stopped_by,
+                s.stopped_at_s
+            );
+            assert!(!s.reached_target, "{label}: {s:?}");
+            if label == "Panda" && scenario == ScenarioKind::DragRelease {
+                // Known limit: the hand holds joint 2 and the wrist (joint
+                // 6) swings under the load at up to 2 rad/s; the coupling
+                // torques it puts on joint 2 (+-2 N*m) break every fit. The
+                // runaway detector stops it late (2.5 rad).
+                continue;
+            }
+            assert!(s.fall_detected, "{label}: {s:?}");
+            assert!(moved < 0.05, "{label}: {s:?}");
+            if scenario == ScenarioKind::Hold && label == "paper arm" {
+                let why = s.stopped_by.as_deref().unwrap();
+                assert!(why.contains("load of about 2."), "{why}");
+            }
         }
     }
 }

@@ -288,18 +288,27 @@ fn describe(e: SafetyEvent, names: &[String]) -> String {
     };
     match e {
         SafetyEvent::Runaway { joint: j } => format!("runaway on {}", joint(j)),
-        SafetyEvent::Fall(FallCause::Load { mass }) if mass >= 0.0 => {
+        SafetyEvent::Fall(FallCause::Load { mass, .. }) if mass >= 0.0 => {
             format!("fall: unmodelled load of about {mass:.1} kg at the flange")
         }
-        SafetyEvent::Fall(FallCause::Load { mass }) => format!(
+        SafetyEvent::Fall(FallCause::Load { mass, .. }) => format!(
             "fall: the model carries about {:.1} kg at the flange that the arm does not",
             -mass
         ),
-        SafetyEvent::Fall(FallCause::MassError { scale }) if scale >= 1.0 => format!(
+        SafetyEvent::Fall(FallCause::MassError {
+            scale,
+            held: Some(k),
+        }) => format!(
+            "fall: the joints but {} (which a hand holds) carry about {:.0} % {} than the model says",
+            joint(k),
+            100.0 * (scale - 1.0).abs(),
+            if scale >= 1.0 { "more" } else { "less" }
+        ),
+        SafetyEvent::Fall(FallCause::MassError { scale, .. }) if scale >= 1.0 => format!(
             "fall: the arm is about {:.0} % heavier than its model",
             100.0 * (scale - 1.0)
         ),
-        SafetyEvent::Fall(FallCause::MassError { scale }) => format!(
+        SafetyEvent::Fall(FallCause::MassError { scale, .. }) => format!(
             "fall: the arm is about {:.0} % lighter than its model",
             100.0 * (1.0 - scale)
         ),

@@ -793,14 +793,19 @@ impl Controller {
         }
         let a = self.cfg.period / 0.05;
         let new = match (old, crate::fall::refit(old, &x)) {
-            (FallCause::MassError { scale: s0 }, Some(FallCause::MassError { scale })) => {
-                FallCause::MassError {
-                    scale: s0 + a * (scale - s0),
+            (
+                FallCause::MassError { scale: s0, held },
+                Some(FallCause::MassError { scale, .. }),
+            ) => FallCause::MassError {
+                scale: s0 + a * (scale - s0),
+                held,
+            },
+            (FallCause::Load { mass: m0, held }, Some(FallCause::Load { mass, .. })) => {
+                FallCause::Load {
+                    mass: m0 + a * (mass - m0),
+                    held,
                 }
             }
-            (FallCause::Load { mass: m0 }, Some(FallCause::Load { mass })) => FallCause::Load {
-                mass: m0 + a * (mass - m0),
-            },
             (o, _) => o,
         };
         self.event = Some(SafetyEvent::Fall(new));

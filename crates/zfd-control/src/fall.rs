@@ -16,8 +16,8 @@
 //!   `r = J_v^T (m g) + J_w^T (s x g)` (three parameters: `m` and the two
 //!   components of `s` across `g`; along `g` it makes no torque).
 //!
-//! The detector fires when, for [`FallConfig::time`] without a break, the
-//! better fit leaves at most [`FallConfig::fit_tolerance`] of `r`
+//! The detector fires when, for [`FallConfig::time`] without a break (the
+//! last half of it without fading), the better fit leaves at most [`FallConfig::fit_tolerance`] of `r`
 //! unexplained and does not fade by more than [`FallConfig::steadiness`]
 //! from its peak, the explained torque is at least
 //! [`FallConfig::min_share`] of the model's `|G|` (and above the noise,
@@ -79,8 +79,10 @@ pub struct FallConfig {
     /// 12-18 ms for a 20 % mass error on the paper arm), while a hand
     /// pushing against friction builds up over 50 ms or more.
     pub rise_time: f64,
-    /// How long the conditions must hold \[s\] (default 0.05; a 20 % mass
-    /// error on the paper arm falls 0.01 rad in the first 0.08 s).
+    /// How long the conditions must hold \[s\] for a residual of a fifth
+    /// of `|G|` (default 0.05; a 20 % mass error on the paper arm falls
+    /// 0.01 rad in the first 0.08 s); a larger one falls faster and is
+    /// given `time sqrt(0.2 |G| / |r|)`, 20 ms at least.
     pub time: f64,
 }
 
@@ -109,12 +111,17 @@ pub enum FallCause {
     MassError {
         /// True mass over the model's.
         scale: f64,
+        /// The joint a hand holds, left out of the fit (`scale` is then
+        /// that of the weight the other joints carry).
+        held: Option<usize>,
     },
     /// A load of `mass` kg at the flange the model does not have (negative:
     /// the model has a load the arm does not carry).
     Load {
         /// Mass \[kg\].
         mass: f64,
+        /// The joint a hand holds, left out of the fit.
+        held: Option<usize>,
     },
 }
 
@@ -146,6 +153,8 @@ pub(crate) struct FallDetector {
     /// Whether the conditions (steadiness aside) have held on every
     /// evaluation since a window began near rest.
     episode: bool,
+    /// How long they have \[s\].
+    episode_timer: f64,
     /// `|r|` every [`RISE_STEP`] ticks, the last [`RISE_SLOTS`] of them.
     r_history: [f64; RISE_SLOTS],
     tick: usize,
@@ -165,6 +174,7 @@ impl FallDetector {
             since_rest: 0.0,
             since_rest_but: [0.0; MAX_JOINTS],
             episode: false,
+            episode_timer: 0.0,
             r_history: [0.0; RISE_SLOTS],
             tick: 0,
         }
@@ -237,6 +247,7 @@ impl FallDetector {
         self.timer = 0.0;
         self.first = None;
         self.episode = false;
+        self.episode_timer = 0.0;
     }
 
     /// One evaluation, `dt` after the last, at pose `q`: the cause once the
@@ -280,15 +291,31 @@ impl FallDetector {
             self.timer = 0.0;
         }
         self.timer += dt;
-        (self.timer >= cfg.time).then_some((cause, self.start))
+        self.episode_timer += dt;
+        // a larger error falls faster: the window shortens as
+        // sqrt(ref / size), from `time` at a 20 % mass error down to 20 ms
+        let gsize = x.gravity_model[..x.n]
+            .iter()
+            .map(|v| v * v)
+            .sum::<f64>()
+            .sqrt();
+        let rsize = x.r[..x.n].iter().map(|v| v * v).sum::<f64>().sqrt();
+        let window = if rsize > 0.0 {
+            (cfg.time * (0.2 * gsize / rsize).sqrt()).clamp(0.02, cfg.time)
+        } else {
+            cfg.time
+        };
+        // the whole window since the episode began, the last half of it
+        // steady (a fall's residual may overshoot as it rises, then holds)
+        (self.episode_timer >= window && self.timer >= 0.5 * window).then_some((cause, self.start))
     }
 }
 
 /// The cause's size with its sign: `scale - 1` or the mass.
 fn size_of(c: FallCause) -> f64 {
     match c {
-        FallCause::MassError { scale } => scale - 1.0,
-        FallCause::Load { mass } => mass,
+        FallCause::MassError { scale, .. } => scale - 1.0,
+        FallCause::Load { mass, .. } => mass,
     }
 }
 
@@ -298,9 +325,11 @@ fn size_of(c: FallCause) -> f64 {
 fn holds_up(a: FallCause, b: FallCause, tol: f64) -> bool {
     let same_kind = matches!(
         (a, b),
-        (FallCause::MassError { .. }, FallCause::MassError { .. })
-            | (FallCause::Load { .. }, FallCause::Load { .. })
-    );
+        (
+            FallCause::MassError { held: h, .. },
+            FallCause::MassError { held: k, .. }
+        ) if h == k
+    ) || matches!((a, b), (FallCause::Load { .. }, FallCause::Load { .. }));
     let (x, y) = (size_of(a), size_of(b));
     same_kind && x * y > 0.0 && y.abs() >= (1.0 - tol) * x.abs()
 }
@@ -316,12 +345,28 @@ pub(crate) fn refit(kind: FallCause, x: &FallInputs<'_>) -> Option<FallCause> {
         return None;
     }
     Some(match kind {
-        FallCause::MassError { .. } => FallCause::MassError {
+        FallCause::MassError { held: None, .. } => FallCause::MassError {
             scale: 1.0 - dot(x.r, x.gravity_model) / gg,
+            held: None,
         },
-        FallCause::Load { .. } => FallCause::Load {
-            mass: fit_load(x, rr).0,
-        },
+        FallCause::MassError { held: Some(k), .. } => {
+            let (rg, gk) = (dot(x.r, x.gravity_model), x.gravity_model[k]);
+            let gg_k = gg - gk * gk;
+            if gg_k <= 0.0 {
+                return None;
+            }
+            FallCause::MassError {
+                scale: 1.0 - (rg - x.r[k] * gk) / gg_k,
+                held: Some(k),
+            }
+        }
+        FallCause::Load { held, .. } => {
+            let rr_k = held.map_or(rr, |k| rr - x.r[k] * x.r[k]);
+            FallCause::Load {
+                mass: fit_load(x, rr_k, held).0,
+                held,
+            }
+        }
     })
 }
 
@@ -349,16 +394,28 @@ fn fit(cfg: &FallConfig, x: &FallInputs<'_>) -> Option<(FallCause, Option<usize>
     let beta = -rg / gg;
     let res_mass = (rr - beta * beta * gg).max(0.0);
     // load: r = m J_v^T g + J_w^T (s x g), s across g
-    let (load, offset, res_load) = fit_load(x, rr);
+    let (load, offset, res_load) = fit_load(x, rr, None);
     let res_load = if offset <= cfg.max_load_offset * load.abs() {
         res_load
     } else {
         rr
     };
     let (cause, res) = if res_load < res_mass {
-        (FallCause::Load { mass: load }, res_load)
+        (
+            FallCause::Load {
+                mass: load,
+                held: None,
+            },
+            res_load,
+        )
     } else {
-        (FallCause::MassError { scale: 1.0 + beta }, res_mass)
+        (
+            FallCause::MassError {
+                scale: 1.0 + beta,
+                held: None,
+            },
+            res_mass,
+        )
     };
     if good(rr, res, gg) {
         return Some((cause, None));
@@ -371,12 +428,8 @@ fn fit(cfg: &FallConfig, x: &FallInputs<'_>) -> Option<(FallCause, Option<usize>
         if rr_k <= 0.0 || gg_k <= 1e-12 * gg {
             continue;
         }
-        // a fit on one joint's gravity alone fits any push on that joint:
-        // at least two joints must carry the rest of the arm's weight
-        let carrying = (0..n)
-            .filter(|&j| j != k && gm[j] * gm[j] > 0.01 * gg_k)
-            .count();
-        if carrying < 2 {
+        // the joints fitted must carry a tenth of the arm's gravity torque
+        if gg_k < 0.01 * gg {
             continue;
         }
         let res_k = (rr_k - rg_k * rg_k / gg_k).max(0.0);
@@ -385,13 +438,57 @@ fn fit(cfg: &FallConfig, x: &FallInputs<'_>) -> Option<(FallCause, Option<usize>
             best = Some((share, -rg_k / gg_k, k));
         }
     }
-    best.map(|(_, beta, k)| (FallCause::MassError { scale: 1.0 + beta }, Some(k)))
+    if let Some((_, beta, k)) = best {
+        let cause = FallCause::MassError {
+            scale: 1.0 + beta,
+            held: Some(k),
+        };
+        return Some((cause, Some(k)));
+    }
+    // a load while a hand holds joint k: on the other joints, where at
+    // least four carry the load (three parameters, one row to spare)
+    let mut best: Option<(f64, f64, usize)> = None; // (share left, mass, k)
+    for k in 0..n {
+        let rr_k = rr - r[k] * r[k];
+        if rr_k <= 0.0 || load_rows(x, k) < 4 {
+            continue;
+        }
+        let (mass, offset, res_k) = fit_load(x, rr_k, Some(k));
+        let share = res_k / rr_k;
+        let plausible = offset <= cfg.max_load_offset * mass.abs();
+        if plausible && best.is_none_or(|b| share < b.0) && good(rr_k, res_k, gg) {
+            best = Some((share, mass, k));
+        }
+    }
+    best.map(|(_, mass, k)| {
+        (
+            FallCause::Load {
+                mass,
+                held: Some(k),
+            },
+            Some(k),
+        )
+    })
+}
+
+/// How many joints but `k` a load at the flange pulls on (whose
+/// `J_v^T g` is over 1 % of the largest).
+fn load_rows(x: &FallInputs<'_>, k: usize) -> usize {
+    let col = |j: usize| {
+        (0..3)
+            .map(|a| (x.jacobian)(a, j) * x.g[a])
+            .sum::<f64>()
+            .abs()
+    };
+    let top = (0..x.n).map(col).fold(0.0, f64::max);
+    (0..x.n).filter(|&j| j != k && col(j) > 0.01 * top).count()
 }
 
 /// The load fit: its mass, the size of its first moment across gravity
 /// \[kg*m\] and the squared residual (`rr` = `|r|^2`).
-fn fit_load(x: &FallInputs<'_>, rr: f64) -> (f64, f64, f64) {
+fn fit_load(x: &FallInputs<'_>, rr: f64, skip: Option<usize>) -> (f64, f64, f64) {
     let n = x.n;
+    let r = |j: usize| if Some(j) == skip { 0.0 } else { x.r[j] };
     let g = nalgebra::Vector3::from(x.g);
     let gn = g.norm();
     if gn <= 0.0 {
@@ -414,9 +511,10 @@ fn fit_load(x: &FallInputs<'_>, rr: f64) -> (f64, f64, f64) {
         let lin = (0..3).map(|a| jac(a, j) * g[a]).sum::<f64>();
         let w1 = (0..3).map(|a| jac(3 + a, j) * m1[a]).sum::<f64>();
         let w2 = (0..3).map(|a| jac(3 + a, j) * m2[a]).sum::<f64>();
-        basis[0][j] = lin;
-        basis[1][j] = w1;
-        basis[2][j] = w2;
+        let keep = if Some(j) == skip { 0.0 } else { 1.0 };
+        basis[0][j] = keep * lin;
+        basis[1][j] = keep * w1;
+        basis[2][j] = keep * w2;
     }
     let mut ata = nalgebra::Matrix3::zeros();
     let mut atb = nalgebra::Vector3::zeros();
@@ -424,7 +522,7 @@ fn fit_load(x: &FallInputs<'_>, rr: f64) -> (f64, f64, f64) {
         for q in 0..3 {
             ata[(p, q)] = (0..n).map(|j| basis[p][j] * basis[q][j]).sum::<f64>();
         }
-        atb[p] = (0..n).map(|j| basis[p][j] * x.r[j]).sum::<f64>();
+        atb[p] = (0..n).map(|j| basis[p][j] * r(j)).sum::<f64>();
     }
     // a pose where the three do not separate (the moment directions
     // vanish) falls back to the mass alone
@@ -467,11 +565,14 @@ mod tests {
         }
         let c = fit(&FallConfig::default(), &inputs(&r, &gm, &zero));
         match c {
-            Some((FallCause::MassError { scale }, None)) => assert!((scale - 1.2).abs() < 1e-12),
+            Some((FallCause::MassError { scale, .. }, None)) => {
+                assert!((scale - 1.2).abs() < 1e-12)
+            }
             other => panic!("{other:?}"),
         }
+        // a push on a joint that carries no weight (an arm's base yaw)
         let mut push = [0.0; MAX_JOINTS];
-        push[1] = -2.0;
+        push[0] = -2.0;
         assert_eq!(
             fit(&FallConfig::default(), &inputs(&push, &gm, &zero)),
             None
