@@ -35,11 +35,15 @@ pub enum ScenarioKind {
     /// once (identification of inertial and friction parameters; see
     /// [`FourierTrajectory`]).
     Excitation,
+    /// The Cartesian drag into a stiff wall a quarter of the way along
+    /// the line: the controller must detect the contact (within 20 ms)
+    /// and stop.
+    Collision,
 }
 
 impl ScenarioKind {
     /// Every scenario.
-    pub const ALL: [ScenarioKind; 7] = [
+    pub const ALL: [ScenarioKind; 8] = [
         ScenarioKind::DragJ2,
         ScenarioKind::Hold,
         ScenarioKind::DragRelease,
@@ -47,6 +51,7 @@ impl ScenarioKind {
         ScenarioKind::FrictionSweep,
         ScenarioKind::TeachReplay,
         ScenarioKind::Excitation,
+        ScenarioKind::Collision,
     ];
 
     /// CLI name.
@@ -64,6 +69,7 @@ impl ScenarioKind {
             ScenarioKind::FrictionSweep => "tracking control moves each joint in turn at +-0.05..0.8 rad/s (identification data)",
             ScenarioKind::TeachReplay => "drag joints 1-3 through waypoints while recording, return, replay with computed torque",
             ScenarioKind::Excitation => "tracking control along a finite Fourier series in all joints at once (identification data)",
+            ScenarioKind::Collision => "the Cartesian drag into a stiff wall a quarter of the way along: detect the contact, stop",
         }
     }
 
@@ -73,7 +79,7 @@ impl ScenarioKind {
             ScenarioKind::DragJ2 => 3.5,
             ScenarioKind::Hold => 5.0,
             ScenarioKind::DragRelease => 3.5,
-            ScenarioKind::CartesianDrag => 3.5,
+            ScenarioKind::CartesianDrag | ScenarioKind::Collision => 3.5,
             ScenarioKind::FrictionSweep => SWEEP_LEVELS.len() as f64 * 2.0 * SWEEP_SEGMENT * 6.0,
             ScenarioKind::TeachReplay => {
                 TEACH_START
@@ -98,7 +104,7 @@ impl ScenarioKind {
         match self {
             ScenarioKind::DragJ2 | ScenarioKind::DragRelease => &fit::DRAG_POSE,
             ScenarioKind::Hold => &fit::HOLD_POSE,
-            ScenarioKind::CartesianDrag => &fit::CARTESIAN_POSE,
+            ScenarioKind::CartesianDrag | ScenarioKind::Collision => &fit::CARTESIAN_POSE,
             ScenarioKind::FrictionSweep | ScenarioKind::TeachReplay | ScenarioKind::Excitation => {
                 &fit::TRACKING_POSE
             }
@@ -199,6 +205,50 @@ pub struct Scenario {
     /// Per joint, the factor on the sweep's speed levels (1 unless the joint's
     /// velocity limit or range is too small for the paper's speeds).
     pub sweep_scale: Vec<f64>,
+    /// The obstacle of [`ScenarioKind::Collision`] (in the plant: the
+    /// controller knows nothing of it).
+    pub wall: Option<Wall>,
+}
+
+/// A stiff wall across the Cartesian drag's line, in the true world: a
+/// one-sided spring-damper on the flange's origin, `F = -max(0, k d + c
+/// d_dot) u` with `d` how far the flange is past the plane along the
+/// line's direction `u`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Wall {
+    /// Where along the line the plane is (0 start, 1 end).
+    pub at: f64,
+    /// Stiffness \[N/m\]: 20 times the hand's.
+    pub stiffness: f64,
+    /// Damping \[N*s/m\]: twice the hand's.
+    pub damping: f64,
+}
+
+/// Where [`ScenarioKind::Collision`]'s wall stands along the line.
+pub const WALL_AT: f64 = 0.25;
+
+impl Wall {
+    /// The force on the flange at `x` moving at `xd` \[N, base frame\], for
+    /// the line from `x0` by `dx`; zero out of contact.
+    pub fn force(
+        &self,
+        x0: &Vector3<f64>,
+        dx: &Vector3<f64>,
+        x: &Vector3<f64>,
+        xd: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        let len = dx.norm();
+        if len <= 0.0 {
+            return Vector3::zeros();
+        }
+        let u = dx / len;
+        let depth = (x - (x0 + dx * self.at)).dot(&u);
+        if depth <= 0.0 {
+            return Vector3::zeros();
+        }
+        let push = (self.stiffness * depth + self.damping * xd.dot(&u)).max(0.0);
+        -u * push
+    }
 }
 
 /// The paper arm's figures the hand and the line are scaled from.
@@ -324,7 +374,7 @@ impl Scenario {
                 let r = ratio(teach_inertia(robot, &q0)?, reference, 0)?;
                 joint_hand((0..n.min(3)).collect(), r, Some(Self::teach_end()))
             }
-            ScenarioKind::CartesianDrag => {
+            ScenarioKind::CartesianDrag | ScenarioKind::Collision => {
                 let p = PaperReference::get()?;
                 let Some(line) = fit::cartesian_line(robot, &q0, p.reach)? else {
                     let len = fit::CARTESIAN_LENGTH * fit::reach(robot, &q0)? / p.reach;
@@ -352,6 +402,14 @@ impl Scenario {
                 *x = fit::clamp_in(&limits[j], *x);
             }
         }
+        let wall = match (&hand, kind) {
+            (Hand::Cartesian { stiffness, damping }, ScenarioKind::Collision) => Some(Wall {
+                at: WALL_AT,
+                stiffness: 20.0 * stiffness,
+                damping: 2.0 * damping,
+            }),
+            _ => None,
+        };
         let sweep_scale = limits
             .iter()
             .zip(&q0)
@@ -368,6 +426,7 @@ impl Scenario {
             drag_move,
             waypoints,
             sweep_scale,
+            wall,
         })
     }
 

@@ -187,6 +187,20 @@ pub struct Summary {
     /// When the first runaway, fall or collision reaction began \[s\]
     /// (null: none).
     pub stopped_at_s: Option<f64>,
+    /// Whether the collision detector fired.
+    pub collision_detected: bool,
+    /// `collision` only: from the flange's first contact with the wall to
+    /// the detection \[ms\] (null: no contact or no detection; negative: it
+    /// fired before the contact).
+    pub collision_detection_ms: Option<f64>,
+    /// RMS over joints and ticks of the momentum observer's external
+    /// torque against the true one (the hand's, and the wall's in
+    /// `collision`), while the controller compensates with the brakes off
+    /// \[N*m\] (null: no such tick).
+    pub observer_error_rms: Option<f64>,
+    /// The same for the filtered estimate (model torque minus motor
+    /// torque, 10 ms) that the runaway detector reads \[N*m\].
+    pub estimate_error_rms: Option<f64>,
     /// Number of safety events (walls, velocity limit, runaway, sensor faults; rising edges).
     pub safety_events: u64,
     /// Ticks with a torque, current or voltage saturation.
@@ -470,13 +484,17 @@ impl<H: Hardware + PlantTruth> Loop<'_, '_, H> {
         let hand = self.hand.act(&self.scen, t, &q, &qd, active)?;
         // metrics on the true state
         self.metrics
-            .observe(t, &q, &qd, &hand, tel.flags, tracking.then_some(&self.r));
+            .observe(t, &q, &qd, &hand, tel, tracking.then_some(&self.r));
         self.task.observe(t, tel, &q);
         self.recorder
             .record(k, t, (&q, &qd), tel, &hand, &*self.hw)?;
-        self.hw.set_external_torque(&hand.tau);
+        let mut external = hand.tau;
+        for (e, w) in external.iter_mut().zip(&hand.tau_env) {
+            *e += w;
+        }
+        self.hw.set_external_torque(&external);
         // the hand holds the guiding button while it guides
-        self.hw.set_guide_button(active);
+        self.hw.set_guide_button(hand.touching);
         self.hw.write(&cmd);
         Ok(())
     }
@@ -504,7 +522,9 @@ impl<H: Hardware + PlantTruth> Loop<'_, '_, H> {
         }
         let final_q = q.to_vec();
         let final_x = match cfg.scenario {
-            ScenarioKind::CartesianDrag => Some(self.hand.flange_position(&final_q)?),
+            ScenarioKind::CartesianDrag | ScenarioKind::Collision => {
+                Some(self.hand.flange_position(&final_q)?)
+            }
             _ => None,
         };
         let end = RunEnd {

@@ -239,7 +239,7 @@ fn scenarios_and_model_commands() {
     let out = zfd(&["scenarios"]);
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    assert_eq!(text.lines().count(), 7);
+    assert_eq!(text.lines().count(), zfd::ScenarioKind::ALL.len());
     let out = zfd(&["model", "show"]);
     assert!(out.status.success() && String::from_utf8_lossy(&out.stdout).contains("joint6"));
     let out = zfd(&["model", "export-urdf"]);

@@ -138,8 +138,9 @@ fn drags_on_the_right_model_never_trip_it() {
         ] {
             for seed in 0..3 {
                 let s = sim(&robot, scenario, 1.0, seed);
+                // no fall (nor a fall renamed a runaway at rest)
                 assert!(
-                    !s.fall_detected,
+                    !s.fall_detected && s.stopped_at_s.is_none(),
                     "{label} {} seed {seed}: {s:?}",
                     scenario.name()
                 );

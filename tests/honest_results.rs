@@ -44,7 +44,12 @@ fn a_run_the_runaway_detector_stopped_has_not_reached_its_target() {
     let s = sim(ur10(), ScenarioKind::DragJ2, |c| {
         c.mismatch.mass_scale = 1.2
     });
-    assert!(s.runaway && !s.reached_target, "{s:?}");
+    // (now the fall detector stops it first, 0.15 s in, the undragged
+    // joints 0.035 rad from where they were: tests/fall_detection.rs)
+    assert!(
+        s.fall_detected && !s.reached_target && s.stopped_by.is_some(),
+        "{s:?}"
+    );
     // the right models still reach theirs
     for robot in [Robot::paper_arm(), ur10()] {
         let s = sim(robot, ScenarioKind::DragJ2, |_| {});

@@ -2,7 +2,7 @@
 """Checks that two `zfd` binaries give the same results: a refactoring's
 "no behaviour change" check (issue 15).
 
-    .venv/bin/python tools/same_output.py OLD_ZFD NEW_ZFD [--quick]
+    .venv/bin/python tools/same_output.py OLD_ZFD NEW_ZFD [--quick] [--new-key K] [--new-field F]
 
 For each run of a matrix (the paper arm in every scenario and mode, the UR10
 with its drives file, the Panda with locked fingers and auto drives, a
@@ -63,6 +63,24 @@ def matrix(quick: bool) -> list[list[str]]:
 # keys NEW may have that OLD lacks (--new-key), in the summary and in the
 # log's `zfd.run` options: a step that adds a field changes nothing else
 NEW_KEYS: set[str] = set()
+# fields of the log's JSON messages NEW writes and OLD lacks (--new-field):
+# dropped from both sides' messages and schemas before they are compared
+NEW_FIELDS: set[str] = set()
+
+
+def without_new_fields(data: bytes, schema: bool) -> bytes:
+    if not NEW_FIELDS:
+        return data
+    d = json.loads(data)
+    if schema:
+        for f in NEW_FIELDS:
+            d.get("properties", {}).pop(f, None)
+            if f in d.get("required", []):
+                d["required"].remove(f)
+    else:
+        for f in NEW_FIELDS:
+            d.pop(f, None)
+    return json.dumps(d, sort_keys=True).encode()
 
 
 def summary(text: str) -> dict:
@@ -87,11 +105,17 @@ def log_content(path: Path) -> dict:
         reader = make_reader(f)
         for schema, channel, message in reader.iter_messages(log_time_order=False):
             if schema is not None:
-                out["schemas"][schema.id] = (schema.name, schema.encoding, schema.data)
+                data = schema.data
+                if schema.encoding == "jsonschema":
+                    data = without_new_fields(data, True)
+                out["schemas"][schema.id] = (schema.name, schema.encoding, data)
             out["channels"][channel.id] = (channel.topic, channel.message_encoding,
                                            channel.schema_id, dict(channel.metadata))
+            data = message.data
+            if channel.message_encoding == "json":
+                data = without_new_fields(data, False)
             out["messages"].append((channel.id, message.sequence, message.log_time,
-                                    message.publish_time, message.data))
+                                    message.publish_time, data))
         for m in reader.iter_metadata():
             md = dict(m.metadata)
             if m.name == "zfd.summary" and "json" in md:
@@ -130,8 +154,12 @@ def main() -> int:
     p.add_argument("--new-key", action="append", default=[], metavar="KEY",
                    help="a key only NEW writes (in the summary and the run's options): "
                         "ignored; repeat for several")
+    p.add_argument("--new-field", action="append", default=[], metavar="FIELD",
+                   help="a field of the log's JSON messages only NEW writes: dropped from "
+                        "both sides' messages and schemas; repeat for several")
     a = p.parse_args()
     NEW_KEYS.update(a.new_key)
+    NEW_FIELDS.update(a.new_field)
     failures = 0
     runs = matrix(a.quick)
     with tempfile.TemporaryDirectory() as tmp:

@@ -233,13 +233,16 @@ pub(crate) fn simulate(a: SimulateArgs) -> Result<bool, Error> {
         print_summary(&out.summary, &out.joint_names, &prismatic, a.out.as_deref());
     }
     let s = &out.summary;
-    if a.strict && (!s.reached_target || s.safety_events > 0 || s.runaway || s.fall_detected) {
+    // the collision scenario's collision is its goal, not an event to report
+    let expected = u64::from(s.scenario == "collision" && s.collision_detected);
+    if a.strict && (!s.reached_target || s.safety_events > expected || s.runaway || s.fall_detected)
+    {
         eprintln!(
             "zfd: --strict: {}",
             match &s.stopped_by {
                 Some(why) => format!("stopped: {why}"),
                 None if !s.reached_target => "the target was not reached".to_string(),
-                None => format!("{} safety events", s.safety_events),
+                None => format!("{} safety events", s.safety_events - expected),
             }
         );
         return Ok(false);
@@ -390,11 +393,28 @@ fn print_summary(s: &Summary, names: &[String], prismatic: &[bool], out: Option<
             g(s.replay_error_rms)
         );
     }
+    if s.scenario == "collision" {
+        match s.collision_detection_ms {
+            Some(ms) => {
+                println!("  collision             detected {ms:.1} ms after the first contact")
+            }
+            None if s.collision_detected => {
+                println!("  collision             detected, with no contact")
+            }
+            None => println!("  collision             NOT detected"),
+        }
+    }
+    if let (Some(o), Some(e)) = (s.observer_error_rms, s.estimate_error_rms) {
+        println!(
+            "  external torque       momentum observer error rms {o:.3} N*m (filtered estimate {e:.3})"
+        );
+    }
     let yes_no = |b: bool| if b { "DETECTED" } else { "no" };
     println!(
-        "  runaway               {}   fall {}   safety events {}   saturated ticks {}   deadline misses {}",
+        "  runaway               {}   fall {}   collision {}   safety events {}   saturated ticks {}   deadline misses {}",
         yes_no(s.runaway),
         yes_no(s.fall_detected),
+        yes_no(s.collision_detected),
         s.safety_events,
         s.saturations,
         s.deadline_misses

@@ -9,7 +9,10 @@ use super::realtime::JitterStats;
 use super::teach::ReplayError;
 use super::{SimConfig, Summary};
 use crate::scenario::{Hand, Scenario, ScenarioKind};
-use zfd_control::{FallCause, Reference, SafetyEvent, SafetyFlags};
+use zfd_control::{FallCause, Reference, SafetyEvent, SafetyFlags, Telemetry};
+
+/// The collision scenario's budget from first contact to detection \[ms\].
+pub const COLLISION_DETECTION_BUDGET_MS: f64 = 20.0;
 use zfd_control::{JointArray, MAX_JOINTS};
 
 /// The running statistics of a run.
@@ -43,6 +46,19 @@ pub(super) struct Metrics {
     seen: SafetyFlags,
     /// When the first runaway, fall or collision reaction began.
     reaction_at: Option<f64>,
+    /// Saturated ticks before it (after it, the reaction is the result).
+    saturations_before: u64,
+    /// When the flange first touched the collision scenario's wall.
+    contact_at: Option<f64>,
+    /// When the collision detector first fired.
+    collision_at: Option<f64>,
+    /// The momentum observer's error against the true external torque
+    /// (squares summed over joints and ticks, and the count of terms),
+    /// while the controller compensates ...
+    obs_sq: f64,
+    obs_n: u64,
+    /// ... and the filtered estimate's the runaway detector reads.
+    est_sq: f64,
     /// Whether the tracking error is a metric (friction-sweep, excitation).
     tracks: bool,
     track_sq: f64,
@@ -114,6 +130,12 @@ impl Metrics {
             saturations: 0,
             seen: SafetyFlags::empty(),
             reaction_at: None,
+            saturations_before: 0,
+            contact_at: None,
+            collision_at: None,
+            obs_sq: 0.0,
+            obs_n: 0,
+            est_sq: 0.0,
             tracks: matches!(
                 cfg.scenario,
                 ScenarioKind::FrictionSweep | ScenarioKind::Excitation
@@ -125,8 +147,8 @@ impl Metrics {
         }
     }
 
-    /// One tick at `t`: the true state (`q`, `qd`), what the hand did, the
-    /// controller's safety bits.
+    /// One tick at `t`: the true state (`q`, `qd`), what the hand (and
+    /// the world) did, what the controller did.
     #[inline]
     pub(super) fn observe(
         &mut self,
@@ -134,10 +156,28 @@ impl Metrics {
         q: &JointArray,
         qd: &JointArray,
         hand: &HandAction,
-        flags: SafetyFlags,
+        tel: &Telemetry,
         reference: Option<&Reference>,
     ) {
         let n = self.n;
+        let flags = tel.flags;
+        // while the controller compensates with the brakes off (a brake's
+        // torque is external to the observer too)
+        if reference.is_none() && !flags.contains(SafetyFlags::BRAKED) {
+            for j in 0..n {
+                let truth = hand.tau[j] + hand.tau_env[j];
+                let (eo, ee) = (tel.tau_obs[j] - truth, tel.tau_ext[j] - truth);
+                self.obs_sq += eo * eo;
+                self.est_sq += ee * ee;
+            }
+            self.obs_n += n as u64;
+        }
+        if hand.contact && self.contact_at.is_none() {
+            self.contact_at = Some(t);
+        }
+        if flags.contains(SafetyFlags::COLLISION) && self.collision_at.is_none() {
+            self.collision_at = Some(t);
+        }
         if let (true, Some(r)) = (self.tracks, reference) {
             let e = (0..n).map(|j| (q[j] - r.q[j]).abs()).fold(0.0, f64::max);
             self.track_sq += e * e;
@@ -176,6 +216,9 @@ impl Metrics {
         }
         if flags.intersects(SafetyFlags::SATURATIONS) {
             self.saturations += 1;
+            if self.reaction_at.is_none() {
+                self.saturations_before += 1;
+            }
         }
         self.events += (flags & !self.prev_flags & SafetyFlags::EVENTS)
             .bits()
@@ -185,9 +228,13 @@ impl Metrics {
 
     /// Why the run's result does not count, if a safety reaction stopped
     /// the arm or the drives saturated on more than 1 % of the ticks.
-    fn stopped_by(&self, end: &RunEnd, names: &[String]) -> Option<String> {
-        let share = self.saturations as f64 / end.ticks.max(1) as f64;
-        if let Some(e) = end.event {
+    fn stopped_by(&self, end: &RunEnd, names: &[String], kind: ScenarioKind) -> Option<String> {
+        let share = self.saturations_before as f64 / end.ticks.max(1) as f64;
+        // the collision scenario's stop is its goal, not a reason
+        let expected = |e: &SafetyEvent| {
+            kind == ScenarioKind::Collision && matches!(e, SafetyEvent::Collision { .. })
+        };
+        if let Some(e) = end.event.filter(|e| !expected(e)) {
             Some(describe(e, names))
         } else if end.runaway || self.seen.contains(SafetyFlags::RUNAWAY) {
             Some("runaway detector".into())
@@ -209,7 +256,11 @@ impl Metrics {
     pub(super) fn finish(self, cfg: &SimConfig, scen: &Scenario, end: RunEnd) -> Summary {
         let dt = self.dt;
         let ticks = end.ticks;
-        let stopped_by = self.stopped_by(&end, cfg.robot.joint_names());
+        let stopped_by = self.stopped_by(&end, cfg.robot.joint_names(), cfg.scenario);
+        let detection_ms = match (self.contact_at, self.collision_at) {
+            (Some(c), Some(d)) if cfg.scenario == ScenarioKind::Collision => Some(1e3 * (d - c)),
+            _ => None,
+        };
         let final_q = end.final_q;
         let replay = end.replay;
         let reached = match cfg.scenario {
@@ -229,6 +280,9 @@ impl Metrics {
                 !end.runaway && self.events == 0
             }
             ScenarioKind::TeachReplay => replay.n > 0 && replay.max <= 0.01,
+            ScenarioKind::Collision => {
+                detection_ms.is_some_and(|ms| (0.0..=COLLISION_DETECTION_BUDGET_MS).contains(&ms))
+            }
         };
         let rms = |sq: f64, n: u64| (n > 0).then(|| (sq / n as f64).sqrt());
         let touched = self.effort_n > 0;
@@ -264,6 +318,10 @@ impl Metrics {
             drift_displacement: self.release_q.is_some().then_some(self.drift_disp),
             runaway: end.runaway,
             fall_detected: matches!(end.event, Some(SafetyEvent::Fall(_))),
+            collision_detected: self.collision_at.is_some(),
+            collision_detection_ms: detection_ms,
+            observer_error_rms: rms(self.obs_sq, self.obs_n),
+            estimate_error_rms: rms(self.est_sq, self.obs_n),
             stopped_at_s: self.reaction_at,
             safety_events: self.events,
             saturations: self.saturations,

@@ -3,7 +3,7 @@
 //! compensate for the hand's drag, or track a reference — the friction
 //! sweep, the excitation trajectory, teach-replay's return and replay).
 
-use nalgebra::Vector3;
+use nalgebra::{DMatrix, Vector3};
 use zfd_core::{fk, jacobian, Robot, Workspace};
 
 use super::teach::{ReplayError, TeachReplay};
@@ -22,6 +22,13 @@ pub(super) struct HandAction {
     pub(super) force: [f64; 3],
     /// The hand's effort and its target error, while it touches the arm.
     pub(super) effort: Option<(f64, f64)>,
+    /// Joint torque of the world's obstacle (the collision scenario's
+    /// wall) \[N*m or N\].
+    pub(super) tau_env: JointArray,
+    /// Whether the flange is in contact with the obstacle.
+    pub(super) contact: bool,
+    /// Whether the hand is on the arm (and holds the guiding button).
+    pub(super) touching: bool,
 }
 
 /// The operator's hand: a spring-damper toward the scenario's moving
@@ -31,7 +38,15 @@ pub(super) struct Operator<'a> {
     robot: &'a Robot,
     ws: Workspace,
     flange: usize,
+    /// The flange's Jacobian at the last state asked for.
+    jac: DMatrix<f64>,
+    /// When the flange first touched the scenario's wall.
+    contact_at: Option<f64>,
 }
+
+/// How long the operator's hand keeps pulling after the flange hits the
+/// collision scenario's wall before it lets go \[s\] (a human's reaction).
+pub(super) const LET_GO_AFTER_CONTACT: f64 = 0.3;
 
 impl<'a> Operator<'a> {
     /// The hand on `robot`; a Cartesian hand takes the flange's start
@@ -41,6 +56,8 @@ impl<'a> Operator<'a> {
             robot,
             ws: Workspace::new(robot),
             flange: robot.dof() - 1,
+            jac: DMatrix::zeros(6, robot.dof()),
+            contact_at: None,
         };
         if matches!(scen.hand, Hand::Cartesian { .. }) {
             scen.x0 = op.flange_position(&scen.q0)?;
@@ -64,11 +81,15 @@ impl<'a> Operator<'a> {
         qd: &JointArray,
         active: bool,
     ) -> Result<HandAction, SimError> {
-        let n = self.robot.dof();
+        // after hitting the wall the operator lets go
+        let active = active && self.contact_at.is_none_or(|c| t < c + LET_GO_AFTER_CONTACT);
         let mut out = HandAction {
             tau: [0.0; MAX_JOINTS],
             force: [0.0; 3],
             effort: None,
+            tau_env: [0.0; MAX_JOINTS],
+            contact: false,
+            touching: active,
         };
         let tau_op = &mut out.tau;
         match &scen.hand {
@@ -90,26 +111,54 @@ impl<'a> Operator<'a> {
                 out.effort = Some((f2.sqrt(), e2.sqrt()));
             }
             Hand::Cartesian { stiffness, damping } if active => {
-                let x = self.flange_position(&q[..n])?;
-                let jac = jacobian(self.robot, &mut self.ws, &q[..n], self.flange)
-                    .map_err(HardwareError::from)?;
-                let mut xd = Vector3::zeros();
-                for j in 0..n {
-                    for a in 0..3 {
-                        xd[a] += jac[(a, j)] * qd[j];
-                    }
-                }
+                let (x, xd) = self.flange_state(q, qd)?;
                 let (xt, xdt) = scen.cartesian_target(t);
                 let f = (xt - x) * *stiffness + (xdt - xd) * *damping;
-                for j in 0..n {
-                    tau_op[j] = (0..3).map(|a| jac[(a, j)] * f[a]).sum();
-                }
+                self.to_joints(&f, tau_op);
                 out.force = [f.x, f.y, f.z];
                 out.effort = Some((f.norm(), (xt - x).norm()));
             }
             _ => {}
         }
+        if let Some(wall) = &scen.wall {
+            let (x, xd) = self.flange_state(q, qd)?;
+            let f = wall.force(&scen.x0, &scen.dx, &x, &xd);
+            out.contact = f != Vector3::zeros();
+            if out.contact && self.contact_at.is_none() {
+                self.contact_at = Some(t);
+            }
+            self.to_joints(&f, &mut out.tau_env);
+        }
         Ok(out)
+    }
+
+    /// The flange's position and velocity at (`q`, `qd`), and its Jacobian
+    /// into the workspace (for [`Operator::to_joints`]).
+    fn flange_state(
+        &mut self,
+        q: &JointArray,
+        qd: &JointArray,
+    ) -> Result<(Vector3<f64>, Vector3<f64>), SimError> {
+        let n = self.robot.dof();
+        let x = self.flange_position(&q[..n])?;
+        let jac = jacobian(self.robot, &mut self.ws, &q[..n], self.flange)
+            .map_err(HardwareError::from)?;
+        self.jac.copy_from(jac);
+        let mut xd = Vector3::zeros();
+        for j in 0..n {
+            for a in 0..3 {
+                xd[a] += self.jac[(a, j)] * qd[j];
+            }
+        }
+        Ok((x, xd))
+    }
+
+    /// `J^T f`, the joint torque of a force `f` at the flange (the Jacobian
+    /// of the last [`Operator::flange_state`]), into `tau`.
+    fn to_joints(&self, f: &Vector3<f64>, tau: &mut JointArray) {
+        for (j, t) in tau.iter_mut().enumerate().take(self.robot.dof()) {
+            *t = (0..3).map(|a| self.jac[(a, j)] * f[a]).sum();
+        }
     }
 }
 

@@ -6,6 +6,7 @@ use alloc::vec::Vec;
 use zfd_core::{Compensator, Gains, Mode, ModelError, Robot, SignModel, Workspace};
 use zfd_pmsm::{CurrentController, CurrentStrategy, Dq, Pmsm};
 
+use crate::collision::{CollisionConfig, CollisionDetector};
 use crate::fall::{FallCause, FallConfig, FallDetector, FallInputs};
 use crate::guiding::{GuideHold, GuideHoldConfig, Guiding};
 use crate::hardware::{
@@ -70,6 +71,8 @@ pub struct SafetyConfig {
     pub runaway_detection: bool,
     /// The fall detector.
     pub fall: FallConfig,
+    /// The collision detector.
+    pub collision: CollisionConfig,
 }
 
 impl Default for SafetyConfig {
@@ -86,6 +89,7 @@ impl Default for SafetyConfig {
             brake_damping: 30.0,
             runaway_detection: true,
             fall: FallConfig::default(),
+            collision: CollisionConfig::default(),
         }
     }
 }
@@ -100,9 +104,18 @@ impl SafetyConfig {
     /// the ratio of the inertia coupling, which is close to gravity's),
     /// and the detector cannot tell it from a 20 % mass error (measured on
     /// the paper arm's drag-j2: 3.9 N*m against |G| = 19.6 N*m).
+    ///
+    /// The collision detector's thresholds are doubled in those modes: the
+    /// hand also stops the arm's inertia (and its friction), and at the
+    /// end of a taught segment its torque against the motion reaches the
+    /// full mode's thresholds.
     pub fn for_mode(mode: Mode) -> Self {
         let mut s = Self::default();
         s.fall.enabled = mode == Mode::Full;
+        if mode != Mode::Full {
+            s.collision.min_torque *= 2.0;
+            s.collision.share *= 2.0;
+        }
         s
     }
 }
@@ -287,6 +300,7 @@ pub struct Controller {
     fall: FallDetector,
     /// The fastest joint when the fall detector fired.
     fall_joint: usize,
+    collision: CollisionDetector,
     telemetry: Telemetry,
     /// The model's workspace, for the hold's inertia (`Guiding::Button`).
     ws: Workspace,
@@ -409,6 +423,7 @@ impl Controller {
             event: None,
             fall: FallDetector::new(),
             fall_joint: 0,
+            collision: CollisionDetector::new(),
             telemetry: Telemetry::default(),
             ws: Workspace::new(model),
             armature,
@@ -483,6 +498,8 @@ impl Controller {
         if !tracking && always_on && self.phase == Phase::Normal && self.cfg.safety.fall.enabled {
             self.detect_fall();
         }
+        let compensating = self.cfg.guiding == Guiding::Always || s.guide_button;
+        self.detect_collision(!tracking && compensating);
         let mut flags = SafetyFlags::empty();
         if self.phase == Phase::SafeHold {
             self.refine_fall();
@@ -825,6 +842,29 @@ impl Controller {
             sq += b * b;
         }
         sq.sqrt()
+    }
+
+    /// The collision detector's tick (its filters run on every tick); a
+    /// collision during a drag (`dragging`) stops the arm where it is.
+    fn detect_collision(&mut self, dragging: bool) {
+        let n = self.n;
+        let cfg = self.cfg.safety.collision;
+        let g_size = self.gravity_model[..n]
+            .iter()
+            .map(|v| v * v)
+            .sum::<f64>()
+            .sqrt();
+        let r = *self.observer.residual();
+        let hit = self
+            .collision
+            .step(&cfg, &r, &self.qd, g_size, n, self.cfg.period);
+        if let (Some(joint), true, true, true) =
+            (hit, dragging, cfg.enabled, self.phase == Phase::Normal)
+        {
+            self.event.get_or_insert(SafetyEvent::Collision { joint });
+            let q = self.q;
+            self.start_safe_hold(&q);
+        }
     }
 
     /// Starts the hold of `pose` (the guiding button's hold: PID on the

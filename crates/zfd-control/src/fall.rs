@@ -65,6 +65,10 @@ pub struct FallConfig {
     pub max_load_offset: f64,
     /// Smallest speed of the fastest joint \[rad/s\] (default 0.01).
     pub min_speed: f64,
+    /// The shortest window, for the largest residuals \[s\] (default
+    /// 0.04: a hand's breakaway burst on the Panda reaches 0.7 |G| and
+    /// fades by 15 % in 30 ms).
+    pub min_time: f64,
     /// Speed under which every joint counts as at rest \[rad/s\] (default
     /// 0.005).
     pub rest_speed: f64,
@@ -82,7 +86,7 @@ pub struct FallConfig {
     /// How long the conditions must hold \[s\] for a residual of a fifth
     /// of `|G|` (default 0.05; a 20 % mass error on the paper arm falls
     /// 0.01 rad in the first 0.08 s); a larger one falls faster and is
-    /// given `time sqrt(0.2 |G| / |r|)`, 20 ms at least.
+    /// given `time sqrt(0.2 |G| / |r|)`, [`FallConfig::min_time`] at least.
     pub time: f64,
 }
 
@@ -97,6 +101,7 @@ impl Default for FallConfig {
             rest_speed: 0.005,
             onset_time: 0.03,
             rise_time: 0.025,
+            min_time: 0.04,
             min_torque: 0.3,
             min_speed: 0.01,
             time: 0.05,
@@ -293,7 +298,8 @@ impl FallDetector {
         self.timer += dt;
         self.episode_timer += dt;
         // a larger error falls faster: the window shortens as
-        // sqrt(ref / size), from `time` at a 20 % mass error down to 20 ms
+        // sqrt(ref / size), from `time` at a 20 % mass error down to
+        // `min_time`
         let gsize = x.gravity_model[..x.n]
             .iter()
             .map(|v| v * v)
@@ -301,7 +307,7 @@ impl FallDetector {
             .sqrt();
         let rsize = x.r[..x.n].iter().map(|v| v * v).sum::<f64>().sqrt();
         let window = if rsize > 0.0 {
-            (cfg.time * (0.2 * gsize / rsize).sqrt()).clamp(0.02, cfg.time)
+            (cfg.time * (0.2 * gsize / rsize).sqrt()).clamp(cfg.min_time, cfg.time)
         } else {
             cfg.time
         };

@@ -36,6 +36,7 @@ mod prelude {
     pub(crate) use alloc::string::{String, ToString};
 }
 
+mod collision;
 mod controller;
 mod fall;
 mod guiding;
@@ -44,6 +45,7 @@ mod observer;
 mod record;
 mod safety;
 
+pub use collision::CollisionConfig;
 pub use controller::{
     check_model, loop_gains, Controller, ControllerConfig, Estimator, Reference, SafetyConfig,
     SafetyEvent, Telemetry, FULL_MODE_INERTIA_GAIN,
