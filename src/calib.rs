@@ -76,7 +76,10 @@ pub use identify::{
     identification_json, identify, Identification, IdentifyOptions, Parameter, ParameterSet,
     StateSource, Validation,
 };
-pub use payload::{identify_payload, PayloadIdentification, PayloadOptions, PayloadReport};
+pub use payload::{
+    identify_payload, identify_payload_from_log, PayloadIdentification, PayloadOptions,
+    PayloadReport,
+};
 pub use runs::{compare_drag, record_run};
 pub use sweep::{sweep, JamCriteria, SweepOptions, SweepPoint, SweepResult};
 
@@ -175,6 +178,14 @@ pub enum CalibError {
     /// The payload wizard's run failed.
     #[error("payload wizard: {0}")]
     Wizard(String),
+    /// A log that is not a payload wizard's (`calibrate payload --from`).
+    #[error("{path}: not a payload wizard log (its scenario is {scenario:?}); write one with `zfd calibrate payload --log FILE.mcap`")]
+    NotAWizardLog {
+        /// The log.
+        path: PathBuf,
+        /// Its `zfd.run` scenario (empty if none).
+        scenario: String,
+    },
     /// Writing a file failed.
     #[error("{path}: {message}")]
     Io {

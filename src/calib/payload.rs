@@ -19,17 +19,21 @@
 //! gravity torque of a point mass at the flange (`payload_fit`). The
 //! inertia is not identified (the sweeps are slow; `null`).
 
-use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
 use zfd_core::{rnea, JointFriction, Payload, Robot, SignModel, Workspace};
-use zfd_pmsm::Pmsm;
+use zfd_pmsm::{Dq, Pmsm};
 
 use super::payload_fit::{fit, gravity_regressor, pose_rows, PassSums, Row};
 use super::CalibError;
 use crate::fit::{clamp_in, fitted_pose, TRACKING_POSE};
-use crate::hardware::{Mismatch, PlantOptions, SensorNoise, VirtualHardware};
+use crate::hardware::{Mismatch, PlantOptions, PlantTruth, SensorNoise, VirtualHardware};
+use crate::log::{read_log, LogOptions, McapLogger, RunInfo};
 use crate::scenario::move_between;
 use zfd_control::{
     motor_params_for, Controller, ControllerConfig, Hardware, Reference, SafetyFlags, Sensors,
+    TickRecord,
 };
 
 /// Settings of [`identify_payload`].
@@ -50,6 +54,11 @@ pub struct PayloadOptions {
     pub amplitude: f64,
     /// Peak speed of the sweeps \[rad/s or m/s\] (default 0.12).
     pub speed: f64,
+    /// Log the run to this MCAP file (`None`, the default: no log); every
+    /// 10th measured tick (every 50th tick) is logged, and the wizard's
+    /// options and poses are stored in its `zfd.run` metadata, so that
+    /// [`identify_payload_from_log`] replays it.
+    pub log: Option<PathBuf>,
 }
 
 impl Default for PayloadOptions {
@@ -62,6 +71,7 @@ impl Default for PayloadOptions {
             seed: 0,
             amplitude: 0.06,
             speed: 0.12,
+            log: None,
         }
     }
 }
@@ -135,17 +145,21 @@ const MOVE_SPEED: f64 = 1.0;
 const WINDOW: (f64, f64) = (0.25, 0.75);
 /// Measure every k-th tick.
 const DECIMATE: u64 = 5;
+/// Log every k-th tick (a multiple of [`DECIMATE`]; every 5 ms at the
+/// default 10 kHz, about 20 MB for the default wizard).
+const LOG_DECIMATE: u64 = 50;
 
 /// Identifies the payload on the virtual arm `robot` (the bare model; the
-/// true arm carries `opts.payload`).
+/// true arm carries `opts.payload`). With [`PayloadOptions::log`] the run
+/// is logged (every measured tick; [`identify_payload_from_log`] replays
+/// it).
 pub fn identify_payload(
     robot: &Robot,
     opts: &PayloadOptions,
 ) -> Result<PayloadIdentification, CalibError> {
     check_options(opts)?;
-    let n = robot.dof();
     let poses = wizard_poses(robot, opts.poses)?;
-    let segments = timeline(robot, &poses, opts);
+    let segments = timeline(&poses, opts.amplitude, opts.speed);
     let q0 = segments[0].from.clone();
     let plant = PlantOptions {
         noise: opts.noise,
@@ -161,47 +175,252 @@ pub fn identify_payload(
     let mut ccfg = ControllerConfig::for_mode(zfd_core::Mode::Full);
     ccfg.period = plant.period;
     let mut ctrl = Controller::new(&model, hw.encoder_counts_per_rev(), ccfg)?;
-    let mut meas = Measure::new(robot)?;
-    let mut sums = vec![[PassSums::new(n), PassSums::new(n)]; poses.len()];
+    let mut meas = Measure::new(robot, &poses, &segments)?;
     let dt = plant.period;
     let end = segments.last().map_or(0.0, |s| s.t1);
     let ticks = (end / dt).ceil() as u64;
+    let mut logger = match &opts.log {
+        Some(path) => Some(WizardLog::create(path, robot, opts, &poses, end)?),
+        None => None,
+    };
     let mut sensors = Sensors::default();
     let mut r = Reference::default();
-    let mut seg = 0;
     for k in 0..ticks {
         let t = k as f64 * dt;
-        while seg + 1 < segments.len() && t >= segments[seg].t1 {
-            seg += 1;
-        }
-        let s = &segments[seg];
-        for j in 0..n {
-            (r.q[j], r.qd[j], r.qdd[j]) = move_between(s.from[j], s.to[j], s.t0, s.t1, t);
-        }
+        let pass = meas.reference(t, &mut r);
         hw.read(&mut sensors);
         let cmd = ctrl.step(&sensors, Some(&r));
         let tel = ctrl.telemetry();
         if tel.flags.contains(SafetyFlags::SENSOR_FAULT) {
-            return Err(CalibError::Wizard(format!(
-                "the controller stopped on a sensor fault at t = {t:.3} s"
-            )));
+            return Err(sensor_fault(t));
         }
-        if let Some((pose, dir)) = s.pass {
-            let x = (t - s.t0) / (s.t1 - s.t0);
-            if k % DECIMATE == 0 && x >= WINDOW.0 && x <= WINDOW.1 {
-                meas.sample(tel, &r, &mut sums[pose][dir])?;
-            }
+        if let Some(log) = logger.as_mut() {
+            log.tick(k, t, &hw, tel)?;
+        }
+        if pass.is_some() && k % DECIMATE == 0 {
+            meas.sample(t, &tel.q, &tel.qd, |j| tel.i_meas[j])?;
         }
         hw.write(&cmd);
+    }
+    if let Some(log) = logger {
+        log.finish()?;
     }
     if hw.q().iter().chain(hw.qd()).any(|v| !v.is_finite()) {
         return Err(CalibError::Wizard(
             "the simulated state became non-finite".into(),
         ));
     }
-    let rows: Vec<Row> = sums.iter().flat_map(|[d, u]| pose_rows(d, u)).collect();
-    let f = fit(&rows, n)?;
-    Ok(result(robot, &f, poses, end, opts))
+    let f = meas.fit()?;
+    let info = RunFacts {
+        method: "wizard",
+        duration: end,
+        seed: opts.seed,
+        sensor_noise: opts.noise.is_some(),
+    };
+    Ok(result(robot, &f, poses, &info))
+}
+
+/// Identifies the payload from the log of a wizard's run (written with
+/// [`PayloadOptions::log`], `zfd calibrate payload --log`): the wizard's
+/// reference is rebuilt from the options stored in the log's `zfd.run`
+/// metadata, and the logged ticks inside its measured windows are sampled
+/// and fitted as the live wizard does, from the logged channels: the
+/// controller's estimate of the state (`/joint_estimate`), the motors'
+/// currents (`/motors`) and the reference's acceleration at the record's
+/// `t`. `robot` is the bare model (`None`: the log's URDF attachment).
+///
+/// Errors: [`CalibError::Log`] if the file is not a readable zfd log,
+/// [`CalibError::NotAWizardLog`] if it is not a wizard's,
+/// [`CalibError::JointMismatch`] if its joints are not `robot`'s.
+pub fn identify_payload_from_log(
+    path: &Path,
+    robot: Option<&Robot>,
+) -> Result<PayloadIdentification, CalibError> {
+    let run = read_log(path)?;
+    let not_wizard = || CalibError::NotAWizardLog {
+        path: path.to_path_buf(),
+        scenario: run.run.get("scenario").cloned().unwrap_or_default(),
+    };
+    if run.run.get("scenario").map(String::as_str) != Some(WIZARD_SCENARIO) {
+        return Err(not_wizard());
+    }
+    let meta: WizardMeta = run
+        .run
+        .get("options_json")
+        .and_then(|s| serde_json::from_str(s).ok())
+        .ok_or_else(not_wizard)?;
+    let from_urdf;
+    let robot = match robot {
+        Some(r) => r,
+        None => {
+            let urdf = run.urdf.as_deref().ok_or_else(|| {
+                CalibError::Wizard(format!(
+                    "{}: the log has no robot.urdf attachment (pass the arm with --robot)",
+                    path.display()
+                ))
+            })?;
+            from_urdf = Robot::from_urdf_str(urdf)?;
+            &from_urdf
+        }
+    };
+    if run.joint_names != robot.joint_names() {
+        return Err(CalibError::JointMismatch {
+            log: run.joint_names.clone(),
+            model: robot.joint_names().to_vec(),
+        });
+    }
+    let n = robot.dof();
+    if meta.poses.len() < 3 || meta.poses.iter().any(|p| p.len() != n) {
+        return Err(not_wizard());
+    }
+    let segments = timeline(&meta.poses, meta.amplitude, meta.speed);
+    let mut meas = Measure::new(robot, &meta.poses, &segments)?;
+    let mut r = Reference::default();
+    for rec in &run.records {
+        if rec.safety & SafetyFlags::SENSOR_FAULT.bits() != 0 {
+            return Err(sensor_fault(rec.t));
+        }
+        if meas.reference(rec.t, &mut r).is_some() && rec.tick % DECIMATE == 0 {
+            meas.sample(rec.t, &rec.q_est, &rec.qd_est, |j| {
+                Dq::new(rec.i_d[j], rec.i_q[j])
+            })?;
+        }
+    }
+    let f = meas.fit()?;
+    let info = RunFacts {
+        method: "wizard-log",
+        duration: meta.duration_s,
+        seed: meta.seed,
+        sensor_noise: !meta.ideal_sensors,
+    };
+    Ok(result(robot, &f, meta.poses, &info))
+}
+
+/// The `zfd.run` scenario of a wizard's log.
+const WIZARD_SCENARIO: &str = "payload-wizard";
+
+/// The wizard's options as its log stores them (`options_json`): what
+/// rebuilds its reference, and what its report says.
+#[derive(Serialize, Deserialize)]
+struct WizardMeta {
+    /// The poses visited, in order \[rad or m\].
+    poses: Vec<Vec<f64>>,
+    amplitude: f64,
+    speed: f64,
+    duration_s: f64,
+    seed: u64,
+    ideal_sensors: bool,
+    /// The controller's prior (a tool file's JSON).
+    prior: zfd_core::ToolFile,
+    /// The true payload of the virtual arm (a tool file's JSON).
+    payload: zfd_core::ToolFile,
+    /// Every `decimate`-th tick is logged.
+    decimate: u64,
+}
+
+/// The wizard's log while it runs.
+struct WizardLog {
+    logger: McapLogger,
+    rec: TickRecord,
+}
+
+impl WizardLog {
+    fn create(
+        path: &Path,
+        robot: &Robot,
+        opts: &PayloadOptions,
+        poses: &[Vec<f64>],
+        end: f64,
+    ) -> Result<Self, CalibError> {
+        let meta = WizardMeta {
+            poses: poses.to_vec(),
+            amplitude: opts.amplitude,
+            speed: opts.speed,
+            duration_s: end,
+            seed: opts.seed,
+            ideal_sensors: opts.noise.is_none(),
+            prior: opts.prior.to_tool_file(),
+            payload: opts.payload.to_tool_file(),
+            decimate: LOG_DECIMATE,
+        };
+        let info = RunInfo {
+            scenario: WIZARD_SCENARIO.into(),
+            mode: "full".into(),
+            seed: opts.seed,
+            duration_s: end,
+            options_json: serde_json::to_string(&meta)
+                .map_err(|e| CalibError::Wizard(format!("log options: {e}")))?,
+        };
+        let log_opts = LogOptions {
+            decimate: LOG_DECIMATE as u32,
+            ..LogOptions::default()
+        };
+        Ok(Self {
+            logger: McapLogger::create(path, robot, &info, log_opts)?,
+            rec: TickRecord {
+                n: robot.dof(),
+                ..TickRecord::default()
+            },
+        })
+    }
+
+    /// Tick `k` at `t`, as the simulator's recorder fills it (no hand).
+    fn tick(
+        &mut self,
+        k: u64,
+        t: f64,
+        hw: &VirtualHardware,
+        tel: &zfd_control::Telemetry,
+    ) -> Result<(), CalibError> {
+        if !self.logger.wants(k) {
+            return Ok(());
+        }
+        let rec = &mut self.rec;
+        let n = rec.n;
+        rec.tick = k;
+        rec.t = t;
+        rec.q[..n].copy_from_slice(&hw.q()[..n]);
+        rec.qd[..n].copy_from_slice(&hw.qd()[..n]);
+        rec.q_est = tel.q;
+        rec.qd_est = tel.qd;
+        rec.qdd_est = tel.qdd;
+        rec.tau_ext_est = tel.tau_obs;
+        rec.tau_motor_cmd = tel.tau_motor;
+        rec.terms = tel.terms;
+        for j in 0..n {
+            let i = PlantTruth::currents(hw, j);
+            rec.i_d[j] = i.d;
+            rec.i_q[j] = i.q;
+            let (i_ref, u) = PlantTruth::drive_loop(hw, j).unwrap_or((tel.i_ref[j], tel.u[j]));
+            rec.i_d_ref[j] = i_ref.d;
+            rec.i_q_ref[j] = i_ref.q;
+            rec.u_d[j] = u.d;
+            rec.u_q[j] = u.q;
+            rec.tau_joint[j] = PlantTruth::joint_torque(hw, j);
+        }
+        rec.safety = tel.flags.bits();
+        self.logger.log(&self.rec)?;
+        Ok(())
+    }
+
+    fn finish(self) -> Result<(), CalibError> {
+        self.logger.finish(None)?;
+        Ok(())
+    }
+}
+
+fn sensor_fault(t: f64) -> CalibError {
+    CalibError::Wizard(format!(
+        "the controller stopped on a sensor fault at t = {t:.3} s"
+    ))
+}
+
+/// What the report says of the run besides the fit.
+struct RunFacts {
+    method: &'static str,
+    duration: f64,
+    seed: u64,
+    sensor_noise: bool,
 }
 
 fn check_options(opts: &PayloadOptions) -> Result<(), CalibError> {
@@ -246,8 +465,7 @@ fn result(
     robot: &Robot,
     f: &super::payload_fit::Fit,
     poses: Vec<Vec<f64>>,
-    duration: f64,
-    opts: &PayloadOptions,
+    info: &RunFacts,
 ) -> PayloadIdentification {
     let m = f.theta[0];
     let h = [f.theta[1], f.theta[2], f.theta[3]];
@@ -268,7 +486,7 @@ fn result(
         com_std,
         inertia_std: None,
         identification: PayloadReport {
-            method: "wizard".into(),
+            method: info.method.into(),
             poses,
             joints: f
                 .joints
@@ -277,17 +495,26 @@ fn result(
                 .collect(),
             residual_rms: f.residual_rms.clone(),
             equations: f.rows,
-            duration_s: duration,
-            seed: opts.seed,
-            sensor_noise: opts.noise.is_some(),
+            duration_s: info.duration,
+            seed: info.seed,
+            sensor_noise: info.sensor_noise,
         },
     }
 }
 
-/// What one measured tick gives: the torque the bare model does not
-/// explain, and the payload regressor, per joint.
+/// The wizard's measurement, shared by the live run and the replay of its
+/// log: the reference at a tick's time, and for the ticks in a pass's
+/// measured window, the torque the bare model does not explain and the
+/// payload regressor, per joint, summed per pose and pass.
 struct Measure<'a> {
     robot: &'a Robot,
+    segments: &'a [Segment],
+    /// The segment of the last [`reference`](Self::reference) call.
+    seg: usize,
+    /// The measured pass of the last reference, if in its window.
+    pass: Option<(usize, usize)>,
+    qdd: Vec<f64>,
+    sums: Vec<[PassSums; 2]>,
     ws: Workspace,
     motors: Vec<Pmsm>,
     friction: Vec<JointFriction>,
@@ -297,7 +524,11 @@ struct Measure<'a> {
 }
 
 impl<'a> Measure<'a> {
-    fn new(robot: &'a Robot) -> Result<Self, CalibError> {
+    fn new(
+        robot: &'a Robot,
+        poses: &[Vec<f64>],
+        segments: &'a [Segment],
+    ) -> Result<Self, CalibError> {
         let n = robot.dof();
         let mut motors = Vec::with_capacity(n);
         for j in 0..n {
@@ -309,6 +540,11 @@ impl<'a> Measure<'a> {
         }
         Ok(Self {
             robot,
+            segments,
+            seg: 0,
+            pass: None,
+            qdd: vec![0.0; n],
+            sums: vec![[PassSums::new(n), PassSums::new(n)]; poses.len()],
             ws: Workspace::new(robot),
             motors,
             friction: robot.friction().to_vec(),
@@ -318,42 +554,79 @@ impl<'a> Measure<'a> {
         })
     }
 
-    /// `r Te` from the measured currents, less the rotor's viscous loss and
-    /// inertia and the model's rigid-body torque and friction, at the
-    /// controller's estimate of the state (the reference's acceleration).
+    /// The reference at `t` (non-decreasing from call to call) into `r`;
+    /// the pose and direction (0 down, 1 up) of the pass whose measured
+    /// window `t` is in, if any.
+    fn reference(&mut self, t: f64, r: &mut Reference) -> Option<(usize, usize)> {
+        let segs = self.segments;
+        while self.seg + 1 < segs.len() && t >= segs[self.seg].t1 {
+            self.seg += 1;
+        }
+        let s = &segs[self.seg];
+        for j in 0..self.robot.dof() {
+            (r.q[j], r.qd[j], r.qdd[j]) = move_between(s.from[j], s.to[j], s.t0, s.t1, t);
+            self.qdd[j] = r.qdd[j];
+        }
+        let x = (t - s.t0) / (s.t1 - s.t0);
+        self.pass = s.pass.filter(|_| x >= WINDOW.0 && x <= WINDOW.1);
+        self.pass
+    }
+
+    /// Samples the tick of the last [`reference`](Self::reference) (which
+    /// must be in a measured window; `t` only names it in errors): `r Te`
+    /// from the currents `current(j)`, less the rotor's viscous loss and
+    /// inertia and the model's rigid-body torque and friction, at the state
+    /// `(q, qd)` (the controller's estimate) and the reference's
+    /// acceleration.
     fn sample(
         &mut self,
-        tel: &zfd_control::Telemetry,
-        r: &Reference,
-        sums: &mut PassSums,
+        t: f64,
+        q: &[f64],
+        qd: &[f64],
+        current: impl Fn(usize) -> Dq,
     ) -> Result<(), CalibError> {
         let n = self.robot.dof();
-        let (q, qd) = (&tel.q[..n], &tel.qd[..n]);
-        let tau_model = rnea(self.robot, &mut self.ws, q, qd, &r.qdd[..n])?;
+        let Some((pose, dir)) = self.pass else {
+            return Err(CalibError::Wizard(format!(
+                "t = {t:.3} s is outside the measured windows"
+            )));
+        };
+        let (q, qd) = (&q[..n], &qd[..n]);
+        let tau_model = rnea(self.robot, &mut self.ws, q, qd, &self.qdd)?;
         for j in 0..n {
             let gear = self.robot.drive()[j].gear_ratio;
             let motor = &self.motors[j];
-            let tau = gear * motor.torque(tel.i_meas[j])
-                - gear * gear * motor.params().viscous_loss * qd[j];
+            let tau =
+                gear * motor.torque(current(j)) - gear * gear * motor.params().viscous_loss * qd[j];
             self.y[j] = tau
                 - tau_model[j]
-                - self.armature[j] * r.qdd[j]
+                - self.armature[j] * self.qdd[j]
                 - self.friction[j].torque(qd[j], &SignModel::Sign);
         }
         gravity_regressor(self.robot, &mut self.ws, q, &mut self.a)?;
-        sums.add(&self.y, &self.a);
+        self.sums[pose][dir].add(&self.y, &self.a);
         Ok(())
+    }
+
+    /// The fit of all poses' rows.
+    fn fit(&self) -> Result<super::payload_fit::Fit, CalibError> {
+        let rows: Vec<Row> = self
+            .sums
+            .iter()
+            .flat_map(|[d, u]| pose_rows(d, u))
+            .collect();
+        fit(&rows, self.robot.dof())
     }
 }
 
 /// The wizard's reference: from the first pose, for each pose a move
 /// there, a dwell, a move to `+amplitude` on every joint, the measured
 /// passes down to `-amplitude` and back up, and a move back to the pose.
-fn timeline(robot: &Robot, poses: &[Vec<f64>], opts: &PayloadOptions) -> Vec<Segment> {
-    let n = robot.dof();
-    let a = opts.amplitude;
+fn timeline(poses: &[Vec<f64>], amplitude: f64, speed: f64) -> Vec<Segment> {
+    let n = poses[0].len();
+    let a = amplitude;
     // a min-jerk move of length d peaks at 1.875 d / T
-    let pass = 1.875 * 2.0 * a / opts.speed;
+    let pass = 1.875 * 2.0 * a / speed;
     let mut out: Vec<Segment> = Vec::new();
     let mut t = 0.0;
     let mut at = poses[0].clone();

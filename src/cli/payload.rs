@@ -12,7 +12,7 @@ use crate::cli::{self, Error, RobotArgs};
 #[derive(Args, Debug)]
 #[command(
     allow_negative_numbers = true,
-    after_help = "Examples:\n  zfd calibrate payload --payload 2.0@0,0,0.05 --out tool.json\n  zfd simulate --scenario drag-release --payload 2.0@0,0,0.05 --tool tool.json\n\nThe true arm carries --payload; the controller does not know it (or knows --tool as a prior).\nThe wizard visits --poses poses chosen for what they tell of the mass and centre of mass\n(different wrist orientations), sweeps every joint slowly through +-0.06 rad and back at each\n(a sliding joint's friction has a known sign and cancels between the two passes, a joint at rest\nholds anything within its static friction), and fits the torques the model does not explain to\nthe gravity of a point mass at the flange, with standard errors from the fit's residuals. The\ncentre of mass is in the flange frame: the last joint's child link. The inertia is not\nidentified (null). docs/payload.md."
+    after_help = "Examples:\n  zfd calibrate payload --payload 2.0@0,0,0.05 --out tool.json\n  zfd calibrate payload --payload 2.0@0,0,0.05 --log wizard.mcap\n  zfd calibrate payload --from wizard.mcap --json\n  zfd simulate --scenario drag-release --payload 2.0@0,0,0.05 --tool tool.json\n\nThe true arm carries --payload; the controller does not know it (or knows --tool as a prior).\nThe wizard visits --poses poses chosen for what they tell of the mass and centre of mass\n(different wrist orientations), sweeps every joint slowly through +-0.06 rad and back at each\n(a sliding joint's friction has a known sign and cancels between the two passes, a joint at rest\nholds anything within its static friction), and fits the torques the model does not explain to\nthe gravity of a point mass at the flange, with standard errors from the fit's residuals. The\ncentre of mass is in the flange frame: the last joint's child link. The inertia is not\nidentified (null). --log records the wizard's run as an MCAP log (every 5th tick, the wizard's\noptions in its metadata); --from identifies from such a log instead of running the wizard (the arm\nis the log's URDF unless --robot names another; the state is the logged estimate, the torque from\nthe logged motor currents). A log that is not a wizard's is refused. docs/payload.md."
 )]
 pub(crate) struct PayloadArgs {
     /// The arm (the controller's model, without the payload).
@@ -41,25 +41,25 @@ pub(crate) struct PayloadArgs {
     /// Write the identification as a tool file (JSON; --tool reads it).
     #[arg(long, value_name = "FILE.json")]
     out: Option<PathBuf>,
+    /// Record the wizard's run as an MCAP log (--from replays it).
+    #[arg(long, value_name = "FILE.mcap", conflicts_with = "from")]
+    log: Option<PathBuf>,
+    /// Identify from the log of a wizard's run (written by --log) instead
+    /// of running the wizard.
+    #[arg(
+        long,
+        value_name = "FILE.mcap",
+        conflicts_with_all = ["payload", "tool", "poses", "ideal_sensors", "seed"]
+    )]
+    from: Option<PathBuf>,
 }
 
 /// `zfd calibrate payload`.
 pub(crate) fn payload(a: PayloadArgs) -> Result<(), Error> {
-    let robot = cli::load(&a.robot)?;
-    zfd::check_model(&robot)?;
-    let prior = match &a.tool {
-        Some(p) => zfd::load_tool(p)?,
-        None => zfd_core::Payload::default(),
+    let id = match &a.from {
+        Some(path) => from_log(&a, path)?,
+        None => wizard(&a)?,
     };
-    let opts = PayloadOptions {
-        payload: a.payload.unwrap_or_default(),
-        prior,
-        poses: a.poses,
-        noise: (!a.ideal_sensors).then(zfd::SensorNoise::default),
-        seed: a.seed,
-        ..PayloadOptions::default()
-    };
-    let id = zfd::identify_payload(&robot, &opts)?;
     let js = serde_json::to_string_pretty(&id)?;
     if let Some(path) = &a.out {
         cli::write_atomically(path, format!("{js}\n").as_bytes())?;
@@ -72,10 +72,57 @@ pub(crate) fn payload(a: PayloadArgs) -> Result<(), Error> {
     Ok(())
 }
 
+/// `--from`: the arm is the log's URDF unless `--robot` (or `--drives`,
+/// `--lock`) names another.
+fn from_log(a: &PayloadArgs, path: &std::path::Path) -> Result<PayloadIdentification, Error> {
+    let robot = if a.robot.describe() == "paper-arm" {
+        None
+    } else {
+        let r = cli::load(&a.robot)?;
+        zfd::check_model(&r)?;
+        Some(r)
+    };
+    Ok(zfd::identify_payload_from_log(path, robot.as_ref())?)
+}
+
+/// The live wizard (`--log`: recorded).
+fn wizard(a: &PayloadArgs) -> Result<PayloadIdentification, Error> {
+    if let Some(p) = &a.log {
+        if p.extension().and_then(|e| e.to_str()) != Some("mcap") {
+            return Err(format!(
+                "--log {}: the log is an MCAP file and its name must end in .mcap",
+                p.display()
+            )
+            .into());
+        }
+    }
+    let robot = cli::load(&a.robot)?;
+    zfd::check_model(&robot)?;
+    let prior = match &a.tool {
+        Some(p) => zfd::load_tool(p)?,
+        None => zfd_core::Payload::default(),
+    };
+    let opts = PayloadOptions {
+        payload: a.payload.unwrap_or_default(),
+        prior,
+        poses: a.poses,
+        noise: (!a.ideal_sensors).then(zfd::SensorNoise::default),
+        seed: a.seed,
+        log: a.log.clone(),
+        ..PayloadOptions::default()
+    };
+    Ok(zfd::identify_payload(&robot, &opts)?)
+}
+
 fn print_summary(id: &PayloadIdentification, out: Option<&std::path::Path>) {
     let r = &id.identification;
+    let from = if r.method == "wizard-log" {
+        " (from its log)"
+    } else {
+        ""
+    };
     println!(
-        "zfd calibrate payload: {} poses, {:.1} s simulated, joints {}",
+        "zfd calibrate payload: {} poses, {:.1} s simulated{from}, joints {}",
         r.poses.len(),
         r.duration_s,
         r.joints.join(", ")
