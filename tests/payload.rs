@@ -297,3 +297,90 @@ fn the_json_has_the_documented_keys() {
     assert!(v["inertia"].is_null() && v["inertia_std"].is_null(), "{v}");
     assert_eq!(v["identification"]["poses"].as_array().unwrap().len(), 4);
 }
+
+/// `--log` records the wizard's run; `--from` identifies from it, within
+/// the goals and close to the live run's result.
+#[test]
+fn from_the_wizards_log_within_3_percent_and_5_mm() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("w.mcap");
+    let log = log.to_str().unwrap();
+    let json = |args: &[&str]| -> serde_json::Value {
+        let out = zfd(args);
+        assert!(out.status.success(), "{args:?}: {out:?}");
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let live = json(&[
+        "calibrate",
+        "payload",
+        "--payload",
+        "2.0@0,0,0.05",
+        "--log",
+        log,
+        "--json",
+    ]);
+    let from = json(&["calibrate", "payload", "--from", log, "--json"]);
+    let com = |v: &serde_json::Value| -> [f64; 3] {
+        core::array::from_fn(|i| v["com"][i].as_f64().unwrap())
+    };
+    let dist = |a: [f64; 3], b: [f64; 3]| -> f64 {
+        (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt()
+    };
+    let (m_live, m_from) = (
+        live["mass"].as_f64().unwrap(),
+        from["mass"].as_f64().unwrap(),
+    );
+    eprintln!(
+        "live: mass {m_live:.5} kg, com {:?}; from the log: mass {m_from:.5} kg, com {:?}",
+        com(&live),
+        com(&from)
+    );
+    assert!((m_from - 2.0).abs() < 0.03 * 2.0, "mass {m_from}");
+    assert!(dist(com(&from), [0.0, 0.0, 0.05]) < 5e-3, "{from}");
+    assert!(
+        (m_from - m_live).abs() < 0.002 * 2.0,
+        "{m_from} vs {m_live}"
+    );
+    assert!(dist(com(&from), com(&live)) < 0.5e-3, "{from} vs {live}");
+    assert_eq!(from["identification"]["method"], "wizard-log");
+    assert_eq!(live["identification"]["method"], "wizard");
+    assert_eq!(
+        from["identification"]["poses"],
+        live["identification"]["poses"]
+    );
+    assert_eq!(
+        from["identification"]["joints"],
+        live["identification"]["joints"]
+    );
+    assert!(from["mass_std"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn a_log_that_is_not_a_wizards_or_no_file_is_refused_with_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = dir.path().join("hold.mcap");
+    let sim = sim.to_str().unwrap();
+    let out = zfd(&[
+        "simulate",
+        "--scenario",
+        "hold",
+        "--duration",
+        "0.1",
+        "--out",
+        sim,
+    ]);
+    assert!(out.status.success(), "{out:?}");
+    refused(
+        &["calibrate", "payload", "--from", sim],
+        "not a payload wizard log",
+    );
+    let missing = dir.path().join("missing.mcap");
+    refused(
+        &["calibrate", "payload", "--from", missing.to_str().unwrap()],
+        "missing.mcap",
+    );
+    refused(
+        &["calibrate", "payload", "--log", "w.txt"],
+        "must end in .mcap",
+    );
+}

@@ -99,7 +99,8 @@ pub struct PayloadIdentification {
 /// The wizard's report.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PayloadReport {
-    /// `"wizard"`: static poses with slow two-way sweeps on the virtual arm.
+    /// `"wizard"`: static poses with slow two-way sweeps on the virtual arm;
+    /// `"wizard-log"`: the same, identified from the log of such a run.
     pub method: String,
     /// The poses visited \[rad or m\].
     pub poses: Vec<Vec<f64>>,
