@@ -20,6 +20,7 @@
 //! stops: it holds the pose where the collision was detected (the guiding
 //! button's hold) and brakes after the hold's time.
 
+use crate::math::sqrt;
 use crate::record::{JointArray, MAX_JOINTS};
 
 /// Settings of the collision detector.
@@ -106,7 +107,7 @@ impl CollisionDetector {
             self.r_slow[j] += a * (r[j] - self.r_slow[j]);
             self.qd_slow[j] += a * (qd[j] - self.qd_slow[j]);
         }
-        let speed = vv.sqrt();
+        let speed = sqrt(vv);
         let opposing = if speed > cfg.min_speed {
             -p / speed
         } else {

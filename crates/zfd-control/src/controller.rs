@@ -12,6 +12,7 @@ use crate::guiding::{GuideHold, GuideHoldConfig, Guiding};
 use crate::hardware::{
     check_has_mass, current_loop, motor_params_for, DriveCommand, DriveMode, HardwareError, Sensors,
 };
+use crate::math::{norm, sqrt};
 use crate::observer::{MomentumObserver, ObserverConfig};
 use crate::record::{JointArray, TermsRecord, MAX_JOINTS};
 use crate::safety::SafetyFlags;
@@ -795,12 +796,8 @@ impl Controller {
             hand_budget: 0.0,
             n,
         };
-        let r_size = x.r[..n].iter().map(|v| v * v).sum::<f64>().sqrt();
-        let g_size = self.gravity_model[..n]
-            .iter()
-            .map(|v| v * v)
-            .sum::<f64>()
-            .sqrt();
+        let r_size = norm(&x.r[..n]);
+        let g_size = norm(&self.gravity_model[..n]);
         if settling >= 0.5 && r_size < self.cfg.safety.fall.min_share * g_size {
             self.event = Some(SafetyEvent::Runaway {
                 joint: self.fall_joint,
@@ -841,7 +838,7 @@ impl Controller {
                 + (1.0 - k.viscous).max(0.0) * f.viscous * self.qd[j].abs();
             sq += b * b;
         }
-        sq.sqrt()
+        sqrt(sq)
     }
 
     /// The collision detector's tick (its filters run on every tick); a
@@ -849,11 +846,7 @@ impl Controller {
     fn detect_collision(&mut self, dragging: bool) {
         let n = self.n;
         let cfg = self.cfg.safety.collision;
-        let g_size = self.gravity_model[..n]
-            .iter()
-            .map(|v| v * v)
-            .sum::<f64>()
-            .sqrt();
+        let g_size = norm(&self.gravity_model[..n]);
         let r = *self.observer.residual();
         let hit = self
             .collision

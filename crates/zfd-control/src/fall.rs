@@ -36,6 +36,7 @@
 //! as it does so, and is stopped. A drag of one joint, a pull across
 //! gravity and the runaway of over-compensated friction do not fit.
 
+use crate::math::{ceil, hypot, norm, sqrt};
 use crate::record::{JointArray, MAX_JOINTS};
 
 /// Settings of the fall detector.
@@ -188,7 +189,7 @@ impl FallDetector {
     /// Every tick: the residual's size into the history.
     pub(crate) fn track_residual(&mut self, r: &JointArray, n: usize) {
         if self.tick.is_multiple_of(RISE_STEP) {
-            let size = r[..n].iter().map(|v| v * v).sum::<f64>().sqrt();
+            let size = norm(&r[..n]);
             self.r_history[(self.tick / RISE_STEP) % RISE_SLOTS] = size;
         }
         self.tick = self.tick.wrapping_add(1);
@@ -197,7 +198,7 @@ impl FallDetector {
     /// Whether `|r|` was under a fifth of `size` within the last `within`
     /// seconds (`dt` a tick).
     fn rose_quickly(&self, size: f64, within: f64, dt: f64) -> bool {
-        let slots = ((within / (dt * RISE_STEP as f64)).ceil() as usize).clamp(1, RISE_SLOTS);
+        let slots = (ceil(within / (dt * RISE_STEP as f64)) as usize).clamp(1, RISE_SLOTS);
         let now = self.tick / RISE_STEP;
         (0..slots).any(|k| {
             let i = (now + RISE_SLOTS - k) % RISE_SLOTS;
@@ -285,7 +286,7 @@ impl FallDetector {
             // a new window begins here: at the start of an episode, if the
             // arm was at rest just before; within one, when the fit moved
             if !self.episode {
-                let size = x.r[..x.n].iter().map(|v| v * v).sum::<f64>().sqrt();
+                let size = norm(&x.r[..x.n]);
                 if since_rest > cfg.onset_time || !self.rose_quickly(size, cfg.rise_time, dt) {
                     return None;
                 }
@@ -300,14 +301,10 @@ impl FallDetector {
         // a larger error falls faster: the window shortens as
         // sqrt(ref / size), from `time` at a 20 % mass error down to
         // `min_time`
-        let gsize = x.gravity_model[..x.n]
-            .iter()
-            .map(|v| v * v)
-            .sum::<f64>()
-            .sqrt();
-        let rsize = x.r[..x.n].iter().map(|v| v * v).sum::<f64>().sqrt();
+        let gsize = norm(&x.gravity_model[..x.n]);
+        let rsize = norm(&x.r[..x.n]);
         let window = if rsize > 0.0 {
-            (cfg.time * (0.2 * gsize / rsize).sqrt()).clamp(cfg.min_time, cfg.time)
+            (cfg.time * sqrt(0.2 * gsize / rsize)).clamp(cfg.min_time, cfg.time)
         } else {
             cfg.time
         };
@@ -391,9 +388,9 @@ fn fit(cfg: &FallConfig, x: &FallInputs<'_>) -> Option<(FallCause, Option<usize>
     // whether a fit leaving `res` of `rr` (squares) explains enough of a
     // gravity torque of size^2 `gg`
     let good = |rr: f64, res: f64, gg: f64| {
-        let size = (rr - res).max(0.0).sqrt();
-        res.sqrt() <= cfg.fit_tolerance * rr.sqrt()
-            && size >= cfg.min_share * gg.sqrt() + x.hand_budget
+        let size = sqrt((rr - res).max(0.0));
+        sqrt(res) <= cfg.fit_tolerance * sqrt(rr)
+            && size >= cfg.min_share * sqrt(gg) + x.hand_budget
             && size >= cfg.min_torque + x.hand_budget
     };
     // mass error: r = -beta G
@@ -538,7 +535,7 @@ fn fit_load(x: &FallInputs<'_>, rr: f64, skip: Option<usize>) -> (f64, f64, f64)
         None => return (0.0, 0.0, rr),
     };
     let res = (rr - coef.dot(&atb)).max(0.0);
-    (coef[0], coef[1].hypot(coef[2]), res)
+    (coef[0], hypot(coef[1], coef[2]), res)
 }
 
 #[cfg(test)]

@@ -41,6 +41,7 @@ mod controller;
 mod fall;
 mod guiding;
 mod hardware;
+mod math;
 mod observer;
 mod record;
 mod safety;
