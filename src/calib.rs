@@ -66,6 +66,7 @@ mod identify;
 mod least_squares;
 mod payload;
 mod payload_fit;
+mod payload_inertia;
 mod regressor;
 mod runs;
 mod sweep;
@@ -78,7 +79,7 @@ pub use identify::{
 };
 pub use payload::{
     identify_payload, identify_payload_from_log, PayloadIdentification, PayloadOptions,
-    PayloadReport,
+    ExcitationReport, PayloadReport,
 };
 pub use runs::{compare_drag, record_run};
 pub use sweep::{sweep, JamCriteria, SweepOptions, SweepPoint, SweepResult};

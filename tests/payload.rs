@@ -384,3 +384,53 @@ fn a_log_that_is_not_a_wizards_or_no_file_is_refused_with_one_line() {
         "must end in .mcap",
     );
 }
+
+/// `--inertia`: a payload with real inertia on the paper arm, default
+/// noise: the identified diagonal within 20 % or 0.002 kg*m^2 (the larger),
+/// the mass and COM still within 3 % and 5 mm. Prints the figures.
+#[test]
+fn paper_arm_inertia_diagonal_within_20_percent() {
+    let payload: Payload = "2.0@0,0,0.05@0.01,0,0,0.01,0,0.005".parse().unwrap();
+    assert_eq!(payload.inertia, [0.01, 0.0, 0.0, 0.01, 0.0, 0.005]);
+    let robot = Robot::paper_arm();
+    for seed in 0..2 {
+        let opts = PayloadOptions {
+            payload,
+            seed,
+            inertia: true,
+            ..PayloadOptions::default()
+        };
+        let id = identify_payload(&robot, &opts).unwrap();
+        let inertia = id.inertia.unwrap();
+        let std = id.inertia_std.unwrap();
+        let exc = id.identification.excitation.as_ref().unwrap();
+        eprintln!(
+            "paper-arm inertia seed {seed}: mass {:.4} kg, com {:?}, inertia {:?} (truth {:?}), std {:?}, residual rms {:?} N*m, dynamic mass {:.4} kg, m c {:?}",
+            id.mass,
+            id.com.map(|x| (x * 1e5).round() / 1e5),
+            inertia.map(|x| (x * 1e5).round() / 1e5),
+            payload.inertia,
+            std.map(|x| (x * 1e6).round() / 1e6),
+            exc.residual_rms,
+            exc.mass,
+            exc.first_moment,
+        );
+        let dm = (id.mass - payload.mass) / payload.mass;
+        let dc: f64 = (0..3)
+            .map(|i| (id.com[i] - payload.com[i]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(dm.abs() < 0.03, "seed {seed}: mass {}", id.mass);
+        assert!(dc < 5e-3, "seed {seed}: com {:?}", id.com);
+        for i in [0, 3, 5] {
+            let truth = payload.inertia[i];
+            let tol = (0.2 * truth).max(0.002);
+            assert!(
+                (inertia[i] - truth).abs() <= tol,
+                "seed {seed}: inertia[{i}] {} vs {truth}",
+                inertia[i]
+            );
+        }
+        assert!(std.iter().all(|s| *s > 0.0 && s.is_finite()));
+    }
+}

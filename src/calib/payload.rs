@@ -26,6 +26,7 @@ use zfd_core::{rnea, JointFriction, Payload, Robot, SignModel, Workspace};
 use zfd_pmsm::{Dq, Pmsm};
 
 use super::payload_fit::{fit, gravity_regressor, pose_rows, PassSums, Row};
+use super::payload_inertia::{about_com, wrist_excitation, InertiaFit};
 use super::CalibError;
 use crate::fit::{clamp_in, fitted_pose, TRACKING_POSE};
 use crate::hardware::{Mismatch, PlantOptions, PlantTruth, SensorNoise, VirtualHardware};
@@ -59,6 +60,9 @@ pub struct PayloadOptions {
     /// options and poses are stored in its `zfd.run` metadata, so that
     /// [`identify_payload_from_log`] replays it.
     pub log: Option<PathBuf>,
+    /// Also identify the inertia (default `false`): after the static
+    /// poses the wrist follows an exciting trajectory (`payload_inertia`).
+    pub inertia: bool,
 }
 
 impl Default for PayloadOptions {
@@ -72,6 +76,7 @@ impl Default for PayloadOptions {
             amplitude: 0.06,
             speed: 0.12,
             log: None,
+            inertia: false,
         }
     }
 }
@@ -84,7 +89,9 @@ pub struct PayloadIdentification {
     pub mass: f64,
     /// Centre of mass in the flange frame (the last joint's child link) \[m\].
     pub com: [f64; 3],
-    /// Inertia about the COM: not identified (`null`).
+    /// Inertia about the COM, flange-frame axes, `[ixx, ixy, ixz, iyy,
+    /// iyz, izz]` \[kg*m^2\] (`null`: not identified, without
+    /// [`PayloadOptions::inertia`]).
     pub inertia: Option<[f64; 6]>,
     /// Standard error of `mass` \[kg\], from the fit's residuals.
     pub mass_std: f64,
@@ -110,20 +117,53 @@ pub struct PayloadReport {
     pub residual_rms: Vec<f64>,
     /// Equations fitted (poses x joints used).
     pub equations: usize,
-    /// Simulated duration of the wizard \[s\].
+    /// Simulated duration of the wizard \[s\] (with the excitation).
     pub duration_s: f64,
+    /// The inertia's excitation, if run ([`PayloadOptions::inertia`]).
+    pub excitation: Option<ExcitationReport>,
     /// Seed.
     pub seed: u64,
     /// Whether the sensors were noisy.
     pub sensor_noise: bool,
 }
 
+/// The inertia's excitation and fit.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ExcitationReport {
+    /// Joints excited and fitted (the wrist).
+    pub joints: Vec<String>,
+    /// Duration of the excitation \[s\].
+    pub duration_s: f64,
+    /// The excitation's base frequency \[Hz\].
+    pub base_hz: f64,
+    /// RMS of the fit's residuals per wrist joint \[N*m\].
+    pub residual_rms: Vec<f64>,
+    /// Equations fitted.
+    pub equations: usize,
+    /// The dynamic fit's own mass \[kg\] and first moment `m c` \[kg*m\]
+    /// (not the result: the static wizard's are).
+    pub mass: f64,
+    /// See `mass`.
+    pub first_moment: [f64; 3],
+}
+
 impl PayloadIdentification {
-    /// The identified payload (a point mass).
+    /// The identified payload (a point mass unless the inertia was
+    /// identified).
     pub fn payload(&self) -> Result<Payload, CalibError> {
-        Ok(Payload::point(self.mass, self.com).map_err(zfd_core::ModelError::from)?)
+        Ok(
+            Payload::new(self.mass, self.com, self.inertia.unwrap_or_default())
+                .map_err(zfd_core::ModelError::from)?,
+        )
     }
 }
+
+/// Base frequency of the inertia's excitation \[Hz\].
+const EXCITE_HZ: f64 = 0.4;
+/// Periods of the inertia's excitation.
+const EXCITE_PERIODS: u32 = 4;
+/// Scale of the wrist's built-in velocity amplitudes (before the limits).
+const EXCITE_SCALE: f64 = 1.5;
 
 /// One min-jerk move of the wizard's reference; `pass` tags the measured
 /// ones with their pose and direction (0 down, 1 up).
@@ -179,16 +219,29 @@ pub fn identify_payload(
     let mut meas = Measure::new(robot, &poses, &segments)?;
     let dt = plant.period;
     let end = segments.last().map_or(0.0, |s| s.t1);
-    let ticks = (end / dt).ceil() as u64;
+    let q_end = segments.last().map_or(q0.clone(), |s| s.to.clone());
+    let excite = opts.inertia.then(|| {
+        wrist_excitation(robot, &q_end, EXCITE_HZ, EXCITE_PERIODS, EXCITE_SCALE)
+    });
+    let total = end + excite.as_ref().map_or(0.0, |f| f.duration());
+    let mut ifit = InertiaFit::new(robot);
+    let ticks = (total / dt).ceil() as u64;
     let mut logger = match &opts.log {
-        Some(path) => Some(WizardLog::create(path, robot, opts, &poses, end)?),
+        Some(path) => Some(WizardLog::create(path, robot, opts, &poses, total)?),
         None => None,
     };
     let mut sensors = Sensors::default();
     let mut r = Reference::default();
     for k in 0..ticks {
         let t = k as f64 * dt;
-        let pass = meas.reference(t, &mut r);
+        let (pass, exciting) = match &excite {
+            Some(f) if t >= end => {
+                let (q, qd, qdd) = f.reference(&q_end, t - end);
+                (r.q, r.qd, r.qdd) = (q, qd, qdd);
+                (None, true)
+            }
+            _ => (meas.reference(t, &mut r), false),
+        };
         hw.read(&mut sensors);
         let cmd = ctrl.step(&sensors, Some(&r));
         let tel = ctrl.telemetry();
@@ -200,6 +253,12 @@ pub fn identify_payload(
         }
         if pass.is_some() && k % DECIMATE == 0 {
             meas.sample(t, &tel.q, &tel.qd, |j| tel.i_meas[j])?;
+        }
+        if exciting && k % DECIMATE == 0 {
+            let n = robot.dof();
+            meas.qdd.copy_from_slice(&r.qdd[..n]);
+            meas.unexplained(&tel.q, &tel.qd, |j| tel.i_meas[j])?;
+            ifit.sample(robot, &tel.q, &tel.qd, &r.qdd, &meas.y)?;
         }
         hw.write(&cmd);
     }
@@ -214,11 +273,27 @@ pub fn identify_payload(
     let f = meas.fit()?;
     let info = RunFacts {
         method: "wizard",
-        duration: end,
+        duration: total,
         seed: opts.seed,
         sensor_noise: opts.noise.is_some(),
     };
-    Ok(result(robot, &f, poses, &info))
+    let mut id = result(robot, &f, poses, &info);
+    if let Some(exc) = &excite {
+        let fi = ifit.fit()?;
+        id.inertia = Some(about_com(&fi.inertia_o, id.mass, &id.com));
+        id.inertia_std = Some(fi.inertia_o_std);
+        let n = robot.dof();
+        id.identification.excitation = Some(ExcitationReport {
+            joints: robot.joint_names()[n.saturating_sub(3)..].to_vec(),
+            duration_s: exc.duration(),
+            base_hz: exc.base_hz,
+            residual_rms: fi.residual_rms.clone(),
+            equations: fi.rows,
+            mass: fi.theta[0],
+            first_moment: [fi.theta[1], fi.theta[2], fi.theta[3]],
+        });
+    }
+    Ok(id)
 }
 
 /// Identifies the payload from the log of a wizard's run (written with
@@ -497,6 +572,7 @@ fn result(
             residual_rms: f.residual_rms.clone(),
             equations: f.rows,
             duration_s: info.duration,
+            excitation: None,
             seed: info.seed,
             sensor_noise: info.sensor_noise,
         },
@@ -592,6 +668,22 @@ impl<'a> Measure<'a> {
                 "t = {t:.3} s is outside the measured windows"
             )));
         };
+        self.unexplained(q, qd, current)?;
+        gravity_regressor(self.robot, &mut self.ws, &q[..n], &mut self.a)?;
+        self.sums[pose][dir].add(&self.y, &self.a);
+        Ok(())
+    }
+
+    /// The torque the bare model does not explain into `self.y`: `r Te`
+    /// from the currents less the rotor's viscous loss and inertia and the
+    /// model's rigid-body torque and friction at `(q, qd)` and `self.qdd`.
+    fn unexplained(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        current: impl Fn(usize) -> Dq,
+    ) -> Result<(), CalibError> {
+        let n = self.robot.dof();
         let (q, qd) = (&q[..n], &qd[..n]);
         let tau_model = rnea(self.robot, &mut self.ws, q, qd, &self.qdd)?;
         for j in 0..n {
@@ -604,8 +696,6 @@ impl<'a> Measure<'a> {
                 - self.armature[j] * self.qdd[j]
                 - self.friction[j].torque(qd[j], &SignModel::Sign);
         }
-        gravity_regressor(self.robot, &mut self.ws, q, &mut self.a)?;
-        self.sums[pose][dir].add(&self.y, &self.a);
         Ok(())
     }
 
