@@ -162,6 +162,9 @@ impl PayloadIdentification {
 const EXCITE_HZ: f64 = 0.4;
 /// Periods of the inertia's excitation.
 const EXCITE_PERIODS: u32 = 4;
+/// Half-width of the excitation's smoothing window, in decimated ticks
+/// (20 ms at the default 10 kHz).
+const SMOOTH: usize = 40;
 /// Scale of the wrist's built-in velocity amplitudes (before the limits).
 const EXCITE_SCALE: f64 = 1.5;
 
@@ -225,6 +228,8 @@ pub fn identify_payload(
     });
     let total = end + excite.as_ref().map_or(0.0, |f| f.duration());
     let mut ifit = InertiaFit::new(robot);
+    // the excitation's decimated ticks: the measured position and currents
+    let mut trace: Vec<(Vec<f64>, Vec<Dq>)> = Vec::new();
     let ticks = (total / dt).ceil() as u64;
     let mut logger = match &opts.log {
         Some(path) => Some(WizardLog::create(path, robot, opts, &poses, total)?),
@@ -256,9 +261,7 @@ pub fn identify_payload(
         }
         if exciting && k % DECIMATE == 0 {
             let n = robot.dof();
-            meas.qdd.copy_from_slice(&r.qdd[..n]);
-            meas.unexplained(&tel.q, &tel.qd, |j| tel.i_meas[j])?;
-            ifit.sample(robot, &tel.q, &tel.qd, &r.qdd, &meas.y)?;
+            trace.push((tel.q[..n].to_vec(), tel.i_meas[..n].to_vec()));
         }
         hw.write(&cmd);
     }
@@ -279,6 +282,31 @@ pub fn identify_payload(
     };
     let mut id = result(robot, &f, poses, &info);
     if let Some(exc) = &excite {
+        // velocity and acceleration by a zero-phase local quadratic fit
+        // of the position (the controller's estimates lag)
+        let n = robot.dof();
+        let h = DECIMATE as f64 * dt;
+        let w = SMOOTH as isize;
+        let kbar = (-w..=w).map(|k| (k * k) as f64).sum::<f64>() / (2 * w + 1) as f64;
+        let s1: f64 = (-w..=w).map(|k| (k * k) as f64).sum();
+        let s2: f64 = (-w..=w).map(|k| ((k * k) as f64 - kbar).powi(2)).sum();
+        let (mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n]);
+        for i in SMOOTH..trace.len().saturating_sub(SMOOTH) {
+            for j in 0..n {
+                let (mut b, mut c) = (0.0, 0.0);
+                for k in -w..=w {
+                    let x = trace[(i as isize + k) as usize].0[j];
+                    b += k as f64 * x;
+                    c += ((k * k) as f64 - kbar) * x;
+                }
+                qd[j] = b / s1 / h;
+                qdd[j] = 2.0 * c / s2 / (h * h);
+            }
+            let (q, cur) = &trace[i];
+            meas.qdd.copy_from_slice(&qdd);
+            meas.unexplained(q, &qd, |j| cur[j])?;
+            ifit.sample(robot, q, &qd, &qdd, &meas.y)?;
+        }
         let fi = ifit.fit()?;
         id.inertia = Some(about_com(&fi.inertia_o, id.mass, &id.com));
         id.inertia_std = Some(fi.inertia_o_std);
