@@ -78,8 +78,8 @@ pub use identify::{
     StateSource, Validation,
 };
 pub use payload::{
-    identify_payload, identify_payload_from_log, PayloadIdentification, PayloadOptions,
-    ExcitationReport, PayloadReport,
+    identify_payload, identify_payload_from_log, ExcitationReport, PayloadIdentification,
+    PayloadOptions, PayloadReport,
 };
 pub use runs::{compare_drag, record_run};
 pub use sweep::{sweep, JamCriteria, SweepOptions, SweepPoint, SweepResult};

@@ -32,9 +32,9 @@ mod sim;
 pub use calib::{
     compare_drag, excitation_condition, identification_json, identify, identify_log,
     identify_payload, identify_payload_from_log, optimise_excitation, read_records, record_run,
-    sweep, CalibError, ExcitationOptions, Identification, IdentifyOptions, JamCriteria,
-    LoggedRunInfo, Parameter, ParameterSet, PayloadIdentification, PayloadOptions, PayloadReport, ExcitationReport,
-    StateSource, SweepOptions, SweepPoint, SweepResult, Validation,
+    sweep, CalibError, ExcitationOptions, ExcitationReport, Identification, IdentifyOptions,
+    JamCriteria, LoggedRunInfo, Parameter, ParameterSet, PayloadIdentification, PayloadOptions,
+    PayloadReport, StateSource, SweepOptions, SweepPoint, SweepResult, Validation,
 };
 pub use hardware::PlantTruth;
 pub use hardware::{

@@ -434,3 +434,56 @@ fn paper_arm_inertia_diagonal_within_20_percent() {
         assert!(std.iter().all(|s| *s > 0.0 && s.is_finite()));
     }
 }
+
+/// The CLI: `--inertia --out` writes the six numbers and their standard
+/// errors, `--tool` reads them back; without `--inertia` both are `null`.
+#[test]
+fn cli_inertia_round_trip_and_null_without_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let tool = dir.path().join("inertia.json");
+    let tool = tool.to_str().unwrap();
+    let payload = "2.0@0,0,0.05@0.01,0,0,0.01,0,0.005";
+    let out = zfd(&[
+        "calibrate",
+        "payload",
+        "--payload",
+        payload,
+        "--inertia",
+        "--out",
+        tool,
+    ]);
+    assert!(out.status.success(), "{out:?}");
+    let js: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(tool).unwrap()).unwrap();
+    for key in ["inertia", "inertia_std"] {
+        let v = js[key].as_array().unwrap();
+        assert_eq!(v.len(), 6, "{key}");
+        assert!(v.iter().all(|x| x.as_f64().unwrap().is_finite()), "{key}");
+    }
+    let read = zfd::load_tool(Path::new(tool)).unwrap();
+    assert!((read.inertia[0] - 0.01).abs() < 0.002, "{:?}", read.inertia);
+    let sim = zfd(&[
+        "simulate",
+        "--scenario",
+        "drag-release",
+        "--payload",
+        payload,
+        "--tool",
+        tool,
+        "--json",
+    ]);
+    assert!(sim.status.success(), "{sim:?}");
+    let out = zfd(&[
+        "calibrate",
+        "payload",
+        "--payload",
+        "2.0@0,0,0.05",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{out:?}");
+    let js: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(js["inertia"].is_null() && js["inertia_std"].is_null());
+    assert!(js["identification"]["excitation"].is_null());
+    let out = zfd(&["calibrate", "payload", "--from", "x.mcap", "--inertia"]);
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+}

@@ -26,7 +26,7 @@ use zfd_core::{rnea, JointFriction, Payload, Robot, SignModel, Workspace};
 use zfd_pmsm::{Dq, Pmsm};
 
 use super::payload_fit::{fit, gravity_regressor, pose_rows, PassSums, Row};
-use super::payload_inertia::{about_com, wrist_excitation, InertiaFit};
+use super::payload_inertia::{about_com, consistent, wrist_excitation, InertiaFit};
 use super::CalibError;
 use crate::fit::{clamp_in, fitted_pose, TRACKING_POSE};
 use crate::hardware::{Mismatch, PlantOptions, PlantTruth, SensorNoise, VirtualHardware};
@@ -145,6 +145,11 @@ pub struct ExcitationReport {
     pub mass: f64,
     /// See `mass`.
     pub first_moment: [f64; 3],
+    /// Whether the fitted inertia about the COM was not physically
+    /// consistent (a negative principal moment, or `I1 + I2 < I3`, as
+    /// noise makes of a small one) and was moved to the nearest that is
+    /// (principal moments clamped and projected, axes kept).
+    pub projected: bool,
 }
 
 impl PayloadIdentification {
@@ -223,9 +228,9 @@ pub fn identify_payload(
     let dt = plant.period;
     let end = segments.last().map_or(0.0, |s| s.t1);
     let q_end = segments.last().map_or(q0.clone(), |s| s.to.clone());
-    let excite = opts.inertia.then(|| {
-        wrist_excitation(robot, &q_end, EXCITE_HZ, EXCITE_PERIODS, EXCITE_SCALE)
-    });
+    let excite = opts
+        .inertia
+        .then(|| wrist_excitation(robot, &q_end, EXCITE_HZ, EXCITE_PERIODS, EXCITE_SCALE));
     let total = end + excite.as_ref().map_or(0.0, |f| f.duration());
     let mut ifit = InertiaFit::new(robot);
     // the excitation's decimated ticks: the measured position and currents
@@ -308,7 +313,8 @@ pub fn identify_payload(
             ifit.sample(robot, q, &qd, &qdd, &meas.y)?;
         }
         let fi = ifit.fit()?;
-        id.inertia = Some(about_com(&fi.inertia_o, id.mass, &id.com));
+        let (inertia, projected) = consistent(&about_com(&fi.inertia_o, id.mass, &id.com));
+        id.inertia = Some(inertia);
         id.inertia_std = Some(fi.inertia_o_std);
         let n = robot.dof();
         id.identification.excitation = Some(ExcitationReport {
@@ -319,6 +325,7 @@ pub fn identify_payload(
             equations: fi.rows,
             mass: fi.theta[0],
             first_moment: [fi.theta[1], fi.theta[2], fi.theta[3]],
+            projected,
         });
     }
     Ok(id)

@@ -39,7 +39,13 @@ const MIN_SPEED: f64 = 0.1;
 /// The excitation: the wrist's rows only, base `base_hz`, scaled up to
 /// `scale` (at most) and then down into the joints' ranges and velocity
 /// limits about `q0`.
-pub(super) fn wrist_excitation(robot: &Robot, q0: &[f64], base_hz: f64, periods: u32, scale: f64) -> FourierTrajectory {
+pub(super) fn wrist_excitation(
+    robot: &Robot,
+    q0: &[f64],
+    base_hz: f64,
+    periods: u32,
+    scale: f64,
+) -> FourierTrajectory {
     let n = robot.dof();
     let mut a = vec![vec![0.0; 4]; n];
     let mut b = vec![vec![0.0; 4]; n];
@@ -60,7 +66,11 @@ pub(super) fn wrist_excitation(robot: &Robot, q0: &[f64], base_hz: f64, periods:
     let samples = 4000;
     for j in 0..f.joints() {
         let v = (0..=samples)
-            .map(|k| f.eval_joint(j, f.duration() * k as f64 / samples as f64).1.abs())
+            .map(|k| {
+                f.eval_joint(j, f.duration() * k as f64 / samples as f64)
+                    .1
+                    .abs()
+            })
             .fold(0.0, f64::max);
         let s = (0.9 * robot.limits()[j].velocity / (1.02 * v.max(1e-12))).min(1.0);
         for c in f.a[j].iter_mut().chain(f.b[j].iter_mut()) {
@@ -235,8 +245,12 @@ mod tests {
     #[test]
     fn last_body_columns_match_with_payload() {
         let robot = Robot::paper_arm();
-        let p = Payload::new(1.7, [0.03, -0.02, 0.08], [0.01, 0.001, -0.002, 0.012, 0.0015, 0.006])
-            .unwrap();
+        let p = Payload::new(
+            1.7,
+            [0.03, -0.02, 0.08],
+            [0.01, 0.001, -0.002, 0.012, 0.0015, 0.006],
+        )
+        .unwrap();
         let loaded = robot.with_payload(&p).unwrap();
         let (q, qd, qdd) = (
             [0.3, 0.6, -0.9, 0.3, 1.2, 0.4],
@@ -254,11 +268,87 @@ mod tests {
         let ic = p.inertia;
         let zero = about_com(&[0.0; 6], m, &c);
         let io: [f64; 6] = core::array::from_fn(|i| ic[i] - zero[i]);
-        assert!(about_com(&io, m, &c).iter().zip(&ic).all(|(a, b)| (a - b).abs() < 1e-15));
-        let pi = [m, m * c[0], m * c[1], m * c[2], io[0], io[1], io[2], io[3], io[4], io[5]];
+        assert!(about_com(&io, m, &c)
+            .iter()
+            .zip(&ic)
+            .all(|(a, b)| (a - b).abs() < 1e-15));
+        let pi = [
+            m,
+            m * c[0],
+            m * c[1],
+            m * c[2],
+            io[0],
+            io[1],
+            io[2],
+            io[3],
+            io[4],
+            io[5],
+        ];
         for j in 0..6 {
             let pred: f64 = (0..10).map(|k| y[(j, 50 + k)] * pi[k]).sum();
-            assert!((t1[j] - t0[j] - pred).abs() < 1e-9, "joint {j}: {} vs {pred}", t1[j] - t0[j]);
+            assert!(
+                (t1[j] - t0[j] - pred).abs() < 1e-9,
+                "joint {j}: {} vs {pred}",
+                t1[j] - t0[j]
+            );
         }
+    }
+}
+
+/// `[ixx, ixy, ixz, iyy, iyz, izz]` moved to the nearest (in its principal
+/// moments) physically consistent inertia: the principal moments clamped
+/// at zero and, if `I1 + I2 < I3`, projected onto `I1 + I2 = I3`; the
+/// principal axes kept. Returns it and whether it moved.
+pub(super) fn consistent(i: &[f64; 6]) -> ([f64; 6], bool) {
+    let m = nalgebra::Matrix3::new(i[0], i[1], i[2], i[1], i[3], i[4], i[2], i[4], i[5]);
+    let eig = m.symmetric_eigen();
+    let mut ev = eig.eigenvalues;
+    let before = ev;
+    for v in ev.iter_mut() {
+        *v = v.max(0.0);
+    }
+    let mut idx = [0usize, 1, 2];
+    idx.sort_by(|&a, &b| ev[a].total_cmp(&ev[b]));
+    let (a, b, c) = (idx[0], idx[1], idx[2]);
+    let gap = ev[c] - ev[a] - ev[b];
+    if gap > 0.0 {
+        let d = gap / 3.0;
+        ev[a] += d;
+        ev[b] += d;
+        ev[c] -= d;
+    }
+    let moved = (ev - before).amax() > 0.0;
+    if !moved {
+        return (*i, false);
+    }
+    let v = eig.eigenvectors;
+    let r = v * nalgebra::Matrix3::from_diagonal(&ev) * v.transpose();
+    (
+        [
+            r[(0, 0)],
+            r[(0, 1)],
+            r[(0, 2)],
+            r[(1, 1)],
+            r[(1, 2)],
+            r[(2, 2)],
+        ],
+        true,
+    )
+}
+
+#[cfg(test)]
+mod consistent_tests {
+    use super::*;
+
+    #[test]
+    fn consistent_keeps_a_valid_inertia_and_fixes_an_invalid_one() {
+        let ok = [0.01, 0.001, 0.0, 0.012, 0.0, 0.005];
+        assert_eq!(consistent(&ok), (ok, false));
+        let (fixed, moved) = consistent(&[0.0001, 0.0, 0.0, 0.0002, 0.0, 0.0008]);
+        assert!(moved);
+        zfd_core::Payload::new(1.0, [0.0; 3], fixed).unwrap();
+        let (fixed, moved) = consistent(&[-0.001, 0.0, 0.0, 0.004, 0.0, 0.004]);
+        assert!(moved);
+        zfd_core::Payload::new(1.0, [0.0; 3], fixed).unwrap();
     }
 }

@@ -12,7 +12,7 @@ use crate::cli::{self, Error, RobotArgs};
 #[derive(Args, Debug)]
 #[command(
     allow_negative_numbers = true,
-    after_help = "Examples:\n  zfd calibrate payload --payload 2.0@0,0,0.05 --out tool.json\n  zfd calibrate payload --payload 2.0@0,0,0.05 --log wizard.mcap\n  zfd calibrate payload --from wizard.mcap --json\n  zfd simulate --scenario drag-release --payload 2.0@0,0,0.05 --tool tool.json\n\nThe true arm carries --payload; the controller does not know it (or knows --tool as a prior).\nThe wizard visits --poses poses chosen for what they tell of the mass and centre of mass\n(different wrist orientations), sweeps every joint slowly through +-0.06 rad and back at each\n(a sliding joint's friction has a known sign and cancels between the two passes, a joint at rest\nholds anything within its static friction), and fits the torques the model does not explain to\nthe gravity of a point mass at the flange, with standard errors from the fit's residuals. The\ncentre of mass is in the flange frame: the last joint's child link. The inertia is not\nidentified (null). --log records the wizard's run as an MCAP log (every 5th tick, the wizard's\noptions in its metadata); --from identifies from such a log instead of running the wizard (the arm\nis the log's URDF unless --robot names another; the state is the logged estimate, the torque from\nthe logged motor currents). A log that is not a wizard's is refused. docs/payload.md."
+    after_help = "Examples:\n  zfd calibrate payload --payload 2.0@0,0,0.05 --out tool.json\n  zfd calibrate payload --payload 2.0@0,0,0.05 --log wizard.mcap\n  zfd calibrate payload --from wizard.mcap --json\n  zfd calibrate payload --payload 2.0@0,0,0.05@0.01,0,0,0.01,0,0.005 --inertia --out tool.json\n  zfd simulate --scenario drag-release --payload 2.0@0,0,0.05 --tool tool.json\n\nThe true arm carries --payload; the controller does not know it (or knows --tool as a prior).\nThe wizard visits --poses poses chosen for what they tell of the mass and centre of mass\n(different wrist orientations), sweeps every joint slowly through +-0.06 rad and back at each\n(a sliding joint's friction has a known sign and cancels between the two passes, a joint at rest\nholds anything within its static friction), and fits the torques the model does not explain to\nthe gravity of a point mass at the flange, with standard errors from the fit's residuals. The\ncentre of mass is in the flange frame: the last joint's child link. The inertia is identified\nonly with --inertia (null otherwise): the wrist then follows a finite Fourier trajectory within\nits ranges and velocity limits, and the wrist's torques are fitted to the last body's ten\ninertial parameters (plus friction corrections); the inertia about the COM, in the flange frame\n(ixx, ixy, ixz, iyy, iyz, izz), is written to --out; --from does not identify it. --log records the wizard's run as an MCAP log (every 5th tick, the wizard's\noptions in its metadata); --from identifies from such a log instead of running the wizard (the arm\nis the log's URDF unless --robot names another; the state is the logged estimate, the torque from\nthe logged motor currents). A log that is not a wizard's is refused. docs/payload.md."
 )]
 pub(crate) struct PayloadArgs {
     /// The arm (the controller's model, without the payload).
@@ -41,6 +41,10 @@ pub(crate) struct PayloadArgs {
     /// Write the identification as a tool file (JSON; --tool reads it).
     #[arg(long, value_name = "FILE.json")]
     out: Option<PathBuf>,
+    /// Also identify the inertia about the COM: after the static poses the
+    /// wrist follows an exciting Fourier trajectory (about 11 s more).
+    #[arg(long, conflicts_with = "from")]
+    inertia: bool,
     /// Record the wizard's run as an MCAP log (--from replays it).
     #[arg(long, value_name = "FILE.mcap", conflicts_with = "from")]
     log: Option<PathBuf>,
@@ -109,6 +113,7 @@ fn wizard(a: &PayloadArgs) -> Result<PayloadIdentification, Error> {
         noise: (!a.ideal_sensors).then(zfd::SensorNoise::default),
         seed: a.seed,
         log: a.log.clone(),
+        inertia: a.inertia,
         ..PayloadOptions::default()
     };
     Ok(zfd::identify_payload(&robot, &opts)?)
@@ -134,7 +139,14 @@ fn print_summary(id: &PayloadIdentification, out: Option<&std::path::Path>) {
     let c = id.com.map(|x| format!("{:.4}", x)).join(", ");
     let s = id.com_std.map(|x| format!("{:.4}", x)).join(", ");
     println!("  centre of mass        ({c}) +- ({s}) m, flange frame");
-    println!("  inertia               not identified");
+    match (id.inertia, id.inertia_std) {
+        (Some(i), Some(s)) => {
+            let i = i.map(|x| format!("{x:.5}")).join(", ");
+            let s = s.map(|x| format!("{x:.5}")).join(", ");
+            println!("  inertia about the COM ({i}) +- ({s}) kg*m^2, ixx ixy ixz iyy iyz izz");
+        }
+        _ => println!("  inertia               not identified (--inertia)"),
+    }
     let res: Vec<String> = r.residual_rms.iter().map(|x| format!("{x:.2e}")).collect();
     println!("  residual rms [N*m]    {}", res.join(", "));
     if let Some(p) = out {
