@@ -273,6 +273,7 @@ def identify_payload(
     ideal_sensors: bool = False,
     drives: Union[str, Dict[str, Any], "os.PathLike[str]", None] = None,
     lock: Any = None,
+    inertia: bool = False,
 ) -> Dict[str, Any]:
     """The payload wizard on the virtual arm, as ``zfd calibrate payload``:
     identifies the mass and centre of mass of a load at the flange from a
@@ -285,11 +286,14 @@ def identify_payload(
     tool: the controller's prior model of it during the wizard (the forms
     of ``simulate(tool=...)``); the result is the whole payload either way.
     poses: poses visited (3 to 64). seed, ideal_sensors: the sensor noise.
+    inertia: also identify the inertia about the COM (the wrist then
+    follows an exciting trajectory; as ``--inertia``).
 
     Returns a dict: ``mass`` [kg], ``com`` (three floats [m], flange frame:
     the last joint's child link), ``mass_std``, ``com_std`` (standard
     errors from the fit's residuals), ``inertia`` and ``inertia_std``
-    (None: not identified) and ``identification`` (poses, joints used,
+    (six floats, ixx ixy ixz iyy iyz izz [kg*m^2] about the COM, flange
+    frame, with ``inertia=True``; None: not identified) and ``identification`` (poses, joints used,
     residual RMS [N*m], ...). ``simulate(tool=...)`` takes the dict as it is.
     Raises PayloadError for a bad payload or tool. Releases the GIL.
     """
@@ -309,6 +313,7 @@ def identify_payload(
             ideal_sensors=ideal_sensors,
             drives=drives,
             lock=lock,
+            inertia=inertia,
         )
     )
     return out

@@ -306,6 +306,7 @@ def identify_payload(
     ideal_sensors: bool = False,
     drives: Union[str, Dict[str, Any], None] = None,
     lock: Union[Mapping[str, float], Sequence[Tuple[str, float]], None] = None,
+    inertia: bool = False,
 ) -> str:
     """The payload wizard's identification as JSON."""
     ...

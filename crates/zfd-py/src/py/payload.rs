@@ -76,10 +76,11 @@ pub(super) fn payload_arg(
 
 /// The payload wizard on the virtual arm, as `zfd calibrate payload`:
 /// returns the identification as JSON (`mass`, `com`, `mass_std`,
-/// `com_std`, `inertia` and `inertia_std` null, `identification`).
+/// `com_std`, `inertia` and `inertia_std`: six floats with `inertia`, else
+/// null, `identification`).
 /// Releases the GIL.
 #[pyfunction]
-#[pyo3(signature = (robot = None, payload = None, seed = 0, *, tool = None, poses = 8, ideal_sensors = false, drives = None, lock = None))]
+#[pyo3(signature = (robot = None, payload = None, seed = 0, *, tool = None, poses = 8, ideal_sensors = false, drives = None, lock = None, inertia = false))]
 #[allow(clippy::too_many_arguments)]
 pub(super) fn identify_payload(
     py: Python<'_>,
@@ -91,6 +92,7 @@ pub(super) fn identify_payload(
     ideal_sensors: bool,
     drives: Option<&Bound<'_, PyAny>>,
     lock: Option<&Bound<'_, PyAny>>,
+    inertia: bool,
 ) -> PyResult<String> {
     let lock = match lock {
         Some(l) if !l.is_none() => lock_pairs_arg(l)?,
@@ -109,6 +111,7 @@ pub(super) fn identify_payload(
         poses,
         noise: (!ideal_sensors).then(zfd::SensorNoise::default),
         seed,
+        inertia,
         ..PayloadOptions::default()
     };
     let id = py
