@@ -36,6 +36,10 @@ const WRIST_B: [[f64; 4]; 3] = [
 /// arm's Stribeck friction is not a sign and a line there \[rad/s\].
 const MIN_SPEED: f64 = 0.1;
 
+/// Samples per block of the standard errors' batch means (0.1 s of
+/// decimated ticks at the default 10 kHz).
+const BLOCK: usize = 200;
+
 /// The excitation: the wrist's rows only, base `base_hz`, scaled up to
 /// `scale` (at most) and then down into the joints' ranges and velocity
 /// limits about `q0`.
@@ -136,6 +140,39 @@ impl InertiaFit {
         Ok(())
     }
 
+    /// `B var(block means) / var(residuals)` over blocks of [`BLOCK`]
+    /// consecutive samples, the largest over the joints (at least 1).
+    fn inflation(
+        &self,
+        theta: &DVector<f64>,
+        full: &impl Fn(&[f64; PARAMS_PER_BODY + 2], usize) -> DVector<f64>,
+        slot: &impl Fn(usize) -> usize,
+    ) -> f64 {
+        let mut series = vec![Vec::new(); self.joints.len()];
+        for (j, r, y) in &self.rows {
+            series[slot(*j)].push(y - full(r, *j).dot(theta));
+        }
+        let mut out = 1.0f64;
+        for e in &series {
+            let blocks: Vec<f64> = e
+                .chunks_exact(BLOCK)
+                .map(|c| c.iter().sum::<f64>() / BLOCK as f64)
+                .collect();
+            if blocks.len() < 4 {
+                continue;
+            }
+            let var = |v: &[f64]| {
+                let m = v.iter().sum::<f64>() / v.len() as f64;
+                v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64
+            };
+            let ve = var(e);
+            if ve > 0.0 {
+                out = out.max(BLOCK as f64 * var(&blocks) / ve);
+            }
+        }
+        out
+    }
+
     /// Weighted least squares: an ordinary fit, then each joint weighted by
     /// the inverse variance of its residuals; covariance `s^2 (A^T W A)^-1`.
     pub(super) fn fit(&self) -> Result<InertiaResult, CalibError> {
@@ -208,9 +245,10 @@ impl InertiaFit {
             .iter()
             .map(|(j, r, y)| w[slot(*j)] * (y - full(r, *j).dot(&theta)).powi(2))
             .sum();
-        // the samples are correlated (10 kHz ticks, decimated): the
-        // covariance counts the equations as independent
-        let s2 = wrss / (self.rows.len() - np) as f64;
+        // the samples are correlated (the smoothing window, the tracking,
+        // the friction's errors): the variance is inflated by the batch
+        // means' ratio over blocks of BLOCK samples per joint
+        let s2 = wrss / (self.rows.len() - np) as f64 * self.inflation(&theta, &full, &slot);
         Ok(InertiaResult {
             inertia_o: core::array::from_fn(|i| theta[4 + i]),
             inertia_o_std: core::array::from_fn(|i| (ninv[(4 + i, 4 + i)] * s2).max(0.0).sqrt()),
