@@ -3,7 +3,9 @@
 //! the default sensor noise, on the paper arm and the UR10; the identified
 //! tool makes `drag-release` with the payload reach its target and hold
 //! within 1e-3 rad; bad payloads and tool files are refused with one line
-//! and exit 2; no payload (or 0 kg) leaves every output as it was.
+//! and exit 2; no payload (or 0 kg) leaves every output as it was;
+//! `--inertia` identifies the inertia's diagonal within 20 % (or 0.002
+//! kg*m^2) on the paper arm, seeds 0 and 1.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

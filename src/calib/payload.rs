@@ -17,7 +17,9 @@
 //! (speed at least half its peak), the two passes' means are averaged, and
 //! the rows of all poses are fitted by weighted least squares to the
 //! gravity torque of a point mass at the flange (`payload_fit`). The
-//! inertia is not identified (the sweeps are slow; `null`).
+//! inertia is identified only with [`PayloadOptions::inertia`]: an
+//! exciting wrist trajectory after the poses (`payload_inertia`); without
+//! it `null` (the sweeps are slow).
 
 use std::path::{Path, PathBuf};
 
