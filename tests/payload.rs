@@ -3,7 +3,9 @@
 //! the default sensor noise, on the paper arm and the UR10; the identified
 //! tool makes `drag-release` with the payload reach its target and hold
 //! within 1e-3 rad; bad payloads and tool files are refused with one line
-//! and exit 2; no payload (or 0 kg) leaves every output as it was.
+//! and exit 2; no payload (or 0 kg) leaves every output as it was;
+//! `--inertia` identifies the inertia's diagonal within 20 % (or 0.002
+//! kg*m^2) on the paper arm, seeds 0 and 1.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -383,4 +385,107 @@ fn a_log_that_is_not_a_wizards_or_no_file_is_refused_with_one_line() {
         &["calibrate", "payload", "--log", "w.txt"],
         "must end in .mcap",
     );
+}
+
+/// `--inertia`: a payload with real inertia on the paper arm, default
+/// noise: the identified diagonal within 20 % or 0.002 kg*m^2 (the larger),
+/// the mass and COM still within 3 % and 5 mm. Prints the figures.
+#[test]
+fn paper_arm_inertia_diagonal_within_20_percent() {
+    let payload: Payload = "2.0@0,0,0.05@0.01,0,0,0.01,0,0.005".parse().unwrap();
+    assert_eq!(payload.inertia, [0.01, 0.0, 0.0, 0.01, 0.0, 0.005]);
+    let robot = Robot::paper_arm();
+    for seed in 0..2 {
+        let opts = PayloadOptions {
+            payload,
+            seed,
+            inertia: true,
+            ..PayloadOptions::default()
+        };
+        let id = identify_payload(&robot, &opts).unwrap();
+        let inertia = id.inertia.unwrap();
+        let std = id.inertia_std.unwrap();
+        let exc = id.identification.excitation.as_ref().unwrap();
+        eprintln!(
+            "paper-arm inertia seed {seed}: mass {:.4} kg, com {:?}, inertia {:?} (truth {:?}), std {:?}, residual rms {:?} N*m, dynamic mass {:.4} kg, m c {:?}",
+            id.mass,
+            id.com.map(|x| (x * 1e5).round() / 1e5),
+            inertia.map(|x| (x * 1e5).round() / 1e5),
+            payload.inertia,
+            std.map(|x| (x * 1e6).round() / 1e6),
+            exc.residual_rms,
+            exc.mass,
+            exc.first_moment,
+        );
+        let dm = (id.mass - payload.mass) / payload.mass;
+        let dc: f64 = (0..3)
+            .map(|i| (id.com[i] - payload.com[i]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(dm.abs() < 0.03, "seed {seed}: mass {}", id.mass);
+        assert!(dc < 5e-3, "seed {seed}: com {:?}", id.com);
+        for i in [0, 3, 5] {
+            let truth = payload.inertia[i];
+            let tol = (0.2 * truth).max(0.002);
+            assert!(
+                (inertia[i] - truth).abs() <= tol,
+                "seed {seed}: inertia[{i}] {} vs {truth}",
+                inertia[i]
+            );
+        }
+        assert!(std.iter().all(|s| *s > 0.0 && s.is_finite()));
+    }
+}
+
+/// The CLI: `--inertia --out` writes the six numbers and their standard
+/// errors, `--tool` reads them back; without `--inertia` both are `null`.
+#[test]
+fn cli_inertia_round_trip_and_null_without_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let tool = dir.path().join("inertia.json");
+    let tool = tool.to_str().unwrap();
+    let payload = "2.0@0,0,0.05@0.01,0,0,0.01,0,0.005";
+    let out = zfd(&[
+        "calibrate",
+        "payload",
+        "--payload",
+        payload,
+        "--inertia",
+        "--out",
+        tool,
+    ]);
+    assert!(out.status.success(), "{out:?}");
+    let js: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(tool).unwrap()).unwrap();
+    for key in ["inertia", "inertia_std"] {
+        let v = js[key].as_array().unwrap();
+        assert_eq!(v.len(), 6, "{key}");
+        assert!(v.iter().all(|x| x.as_f64().unwrap().is_finite()), "{key}");
+    }
+    let read = zfd::load_tool(Path::new(tool)).unwrap();
+    assert!((read.inertia[0] - 0.01).abs() < 0.002, "{:?}", read.inertia);
+    let sim = zfd(&[
+        "simulate",
+        "--scenario",
+        "drag-release",
+        "--payload",
+        payload,
+        "--tool",
+        tool,
+        "--json",
+    ]);
+    assert!(sim.status.success(), "{sim:?}");
+    let out = zfd(&[
+        "calibrate",
+        "payload",
+        "--payload",
+        "2.0@0,0,0.05",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{out:?}");
+    let js: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(js["inertia"].is_null() && js["inertia_std"].is_null());
+    assert!(js["identification"]["excitation"].is_null());
+    let out = zfd(&["calibrate", "payload", "--from", "x.mcap", "--inertia"]);
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
 }
