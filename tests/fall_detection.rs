@@ -5,32 +5,11 @@
 //! the operator's drags on the right model never trip them. On the paper
 //! arm, the UR10 and the Panda.
 
-use std::path::{Path, PathBuf};
-
 use zfd::{run, ScenarioKind, SimConfig, Summary};
-use zfd_core::{DrivesFile, Gains, Robot};
+use zfd_core::{Gains, Robot};
 
-fn data(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data")
-        .join(name)
-}
-
-fn panda() -> Robot {
-    let lock = [("panda_finger_joint1", 0.0), ("panda_finger_joint2", 0.0)];
-    Robot::from_urdf_file_locked(data("panda.urdf"), &lock)
-        .unwrap()
-        .with_auto_drives()
-        .unwrap()
-        .0
-}
-
-fn ur10() -> Robot {
-    Robot::from_urdf_file(data("ur10_robot.urdf"))
-        .unwrap()
-        .with_drives_file(&DrivesFile::from_file(data("ur10.drives.json")).unwrap())
-        .unwrap()
-}
+mod common;
+use common::{panda, ur10};
 
 fn robots() -> Vec<(&'static str, Robot)> {
     vec![

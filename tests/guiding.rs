@@ -3,32 +3,11 @@
 //! the pose where it was let go and brakes after 2 s, whatever the model's
 //! error. On the paper arm, the stock Panda and the UR10.
 
-use std::path::{Path, PathBuf};
-
 use zfd::{run, Guiding, RunOutput, SafetyFlags, ScenarioKind, SimConfig, SimOptions};
-use zfd_core::{DrivesFile, Robot};
+use zfd_core::Robot;
 
-fn data(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data")
-        .join(name)
-}
-
-fn panda() -> Robot {
-    let lock = [("panda_finger_joint1", 0.0), ("panda_finger_joint2", 0.0)];
-    Robot::from_urdf_file_locked(data("panda.urdf"), &lock)
-        .unwrap()
-        .with_auto_drives()
-        .unwrap()
-        .0
-}
-
-fn ur10() -> Robot {
-    Robot::from_urdf_file(data("ur10_robot.urdf"))
-        .unwrap()
-        .with_drives_file(&DrivesFile::from_file(data("ur10.drives.json")).unwrap())
-        .unwrap()
-}
+mod common;
+use common::{panda, ur10};
 
 fn sim(robot: &Robot, scenario: ScenarioKind, guiding: Guiding, mass_scale: f64) -> RunOutput {
     let mut cfg = SimConfig::new(scenario);

@@ -7,12 +7,11 @@ use zfd_core::{Compensator, Gains, Mode, ModelError, Robot, SignModel, Workspace
 use zfd_pmsm::{CurrentController, CurrentStrategy, Dq, Pmsm};
 
 use crate::collision::{CollisionConfig, CollisionDetector};
-use crate::fall::{FallCause, FallConfig, FallDetector, FallInputs};
+use crate::fall::{FallCause, FallConfig, FallDetector};
 use crate::guiding::{GuideHold, GuideHoldConfig, Guiding};
 use crate::hardware::{
     check_has_mass, current_loop, motor_params_for, DriveCommand, DriveMode, HardwareError, Sensors,
 };
-use crate::math::{norm, sqrt};
 use crate::observer::{MomentumObserver, ObserverConfig};
 use crate::record::{JointArray, TermsRecord, MAX_JOINTS};
 use crate::safety::SafetyFlags;
@@ -267,6 +266,8 @@ pub enum SafetyEvent {
     },
 }
 
+mod reactions;
+
 /// The zero-force-drag controller. One [`Controller::step`] per period.
 #[derive(Debug)]
 pub struct Controller {
@@ -302,6 +303,9 @@ pub struct Controller {
     /// The fastest joint when the fall detector fired.
     fall_joint: usize,
     collision: CollisionDetector,
+    /// The flange's Jacobian, 6 x n, world frame (rows: linear, angular),
+    /// computed when the fall detector fits.
+    flange_jac: [JointArray; 6],
     telemetry: Telemetry,
     /// The model's workspace, for the hold's inertia (`Guiding::Button`).
     ws: Workspace,
@@ -425,6 +429,7 @@ impl Controller {
             fall: FallDetector::new(),
             fall_joint: 0,
             collision: CollisionDetector::new(),
+            flange_jac: [[0.0; MAX_JOINTS]; 6],
             telemetry: Telemetry::default(),
             ws: Workspace::new(model),
             armature,
@@ -504,7 +509,7 @@ impl Controller {
         let mut flags = SafetyFlags::empty();
         if self.phase == Phase::SafeHold {
             self.refine_fall();
-            cmd.brake = self.safe_hold(&q_meas, &mut tau_joint);
+            cmd.brake = self.step_hold(&q_meas, &mut tau_joint);
             flags |= match self.event {
                 Some(SafetyEvent::Collision { .. }) => SafetyFlags::COLLISION,
                 _ => SafetyFlags::FALL,
@@ -695,200 +700,6 @@ impl Controller {
                 .step(m, &self.qd, &tau, &self.nonlinear, n, self.cfg.period);
         }
         self.telemetry.tau_obs = *self.observer.residual();
-    }
-
-    /// [`Guiding::Button`]: nothing while the button is held; released,
-    /// the hold of the pose where it was released added to `tau_joint`.
-    /// Returns whether the brakes are due.
-    fn guide(&mut self, pressed: bool, q_meas: &JointArray, tau_joint: &mut JointArray) -> bool {
-        if pressed {
-            self.hold = None;
-            return false;
-        }
-        let n = self.n;
-        if self.hold.is_none() {
-            // the joint inertias at the pose: H's diagonal plus the rotors'
-            let mut m = self.armature;
-            if let Ok(h) = zfd_core::mass_matrix(self.comp.robot(), &mut self.ws, &q_meas[..n]) {
-                for j in 0..n {
-                    m[j] += h[(j, j)];
-                }
-            }
-            self.hold = Some(GuideHold::new(
-                q_meas,
-                &m,
-                &self.effort,
-                n,
-                &self.cfg.guide_hold,
-            ));
-        }
-        let (dt, cfg) = (self.cfg.period, self.cfg.guide_hold);
-        match &mut self.hold {
-            Some(h) => h.step(q_meas, &self.qd, n, dt, &cfg, tau_joint),
-            None => false,
-        }
-    }
-
-    /// The fall detector's evaluation on this tick's residual (the fit
-    /// only when the motion is driven by it and speeding up); on a fall,
-    /// the hold of the pose where it began.
-    fn detect_fall(&mut self) {
-        let n = self.n;
-        let cfg = self.cfg.safety.fall;
-        let r = *self.observer.residual();
-        self.fall.track_rest(&cfg, &self.qd, n, self.cfg.period);
-        self.fall.track_residual(&r, n);
-        if !FallDetector::may_be_falling(&cfg, &r, &self.qd, &self.qdd, n) {
-            self.fall.clear();
-            return;
-        }
-        let hand_budget = self.hand_budget();
-        let robot = self.comp.robot();
-        let g = robot.gravity();
-        let Ok(jac) = zfd_core::jacobian(robot, &mut self.ws, &self.q[..n], n - 1) else {
-            return;
-        };
-        let jf = |a: usize, j: usize| jac[(a, j)];
-        let x = FallInputs {
-            r: &r,
-            gravity_model: &self.gravity_model,
-            jacobian: &jf,
-            g,
-            hand_budget,
-            n,
-        };
-        if let Some((cause, start)) = self.fall.evaluate(&cfg, &x, &self.q, self.cfg.period) {
-            self.event.get_or_insert(SafetyEvent::Fall(cause));
-            self.fall_joint = (0..n)
-                .max_by(|&a, &b| self.qd[a].abs().total_cmp(&self.qd[b].abs()))
-                .unwrap_or(0);
-            self.start_safe_hold(&start);
-        }
-    }
-
-    /// While a fall's hold keeps the arm at rest, before the brakes, the
-    /// cause's estimate from the residual there (the gravity error alone,
-    /// no motion, no lag), low-pass filtered over 50 ms. A residual that
-    /// has gone at rest (under the detector's smallest share of `|G|`, half
-    /// a second into the hold) was no gravity error but over-compensated
-    /// friction: the event becomes a runaway of the joint that was fastest.
-    fn refine_fall(&mut self) {
-        let n = self.n;
-        let Some(SafetyEvent::Fall(old)) = self.event else {
-            return;
-        };
-        let settling = self.hold.map_or(0.0, |h| h.elapsed());
-        let braking = settling + self.cfg.period >= self.cfg.guide_hold.brake_after;
-        if settling < 0.3 || braking || self.qd[..n].iter().any(|v| v.abs() > 0.005) {
-            return;
-        }
-        let robot = self.comp.robot();
-        let g = robot.gravity();
-        let Ok(jac) = zfd_core::jacobian(robot, &mut self.ws, &self.q[..n], n - 1) else {
-            return;
-        };
-        let jf = |a: usize, j: usize| jac[(a, j)];
-        let x = FallInputs {
-            r: self.observer.residual(),
-            gravity_model: &self.gravity_model,
-            jacobian: &jf,
-            g,
-            hand_budget: 0.0,
-            n,
-        };
-        let r_size = norm(&x.r[..n]);
-        let g_size = norm(&self.gravity_model[..n]);
-        if settling >= 0.5 && r_size < self.cfg.safety.fall.min_share * g_size {
-            self.event = Some(SafetyEvent::Runaway {
-                joint: self.fall_joint,
-            });
-            self.runaway_fired = true;
-            return;
-        }
-        let a = self.cfg.period / 0.05;
-        let new = match (old, crate::fall::refit(old, &x)) {
-            (
-                FallCause::MassError { scale: s0, held },
-                Some(FallCause::MassError { scale, .. }),
-            ) => FallCause::MassError {
-                scale: s0 + a * (scale - s0),
-                held,
-            },
-            (FallCause::Load { mass: m0, held }, Some(FallCause::Load { mass, .. })) => {
-                FallCause::Load {
-                    mass: m0 + a * (mass - m0),
-                    held,
-                }
-            }
-            (o, _) => o,
-        };
-        self.event = Some(SafetyEvent::Fall(new));
-    }
-
-    /// The size of the friction the compensator leaves to the hand at
-    /// the estimated speed: `(1 - kc) Fc + (1 - kv) Fv |qd|` on the joints
-    /// whose gains are under 1.
-    fn hand_budget(&self) -> f64 {
-        let gains = self.comp.joint_gains();
-        let fr = self.comp.robot().friction();
-        let mut sq = 0.0;
-        for j in 0..self.n {
-            let (k, f) = (gains[j], fr[j]);
-            let b = (1.0 - k.coulomb).max(0.0) * self.coulomb[j]
-                + (1.0 - k.viscous).max(0.0) * f.viscous * self.qd[j].abs();
-            sq += b * b;
-        }
-        sqrt(sq)
-    }
-
-    /// The collision detector's tick (its filters run on every tick); a
-    /// collision during a drag (`dragging`) stops the arm where it is.
-    fn detect_collision(&mut self, dragging: bool) {
-        let n = self.n;
-        let cfg = self.cfg.safety.collision;
-        let g_size = norm(&self.gravity_model[..n]);
-        let r = *self.observer.residual();
-        let hit = self
-            .collision
-            .step(&cfg, &r, &self.qd, g_size, n, self.cfg.period);
-        if let (Some(joint), true, true, true) =
-            (hit, dragging, cfg.enabled, self.phase == Phase::Normal)
-        {
-            self.event.get_or_insert(SafetyEvent::Collision { joint });
-            let q = self.q;
-            self.start_safe_hold(&q);
-        }
-    }
-
-    /// Starts the hold of `pose` (the guiding button's hold: PID on the
-    /// encoder angles, brakes after its time) that a fall or a collision
-    /// ends the drag with.
-    fn start_safe_hold(&mut self, pose: &JointArray) {
-        let n = self.n;
-        let mut m = self.armature;
-        if let Ok(h) = zfd_core::mass_matrix(self.comp.robot(), &mut self.ws, &pose[..n]) {
-            for j in 0..n {
-                m[j] += h[(j, j)];
-            }
-        }
-        self.hold = Some(GuideHold::new(
-            pose,
-            &m,
-            &self.effort,
-            n,
-            &self.cfg.guide_hold,
-        ));
-        self.phase = Phase::SafeHold;
-    }
-
-    /// The hold of a fall or a collision, added to the compensation;
-    /// whether the brakes are due.
-    fn safe_hold(&mut self, q_meas: &JointArray, tau_joint: &mut JointArray) -> bool {
-        let (n, dt, cfg) = (self.n, self.cfg.period, self.cfg.guide_hold);
-        match &mut self.hold {
-            Some(h) => h.step(q_meas, &self.qd, n, dt, &cfg, tau_joint),
-            None => true,
-        }
     }
 
     /// The limits of the drag: virtual walls, the velocity limit's damping,

@@ -136,7 +136,7 @@ pub(crate) struct FallInputs<'a> {
     pub(crate) r: &'a JointArray,
     pub(crate) gravity_model: &'a JointArray,
     /// The flange's Jacobian, 6 x n, world frame (rows 0-2 linear).
-    pub(crate) jacobian: &'a dyn Fn(usize, usize) -> f64,
+    pub(crate) jacobian: &'a [JointArray; 6],
     /// Gravity \[m/s^2\], world frame.
     pub(crate) g: [f64; 3],
     /// Size of the friction the compensator leaves to the hand at this
@@ -477,12 +477,7 @@ fn fit(cfg: &FallConfig, x: &FallInputs<'_>) -> Option<(FallCause, Option<usize>
 /// How many joints but `k` a load at the flange pulls on (whose
 /// `J_v^T g` is over 1 % of the largest).
 fn load_rows(x: &FallInputs<'_>, k: usize) -> usize {
-    let col = |j: usize| {
-        (0..3)
-            .map(|a| (x.jacobian)(a, j) * x.g[a])
-            .sum::<f64>()
-            .abs()
-    };
+    let col = |j: usize| (0..3).map(|a| x.jacobian[a][j] * x.g[a]).sum::<f64>().abs();
     let top = (0..x.n).map(col).fold(0.0, f64::max);
     (0..x.n).filter(|&j| j != k && col(j) > 0.01 * top).count()
 }
@@ -511,9 +506,9 @@ fn fit_load(x: &FallInputs<'_>, rr: f64, skip: Option<usize>) -> (f64, f64, f64)
     let jac = x.jacobian;
     let mut basis = [[0.0; MAX_JOINTS]; 3];
     for j in 0..n {
-        let lin = (0..3).map(|a| jac(a, j) * g[a]).sum::<f64>();
-        let w1 = (0..3).map(|a| jac(3 + a, j) * m1[a]).sum::<f64>();
-        let w2 = (0..3).map(|a| jac(3 + a, j) * m2[a]).sum::<f64>();
+        let lin = (0..3).map(|a| jac[a][j] * g[a]).sum::<f64>();
+        let w1 = (0..3).map(|a| jac[3 + a][j] * m1[a]).sum::<f64>();
+        let w2 = (0..3).map(|a| jac[3 + a][j] * m2[a]).sum::<f64>();
         let keep = if Some(j) == skip { 0.0 } else { 1.0 };
         basis[0][j] = keep * lin;
         basis[1][j] = keep * w1;
@@ -545,7 +540,7 @@ mod tests {
     fn inputs<'a>(
         r: &'a JointArray,
         gm: &'a JointArray,
-        jac: &'a dyn Fn(usize, usize) -> f64,
+        jac: &'a [JointArray; 6],
     ) -> FallInputs<'a> {
         FallInputs {
             r,
@@ -561,7 +556,7 @@ mod tests {
     fn a_mass_error_fits_and_a_single_joint_push_does_not() {
         let mut gm = [0.0; MAX_JOINTS];
         gm[..3].copy_from_slice(&[0.0, 10.0, 3.0]);
-        let zero = |_: usize, _: usize| 0.0;
+        let zero = [[0.0; MAX_JOINTS]; 6];
         let mut r = [0.0; MAX_JOINTS];
         for j in 0..3 {
             r[j] = -0.2 * gm[j];
