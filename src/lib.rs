@@ -60,5 +60,5 @@ pub use zfd_control::{
 };
 pub use zfd_control::{
     check_model, loop_gains, Controller, ControllerConfig, Estimator, Reference, SafetyConfig,
-    SafetyFlags, Telemetry, FULL_MODE_INERTIA_GAIN,
+    SafetyFlags, StartupConfig, Telemetry, FULL_MODE_INERTIA_GAIN,
 };

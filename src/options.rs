@@ -52,6 +52,9 @@ pub struct SimOptions {
     /// `--tool`: the controller's model of the tool at the flange (`None`:
     /// none), e.g. an identified payload ([`load_tool`]).
     pub tool: Option<Payload>,
+    /// The start-up (breakaway) compensation of joints at rest
+    /// (`--no-startup-comp` turns it off).
+    pub startup_comp: bool,
 }
 
 impl Default for SimOptions {
@@ -77,6 +80,7 @@ impl Default for SimOptions {
             guiding: zfd_control::Guiding::default().name().into(),
             payload: None,
             tool: None,
+            startup_comp: true,
         }
     }
 }
@@ -299,6 +303,11 @@ impl SimOptions {
         cfg.tool = self.tool.unwrap_or_default();
         cfg.tool.validate()?;
         cfg.trace_decimate = self.decimate;
+        cfg.startup = if self.startup_comp {
+            zfd_control::StartupConfig::default()
+        } else {
+            zfd_control::StartupConfig::off()
+        };
         Ok(cfg)
     }
 
@@ -341,6 +350,7 @@ impl SimOptions {
             "drive_loop_hz": cfg.drive_loop_hz,
             "guiding": cfg.guiding.name(),
             "decimate": self.decimate,
+            "startup_comp": self.startup_comp,
             "robot": robot_spec,
         });
         // written only when given, so that a run without them logs what it did before

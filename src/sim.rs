@@ -8,6 +8,7 @@
 //! on the true arm ([`operator::Operator`]), the metrics
 //! ([`metrics::Metrics`]), the record ([`recorder::Recorder`]), write.
 
+mod feel;
 mod metrics;
 mod operator;
 mod realtime;
@@ -23,7 +24,7 @@ use crate::hardware::{Mismatch, PlantOptions, PlantTruth, SensorNoise, VirtualHa
 use crate::preflight::{check_inertia_at, first_non_finite};
 use crate::scenario::{FourierTrajectory, Scenario, ScenarioError, ScenarioKind};
 use zfd_control::{check_has_mass, DriveMode, Guiding, Hardware, HardwareError, Sensors};
-use zfd_control::{Controller, ControllerConfig, Reference, SafetyConfig};
+use zfd_control::{Controller, ControllerConfig, Reference, SafetyConfig, StartupConfig};
 use zfd_control::{JointArray, TickRecord, MAX_JOINTS};
 
 use metrics::{Metrics, RunEnd};
@@ -87,6 +88,9 @@ pub struct SimConfig {
     /// controller runs on `robot` with it ([`Robot::with_payload`]), the
     /// plant is `robot` without it, with `mismatch.payload` instead.
     pub tool: Payload,
+    /// The controller's start-up (breakaway) compensation of joints at
+    /// rest (default: on, [`StartupConfig::default`]).
+    pub startup: StartupConfig,
 }
 
 impl SimConfig {
@@ -114,6 +118,7 @@ impl SimConfig {
             guiding: Guiding::Always,
             safety: None,
             tool: Payload::default(),
+            startup: StartupConfig::default(),
         }
     }
 
@@ -155,6 +160,19 @@ pub struct Summary {
     pub effort_rms: Option<f64>,
     /// Peak operator effort (`null` where no hand touches the arm).
     pub effort_peak: Option<f64>,
+    /// Start-up effort: the peak operator effort before the motion the hand
+    /// drives first exceeds 0.01 rad/s (its fastest joint; 0.01 m/s at the
+    /// flange for Cartesian hands) — the breakaway the operator pulls
+    /// (`null` where no hand touches the arm).
+    pub startup_effort: Option<f64>,
+    /// The inertia the hand feels, per joint: `m` of the least-squares fit
+    /// `tau_hand = m qdd + b qd + c` over the ticks the hand drags \[kg*m^2
+    /// or kg\]; `null` for a joint the hand does not drive or that moved
+    /// too little to fit (the whole list `null` without a hand).
+    pub apparent_inertia: Option<Vec<Option<f64>>>,
+    /// The damping the hand feels, per joint: `b` of the same fit
+    /// \[N*m*s/rad or N*s/m\].
+    pub apparent_damping: Option<Vec<Option<f64>>>,
     /// Unit of the effort: "N*m" or "N".
     pub effort_unit: String,
     /// Energy the operator put into the arm \[J\] (`null` without a hand).
@@ -401,6 +419,7 @@ fn run_on<H: Hardware + PlantTruth>(
     ccfg.period = dt;
     ccfg.drive_mode = cfg.drive_mode;
     ccfg.guiding = cfg.guiding;
+    ccfg.startup = cfg.startup;
     if let Some(s) = cfg.safety {
         ccfg.safety = s;
     }

@@ -13,6 +13,13 @@ use zfd_control::{FallCause, Reference, SafetyEvent, SafetyFlags, Telemetry};
 
 /// The collision scenario's budget from first contact to detection \[ms\].
 pub const COLLISION_DETECTION_BUDGET_MS: f64 = 20.0;
+
+/// The speed of the hand's motion (the fastest joint it drives, or the
+/// flange) that ends the start-up \[rad/s, or m/s\]: `startup_effort` is
+/// the peak effort before it (1 cm/s at the flange).
+pub const STARTUP_SPEED: f64 = 0.01;
+
+use super::feel::{feel_joints, FeelFit};
 use zfd_control::{JointArray, MAX_JOINTS};
 
 /// The running statistics of a run.
@@ -31,6 +38,12 @@ pub(super) struct Metrics {
     effort_sq: f64,
     effort_n: u64,
     effort_peak: f64,
+    /// Whether the hand's motion has exceeded [`STARTUP_SPEED`] yet ...
+    started: bool,
+    /// ... and the peak effort before it did.
+    startup_peak: f64,
+    /// The apparent inertia and damping the hand feels.
+    feel: FeelFit,
     energy: f64,
     terr_sq: f64,
     terr_n: u64,
@@ -118,6 +131,9 @@ impl Metrics {
             effort_sq: 0.0,
             effort_n: 0,
             effort_peak: 0.0,
+            started: false,
+            startup_peak: 0.0,
+            feel: FeelFit::new(n, &feel_joints(cfg, scen), dt),
             energy: 0.0,
             terr_sq: 0.0,
             terr_n: 0,
@@ -193,6 +209,10 @@ impl Metrics {
             self.effort_sq += effort * effort;
             self.effort_n += 1;
             self.effort_peak = self.effort_peak.max(effort);
+            if !self.started {
+                self.startup_peak = self.startup_peak.max(effort);
+                self.started = hand.speed > STARTUP_SPEED;
+            }
             self.terr_sq += target_err * target_err;
             self.terr_n += 1;
             self.terr_max = self.terr_max.max(target_err);
@@ -200,6 +220,8 @@ impl Metrics {
         for j in 0..n {
             self.energy += hand.tau[j] * qd[j] * self.dt;
         }
+        self.feel
+            .observe(qd, &hand.tau, hand.effort.is_some() && reference.is_none());
         for j in 0..n {
             if self.holds[j] {
                 self.hold_err = self.hold_err.max((q[j] - self.q0[j]).abs());
@@ -298,6 +320,9 @@ impl Metrics {
             stopped_by,
             effort_rms: rms(self.effort_sq, self.effort_n),
             effort_peak: touched.then_some(self.effort_peak),
+            startup_effort: touched.then_some(self.startup_peak),
+            apparent_inertia: touched.then(|| self.feel.inertia()),
+            apparent_damping: touched.then(|| self.feel.damping()),
             effort_unit: if matches!(scen.hand, Hand::Cartesian { .. }) {
                 "N"
             } else {

@@ -29,6 +29,9 @@ pub(super) struct HandAction {
     pub(super) contact: bool,
     /// Whether the hand is on the arm (and holds the guiding button).
     pub(super) touching: bool,
+    /// The speed of the motion the hand drives, while it touches: the
+    /// fastest of its joints \[rad/s or m/s\], or the flange's \[m/s\].
+    pub(super) speed: f64,
 }
 
 /// The operator's hand: a spring-damper toward the scenario's moving
@@ -90,6 +93,7 @@ impl<'a> Operator<'a> {
             tau_env: [0.0; MAX_JOINTS],
             contact: false,
             touching: active,
+            speed: 0.0,
         };
         let tau_op = &mut out.tau;
         match &scen.hand {
@@ -107,6 +111,7 @@ impl<'a> Operator<'a> {
                     tau_op[j] = stiffness * e + damping * (qdt[j] - qd[j]);
                     e2 += e * e;
                     f2 += tau_op[j] * tau_op[j];
+                    out.speed = out.speed.max(qd[j].abs());
                 }
                 out.effort = Some((f2.sqrt(), e2.sqrt()));
             }
@@ -117,6 +122,7 @@ impl<'a> Operator<'a> {
                 self.to_joints(&f, tau_op);
                 out.force = [f.x, f.y, f.z];
                 out.effort = Some((f.norm(), (xt - x).norm()));
+                out.speed = xd.norm();
             }
             _ => {}
         }

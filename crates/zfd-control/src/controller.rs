@@ -15,6 +15,7 @@ use crate::hardware::{
 use crate::observer::{MomentumObserver, ObserverConfig};
 use crate::record::{JointArray, TermsRecord, MAX_JOINTS};
 use crate::safety::SafetyFlags;
+use crate::startup::{Startup, StartupConfig};
 
 /// The state estimator: a third-order tracking observer per joint on the
 /// encoder angle,
@@ -164,6 +165,8 @@ pub struct ControllerConfig {
     pub guide_hold: GuideHoldConfig,
     /// The momentum observer of the external torque.
     pub observer: ObserverConfig,
+    /// The start-up (breakaway) compensation of joints at rest.
+    pub startup: StartupConfig,
 }
 
 impl ControllerConfig {
@@ -185,6 +188,7 @@ impl ControllerConfig {
             guiding: Guiding::Always,
             guide_hold: GuideHoldConfig::default(),
             observer: ObserverConfig::default(),
+            startup: StartupConfig::default(),
         }
     }
 }
@@ -321,6 +325,13 @@ pub struct Controller {
     gravity_model: JointArray,
     /// Rotor viscous loss seen at each joint, `r^2 b` \[N*m*s/rad\].
     rotor_damping: JointArray,
+    /// The start-up compensation.
+    startup: Startup,
+    /// Each joint's inertia gain.
+    inertia_gain: JointArray,
+    /// The diagonal of the mass matrix with the rotors, `M_jj`, at the
+    /// last tick's estimate.
+    inertia_diag: JointArray,
 }
 
 impl Controller {
@@ -349,6 +360,13 @@ impl Controller {
                 what: "encoder counts per revolution",
                 value: 0.0,
                 reason: "must be > 0",
+            });
+        }
+        if let Some((what, value, reason)) = cfg.startup.invalid() {
+            return Err(HardwareError::InvalidSetting {
+                what,
+                value,
+                reason,
             });
         }
         let mut comp = Compensator::new(model, cfg.mode)
@@ -438,6 +456,13 @@ impl Controller {
             nonlinear: [0.0; MAX_JOINTS],
             gravity_model: [0.0; MAX_JOINTS],
             rotor_damping,
+            startup: Startup::new(
+                cfg.startup,
+                model.friction(),
+                &joint_gain(&cfg, n, |g| g.coulomb),
+            ),
+            inertia_gain: joint_gain(&cfg, n, |g| g.inertia),
+            inertia_diag: [0.0; MAX_JOINTS],
             cfg,
         })
     }
@@ -492,6 +517,10 @@ impl Controller {
             self.telemetry.flags = SafetyFlags::SENSOR_FAULT | SafetyFlags::BRAKED;
             return cmd;
         }
+        let compensating = self.cfg.guiding == Guiding::Always || s.guide_button;
+        if !tracking && compensating && self.phase == Phase::Normal {
+            self.start_up(&mut tau_joint, &mut tau_model);
+        }
         let delivered = self.delivered(&i_dq);
         if !tracking {
             self.estimate_external_torque(&tau_model, &delivered);
@@ -504,7 +533,6 @@ impl Controller {
         if !tracking && always_on && self.phase == Phase::Normal && self.cfg.safety.fall.enabled {
             self.detect_fall();
         }
-        let compensating = self.cfg.guiding == Guiding::Always || s.guide_button;
         self.detect_collision(!tracking && compensating);
         let mut flags = SafetyFlags::empty();
         if self.phase == Phase::SafeHold {
@@ -658,6 +686,37 @@ impl Controller {
         true
     }
 
+    /// The start-up compensation of the joints at rest ([`crate::startup`]):
+    /// added to the command, to the model's torque and to its `G + C qd + F`
+    /// (the model's friction at rest is the static friction that takes it
+    /// up), and to the telemetry's Coulomb term.
+    #[inline]
+    fn start_up(&mut self, tau_joint: &mut JointArray, tau_model: &mut JointArray) {
+        // the inertial torque the loop's gains leave: the loop's inertial
+        // terms less the model's (its torque without gravity and friction)
+        let mut unbalanced = [0.0; MAX_JOINTS];
+        let rec = &self.telemetry.terms;
+        let friction = self.comp.robot().friction();
+        for j in 0..self.n {
+            let v = self.qd[j];
+            let f = friction[j].viscous_torque(v) + friction[j].coulomb_torque(v, &self.cfg.sign);
+            let nominal = tau_model[j] - self.gravity_model[j] - f;
+            // less the joint's own acceleration's share, (ki - 1) M_jj qdd_j:
+            // given back at rest, it would cancel the joint's own inertia
+            let own = (self.inertia_gain[j] - 1.0) * self.inertia_diag[j] * self.qdd[j];
+            unbalanced[j] = rec.inertial[j] + rec.coriolis[j] + rec.rotor[j] - nominal - own;
+        }
+        let mut u = [0.0; MAX_JOINTS];
+        let (sign, dt) = (&self.cfg.sign, self.cfg.period);
+        self.startup.step(&self.qd, &unbalanced, sign, dt, &mut u);
+        for j in 0..self.n {
+            tau_joint[j] += u[j];
+            tau_model[j] += u[j];
+            self.nonlinear[j] += u[j];
+            self.telemetry.terms.coulomb[j] += u[j];
+        }
+    }
+
     /// The joint torque the motors deliver through the gears, `r Te`, from
     /// the measured currents `i_dq`.
     #[inline]
@@ -696,6 +755,9 @@ impl Controller {
         if let Ok(h) = zfd_core::mass_matrix(self.comp.robot(), &mut self.ws, &self.q[..n]) {
             let arm = &self.armature;
             let m = |i: usize, j: usize| h[(i, j)] + if i == j { arm[i] } else { 0.0 };
+            for j in 0..n {
+                self.inertia_diag[j] = m(j, j);
+            }
             self.observer
                 .step(m, &self.qd, &tau, &self.nonlinear, n, self.cfg.period);
         }
@@ -845,6 +907,17 @@ impl Controller {
         self.telemetry.tau_motor = tau_motor;
         flags
     }
+}
+
+/// One gain (`which`) of each of the first `n` joints.
+fn joint_gain(cfg: &ControllerConfig, n: usize, which: fn(&Gains) -> f64) -> JointArray {
+    let mut k = [which(&cfg.gains); MAX_JOINTS];
+    if let Some(g) = &cfg.joint_gains {
+        for (k, g) in k.iter_mut().zip(g).take(n) {
+            *k = which(g);
+        }
+    }
+    k
 }
 
 /// Checks a model can be driven by the loop (used by the CLI before a run):

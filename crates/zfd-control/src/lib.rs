@@ -45,6 +45,7 @@ mod math;
 mod observer;
 mod record;
 mod safety;
+mod startup;
 
 pub use collision::CollisionConfig;
 pub use controller::{
@@ -62,3 +63,4 @@ pub use record::{
     JointArray, JointChannel, Message, TermsRecord, TickRecord, JOINT_CHANNELS, MAX_JOINTS,
 };
 pub use safety::SafetyFlags;
+pub use startup::StartupConfig;

@@ -1,0 +1,444 @@
+//! Start-up (breakaway) compensation: the friction torque a joint at rest
+//! needs before it moves.
+//!
+//! The compensator's Coulomb term is `kc Fc s(qd)` with a smooth sign
+//! (`tanh(qd / 0.01 rad/s)` in the loop), so at rest it gives nothing and
+//! the operator pulls the whole static friction before the joint moves.
+//! Nor can the controller see the operator's push there: while the joint
+//! sticks, static friction takes up every torque, so the motor currents
+//! and the encoder (and the momentum observer that reads them) see no
+//! external torque until the joint slips.
+//!
+//! What this module adds, per joint, to the Coulomb term:
+//!
+//! ```text
+//! tau_s = (1 - |s(qd)|) A d(t),    A = kc * amplitude * Fc(dir)
+//! ```
+//!
+//! * at rest, `d(t) = sin(2 pi f t)`: a dither of the joint's Coulomb
+//!   level `A` (Li et al., Robotica 2025, compensate a joint at rest with a
+//!   sinusoid of its static friction). Without a hand it has zero mean, and
+//!   as long as `A` stays below the joint's true breakaway friction `Fs` the
+//!   joint stays put: static friction takes it up. A push `h` of the
+//!   operator breaks the joint away as soon as `h + A > Fs`, at the
+//!   dither's next crest in `h`'s direction: the operator pulls `Fs - A`
+//!   and waits at most one period, not `Fs`;
+//! * once the joint slips the same way on two crests in a row (a slip:
+//!   the estimated speed above `latch_speed`, one way, for `latch_time`),
+//!   `d` latches to that direction: a steady push that carries the joint
+//!   through the low-speed band where the dither would pull it back
+//!   (stair-stepping). A hand pushes one way; a level above the true
+//!   breakaway (a model whose friction is too high) makes the joint slip
+//!   both ways in turn: it never latches, and each such pair of slips
+//!   cuts that joint's level by 20 % (to no less than 20 % of it);
+//! * the weight `1 - |s(qd)|` hands over to the usual `kc Fc s(qd)` as the
+//!   joint speeds up (their sum is `A` to within `1 - amplitude` at every
+//!   speed in the latched direction);
+//! * back at rest (the speed below `latch_speed` for `rest_time`), the
+//!   latch is released and the dither resumes (so it is, at once, if the
+//!   joint turns);
+//! * a joint at rest also gets, with the same weight, the inertial
+//!   coupling the inertia gain `ki < 1` leaves on it by the model,
+//!   `(1 - ki) (H qdd + C qd)`: with its friction margin cut to `Fs - A`,
+//!   the other joints' motion would otherwise make a free joint slip (the
+//!   UR10's elbow while its shoulder is dragged).
+//!
+//! Conventions: `Fc(dir)` is the model's Coulomb level of the direction
+//! (`coulomb_positive` or `coulomb_negative`; the dither's crest in each
+//! direction uses that direction's). `kc` is the joint's Coulomb gain, so the mode `gravity` (kc =
+//! 0) has none. The torque is joint side \[N*m or N\], on the equation's
+//! torque side like the compensator's terms.
+//!
+//! Limits (docs/scenarios.md, Start-up compensation): the hold margin of
+//! a joint at rest against a torque error falls from `Fs` to `Fs - A`; a
+//! gravity error above that moves the arm as a hand would (the fall
+//! detector sees a large one). If the true breakaway friction is below
+//! `A`, the dither moves the joint and the latch can carry it away: the
+//! runaway detector then brakes it (over-compensation).
+
+use crate::MAX_JOINTS;
+use zfd_core::{JointFriction, SignModel};
+
+/// Settings of the start-up compensation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StartupConfig {
+    /// Whether it is on.
+    pub enabled: bool,
+    /// The dither's amplitude as a multiple of the model's Coulomb level
+    /// (and the latched push's), before the Coulomb gain: it must stay
+    /// below the true breakaway friction over the Coulomb level (the
+    /// Stribeck ratio, 1.2 in the simulator's plant).
+    pub amplitude: f64,
+    /// The dither's frequency \[Hz\]: the operator waits at most one period
+    /// for the crest in the push's direction.
+    pub frequency: f64,
+    /// The estimated speed above which a joint has slipped \[rad/s or m/s\]
+    /// (above the estimate's noise at rest) ...
+    pub latch_speed: f64,
+    /// ... in one direction for this long \[s\].
+    pub latch_time: f64,
+    /// How long a latched joint stays below the latch speed before the
+    /// dither resumes \[s\].
+    pub rest_time: f64,
+}
+
+impl Default for StartupConfig {
+    /// On; amplitude 1 (the model's Coulomb level), 25 Hz, latch at
+    /// 2 mrad/s for 5 ms, released after 50 ms at rest.
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            amplitude: 1.0,
+            frequency: 25.0,
+            latch_speed: 2e-3,
+            latch_time: 5e-3,
+            rest_time: 0.05,
+        }
+    }
+}
+
+impl StartupConfig {
+    /// Off.
+    pub fn off() -> Self {
+        Self {
+            enabled: false,
+            ..Self::default()
+        }
+    }
+
+    /// The first setting that is out of range, as (name, value, reason).
+    pub(crate) fn invalid(&self) -> Option<(&'static str, f64, &'static str)> {
+        let checks: [(&'static str, f64, bool, &'static str); 5] = [
+            (
+                "start-up amplitude",
+                self.amplitude,
+                (0.0..=3.0).contains(&self.amplitude),
+                "must be in 0..=3 (a multiple of the Coulomb level)",
+            ),
+            (
+                "start-up frequency",
+                self.frequency,
+                self.frequency > 0.0 && self.frequency.is_finite(),
+                "must be > 0",
+            ),
+            (
+                "start-up latch speed",
+                self.latch_speed,
+                self.latch_speed > 0.0 && self.latch_speed.is_finite(),
+                "must be > 0",
+            ),
+            (
+                "start-up latch time",
+                self.latch_time,
+                self.latch_time >= 0.0 && self.latch_time.is_finite(),
+                "must be >= 0",
+            ),
+            (
+                "start-up rest time",
+                self.rest_time,
+                self.rest_time >= 0.0 && self.rest_time.is_finite(),
+                "must be >= 0",
+            ),
+        ];
+        checks
+            .into_iter()
+            .find(|c| !c.2)
+            .map(|(what, v, _, why)| (what, v, why))
+    }
+}
+
+/// The start-up compensation's state: the dither's phase and, per joint,
+/// the latched direction and its timers.
+#[derive(Clone, Debug)]
+pub(crate) struct Startup {
+    cfg: StartupConfig,
+    n: usize,
+    /// The model's Coulomb levels times the gain and amplitude, per
+    /// direction (+, -).
+    level: [(f64, f64); MAX_JOINTS],
+    /// The dither's phase in turns, in `[0, 1)`.
+    phase: f64,
+    /// Latched direction (-1, 0, +1).
+    dir: [f64; MAX_JOINTS],
+    /// How long the speed has been above the latch speed in one direction
+    /// (signed by it), or below it while latched \[s\].
+    timer: [f64; MAX_JOINTS],
+    /// The direction of the last slip under the dither (0: none) ...
+    last_slip: [f64; MAX_JOINTS],
+    /// ... and the time since \[s\].
+    since: [f64; MAX_JOINTS],
+    /// Whether the speed has fallen below the latch speed since that slip.
+    armed: [bool; MAX_JOINTS],
+    /// The level's scale, cut by [`BACK_OFF`] each time the joint slips
+    /// both ways in turn.
+    scale: [f64; MAX_JOINTS],
+}
+
+/// What a joint's level is cut by when it slips both ways in turn under
+/// the dither (the level is above its true breakaway).
+const BACK_OFF: f64 = 0.8;
+
+/// The least the level is cut to.
+const MIN_SCALE: f64 = 0.2;
+
+impl Startup {
+    /// The compensation of joints with `friction` and Coulomb gains `kc`.
+    pub(crate) fn new(cfg: StartupConfig, friction: &[JointFriction], kc: &[f64]) -> Self {
+        let mut level = [(0.0, 0.0); MAX_JOINTS];
+        let n = friction.len().min(MAX_JOINTS);
+        if cfg.enabled {
+            for j in 0..n {
+                let a = cfg.amplitude * kc[j];
+                level[j] = (
+                    a * friction[j].coulomb_positive,
+                    a * friction[j].coulomb_negative,
+                );
+            }
+        }
+        Self {
+            cfg,
+            n,
+            level,
+            phase: 0.0,
+            dir: [0.0; MAX_JOINTS],
+            timer: [0.0; MAX_JOINTS],
+            last_slip: [0.0; MAX_JOINTS],
+            since: [0.0; MAX_JOINTS],
+            armed: [true; MAX_JOINTS],
+            scale: [1.0; MAX_JOINTS],
+        }
+    }
+
+    /// A joint under the dither, at speed `v`: a slip is the speed above the
+    /// latch speed, one way, for the latch time; two slips the same way
+    /// within `window` (on two crests of the dither in a row) latch it, two
+    /// the other way in turn cut its level by [`BACK_OFF`].
+    #[inline]
+    fn watch(&mut self, j: usize, v: f64, dt: f64, window: f64) {
+        let c = self.cfg;
+        let s = if v > c.latch_speed {
+            1.0
+        } else if v < -c.latch_speed {
+            -1.0
+        } else {
+            0.0
+        };
+        self.since[j] += dt;
+        if s == 0.0 {
+            self.armed[j] = true;
+            self.timer[j] = 0.0;
+            return;
+        }
+        if s * self.timer[j] < 0.0 {
+            self.timer[j] = 0.0;
+        }
+        self.timer[j] += s * dt;
+        if !self.armed[j] || self.timer[j].abs() < c.latch_time {
+            return;
+        }
+        // a slip
+        self.armed[j] = false;
+        self.timer[j] = 0.0;
+        let recent = self.since[j] <= window;
+        if recent && self.last_slip[j] == s {
+            self.dir[j] = s;
+            self.last_slip[j] = 0.0;
+        } else {
+            if recent && self.last_slip[j] == -s {
+                // both ways in turn: the level is above the true breakaway
+                self.scale[j] = (self.scale[j] * BACK_OFF).max(MIN_SCALE);
+            }
+            self.last_slip[j] = s;
+        }
+        self.since[j] = 0.0;
+    }
+
+    /// One tick of `dt` at the estimated speeds `qd`: the start-up torque
+    /// into `tau` (joint side; zero where off). `unbalanced` is the
+    /// inertial torque the command leaves uncompensated on each joint by
+    /// the model, `(ki - 1) (H qdd + C qd + Jm r^2 qdd)`: a joint at rest
+    /// gets it too, so that the other joints' motion does not make it slip
+    /// once the dither has cut its friction margin.
+    #[inline]
+    pub(crate) fn step(
+        &mut self,
+        qd: &[f64; MAX_JOINTS],
+        unbalanced: &[f64; MAX_JOINTS],
+        sign: &SignModel,
+        dt: f64,
+        tau: &mut [f64; MAX_JOINTS],
+    ) {
+        if !self.cfg.enabled {
+            return;
+        }
+        let c = self.cfg;
+        self.phase += c.frequency * dt;
+        if self.phase >= 1.0 {
+            self.phase -= 1.0;
+        }
+        let dither = <f64 as nalgebra::ComplexField>::sin(core::f64::consts::TAU * self.phase);
+        let window = 1.5 / c.frequency;
+        for j in 0..self.n {
+            let v = qd[j];
+            if self.dir[j] == 0.0 {
+                self.watch(j, v, dt, window);
+            } else if v * self.dir[j] < -c.latch_speed {
+                // it turned: back to the dither
+                self.dir[j] = 0.0;
+                self.timer[j] = 0.0;
+            } else if v.abs() < c.latch_speed {
+                self.timer[j] += dt;
+                if self.timer[j] >= c.rest_time {
+                    self.dir[j] = 0.0;
+                    self.timer[j] = 0.0;
+                }
+            } else {
+                self.timer[j] = 0.0;
+            }
+            let (pos, neg) = self.level[j];
+            let d = if self.dir[j] != 0.0 {
+                self.dir[j]
+            } else {
+                dither
+            };
+            let a = self.scale[j] * if d >= 0.0 { pos } else { neg };
+            if a > 0.0 {
+                tau[j] = (1.0 - sign.eval(v).abs()) * (a * d - unbalanced[j]);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn startup() -> Startup {
+        let f = [JointFriction::new(0.0, 2.0)];
+        Startup::new(StartupConfig::default(), &f, &[1.0])
+    }
+
+    const SIGN: SignModel = SignModel::Tanh {
+        velocity_scale: 0.01,
+    };
+    const ZERO: [f64; MAX_JOINTS] = [0.0; MAX_JOINTS];
+
+    #[test]
+    fn a_joint_at_rest_also_gets_the_coupling_left_uncompensated() {
+        let mut s = startup();
+        let qd = [0.0; MAX_JOINTS];
+        let mut u = [0.0; MAX_JOINTS];
+        let mut tau = [0.0; MAX_JOINTS];
+        u[0] = 1.5;
+        let mut hi = f64::NEG_INFINITY;
+        let mut lo = f64::INFINITY;
+        for _ in 0..400 {
+            s.step(&qd, &u, &SIGN, 1e-4, &mut tau);
+            hi = hi.max(tau[0] + u[0]);
+            lo = lo.min(tau[0] + u[0]);
+        }
+        // what reaches the joint's friction is the dither alone
+        assert!(
+            (hi - 2.0).abs() < 1e-6 && (lo + 2.0).abs() < 1e-6,
+            "{hi} {lo}"
+        );
+    }
+
+    #[test]
+    fn at_rest_a_dither_of_the_coulomb_level_with_zero_mean() {
+        let mut s = startup();
+        let (mut sum, mut peak) = (0.0, 0.0f64);
+        let qd = [0.0; MAX_JOINTS];
+        let mut tau = [0.0; MAX_JOINTS];
+        // four periods at 25 Hz, 10 kHz
+        for _ in 0..1600 {
+            s.step(&qd, &ZERO, &SIGN, 1e-4, &mut tau);
+            sum += tau[0];
+            peak = peak.max(tau[0].abs());
+        }
+        assert!((peak - 2.0).abs() < 1e-6, "{peak}");
+        // the sum of a sampled sine over whole periods: zero to rounding
+        assert!((sum / 1600.0).abs() < 1e-9, "{sum}");
+    }
+
+    #[test]
+    fn two_slips_one_way_latch_the_direction_and_rest_releases_it() {
+        let mut s = startup();
+        let mut tau = [0.0; MAX_JOINTS];
+        let mut qd = [0.0; MAX_JOINTS];
+        // two slips of 6 ms backwards, 40 ms apart
+        for k in 0..460 {
+            qd[0] = if k % 400 < 60 { -3e-3 } else { 0.0 };
+            s.step(&qd, &ZERO, &SIGN, 1e-4, &mut tau);
+            assert_eq!(s.dir[0], if k >= 449 { -1.0 } else { 0.0 }, "{k}");
+        }
+        qd[0] = -3e-3;
+        s.step(&qd, &ZERO, &SIGN, 1e-4, &mut tau);
+        let w = 1.0 - (-3e-3f64 / 0.01).tanh().abs();
+        assert!((tau[0] + 2.0 * w).abs() < 1e-9, "{}", tau[0]);
+        // 50 ms below the latch speed: the dither again
+        qd[0] = 0.0;
+        for _ in 0..501 {
+            s.step(&qd, &ZERO, &SIGN, 1e-4, &mut tau);
+        }
+        assert_eq!(s.dir[0], 0.0);
+    }
+
+    #[test]
+    fn slips_both_ways_in_turn_never_latch_and_cut_the_level() {
+        // a level above the true breakaway: the joint slips on every crest
+        let mut s = startup();
+        let mut tau = [0.0; MAX_JOINTS];
+        let mut qd = [0.0; MAX_JOINTS];
+        for k in 0..10_000 {
+            qd[0] = match k % 400 {
+                0..=79 => 4e-3,
+                200..=279 => -4e-3,
+                _ => 0.0,
+            };
+            s.step(&qd, &ZERO, &SIGN, 1e-4, &mut tau);
+            assert_eq!(s.dir[0], 0.0, "{k}");
+        }
+        assert_eq!(s.scale[0], MIN_SCALE);
+    }
+
+    #[test]
+    fn noise_below_the_latch_speed_never_latches() {
+        let mut s = startup();
+        let mut tau = [0.0; MAX_JOINTS];
+        let mut qd = [0.0; MAX_JOINTS];
+        for k in 0..10_000 {
+            // alternating excursions above the latch speed, 2 ms each
+            qd[0] = if (k / 20) % 2 == 0 { 2.5e-3 } else { -2.5e-3 };
+            s.step(&qd, &ZERO, &SIGN, 1e-4, &mut tau);
+            assert_eq!(s.dir[0], 0.0);
+        }
+    }
+
+    #[test]
+    fn off_and_gain_zero_give_nothing() {
+        let f = [JointFriction::new(0.0, 2.0)];
+        let mut tau = [0.0; MAX_JOINTS];
+        let qd = [0.0; MAX_JOINTS];
+        for s in [
+            &mut Startup::new(StartupConfig::off(), &f, &[1.0]),
+            &mut Startup::new(StartupConfig::default(), &f, &[0.0]),
+        ] {
+            for _ in 0..100 {
+                s.step(&qd, &ZERO, &SIGN, 1e-4, &mut tau);
+                assert_eq!(tau[0], 0.0);
+            }
+        }
+    }
+
+    #[test]
+    fn out_of_range_settings_are_named() {
+        let mut c = StartupConfig::default();
+        assert!(c.invalid().is_none());
+        c.frequency = f64::NAN;
+        assert_eq!(c.invalid().unwrap().0, "start-up frequency");
+        c.frequency = 25.0;
+        c.amplitude = -1.0;
+        assert_eq!(c.invalid().unwrap().0, "start-up amplitude");
+    }
+}
