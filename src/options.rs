@@ -52,8 +52,8 @@ pub struct SimOptions {
     /// `--tool`: the controller's model of the tool at the flange (`None`:
     /// none), e.g. an identified payload ([`load_tool`]).
     pub tool: Option<Payload>,
-    /// The start-up (breakaway) compensation of joints at rest
-    /// (`--no-startup-comp` turns it off).
+    /// `--startup-comp`: the start-up (breakaway) compensation of joints
+    /// at rest (off by default).
     pub startup_comp: bool,
 }
 
@@ -80,7 +80,7 @@ impl Default for SimOptions {
             guiding: zfd_control::Guiding::default().name().into(),
             payload: None,
             tool: None,
-            startup_comp: true,
+            startup_comp: false,
         }
     }
 }
@@ -304,7 +304,7 @@ impl SimOptions {
         cfg.tool.validate()?;
         cfg.trace_decimate = self.decimate;
         cfg.startup = if self.startup_comp {
-            zfd_control::StartupConfig::default()
+            zfd_control::StartupConfig::on()
         } else {
             zfd_control::StartupConfig::off()
         };

@@ -89,7 +89,8 @@ pub struct SimConfig {
     /// plant is `robot` without it, with `mismatch.payload` instead.
     pub tool: Payload,
     /// The controller's start-up (breakaway) compensation of joints at
-    /// rest (default: on, [`StartupConfig::default`]).
+    /// rest (default: off, [`StartupConfig::default`]; on:
+    /// [`StartupConfig::on`]).
     pub startup: StartupConfig,
 }
 

@@ -1,4 +1,5 @@
-//! Start-up (breakaway) compensation (issue 17, item 1): the operator's
+//! Start-up (breakaway) compensation (issue 17, item 1; opt-in,
+//! `--startup-comp`): the operator's
 //! start-up effort on `drag-j2` falls by at least 60 % against the same run
 //! without it, the arm at rest still holds (`hold` within 1e-3 rad), it
 //! stays where released (`drag-release` drift within 1 mrad), and nothing
@@ -19,7 +20,7 @@ fn sim(robot: &Robot, scenario: ScenarioKind, mode: Mode, seed: u64, on: bool) -
     cfg.robot = robot.clone();
     cfg.seed = seed;
     cfg.startup = if on {
-        StartupConfig::default()
+        StartupConfig::on()
     } else {
         StartupConfig::off()
     };
@@ -80,7 +81,11 @@ fn start_up_effort_falls_by_60_percent_and_the_arm_still_holds() {
 }
 
 #[test]
-fn gravity_mode_has_none_and_the_flag_turns_it_off() {
+fn gravity_mode_has_none_and_it_is_off_by_default() {
+    assert_eq!(
+        SimConfig::new(ScenarioKind::DragJ2).startup,
+        StartupConfig::off()
+    );
     // kc = 0: no Coulomb level to give
     let robot = Robot::paper_arm();
     let on = sim(&robot, ScenarioKind::DragJ2, Mode::Gravity, 0, true);
@@ -95,6 +100,7 @@ fn a_wrong_model_is_still_caught() {
         // a 20 % mass error: the fall detector holds the arm and names it
         let mut cfg = SimConfig::new(ScenarioKind::Hold);
         cfg.robot = robot.clone();
+        cfg.startup = StartupConfig::on();
         cfg.mismatch.mass_scale = 1.2;
         let s = run(&cfg, None, None).unwrap().summary;
         assert!(s.fall_detected, "{label}: {s:?}");
@@ -104,6 +110,7 @@ fn a_wrong_model_is_still_caught() {
         for scenario in [ScenarioKind::Hold, ScenarioKind::DragRelease] {
             let mut cfg = SimConfig::new(scenario);
             cfg.robot = robot.clone();
+            cfg.startup = StartupConfig::on();
             cfg.mismatch.friction_scale = 0.85;
             let s = run(&cfg, None, None).unwrap().summary;
             assert!(s.reached_target, "{label} {}: {s:?}", scenario.name());
@@ -112,6 +119,7 @@ fn a_wrong_model_is_still_caught() {
         // the true breakaway; whatever it does, nothing runs off unseen
         let mut cfg = SimConfig::new(ScenarioKind::DragRelease);
         cfg.robot = robot.clone();
+        cfg.startup = StartupConfig::on();
         cfg.mismatch.friction_scale = 0.7;
         let s = run(&cfg, None, None).unwrap().summary;
         println!(
@@ -125,20 +133,46 @@ fn a_wrong_model_is_still_caught() {
     }
 }
 
+/// Why it is off by default: it cuts each joint's hold margin from its
+/// breakaway friction `Fs` to `Fs - A`, and a gravity error between the
+/// two (the paper arm's elbow, 20 % heavier than its model, while a hand
+/// holds the shoulder) then slides without the fall detector seeing it; the
+/// same run without it is caught. The run says it did not reach its target.
+#[test]
+fn the_hold_margin_it_costs_is_measured() {
+    let mut cfg = SimConfig::new(ScenarioKind::DragRelease);
+    cfg.mismatch.mass_scale = 1.2;
+    let off = run(&cfg, None, None).unwrap().summary;
+    cfg.startup = StartupConfig::on();
+    let on = run(&cfg, None, None).unwrap().summary;
+    println!(
+        "drag-release x1.2: off {:?} (hold error {:.2e} rad), on {:?} (hold error {:.2e} rad)",
+        off.stopped_by,
+        off.max_hold_error.unwrap(),
+        on.stopped_by,
+        on.max_hold_error.unwrap()
+    );
+    assert!(
+        off.fall_detected && off.max_hold_error.unwrap() < 0.05,
+        "{off:?}"
+    );
+    assert!(!on.reached_target, "{on:?}");
+}
+
 #[test]
 fn out_of_range_settings_are_refused() {
     for bad in [
         StartupConfig {
             amplitude: f64::NAN,
-            ..StartupConfig::default()
+            ..StartupConfig::on()
         },
         StartupConfig {
             frequency: 0.0,
-            ..StartupConfig::default()
+            ..StartupConfig::on()
         },
         StartupConfig {
             latch_speed: -1.0,
-            ..StartupConfig::default()
+            ..StartupConfig::on()
         },
     ] {
         let mut cfg = SimConfig::new(ScenarioKind::DragJ2);

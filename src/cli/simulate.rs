@@ -56,12 +56,13 @@ pub(crate) struct SimulateArgs {
     /// No sensor noise (encoders are still quantised).
     #[arg(long)]
     ideal_sensors: bool,
-    /// Turn off the start-up (breakaway) compensation: the dither of the
-    /// Coulomb level on joints at rest, latched to the direction a joint
-    /// slips in (on by default where the mode compensates friction;
-    /// docs/scenarios.md, Start-up compensation).
+    /// Start-up (breakaway) compensation: a dither of the Coulomb level on
+    /// joints at rest, latched to the direction a joint slips in, so that
+    /// the operator need not pull the whole static friction (modes that
+    /// compensate friction; off by default: it cuts each joint's hold
+    /// margin, see docs/scenarios.md, Start-up compensation).
     #[arg(long)]
-    no_startup_comp: bool,
+    startup_comp: bool,
     /// Coulomb compensation gain (1 = the model's friction): one value for
     /// every joint, or a comma list with one per joint (1,1.5,1,1,1,1).
     #[arg(long, value_name = "X|X1,X2,...")]
@@ -280,7 +281,7 @@ fn sim_options(a: &SimulateArgs) -> SimOptions {
         guiding: a.guiding.clone(),
         payload: a.payload.as_deref().copied(),
         tool: None,
-        startup_comp: !a.no_startup_comp,
+        startup_comp: a.startup_comp,
     }
 }
 

@@ -520,6 +520,15 @@ impl Controller {
         let compensating = self.cfg.guiding == Guiding::Always || s.guide_button;
         if !tracking && compensating && self.phase == Phase::Normal {
             self.start_up(&mut tau_joint, &mut tau_model);
+        } else if let (Some(r), Phase::Normal) = (reference, self.phase) {
+            let mut u = [0.0; MAX_JOINTS];
+            self.startup.track(&self.qd, &r.qd, &self.cfg.sign, &mut u);
+            for j in 0..self.n {
+                tau_joint[j] += u[j];
+                tau_model[j] += u[j];
+                self.nonlinear[j] += u[j];
+                self.telemetry.terms.coulomb[j] += u[j];
+            }
         }
         let delivered = self.delivered(&i_dq);
         if !tracking {

@@ -83,11 +83,13 @@ pub struct StartupConfig {
 }
 
 impl Default for StartupConfig {
-    /// On; amplitude 1 (the model's Coulomb level), 25 Hz, latch at
-    /// 2 mrad/s for 5 ms, released after 50 ms at rest.
+    /// Off (opt-in: see the module's limits), with the settings
+    /// [`StartupConfig::on`] turns on: amplitude 1 (the model's Coulomb
+    /// level), 25 Hz, latch at 2 mrad/s for 5 ms, released after 50 ms
+    /// under it.
     fn default() -> Self {
         Self {
-            enabled: true,
+            enabled: false,
             amplitude: 1.0,
             frequency: 25.0,
             latch_speed: 2e-3,
@@ -98,12 +100,17 @@ impl Default for StartupConfig {
 }
 
 impl StartupConfig {
-    /// Off.
-    pub fn off() -> Self {
+    /// On, with the default settings.
+    pub fn on() -> Self {
         Self {
-            enabled: false,
+            enabled: true,
             ..Self::default()
         }
+    }
+
+    /// Off.
+    pub fn off() -> Self {
+        Self::default()
     }
 
     /// The first setting that is out of range, as (name, value, reason).
@@ -309,13 +316,44 @@ impl Startup {
     }
 }
 
+impl Startup {
+    /// While the controller tracks a reference: the start-up torque of each
+    /// joint in the direction of the reference's speed `qd_ref` (no dither:
+    /// the reference says which way the joint is to go), with the same
+    /// weight `1 - |s(qd)|` on the estimated speed, into `tau`.
+    #[inline]
+    pub(crate) fn track(
+        &self,
+        qd: &[f64; MAX_JOINTS],
+        qd_ref: &[f64; MAX_JOINTS],
+        sign: &SignModel,
+        tau: &mut [f64; MAX_JOINTS],
+    ) {
+        if !self.cfg.enabled {
+            return;
+        }
+        for j in 0..self.n {
+            let (pos, neg) = self.level[j];
+            let d = qd_ref[j];
+            let a = if d > 0.0 {
+                pos
+            } else if d < 0.0 {
+                -neg
+            } else {
+                0.0
+            };
+            tau[j] = (1.0 - sign.eval(qd[j]).abs()) * a;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn startup() -> Startup {
         let f = [JointFriction::new(0.0, 2.0)];
-        Startup::new(StartupConfig::default(), &f, &[1.0])
+        Startup::new(StartupConfig::on(), &f, &[1.0])
     }
 
     const SIGN: SignModel = SignModel::Tanh {
@@ -422,7 +460,7 @@ mod tests {
         let qd = [0.0; MAX_JOINTS];
         for s in [
             &mut Startup::new(StartupConfig::off(), &f, &[1.0]),
-            &mut Startup::new(StartupConfig::default(), &f, &[0.0]),
+            &mut Startup::new(StartupConfig::on(), &f, &[0.0]),
         ] {
             for _ in 0..100 {
                 s.step(&qd, &ZERO, &SIGN, 1e-4, &mut tau);
@@ -433,7 +471,7 @@ mod tests {
 
     #[test]
     fn out_of_range_settings_are_named() {
-        let mut c = StartupConfig::default();
+        let mut c = StartupConfig::on();
         assert!(c.invalid().is_none());
         c.frequency = f64::NAN;
         assert_eq!(c.invalid().unwrap().0, "start-up frequency");

@@ -203,9 +203,9 @@ def simulate(
     the tool: the same forms, or a tool file's path, e.g. what
     ``identify_payload`` returns or ``zfd calibrate payload --out``
     writes; as ``--tool``). A bad payload or tool raises PayloadError.
-    startup_comp (default True: the start-up compensation of joints at rest,
-    a dither of the Coulomb level latched to the direction a joint slips in;
-    False as ``--no-startup-comp``).
+    startup_comp (default False; True as ``--startup-comp``: the start-up
+    compensation of joints at rest, a dither of the Coulomb level latched
+    to the direction a joint slips in).
 
     Returns a SimulatedTrace (a Trace); ``trace.summary`` is the CLI's
     ``--json``. Releases the GIL.

@@ -276,7 +276,7 @@ def simulate(
     guiding: str = "always",
     payload: PayloadArg = None,
     tool: Union[PayloadArg, PathLike] = None,
-    startup_comp: bool = True,
+    startup_comp: bool = False,
 ) -> RawTrace: ...
 def read_mcap(path: PathLike) -> RawTrace: ...
 def scenarios() -> List[Tuple[str, float, str]]:

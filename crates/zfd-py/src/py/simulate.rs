@@ -74,7 +74,7 @@ pub(super) fn apply_lock(robot: Robot, lock: &[(String, f64)]) -> PyResult<Robot
 /// does with the same options (the CLI's flags in snake_case). Returns the
 /// raw trace (every `decimate`-th tick). Releases the GIL.
 #[pyfunction]
-#[pyo3(signature = (scenario = "drag-j2", mode = "full", duration = None, seed = 0, *, ideal_sensors = false, coulomb_gain = None, viscous_gain = None, gravity_gain = None, inertia_gain = None, mass_scale = 1.0, friction_scale = 1.0, friction_spread = 0.0, substeps = 1, robot = None, plant = None, decimate = 1, realtime = false, drives = None, lock = None, drive_mode = "voltage", drive_loop_rate = 20000.0, guiding = "always", payload = None, tool = None, startup_comp = true))]
+#[pyo3(signature = (scenario = "drag-j2", mode = "full", duration = None, seed = 0, *, ideal_sensors = false, coulomb_gain = None, viscous_gain = None, gravity_gain = None, inertia_gain = None, mass_scale = 1.0, friction_scale = 1.0, friction_spread = 0.0, substeps = 1, robot = None, plant = None, decimate = 1, realtime = false, drives = None, lock = None, drive_mode = "voltage", drive_loop_rate = 20000.0, guiding = "always", payload = None, tool = None, startup_comp = false))]
 pub(super) fn simulate(
     py: Python<'_>,
     scenario: &str,
