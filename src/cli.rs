@@ -11,6 +11,7 @@ use zfd::RobotSpec;
 use zfd_core::{AutoDriveReport, Robot};
 
 pub(crate) mod calibrate;
+pub(crate) mod feel;
 pub(crate) mod model;
 pub(crate) mod payload;
 pub(crate) mod simulate;

@@ -32,6 +32,13 @@ struct Cli {
 enum Command {
     /// Run a drag scenario on the virtual hardware and print its metrics.
     Simulate(SimulateArgs),
+    /// How a drag feels to the hand: the run of `zfd simulate` with the
+    /// same options, as a table of start-up, RMS and peak effort and the
+    /// apparent inertia and damping per joint the hand drives.
+    #[command(
+        after_help = "Examples:\n  zfd feel\n  zfd feel --mode gravity-friction --startup-comp\n  zfd feel --robot ur10.urdf --drives ur10.drives.json --json"
+    )]
+    Feel(SimulateArgs),
     /// List the scenarios, one line each.
     Scenarios,
     /// Inspect or export the robot model.
@@ -94,6 +101,11 @@ fn main() -> ExitCode {
     };
     let r = match cli.command {
         Command::Simulate(a) => match cli::simulate::simulate(a) {
+            Ok(true) => Ok(()),
+            Ok(false) => return ExitCode::from(3),
+            Err(e) => Err(e),
+        },
+        Command::Feel(a) => match cli::simulate::feel(a) {
             Ok(true) => Ok(()),
             Ok(false) => return ExitCode::from(3),
             Err(e) => Err(e),

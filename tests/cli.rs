@@ -448,3 +448,53 @@ fn out_must_be_an_mcap_name_in_an_existing_directory() {
     );
     assert!(upper.exists());
 }
+
+/// `zfd feel` (issue 17, item 4): the table of a run's feel, its JSON, on
+/// the paper arm and the UR10, with start-up compensation on; a scenario
+/// without a hand says so; bad options are refused as `simulate` refuses
+/// them.
+#[test]
+fn feel_prints_the_efforts_and_the_apparent_inertia_and_damping() {
+    let out = zfd(&["feel", "--startup-comp"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for line in [
+        "start-up compensation on",
+        "start-up effort",
+        "effort            rms",
+        "apparent inertia",
+        "2 (joint2)",
+    ] {
+        assert!(text.contains(line), "{line}: {text}");
+    }
+    let out = zfd(&[
+        "feel",
+        "--robot",
+        "tests/data/ur10_robot.urdf",
+        "--drives",
+        "tests/data/ur10.drives.json",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    let m = v["apparent_inertia"].as_array().unwrap();
+    // the UR10's shoulder lift is dragged: fitted, positive; the others null
+    assert!(m[1].as_f64().unwrap() > 0.0, "{v}");
+    assert!(m[0].is_null() && m[2].is_null(), "{v}");
+    assert!(v["startup_effort"].as_f64().unwrap() > 0.0);
+    assert_eq!(v["startup_comp"], false);
+    let out = zfd(&["feel", "--scenario", "hold"]);
+    assert!(String::from_utf8_lossy(&out.stdout).contains("no hand touches the arm"));
+    let out = zfd(&["feel", "--mode", "bogus"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+}

@@ -149,7 +149,76 @@ impl TickSink for Logger {
 /// `Ok(false)`: the run completed but `--strict` refuses its result (a
 /// safety event or an unreached target); the binary exits 3.
 pub(crate) fn simulate(a: SimulateArgs) -> Result<bool, Error> {
-    let mut opts = sim_options(&a);
+    let (cfg, out) = execute(&a)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&out.summary)?);
+    } else {
+        let prismatic: Vec<bool> = cfg
+            .robot
+            .joint_types()
+            .iter()
+            .map(|k| *k == zfd_core::JointType::Prismatic)
+            .collect();
+        println!(
+            "zfd simulate: {} in {} mode, {:.3} s simulated ({} ticks)",
+            out.summary.scenario, out.summary.mode, out.summary.duration_s, out.summary.ticks
+        );
+        println!("  drives                {}", drives_line(&cfg));
+        print_summary(&out.summary, &out.joint_names, &prismatic, a.out.as_deref());
+    }
+    Ok(strict_ok(&a, &out.summary))
+}
+
+/// `zfd feel`: the run of `zfd simulate` with the same options, its feel
+/// as a table (or `--json`): start-up, RMS and peak effort, and the
+/// apparent inertia and damping per joint the hand drives.
+pub(crate) fn feel(a: SimulateArgs) -> Result<bool, Error> {
+    let (cfg, out) = execute(&a)?;
+    let s = &out.summary;
+    if a.json {
+        let js = serde_json::json!({
+            "scenario": s.scenario,
+            "mode": s.mode,
+            "startup_comp": cfg.startup.enabled,
+            "effort_unit": s.effort_unit,
+            "startup_effort": s.startup_effort,
+            "effort_rms": s.effort_rms,
+            "effort_peak": s.effort_peak,
+            "joints": out.joint_names,
+            "apparent_inertia": s.apparent_inertia,
+            "apparent_damping": s.apparent_damping,
+            "reached_target": s.reached_target,
+            "stopped_by": s.stopped_by,
+        });
+        println!("{}", serde_json::to_string_pretty(&js)?);
+    } else {
+        print!("{}", super::feel::table(&cfg, &out));
+    }
+    Ok(strict_ok(&a, s))
+}
+
+/// Whether the run passes `--strict` (always without it); says why not.
+fn strict_ok(a: &SimulateArgs, s: &Summary) -> bool {
+    // the collision scenario's collision is its goal, not an event to report
+    let expected = u64::from(s.scenario == "collision" && s.collision_detected);
+    if a.strict && (!s.reached_target || s.safety_events > expected || s.runaway || s.fall_detected)
+    {
+        eprintln!(
+            "zfd: --strict: {}",
+            match &s.stopped_by {
+                Some(why) => format!("stopped: {why}"),
+                None if !s.reached_target => "the target was not reached".to_string(),
+                None => format!("{} safety events", s.safety_events - expected),
+            }
+        );
+        return false;
+    }
+    true
+}
+
+/// The run of `a`: its config and output (its log written, if asked for).
+fn execute(a: &SimulateArgs) -> Result<(SimConfig, zfd::RunOutput), Error> {
+    let mut opts = sim_options(a);
     if let Some(path) = &a.tool {
         opts.tool = Some(zfd::load_tool(path)?);
     }
@@ -223,38 +292,7 @@ pub(crate) fn simulate(a: SimulateArgs) -> Result<bool, Error> {
         let js = serde_json::to_string(&out.summary)?;
         l.finish(Some(&js))?;
     }
-    if a.json {
-        println!("{}", serde_json::to_string_pretty(&out.summary)?);
-    } else {
-        let prismatic: Vec<bool> = cfg
-            .robot
-            .joint_types()
-            .iter()
-            .map(|k| *k == zfd_core::JointType::Prismatic)
-            .collect();
-        println!(
-            "zfd simulate: {} in {} mode, {:.3} s simulated ({} ticks)",
-            out.summary.scenario, out.summary.mode, out.summary.duration_s, out.summary.ticks
-        );
-        println!("  drives                {}", drives_line(&cfg));
-        print_summary(&out.summary, &out.joint_names, &prismatic, a.out.as_deref());
-    }
-    let s = &out.summary;
-    // the collision scenario's collision is its goal, not an event to report
-    let expected = u64::from(s.scenario == "collision" && s.collision_detected);
-    if a.strict && (!s.reached_target || s.safety_events > expected || s.runaway || s.fall_detected)
-    {
-        eprintln!(
-            "zfd: --strict: {}",
-            match &s.stopped_by {
-                Some(why) => format!("stopped: {why}"),
-                None if !s.reached_target => "the target was not reached".to_string(),
-                None => format!("{} safety events", s.safety_events - expected),
-            }
-        );
-        return Ok(false);
-    }
-    Ok(true)
+    Ok((cfg, out))
 }
 
 /// The options of the run as the library takes them (the mapping shared
@@ -359,6 +397,11 @@ fn print_summary(s: &Summary, names: &[String], prismatic: &[bool], out: Option<
             "  operator effort       rms {} {u}, peak {} {u}",
             e(s.effort_rms),
             e(s.effort_peak),
+            u = s.effort_unit
+        );
+        println!(
+            "  start-up effort       {} {u} (peak before the hand's motion first exceeds 0.01 rad/s or m/s)",
+            e(s.startup_effort),
             u = s.effort_unit
         );
         println!(

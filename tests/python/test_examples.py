@@ -12,6 +12,7 @@ EXAMPLES = {
     "fig7.py": "fig7.png",
     "calibration_sweep.py": "calibration_sweep.png",
     "modes.py": "modes.png",
+    "feel.py": "feel.png",
 }
 
 
