@@ -59,6 +59,6 @@ pub use zfd_control::{
     JOINT_CHANNELS, MAX_JOINTS,
 };
 pub use zfd_control::{
-    check_model, loop_gains, Controller, ControllerConfig, Estimator, Reference, SafetyConfig,
-    SafetyFlags, Telemetry, FULL_MODE_INERTIA_GAIN,
+    check_model, loop_gains, Controller, ControllerConfig, Estimator, EstimatorKind, Reference,
+    SafetyConfig, SafetyFlags, Telemetry, FULL_MODE_INERTIA_GAIN,
 };

@@ -52,6 +52,10 @@ pub struct SimOptions {
     /// `--tool`: the controller's model of the tool at the flange (`None`:
     /// none), e.g. an identified payload ([`load_tool`]).
     pub tool: Option<Payload>,
+    /// `--estimator`: `model` (the model's acceleration for the measured
+    /// torques, corrected from the encoders), `kinematic` (from the
+    /// encoders alone) or `auto` (the mode's: `model` in `full`).
+    pub estimator: String,
 }
 
 impl Default for SimOptions {
@@ -77,6 +81,7 @@ impl Default for SimOptions {
             guiding: zfd_control::Guiding::default().name().into(),
             payload: None,
             tool: None,
+            estimator: "auto".into(),
         }
     }
 }
@@ -266,6 +271,12 @@ impl SimOptions {
         cfg.drive_mode = drive_mode;
         cfg.guiding = guiding;
         cfg.drive_loop_hz = self.drive_loop_hz;
+        cfg.estimator = match self.estimator.as_str() {
+            "auto" => None,
+            e => Some(zfd_control::Estimator::of_kind(e.parse().map_err(
+                |_| UnknownName::new("estimator", e, &["auto", "kinematic", "model"]),
+            )?)),
+        };
         if let Some(d) = self.duration {
             cfg.duration = d;
         }
@@ -340,6 +351,7 @@ impl SimOptions {
             "drive_mode": cfg.drive_mode.name(),
             "drive_loop_hz": cfg.drive_loop_hz,
             "guiding": cfg.guiding.name(),
+            "estimator": self.estimator,
             "decimate": self.decimate,
             "robot": robot_spec,
         });

@@ -87,6 +87,9 @@ pub struct SimConfig {
     /// controller runs on `robot` with it ([`Robot::with_payload`]), the
     /// plant is `robot` without it, with `mismatch.payload` instead.
     pub tool: Payload,
+    /// The controller's state estimator (`None`: the mode's,
+    /// [`zfd_control::Estimator::for_mode`]).
+    pub estimator: Option<zfd_control::Estimator>,
 }
 
 impl SimConfig {
@@ -114,6 +117,7 @@ impl SimConfig {
             guiding: Guiding::Always,
             safety: None,
             tool: Payload::default(),
+            estimator: None,
         }
     }
 
@@ -155,6 +159,12 @@ pub struct Summary {
     pub effort_rms: Option<f64>,
     /// Peak operator effort (`null` where no hand touches the arm).
     pub effort_peak: Option<f64>,
+    /// RMS of the effort from the first tick a joint the hand drives moves
+    /// (|qd| > 0.01 rad/s or m/s) on: the drag without its start-up
+    /// breakaway (`null` where no hand touches the arm or nothing moved).
+    pub effort_rms_moving: Option<f64>,
+    /// Peak effort over the same ticks.
+    pub effort_peak_moving: Option<f64>,
     /// Unit of the effort: "N*m" or "N".
     pub effort_unit: String,
     /// Energy the operator put into the arm \[J\] (`null` without a hand).
@@ -401,6 +411,9 @@ fn run_on<H: Hardware + PlantTruth>(
     ccfg.period = dt;
     ccfg.drive_mode = cfg.drive_mode;
     ccfg.guiding = cfg.guiding;
+    if let Some(e) = cfg.estimator {
+        ccfg.estimator = e;
+    }
     if let Some(s) = cfg.safety {
         ccfg.safety = s;
     }

@@ -99,6 +99,12 @@ pub(crate) struct SimulateArgs {
     /// the brakes after 2 s, whatever the model's error).
     #[arg(long, default_value = "always", value_name = "always|button")]
     guiding: String,
+    /// The state estimator: model (the acceleration the model gives the
+    /// measured motor torques, corrected from the encoders: one tick of
+    /// lag), kinematic (a tracking differentiator of the encoder angle:
+    /// 12 ms of lag) or auto (model in full mode, kinematic in the others).
+    #[arg(long, default_value = "auto", value_name = "auto|model|kinematic")]
+    estimator: String,
     /// Mismatch: the true arm carries a load at its flange that the
     /// controller's model does not have: MASS@X,Y,Z (kg; its centre of
     /// mass in m in the flange frame, the last joint's child link), or
@@ -274,6 +280,7 @@ fn sim_options(a: &SimulateArgs) -> SimOptions {
         guiding: a.guiding.clone(),
         payload: a.payload.as_deref().copied(),
         tool: None,
+        estimator: a.estimator.clone(),
     }
 }
 

@@ -15,6 +15,10 @@ use zfd_control::{FallCause, Reference, SafetyEvent, SafetyFlags, Telemetry};
 pub const COLLISION_DETECTION_BUDGET_MS: f64 = 20.0;
 use zfd_control::{JointArray, MAX_JOINTS};
 
+/// The speed above which a driven joint counts as moving, for the effort
+/// after breakaway \[rad/s or m/s\].
+pub const MOVING_SPEED: f64 = 0.01;
+
 /// The running statistics of a run.
 #[derive(Clone, Debug)]
 pub(super) struct Metrics {
@@ -31,6 +35,14 @@ pub(super) struct Metrics {
     effort_sq: f64,
     effort_n: u64,
     effort_peak: f64,
+    /// Per joint, whether the hand drives it.
+    driven: [bool; MAX_JOINTS],
+    /// Whether a driven joint has moved (|qd| > [`MOVING_SPEED`]) yet, and
+    /// the effort's statistics from then on.
+    moved: bool,
+    moving_sq: f64,
+    moving_n: u64,
+    moving_peak: f64,
     energy: f64,
     terr_sq: f64,
     terr_n: u64,
@@ -95,13 +107,14 @@ impl Metrics {
         let mut q0 = [0.0; MAX_JOINTS];
         q0[..n].copy_from_slice(&scen.q0[..n]);
         let mut holds = [false; MAX_JOINTS];
+        let mut driven = [false; MAX_JOINTS];
         for (j, h) in holds.iter_mut().enumerate().take(n) {
-            let driven = match &scen.hand {
+            driven[j] = match &scen.hand {
                 Hand::Joint { joints, .. } => joints.contains(&j),
                 Hand::Cartesian { .. } => true,
                 Hand::None => false,
             };
-            *h = !driven && task.holds_start_pose();
+            *h = !driven[j] && task.holds_start_pose();
         }
         // drift after release is a metric of drag-release only (teach-replay's
         // hand lets go to hand over to the tracking controller)
@@ -118,6 +131,11 @@ impl Metrics {
             effort_sq: 0.0,
             effort_n: 0,
             effort_peak: 0.0,
+            driven,
+            moved: false,
+            moving_sq: 0.0,
+            moving_n: 0,
+            moving_peak: 0.0,
             energy: 0.0,
             terr_sq: 0.0,
             terr_n: 0,
@@ -193,6 +211,12 @@ impl Metrics {
             self.effort_sq += effort * effort;
             self.effort_n += 1;
             self.effort_peak = self.effort_peak.max(effort);
+            self.moved |= (0..n).any(|j| self.driven[j] && qd[j].abs() > MOVING_SPEED);
+            if self.moved {
+                self.moving_sq += effort * effort;
+                self.moving_n += 1;
+                self.moving_peak = self.moving_peak.max(effort);
+            }
             self.terr_sq += target_err * target_err;
             self.terr_n += 1;
             self.terr_max = self.terr_max.max(target_err);
@@ -298,6 +322,8 @@ impl Metrics {
             stopped_by,
             effort_rms: rms(self.effort_sq, self.effort_n),
             effort_peak: touched.then_some(self.effort_peak),
+            effort_rms_moving: rms(self.moving_sq, self.moving_n),
+            effort_peak_moving: (self.moving_n > 0).then_some(self.moving_peak),
             effort_unit: if matches!(scen.hand, Hand::Cartesian { .. }) {
                 "N"
             } else {

@@ -7,6 +7,8 @@ use zfd_core::{Compensator, Gains, Mode, ModelError, Robot, SignModel, Workspace
 use zfd_pmsm::{CurrentController, CurrentStrategy, Dq, Pmsm};
 
 use crate::collision::{CollisionConfig, CollisionDetector};
+pub use crate::estimator::Estimator;
+use crate::estimator::StateEstimator;
 use crate::fall::{FallCause, FallConfig, FallDetector};
 use crate::guiding::{GuideHold, GuideHoldConfig, Guiding};
 use crate::hardware::{
@@ -15,33 +17,6 @@ use crate::hardware::{
 use crate::observer::{MomentumObserver, ObserverConfig};
 use crate::record::{JointArray, TermsRecord, MAX_JOINTS};
 use crate::safety::SafetyFlags;
-
-/// The state estimator: a third-order tracking observer per joint on the
-/// encoder angle,
-///
-/// ```text
-/// e = q_meas - q_hat
-/// q_hat   += dt (qd_hat  + 3 wo e)
-/// qd_hat  += dt (qdd_hat + 3 wo^2 e)
-/// qdd_hat += dt wo^3 e
-/// ```
-///
-/// (all three poles at `-wo`), which differentiates the quantised angle
-/// without the noise of a raw finite difference; its lag is about `3 / wo`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Estimator {
-    /// Observer bandwidth `wo` \[rad/s\].
-    pub bandwidth: f64,
-}
-
-impl Default for Estimator {
-    /// `wo = 2 pi 40 Hz`.
-    fn default() -> Self {
-        Self {
-            bandwidth: core::f64::consts::TAU * 40.0,
-        }
-    }
-}
 
 /// Safety settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -176,7 +151,7 @@ impl ControllerConfig {
             sign: SignModel::Tanh {
                 velocity_scale: 0.01,
             },
-            estimator: Estimator::default(),
+            estimator: Estimator::for_mode(mode),
             safety: SafetyConfig::for_mode(mode),
             period: 1e-4,
             tracking_kp: 400.0,
@@ -191,13 +166,20 @@ impl ControllerConfig {
 
 /// Inertia gain of the loop's `full` mode.
 ///
-/// The paper's model has `ki = 1`. In a loop the acceleration it multiplies
-/// is an estimate that lags the true one (the observer's `3 / wo`), so with
-/// `ki = 1` the arm's apparent inertia `H (1 - L(s))` is nearly zero at low
-/// frequency and the drag becomes marginally stable: in `drag-j2` the free
-/// joints wander by 0.2 rad. `ki = 0.6` keeps 40 % of the inertia, which
-/// is stable and still lowers the operator's effort below gravity and
-/// friction compensation alone; `--inertia-gain 1` gives the paper's value.
+/// The paper's model has `ki = 1`: the arm's apparent inertia `M (1 - ki)`
+/// is then zero, and no loop with a lag is stable at it (the hand's
+/// damping `c` against an apparent inertia under about `c` times the
+/// loop's lag excites it; docs/architecture.md, "The inertia term"). With
+/// the kinematic estimator (12 ms of lag) the effort grows again above
+/// `ki = 0.6` and at 1 drag-j2's free joints wander by 0.2 rad; with the
+/// model's ([`crate::EstimatorKind::Model`], the default in `full`) it
+/// falls down to `ki = 0.9` and the loop starts to oscillate at about
+/// 0.95. The gain stays at 0.6 for the detectors: the lighter the arm, the
+/// faster a mass error moves it, and above 0.6 the fall detector misses a
+/// model 20 % heavier than the arm (its free joints rise by 2.5 rad on the
+/// paper arm, with either estimator). `--inertia-gain` sets another value
+/// (0.8 halves drag-j2's effort after breakaway against gravity and
+/// friction compensation, for a model known to a few per cent).
 pub const FULL_MODE_INERTIA_GAIN: f64 = 0.6;
 
 /// The gains the loop uses for a mode: the mode's, with
@@ -288,7 +270,7 @@ pub struct Controller {
     effort: JointArray,
     coulomb: JointArray,
     counts_to_rad: f64,
-    initialised: bool,
+    est: StateEstimator,
     q: JointArray,
     qd: JointArray,
     qdd: JointArray,
@@ -415,7 +397,7 @@ impl Controller {
             effort,
             coulomb,
             counts_to_rad: core::f64::consts::TAU / counts_per_rev as f64,
-            initialised: false,
+            est: StateEstimator::new(cfg.estimator),
             q: [0.0; MAX_JOINTS],
             qd: [0.0; MAX_JOINTS],
             qdd: [0.0; MAX_JOINTS],
@@ -480,7 +462,8 @@ impl Controller {
             return cmd;
         }
         // 2. estimate
-        self.estimate(&q_meas);
+        let delivered = self.delivered(&i_dq);
+        self.estimate(&q_meas, &delivered);
         // 3. compensate (or track)
         let tracking = reference.is_some();
         let mut tau_joint = [0.0; MAX_JOINTS];
@@ -492,7 +475,6 @@ impl Controller {
             self.telemetry.flags = SafetyFlags::SENSOR_FAULT | SafetyFlags::BRAKED;
             return cmd;
         }
-        let delivered = self.delivered(&i_dq);
         if !tracking {
             self.estimate_external_torque(&tau_model, &delivered);
         }
@@ -590,21 +572,16 @@ impl Controller {
     }
 
     /// One step of the [`Estimator`] on the measured angles (the first
-    /// step starts it at them).
+    /// step starts it at them) and the motors' torque (`delivered`, less
+    /// the rotors' viscous loss at the last estimate).
     #[inline]
-    fn estimate(&mut self, q_meas: &JointArray) {
-        if !self.initialised {
-            self.q = *q_meas;
-            self.initialised = true;
-        }
-        let dt = self.cfg.period;
-        let wo = self.cfg.estimator.bandwidth;
+    fn estimate(&mut self, q_meas: &JointArray, delivered: &JointArray) {
+        let mut tau = [0.0; MAX_JOINTS];
         for j in 0..self.n {
-            let e = q_meas[j] - self.q[j];
-            self.q[j] += dt * (self.qd[j] + 3.0 * wo * e);
-            self.qd[j] += dt * (self.qdd[j] + 3.0 * wo * wo * e);
-            self.qdd[j] += dt * wo * wo * wo * e;
+            tau[j] = delivered[j] - self.rotor_damping[j] * self.qd[j];
         }
+        self.est.step(q_meas, &tau, self.n, self.cfg.period);
+        (self.q, self.qd, self.qdd) = (self.est.q, self.est.qd, self.est.qdd);
     }
 
     /// The compensator's joint torque at the estimate (drag), or computed
@@ -698,6 +675,10 @@ impl Controller {
             let m = |i: usize, j: usize| h[(i, j)] + if i == j { arm[i] } else { 0.0 };
             self.observer
                 .step(m, &self.qd, &tau, &self.nonlinear, n, self.cfg.period);
+            if self.est.uses_model() {
+                let r = self.observer.residual();
+                self.est.set_model(m, r, &self.nonlinear, n);
+            }
         }
         self.telemetry.tau_obs = *self.observer.residual();
     }

@@ -6,7 +6,8 @@
 //! ```text
 //! Sensors (encoder counts, phase currents)
 //!   -> decode      counts -> joint angle through the gear, i_abc -> i_dq
-//!   -> estimate    third-order tracking observer: q, qd, qdd
+//!   -> estimate    third-order observer: q, qd, qdd (the model's
+//!                  acceleration for the measured torques as its input)
 //!   -> compensate  zfd_core::Compensator (gravity, friction, inertia), or
 //!                  computed-torque tracking of a Reference
 //!   -> safety      walls, velocity limit, runaway detector, sensor faults
@@ -38,6 +39,7 @@ mod prelude {
 
 mod collision;
 mod controller;
+mod estimator;
 mod fall;
 mod guiding;
 mod hardware;
@@ -51,6 +53,7 @@ pub use controller::{
     check_model, loop_gains, Controller, ControllerConfig, Estimator, Reference, SafetyConfig,
     SafetyEvent, Telemetry, FULL_MODE_INERTIA_GAIN,
 };
+pub use estimator::EstimatorKind;
 pub use fall::{FallCause, FallConfig};
 pub use guiding::{GuideHoldConfig, Guiding};
 pub use hardware::{

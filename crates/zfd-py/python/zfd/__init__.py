@@ -202,7 +202,10 @@ def simulate(
     about it in kg*m^2; as ``--payload``), tool (the controller's model of
     the tool: the same forms, or a tool file's path, e.g. what
     ``identify_payload`` returns or ``zfd calibrate payload --out``
-    writes; as ``--tool``). A bad payload or tool raises PayloadError.
+    writes; as ``--tool``), estimator ("auto", the default: the model's
+    acceleration estimate in full mode, the kinematic one in the others;
+    "model" or "kinematic"; as ``--estimator``). A bad payload or tool
+    raises PayloadError.
 
     Returns a SimulatedTrace (a Trace); ``trace.summary`` is the CLI's
     ``--json``. Releases the GIL.

@@ -276,6 +276,7 @@ def simulate(
     guiding: str = "always",
     payload: PayloadArg = None,
     tool: Union[PayloadArg, PathLike] = None,
+    estimator: str = "auto",
 ) -> RawTrace: ...
 def read_mcap(path: PathLike) -> RawTrace: ...
 def scenarios() -> List[Tuple[str, float, str]]:
