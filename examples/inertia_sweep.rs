@@ -44,6 +44,9 @@ fn robot(name: &str) -> Robot {
 
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
+    if a.first().map(|s| s.as_str()) == Some("readme") {
+        return readme_figures(a.get(1).map(|s| s.as_str()) == Some("kinematic"));
+    }
     let arm = a.first().map_or("paper", |s| s.as_str());
     let seeds: u64 = a.get(1).map_or(1, |s| s.parse().unwrap());
     let mass: f64 = a.get(2).map_or(1.0, |s| s.parse().unwrap());
@@ -123,4 +126,29 @@ fn main() {
             }
         }
     }
+}
+
+/// README's figures: how far the loop's terms at its inertia gain are from
+/// the paper's (gain 1) on the estimates of the default drag-j2.
+fn readme_figures(kinematic: bool) {
+    let mut cfg = SimConfig::new(ScenarioKind::DragJ2).with_mode(Mode::Full);
+    if kinematic {
+        cfg.estimator = Some(zfd::Estimator::kinematic());
+    }
+    cfg.trace_decimate = 1;
+    let ki = cfg.gains.inertia;
+    let out = run(&cfg, None, None).unwrap();
+    let (mut inertial, mut command) = (0.0f64, 0.0f64);
+    for r in &out.trace {
+        for j in 0..r.n {
+            let t = &r.terms;
+            // the three terms scale with ki: at 1 they are these / ki
+            let f = (1.0 - ki) / ki;
+            if j == 1 {
+                inertial = inertial.max((t.inertial[j] * f).abs());
+            }
+            command = command.max(((t.inertial[j] + t.coriolis[j] + t.rotor[j]) * f).abs());
+        }
+    }
+    println!("ki {ki}: inertial term of joint 2 differs by up to {inertial:.3} N*m, the command by {command:.3} N*m");
 }

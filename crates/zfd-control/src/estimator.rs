@@ -1,51 +1,73 @@
 //! The state estimator: joint angle, velocity and acceleration from the
-//! quantised encoder angle, with or without the model's acceleration as
-//! its input.
+//! quantised encoder angle, with or without the model's acceleration for
+//! the measured motor torques.
 //!
-//! Both kinds are the same third-order observer per joint (all three poles
-//! at `-wo`),
+//! # Kinematic ([`EstimatorKind::Kinematic`])
+//!
+//! A third-order tracking observer per joint (all three poles at `-wo`,
+//! `wo = 2 pi 40 Hz`), in predictor form:
 //!
 //! ```text
 //! e = q_meas - q_hat
 //! q_hat  += dt (qd_hat + 3 wo e)
-//! qd_hat += dt (a + d_hat + 3 wo^2 e)
-//! d_hat  += dt wo^3 e
-//! qdd_hat = a + d_hat
+//! qd_hat += dt (w + 3 wo^2 e)
+//! w      += dt wo^3 e
+//! qdd_hat = w
 //! ```
 //!
-//! and differ in the input `a`:
+//! The acceleration is found from the angle alone and lags it:
+//! `qdd_hat = wo^3 / (s + wo)^3 qdd`, about `3 / wo` = 12 ms.
 //!
-//! * [`EstimatorKind::Kinematic`]: `a = 0`. `d_hat` is then the whole
-//!   acceleration, found from the angle alone, and lags it by about
-//!   `3 / wo` (12 ms at 40 Hz): `qdd_hat = wo^3 / (s + wo)^3 qdd`.
-//! * [`EstimatorKind::Model`]: `a` is the acceleration the model gives the
-//!   torques of the last tick,
+//! # Model ([`EstimatorKind::Model`])
 //!
-//!   ```text
-//!   M(q) a = tau + r - (G + C qd + F),   M = H + diag(Jm r^2)
-//!   ```
+//! The acceleration the torques of the last tick give the model,
 //!
-//!   with `tau` what the motors delivered (from the measured currents,
-//!   less the rotors' viscous loss), `r` the momentum observer's external
-//!   torque and `G + C qd + F` the compensator's nonlinear terms, all at
-//!   the estimate of that tick (one Cholesky solve, `n^3 / 6`
-//!   multiplications; `M` is the observer's CRBA). `d_hat` is then only what
-//!   the model misses: the external torque the residual has not caught up
-//!   with yet (`r` is a first-order filter of it, `1 / K` = 4 ms), a mass or
-//!   friction error. Its lag multiplies a small error, not the acceleration,
-//!   and the estimate of an acceleration the torques cause is one tick old
-//!   (the currents are measured before the command of the tick acts).
+//! ```text
+//! M(q) a0 = tau - (G + C qd + F),    M(q) ar = r,    M = H + diag(Jm r^2)
+//! ```
+//!
+//! with `tau` what the motors deliver now (from this tick's measured
+//! currents, which the last command set; less the rotors' viscous loss),
+//! `r` the momentum observer's external torque and `G + C qd + F` the
+//! compensator's nonlinear terms (`M`, `r` and the nonlinear terms of the
+//! last tick: one Cholesky factor per tick on the observer's CRBA, and two
+//! triangular solves). The observer (`wo = 2 pi 60 Hz`) then carries the
+//! last tick's estimate to this one with the measured acceleration and
+//! corrects it with the angle (filter form: the acceleration that moved the
+//! arm since the last tick is known before the angle is read):
+//!
+//! ```text
+//! beta   = min(1, |qd_hat| / v_s)                      (v_s = 0.002 rad/s)
+//! acc    = beta a0 + w
+//! q_pred = q_hat + dt qd_hat + dt^2 / 2 acc
+//! e      = q_meas - q_pred
+//! q_hat  = q_pred + dt 3 wo e
+//! qd_hat += dt (acc + 3 wo^2 e)
+//! w      += dt wo^3 e
+//! qdd_hat = beta (a0 + ar) + (1 - beta) w
+//! ```
+//!
+//! `w` is then only what the model does not explain (the hand's torque, a
+//! mass or friction error), and the acceleration's estimate lags the true
+//! one by one tick for what the torques do and by the residual's `1 / K`
+//! (4 ms, first order) for the external torque. Under `v_s` a joint may be
+//! held by static friction, which the model does not know: there the
+//! model's acceleration is faded out into the kinematic `w`.
 //!
 //! Conventions: joint side, rad (m for a prismatic joint), SI; one step per
 //! control period `dt`; the first step starts `q_hat` at the measured angle
-//! with `qd_hat = d_hat = 0`.
+//! with `qd_hat = w = 0`; before the first model (or if `M` is not
+//! positive definite) the model estimator runs as the kinematic one.
 //!
 //! Why it matters: the compensator's inertia term `ki M qdd_hat` feeds the
-//! estimate back. With the kinematic estimate the arm's apparent inertia is
-//! `M (1 - ki wo^3 / (s + wo)^3)`, about `3 ki M s / wo` at `ki = 1`: an
-//! impedance `F / v = 3 M s^2 / wo` whose real part at `s = j w` is
-//! `-3 M w^2 / wo`, a negative damping that friction has to absorb
-//! (docs/architecture.md, "The inertia term").
+//! estimate back, and the arm's apparent inertia is `M (1 - ki L(s))`, `L`
+//! the estimate's transfer from the true acceleration. With the kinematic
+//! `L` it is about `M (1 - ki) + 3 ki M s / wo`: the second part is an
+//! impedance `3 ki M s^2 / wo`, a negative damping `-3 ki M w^2 / wo` at
+//! `s = j w` that the friction and the hand have to absorb. The model's `L`
+//! is 1, one tick late, for the torques the loop applies, and lags only
+//! the external torque, by the residual's 4 ms (docs/architecture.md, "The
+//! inertia term").
 
 use zfd_core::Mode;
 
