@@ -4,8 +4,15 @@
 //! term").
 //!
 //! ```text
-//! cargo run --release --example inertia_sweep -- [paper|ur10|panda] [seeds] [mass_scale] [friction_scale] [ki,ki,...]
+//! cargo run --release --example inertia_sweep -- [paper|ur10|panda] [seeds] [mass_scale] [friction_scale] [ki,ki,...] [model|kinematic]
+//! cargo run --release --example inertia_sweep -- readme [kinematic]
 //! ```
+//!
+//! (`readme`: the README's figure, how far the loop's inertial terms are
+//! from the paper's gain 1 on drag-j2's estimates.) Environment, for
+//! experiments: `BW` the observer's bandwidth \[Hz\], `VS` the model
+//! estimator's fade speed \[rad/s\], `SEED0` the first seed, `DUMP=j` a
+//! trace of joint `j` (index from 0) every 1 ms.
 //!
 //! One line per run: the estimator, `ki`, the scenario, the seed, whether
 //! the target was reached (and what stopped it), the effort RMS (whole,

@@ -173,13 +173,14 @@ impl ControllerConfig {
 /// the kinematic estimator (12 ms of lag) the effort grows again above
 /// `ki = 0.6` and at 1 drag-j2's free joints wander by 0.2 rad; with the
 /// model's ([`crate::EstimatorKind::Model`], the default in `full`) it
-/// falls down to `ki = 0.9` and the loop starts to oscillate at about
-/// 0.95. The gain stays at 0.6 for the detectors: the lighter the arm, the
-/// faster a mass error moves it, and above 0.6 the fall detector misses a
-/// model 20 % heavier than the arm (its free joints rise by 2.5 rad on the
-/// paper arm, with either estimator). `--inertia-gain` sets another value
-/// (0.8 halves drag-j2's effort after breakaway against gravity and
-/// friction compensation, for a model known to a few per cent).
+/// falls down to `ki` = 0.8-0.9, and the loop is stable to 0.92 and
+/// oscillates from 0.94. The gain stays at 0.6 for the detectors: the
+/// lighter the arm, the faster a mass error moves it, and above 0.6 the
+/// fall detector misses a model 20 % heavier than the arm (its free joints
+/// rise by 2 to 2.7 rad on the paper arm, with either estimator).
+/// `--inertia-gain` sets another value (at 0.8 drag-j2's effort after
+/// breakaway is 38 % of gravity and friction compensation's, for a model
+/// known to a few per cent).
 pub const FULL_MODE_INERTIA_GAIN: f64 = 0.6;
 
 /// The gains the loop uses for a mode: the mode's, with

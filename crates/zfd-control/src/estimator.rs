@@ -144,10 +144,11 @@ impl Estimator {
     ///
     /// A faster correction shortens the velocity's lag for what the model
     /// does not explain (the momentum observer, and so the external torque,
-    /// inherit it): the loop's margin in `ki` grows with it (oscillation at
-    /// `ki` = 0.95 with 60 Hz, 0.98 with 200 Hz on the paper arm), but the
-    /// velocity's noise grows too, and above 80 Hz the fall detector no
-    /// longer sees a 20 % mass error at release (docs/architecture.md).
+    /// inherit it): the loop's margin in `ki` grows with it (the paper
+    /// arm's drag-j2 is stable to `ki` = 0.92 with 60 Hz, to 0.95 with
+    /// 200 Hz), but the velocity's noise grows too, and from 100 Hz the
+    /// fall detector no longer sees a 20 % heavier arm at the release (at
+    /// `ki` = 0.9; at 200 Hz already at 0.6; docs/architecture.md).
     pub fn model() -> Self {
         Self {
             bandwidth: core::f64::consts::TAU * 60.0,
