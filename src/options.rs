@@ -351,7 +351,11 @@ impl SimOptions {
             "drive_mode": cfg.drive_mode.name(),
             "drive_loop_hz": cfg.drive_loop_hz,
             "guiding": cfg.guiding.name(),
-            "estimator": self.estimator,
+            "estimator": cfg
+                .estimator
+                .unwrap_or_else(|| zfd_control::Estimator::for_mode(cfg.mode))
+                .kind
+                .name(),
             "decimate": self.decimate,
             "robot": robot_spec,
         });
