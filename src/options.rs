@@ -55,6 +55,10 @@ pub struct SimOptions {
     /// `--startup-comp`: the start-up (breakaway) compensation of joints
     /// at rest (off by default).
     pub startup_comp: bool,
+    /// `--estimator`: `model` (the model's acceleration for the measured
+    /// torques, corrected from the encoders), `kinematic` (from the
+    /// encoders alone) or `auto` (the mode's: `model` in `full`).
+    pub estimator: String,
 }
 
 impl Default for SimOptions {
@@ -81,6 +85,7 @@ impl Default for SimOptions {
             payload: None,
             tool: None,
             startup_comp: false,
+            estimator: "auto".into(),
         }
     }
 }
@@ -270,6 +275,12 @@ impl SimOptions {
         cfg.drive_mode = drive_mode;
         cfg.guiding = guiding;
         cfg.drive_loop_hz = self.drive_loop_hz;
+        cfg.estimator = match self.estimator.as_str() {
+            "auto" => None,
+            e => Some(zfd_control::Estimator::of_kind(e.parse().map_err(
+                |_| UnknownName::new("estimator", e, &["auto", "kinematic", "model"]),
+            )?)),
+        };
         if let Some(d) = self.duration {
             cfg.duration = d;
         }
@@ -349,6 +360,11 @@ impl SimOptions {
             "drive_mode": cfg.drive_mode.name(),
             "drive_loop_hz": cfg.drive_loop_hz,
             "guiding": cfg.guiding.name(),
+            "estimator": cfg
+                .estimator
+                .unwrap_or_else(|| zfd_control::Estimator::for_mode(cfg.mode))
+                .kind
+                .name(),
             "decimate": self.decimate,
             "startup_comp": self.startup_comp,
             "robot": robot_spec,

@@ -92,6 +92,9 @@ pub struct SimConfig {
     /// rest (default: off, [`StartupConfig::default`]; on:
     /// [`StartupConfig::on`]).
     pub startup: StartupConfig,
+    /// The controller's state estimator (`None`: the mode's,
+    /// [`zfd_control::Estimator::for_mode`]).
+    pub estimator: Option<zfd_control::Estimator>,
 }
 
 impl SimConfig {
@@ -120,6 +123,7 @@ impl SimConfig {
             safety: None,
             tool: Payload::default(),
             startup: StartupConfig::default(),
+            estimator: None,
         }
     }
 
@@ -174,6 +178,13 @@ pub struct Summary {
     /// The damping the hand feels, per joint: `b` of the same fit
     /// \[N*m*s/rad or N*s/m\].
     pub apparent_damping: Option<Vec<Option<f64>>>,
+    /// RMS of the effort from the first tick the motion the hand drives
+    /// exceeds 0.01 rad/s (0.01 m/s at the flange; as `startup_effort`) on:
+    /// the drag without its start-up breakaway (`null` where no hand
+    /// touches the arm or nothing moved).
+    pub effort_rms_moving: Option<f64>,
+    /// Peak effort over the same ticks.
+    pub effort_peak_moving: Option<f64>,
     /// Unit of the effort: "N*m" or "N".
     pub effort_unit: String,
     /// Energy the operator put into the arm \[J\] (`null` without a hand).
@@ -421,6 +432,9 @@ fn run_on<H: Hardware + PlantTruth>(
     ccfg.drive_mode = cfg.drive_mode;
     ccfg.guiding = cfg.guiding;
     ccfg.startup = cfg.startup;
+    if let Some(e) = cfg.estimator {
+        ccfg.estimator = e;
+    }
     if let Some(s) = cfg.safety {
         ccfg.safety = s;
     }

@@ -16,7 +16,8 @@ pub const COLLISION_DETECTION_BUDGET_MS: f64 = 20.0;
 
 /// The speed of the hand's motion (the fastest joint it drives, or the
 /// flange) that ends the start-up \[rad/s, or m/s\]: `startup_effort` is
-/// the peak effort before it (1 cm/s at the flange).
+/// the peak effort before it (1 cm/s at the flange), `effort_rms_moving`
+/// and `effort_peak_moving` the effort from then on.
 pub const STARTUP_SPEED: f64 = 0.01;
 
 use super::feel::{feel_joints, FeelFit};
@@ -44,6 +45,11 @@ pub(super) struct Metrics {
     startup_peak: f64,
     /// The apparent inertia and damping the hand feels.
     feel: FeelFit,
+    /// The effort's statistics from then on (the drag without its
+    /// start-up breakaway).
+    moving_sq: f64,
+    moving_n: u64,
+    moving_peak: f64,
     energy: f64,
     terr_sq: f64,
     terr_n: u64,
@@ -108,13 +114,14 @@ impl Metrics {
         let mut q0 = [0.0; MAX_JOINTS];
         q0[..n].copy_from_slice(&scen.q0[..n]);
         let mut holds = [false; MAX_JOINTS];
+        let mut driven = [false; MAX_JOINTS];
         for (j, h) in holds.iter_mut().enumerate().take(n) {
-            let driven = match &scen.hand {
+            driven[j] = match &scen.hand {
                 Hand::Joint { joints, .. } => joints.contains(&j),
                 Hand::Cartesian { .. } => true,
                 Hand::None => false,
             };
-            *h = !driven && task.holds_start_pose();
+            *h = !driven[j] && task.holds_start_pose();
         }
         // drift after release is a metric of drag-release only (teach-replay's
         // hand lets go to hand over to the tracking controller)
@@ -134,6 +141,9 @@ impl Metrics {
             started: false,
             startup_peak: 0.0,
             feel: FeelFit::new(n, &feel_joints(cfg, scen), dt),
+            moving_sq: 0.0,
+            moving_n: 0,
+            moving_peak: 0.0,
             energy: 0.0,
             terr_sq: 0.0,
             terr_n: 0,
@@ -212,6 +222,11 @@ impl Metrics {
             if !self.started {
                 self.startup_peak = self.startup_peak.max(effort);
                 self.started = hand.speed > STARTUP_SPEED;
+            }
+            if self.started {
+                self.moving_sq += effort * effort;
+                self.moving_n += 1;
+                self.moving_peak = self.moving_peak.max(effort);
             }
             self.terr_sq += target_err * target_err;
             self.terr_n += 1;
@@ -323,6 +338,8 @@ impl Metrics {
             startup_effort: touched.then_some(self.startup_peak),
             apparent_inertia: touched.then(|| self.feel.inertia()),
             apparent_damping: touched.then(|| self.feel.damping()),
+            effort_rms_moving: rms(self.moving_sq, self.moving_n),
+            effort_peak_moving: (self.moving_n > 0).then_some(self.moving_peak),
             effort_unit: if matches!(scen.hand, Hand::Cartesian { .. }) {
                 "N"
             } else {

@@ -202,10 +202,12 @@ def simulate(
     about it in kg*m^2; as ``--payload``), tool (the controller's model of
     the tool: the same forms, or a tool file's path, e.g. what
     ``identify_payload`` returns or ``zfd calibrate payload --out``
-    writes; as ``--tool``). A bad payload or tool raises PayloadError.
-    startup_comp (default False; True as ``--startup-comp``: the start-up
-    compensation of joints at rest, a dither of the Coulomb level latched
-    to the direction a joint slips in).
+    writes; as ``--tool``), estimator ("auto", the default: the model's
+    acceleration estimate in full mode, the kinematic one in the others;
+    "model" or "kinematic"; as ``--estimator``). A bad payload or tool
+    raises PayloadError. startup_comp (default False; True as
+    ``--startup-comp``: the start-up compensation of joints at rest, a
+    dither of the Coulomb level latched to the direction a joint slips in).
 
     Returns a SimulatedTrace (a Trace); ``trace.summary`` is the CLI's
     ``--json``. Releases the GIL.

@@ -277,6 +277,7 @@ def simulate(
     payload: PayloadArg = None,
     tool: Union[PayloadArg, PathLike] = None,
     startup_comp: bool = False,
+    estimator: str = "auto",
 ) -> RawTrace: ...
 def read_mcap(path: PathLike) -> RawTrace: ...
 def scenarios() -> List[Tuple[str, float, str]]:
