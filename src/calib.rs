@@ -74,8 +74,8 @@ mod sweep;
 pub use excitation::{excitation_condition, optimise_excitation, ExcitationOptions};
 pub use from_log::{identify_log, read_records, LoggedRunInfo};
 pub use identify::{
-    identification_json, identify, Identification, IdentifyOptions, Parameter, ParameterSet,
-    StateSource, Validation,
+    identification_json, identify, FrictionModel, Identification, IdentifyOptions, Parameter,
+    ParameterSet, StateSource, Validation, LOAD_MIN_SPREAD,
 };
 pub use payload::{
     identify_payload, identify_payload_from_log, ExcitationReport, PayloadIdentification,

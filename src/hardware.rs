@@ -4,9 +4,11 @@
 //! the arm, quantised motor encoders and optional sensor noise.
 
 use zfd_core::{
-    forward_dynamics_armature, mass_matrix, JointFriction, ModelError, Payload, PreparedFriction,
-    Robot, SignModel, Stribeck, Workspace,
+    forward_dynamics_armature, gravity_torque, gravity_torque_bounds, mass_matrix, JointFriction,
+    ModelError, Payload, PreparedFriction, Robot, SignModel, Stribeck, Workspace,
 };
+
+use crate::plant_friction::{FrictionEffects, FrictionState, MAX_STRIBECK_RATIO};
 use zfd_pmsm::{inverse_clarke, inverse_park, Dq, Pmsm};
 
 use crate::rng::Rng;
@@ -103,7 +105,8 @@ pub struct PlantOptions {
     /// Model mismatch.
     pub mismatch: Mismatch,
     /// Static (breakaway) friction of the true arm as a multiple of its
-    /// Coulomb level (Stribeck effect).
+    /// Coulomb level (Stribeck effect), where the model has no Stribeck
+    /// term: 1 ..= [`MAX_STRIBECK_RATIO`] (default 1.2).
     pub stribeck_ratio: f64,
     /// Stribeck velocity of the true arm \[rad/s\].
     pub stribeck_velocity: f64,
@@ -117,6 +120,9 @@ pub struct PlantOptions {
     pub motors_connected: bool,
     /// Whether the true arm has friction at all.
     pub friction: bool,
+    /// The load-dependent and thermal terms of the true friction
+    /// ([`crate::plant_friction`]; default: the model's load term only).
+    pub effects: FrictionEffects,
     /// Seed of the noise and mismatch draws.
     pub seed: u64,
     /// Rate of the drives' own current loops when the controller sends
@@ -137,6 +143,7 @@ impl Default for PlantOptions {
             coulomb_velocity_scale: 1e-3,
             motors_connected: true,
             friction: true,
+            effects: FrictionEffects::default(),
             seed: 0,
             drive_loop_hz: DEFAULT_DRIVE_LOOP_HZ,
         }
@@ -150,15 +157,18 @@ impl Default for PlantOptions {
 /// period; with torque set-points ([`DriveMode::Torque`]) the drives' own
 /// current loops set the voltages at their own rate inside the period. Per joint: `(H + diag(Jm r^2)) qdd = r Te - r^2 b qd - tau_f(qd) + tau_ext - C qd - G`,
 /// `Te` from the motor currents, `b` the rotor's viscous loss, `tau_f` the
-/// true friction (viscous + Coulomb + Stribeck), and the currents follow
+/// true friction (viscous + Coulomb + Stribeck, and the load and thermal
+/// terms of [`crate::plant_friction`] when on), and the currents follow
 /// the dq model at the rotor speed `r qd`.
 #[derive(Clone, Debug)]
 pub struct VirtualHardware {
     robot: Robot,
     ws: Workspace,
     motors: Vec<Pmsm>,
-    friction: Vec<JointFriction>,
-    /// `friction` with the sign model, as the RK4 stages evaluate it.
+    /// The true friction, cold, its temperatures and load term.
+    friction: FrictionState,
+    /// The friction with the sign model (at this period's load and
+    /// temperature), as the RK4 stages evaluate it.
     friction_eval: Vec<PreparedFriction>,
     opts: PlantOptions,
     rng: Rng,
@@ -200,7 +210,10 @@ pub const STIFF_STEP_LIMIT: f64 = 2.5;
 /// `lambda_max` the largest eigenvalue of `M^-1 B`, `M = H(q0) +
 /// diag(Jm r^2)` and `B` the friction's slope at rest per joint (static
 /// friction over the Coulomb velocity scale, plus viscous friction, plus
-/// the rotor's viscous loss `r^2 b`). The paper arm needs 1.
+/// the rotor's viscous loss `r^2 b`). The static friction includes the load
+/// term at the joint's largest gravity torque ([`gravity_torque_bounds`];
+/// `|G_j(q0)|` where that is unbounded), so that no pose needs more. The
+/// paper arm needs 1.
 pub fn stiff_substeps(
     robot: &Robot,
     friction: &[JointFriction],
@@ -218,13 +231,26 @@ pub fn stiff_substeps(
         return Err(ModelError::SingularMassMatrix);
     };
     let mi = chol.inverse();
+    let loaded = friction.iter().any(|f| f.load != 0.0);
+    let bounds = if loaded {
+        gravity_torque_bounds(robot)
+    } else {
+        vec![0.0; n]
+    };
+    let g0 = if loaded {
+        gravity_torque(robot, &mut ws, q0)?.as_slice().to_vec()
+    } else {
+        vec![0.0; n]
+    };
     let mut root_b = nalgebra::DVector::zeros(n);
     for j in 0..n {
         let f = &friction[j];
-        let fs = match f.stribeck {
-            Some(s) => s.static_positive.max(s.static_negative),
-            None => f.coulomb_positive.max(f.coulomb_negative),
+        let load = if bounds[j].is_finite() {
+            bounds[j]
+        } else {
+            g0[j]
         };
+        let fs = f.levels(1.0, load).1.max(f.levels(-1.0, load).1);
         let b = fs / opts.coulomb_velocity_scale + f.viscous + motor_loss[j];
         root_b[j] = b.max(0.0).sqrt();
     }
@@ -302,10 +328,17 @@ impl VirtualHardware {
         let sign = SignModel::Tanh {
             velocity_scale: opts.coulomb_velocity_scale,
         };
-        let friction_eval = friction.iter().map(|f| f.prepare(&sign)).collect();
+        let friction = FrictionState::new(friction, opts.effects.thermal, sign, opts.period);
+        let mut friction_eval: Vec<PreparedFriction> =
+            friction.cold().iter().map(|f| f.prepare(&sign)).collect();
+        let mut ws = Workspace::new(&robot);
+        if friction.loaded() {
+            let g = gravity_torque(&robot, &mut ws, q0)?;
+            friction.prepare(g.as_slice(), &mut friction_eval);
+        }
         let drives = DriveLoops::new(&motors, opts.period, opts.drive_loop_hz)?;
         Ok(Self {
-            ws: Workspace::new(&robot),
+            ws,
             robot,
             motors,
             friction,
@@ -338,9 +371,29 @@ impl VirtualHardware {
         &self.robot
     }
 
-    /// The true friction of each joint.
+    /// The true friction of each joint, cold (at ambient temperature;
+    /// its load coefficient in it).
     pub fn true_friction(&self) -> &[JointFriction] {
-        &self.friction
+        self.friction.cold()
+    }
+
+    /// Joint `j`'s true friction now: at its temperature, the load term
+    /// folded in at the true arm's gravity torque `load_torque` \[N*m\]
+    /// ([`zfd_core::JointFriction::at_load`]).
+    pub fn friction_now(&self, j: usize, load_torque: f64) -> JointFriction {
+        self.friction.current(j, load_torque)
+    }
+
+    /// Joint `j`'s thermal factor on its friction (1: cold, or no thermal
+    /// model; [`crate::plant_friction`]).
+    pub fn friction_factor(&self, j: usize) -> f64 {
+        self.friction.factor(j)
+    }
+
+    /// The joints' temperature rises over ambient \[K\] (zeros without the
+    /// thermal model).
+    pub fn temperatures(&self) -> &[f64] {
+        self.friction.temperatures()
     }
 
     /// RK4 substeps per period the plant takes: the options' or more, as
@@ -458,6 +511,9 @@ impl VirtualHardware {
             // brakes hold the joints; the currents still decay
             self.qd = [0.0; MAX_JOINTS];
         }
+        if self.friction.varies() {
+            self.update_friction();
+        }
         match self.mode {
             DriveMode::Voltage => {
                 let h = self.opts.period / self.opts.substeps as f64;
@@ -486,7 +542,26 @@ impl VirtualHardware {
                 }
             }
         }
+        if self.friction.varies() {
+            self.friction.heat(&self.qd[..n], &self.friction_eval);
+        }
         self.t += self.opts.period;
+    }
+
+    /// This period's friction: at the true arm's gravity torque at the
+    /// period's start (held over the RK4 stages) and the joints'
+    /// temperatures.
+    fn update_friction(&mut self) {
+        let n = self.n;
+        if self.friction.loaded() {
+            match gravity_torque(&self.robot, &mut self.ws, &self.q[..n]) {
+                Ok(g) => self.friction.prepare(g.as_slice(), &mut self.friction_eval),
+                // a non-finite state: the dynamics freeze it anyway
+                Err(_) => {}
+            }
+        } else {
+            self.friction.prepare(&[], &mut self.friction_eval);
+        }
     }
 
     /// One RK4 step of `h` of the coupled arm + current state at the held
@@ -685,9 +760,21 @@ fn check_plant_options(
     check_setting(
         "stribeck ratio",
         opts.stribeck_ratio,
-        opts.stribeck_ratio >= 1.0,
-        "must be >= 1",
+        (1.0..=MAX_STRIBECK_RATIO).contains(&opts.stribeck_ratio),
+        "must be in [1, 3] (breakaway up to 3 times the sliding friction)",
     )?;
+    if let Some(mu) = opts.effects.load {
+        check_setting(
+            "load friction",
+            mu,
+            (0.0..=zfd_core::MAX_LOAD_COEFFICIENT).contains(&mu),
+            "must be in [0, 1] (dimensionless: the Coulomb level grows by mu |G_j(q)|)",
+        )?;
+    }
+    if let Some(th) = &opts.effects.thermal {
+        th.check()
+            .or_else(|(what, value, reason)| check_setting(what, value, false, reason))?;
+    }
     check_setting(
         "stribeck velocity",
         opts.stribeck_velocity,
@@ -704,8 +791,10 @@ fn check_plant_options(
 }
 
 /// The true arm's friction: the model's, scaled by the mismatch (and its
-/// random per-joint spread, drawn from `rng`), with a Stribeck breakaway
-/// where the model has none; zero with `opts.friction` off.
+/// random per-joint spread, drawn from `rng`; the load coefficient scales
+/// with the Coulomb levels), with a Stribeck breakaway where the model has
+/// none, and the load coefficient of `opts.effects.load` in place of the
+/// model's when given; zero with `opts.friction` off.
 fn true_friction(model: &Robot, opts: &PlantOptions, rng: &mut Rng) -> Vec<JointFriction> {
     let m = &opts.mismatch;
     model
@@ -723,6 +812,9 @@ fn true_friction(model: &Robot, opts: &PlantOptions, rng: &mut Rng) -> Vec<Joint
                     static_negative: t.coulomb_negative * opts.stribeck_ratio,
                     velocity: opts.stribeck_velocity,
                 });
+            }
+            if let Some(mu) = opts.effects.load {
+                t.load = mu;
             }
             t
         })

@@ -22,6 +22,7 @@ mod hardware;
 mod log;
 mod log_ring;
 mod options;
+pub mod plant_friction;
 mod preflight;
 mod rng;
 mod robot_spec;
@@ -32,9 +33,10 @@ mod sim;
 pub use calib::{
     compare_drag, excitation_condition, identification_json, identify, identify_log,
     identify_payload, identify_payload_from_log, optimise_excitation, read_records, record_run,
-    sweep, CalibError, ExcitationOptions, ExcitationReport, Identification, IdentifyOptions,
-    JamCriteria, LoggedRunInfo, Parameter, ParameterSet, PayloadIdentification, PayloadOptions,
-    PayloadReport, StateSource, SweepOptions, SweepPoint, SweepResult, Validation,
+    sweep, CalibError, ExcitationOptions, ExcitationReport, FrictionModel, Identification,
+    IdentifyOptions, JamCriteria, LoggedRunInfo, Parameter, ParameterSet, PayloadIdentification,
+    PayloadOptions, PayloadReport, StateSource, SweepOptions, SweepPoint, SweepResult, Validation,
+    LOAD_MIN_SPREAD,
 };
 pub use hardware::PlantTruth;
 pub use hardware::{
@@ -42,6 +44,7 @@ pub use hardware::{
 };
 pub use log::{read_log, LogError, LogOptions, LogStats, LoggedRun, McapLogger, RunInfo};
 pub use options::{load_tool, OptionsError, PerJoint, SimOptions};
+pub use plant_friction::{FrictionEffects, Thermal, MAX_STRIBECK_RATIO};
 pub use preflight::{check_inertia_at, PIVOT_TOLERANCE};
 pub use rng::Rng;
 pub use robot_spec::{load_robot, load_robot_with_report, parse_lock, LoadError, RobotSpec};

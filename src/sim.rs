@@ -87,6 +87,12 @@ pub struct SimConfig {
     /// controller runs on `robot` with it ([`Robot::with_payload`]), the
     /// plant is `robot` without it, with `mismatch.payload` instead.
     pub tool: Payload,
+    /// The true arm's static over Coulomb friction where the model has no
+    /// Stribeck term (default 1.2; 1 ..= 3: [`PlantOptions::stribeck_ratio`]).
+    pub stribeck_ratio: f64,
+    /// The true friction's load-dependent and thermal terms
+    /// ([`crate::plant_friction`]; default: the model's load term only).
+    pub friction_effects: crate::FrictionEffects,
 }
 
 impl SimConfig {
@@ -114,6 +120,8 @@ impl SimConfig {
             guiding: Guiding::Always,
             safety: None,
             tool: Payload::default(),
+            stribeck_ratio: PlantOptions::default().stribeck_ratio,
+            friction_effects: crate::FrictionEffects::default(),
         }
     }
 
@@ -371,6 +379,8 @@ pub fn run(
         mismatch: cfg.mismatch,
         seed: cfg.seed,
         drive_loop_hz: cfg.drive_loop_hz,
+        stribeck_ratio: cfg.stribeck_ratio,
+        effects: cfg.friction_effects,
         ..PlantOptions::default()
     };
     let mut hw = VirtualHardware::new(plant_robot.as_ref().unwrap_or(robot), &scen.q0, plant_opts)?;

@@ -123,7 +123,7 @@ fn condition_of(
             for (c, &col) in lay.base.iter().enumerate() {
                 phi[c] = y[(j, col)];
             }
-            lay.add_friction(j, qd[j], 1.0, &mut phi);
+            lay.add_friction(j, qd[j], 0.0, 1.0, &mut phi);
             nrm.add(&phi, 0.0);
         }
     }

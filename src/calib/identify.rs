@@ -95,6 +95,56 @@ fn unknown_parameter_set(s: &str) -> UnknownName {
     )
 }
 
+/// Which friction model is fitted per joint.
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    Serialize,
+    strum::IntoStaticStr,
+    strum::EnumString,
+    strum::VariantNames,
+)]
+#[serde(rename_all = "kebab-case")]
+#[strum(serialize_all = "kebab-case", parse_err_ty = UnknownName, parse_err_fn = unknown_friction_model)]
+pub enum FrictionModel {
+    /// Viscous and Coulomb (and the Stribeck excess with a Stribeck velocity).
+    #[default]
+    Standard,
+    /// `Standard` plus the load coefficient `mu` of each joint: the column
+    /// `|G_j(q)| s(qd)`, `G_j` the model's gravity torque
+    /// ([`zfd_core::JointFriction::load`]). A joint whose gravity load does
+    /// not vary enough over its equations (a vertical base joint's is
+    /// always 0) keeps `mu = 0`, with a note: see [`LOAD_MIN_SPREAD`].
+    Load,
+}
+
+impl FrictionModel {
+    /// CLI name.
+    pub fn name(&self) -> &'static str {
+        self.into()
+    }
+}
+
+fn unknown_friction_model(s: &str) -> UnknownName {
+    UnknownName::new(
+        "friction model",
+        s,
+        <FrictionModel as strum::VariantNames>::VARIANTS,
+    )
+}
+
+/// A joint's load coefficient is fitted only where its gravity load
+/// `|G_j|` spans at least this fraction of its largest value over the
+/// joint's equations, and at least this fraction of its model Coulomb
+/// level (a spread below it moves the level by less than 1 % at `mu =
+/// 0.1`): otherwise the column `|G_j| s(qd)` is (nearly) the Coulomb
+/// column times a constant, and the two cannot be told apart.
+pub const LOAD_MIN_SPREAD: f64 = 0.1;
+
 /// Settings of [`identify`].
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct IdentifyOptions {
@@ -112,6 +162,9 @@ pub struct IdentifyOptions {
     /// Fit a Stribeck excess with this Stribeck velocity \[rad/s\] (default
     /// `None`: no Stribeck term).
     pub stribeck_velocity: Option<f64>,
+    /// The friction model (default [`FrictionModel::Standard`];
+    /// [`FrictionModel::Load`] adds the load coefficient).
+    pub friction_model: FrictionModel,
     /// Samples are averaged over blocks of this duration \[s\] (default
     /// 1e-3: 10 ticks at 10 kHz; at least one sample).
     pub block_time: f64,
@@ -135,6 +188,7 @@ impl Default for IdentifyOptions {
             min_speed: 0.04,
             asymmetric_coulomb: true,
             stribeck_velocity: None,
+            friction_model: FrictionModel::Standard,
             block_time: 1e-3,
             max_condition: 1000.0,
             max_jerk: Some(250.0),
@@ -307,6 +361,8 @@ struct Equations {
     fric: Normal,
     /// Sum of the squared measured torques \[N^2*m^2\].
     sum_y2: f64,
+    /// The load columns left out, and why.
+    notes: Vec<String>,
 }
 
 /// Accumulates the normal equations of every usable row of the records;
@@ -324,12 +380,15 @@ fn accumulate(
     let mut fric = Normal::new((nb..p).collect());
     let mut sum_y2 = 0.0;
     let mut per_joint = vec![0usize; n];
+    let mut load_range = vec![(f64::INFINITY, 0.0f64); n];
     for_each_row(records, robot, lay, opts, |row| {
         let y = row.measured - row.rotor;
         full.add(row.phi, y);
         fric.add(row.phi, y - row.rigid_model);
         sum_y2 += row.measured * row.measured;
         per_joint[row.joint] += 1;
+        let r = &mut load_range[row.joint];
+        *r = (r.0.min(row.load), r.1.max(row.load));
     })?;
     let still: Vec<String> = (0..n)
         .filter(|&j| per_joint[j] == 0)
@@ -347,7 +406,43 @@ fn accumulate(
             unexcited: still,
         });
     }
-    Ok(Equations { full, fric, sum_y2 })
+    // the load columns of joints whose gravity load hardly varies are left out
+    let mut unloaded = Vec::new();
+    let mut notes = Vec::new();
+    if let Some(off) = lay.load_offset() {
+        for (j, &(lo, hi)) in load_range.iter().enumerate() {
+            let f = &robot.friction()[j];
+            let fc = f.coulomb_positive.max(f.coulomb_negative);
+            let spread = hi - lo;
+            if !(spread >= LOAD_MIN_SPREAD * hi && spread >= LOAD_MIN_SPREAD * fc && spread > 0.0) {
+                unloaded.push(nb + lay.friction_per_joint * j + off);
+                notes.push(format!(
+                    "load coefficient of {} not fitted (0): its gravity load spans only {lo:.3}..{hi:.3} N*m over its equations; its Coulomb level absorbs the load",
+                    robot.joint_names()[j]
+                ));
+            }
+        }
+    }
+    if !unloaded.is_empty() {
+        full = full.without(&unloaded);
+        fric = fric.without(&unloaded);
+    }
+    Ok(Equations {
+        full,
+        fric,
+        sum_y2,
+        notes,
+    })
+}
+
+/// The solution `t` of the columns `cols` spread into a vector of `p`
+/// (the full layout), `fill` elsewhere.
+fn scatter(cols: &[usize], t: &[f64], p: usize, fill: f64) -> Vec<f64> {
+    let mut v = vec![fill; p];
+    for (&c, &x) in cols.iter().zip(t) {
+        v[c] = x;
+    }
+    v
 }
 
 /// Name and unit of every column of the full layout.
@@ -406,14 +501,22 @@ fn solve(
         ParameterSet::Friction => false,
         ParameterSet::Auto => sol_full.is_some() && cond_full <= opts.max_condition,
     };
-    let mut notes = Vec::new();
+    let mut notes = eqs.notes.clone();
     let (theta, se, rss, cond) = if use_full {
         match sol_full {
-            Some((t, s, r)) => (t, s, r, cond_full),
+            Some((t, s, r)) => (
+                scatter(&eqs.full.cols, &t, p, 0.0),
+                scatter(&eqs.full.cols, &s, p, 0.0),
+                r,
+                cond_full,
+            ),
             None => {
                 return Err(CalibError::RankDeficient {
                     condition: cond_full,
-                    unexcited: dead_full.iter().map(|&c| names[c].0.clone()).collect(),
+                    unexcited: dead_full
+                        .iter()
+                        .map(|&c| names[eqs.full.cols[c]].0.clone())
+                        .collect(),
                 })
             }
         }
@@ -421,10 +524,9 @@ fn solve(
         let (sol, cond, dead) = eqs.fric.solve();
         match sol {
             Some((t, s, r)) => {
-                let mut th = lay.base_model.clone();
-                th.extend(t);
-                let mut ss = vec![0.0; nb];
-                ss.extend(s);
+                let mut th = scatter(&eqs.fric.cols, &t, p, 0.0);
+                th[..nb].copy_from_slice(&lay.base_model);
+                let ss = scatter(&eqs.fric.cols, &s, p, 0.0);
                 if opts.parameters == ParameterSet::Auto {
                     notes.push(format!(
                         "inertial parameters not fitted: the full regressor's condition number is {cond_full:.3e} > {:.0}; the model's rigid-body torque is used",
@@ -436,7 +538,10 @@ fn solve(
             None => {
                 return Err(CalibError::RankDeficient {
                     condition: cond,
-                    unexcited: dead.iter().map(|&c| names[nb + c].0.clone()).collect(),
+                    unexcited: dead
+                        .iter()
+                        .map(|&c| names[eqs.fric.cols[c]].0.clone())
+                        .collect(),
                 })
             }
         }
@@ -519,6 +624,7 @@ fn friction_of(
             };
             (ep, en, vs)
         });
+        let load = lay.load_offset().map_or(0.0, |off| theta[o + off]);
         let name = &robot.joint_names()[j];
         let clamp = |v: f64, what: &str, notes: &mut Vec<String>| {
             if v < 0.0 {
@@ -533,6 +639,14 @@ fn friction_of(
         let fv = clamp(fv, "viscous friction", notes);
         let cp = clamp(cp, "Coulomb friction (+)", notes);
         let cn = clamp(cn, "Coulomb friction (-)", notes);
+        let mut load = clamp(load, "load coefficient", notes);
+        if load > zfd_core::MAX_LOAD_COEFFICIENT {
+            notes.push(format!(
+                "load coefficient of {name} identified as {load:.4}, clamped to {}",
+                zfd_core::MAX_LOAD_COEFFICIENT
+            ));
+            load = zfd_core::MAX_LOAD_COEFFICIENT;
+        }
         friction.push(JointFriction {
             viscous: fv,
             coulomb_positive: cp,
@@ -542,6 +656,7 @@ fn friction_of(
                 static_negative: cn + en.max(0.0),
                 velocity: vs,
             }),
+            load,
         });
     }
     friction
@@ -714,6 +829,7 @@ pub fn identification_json(ident: &Identification, robot: &Robot) -> serde_json:
                 "viscous": f.viscous,
                 "coulomb_positive": f.coulomb_positive,
                 "coulomb_negative": f.coulomb_negative,
+                "load": f.load,
             }),
         );
     }

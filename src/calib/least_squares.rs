@@ -25,6 +25,27 @@ impl Normal {
         }
     }
 
+    /// The same equations without the columns `drop` (full-layout
+    /// indices): the sub-matrix of the kept ones.
+    pub(super) fn without(&self, drop: &[usize]) -> Self {
+        let idx: Vec<usize> = (0..self.cols.len())
+            .filter(|&a| !drop.contains(&self.cols[a]))
+            .collect();
+        let p = idx.len();
+        let mut out = Normal::new(idx.iter().map(|&a| self.cols[a]).collect());
+        for (ia, &a) in idx.iter().enumerate() {
+            out.b[ia] = self.b[a];
+            // the upper triangle (idx increases, so a <= b)
+            for (ib, &b) in idx.iter().enumerate().skip(ia) {
+                out.n[(ia, ib)] = self.n[(a, b)];
+            }
+        }
+        debug_assert_eq!(out.n.nrows(), p);
+        out.yy = self.yy;
+        out.rows = self.rows;
+        out
+    }
+
     pub(super) fn add(&mut self, phi: &[f64], y: f64) {
         let p = self.cols.len();
         for a in 0..p {

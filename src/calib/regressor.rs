@@ -2,9 +2,9 @@
 //! parameters, then friction per joint), the state of every record by the
 //! chosen source, and the block-averaged equations walked from the records.
 
-use zfd_core::{regressor, BaseParameters, RegressorWorkspace, Robot};
+use zfd_core::{gravity_torque, regressor, BaseParameters, RegressorWorkspace, Robot, Workspace};
 
-use super::identify::{IdentifyOptions, StateSource};
+use super::identify::{FrictionModel, IdentifyOptions, StateSource};
 use super::CalibError;
 use zfd_control::motor_params_for;
 use zfd_control::TickRecord;
@@ -20,9 +20,11 @@ pub(super) struct Layout {
     /// Model pi (for the friction-only target).
     pub(super) pi_model: Vec<f64>,
     /// Columns per joint for friction: viscous, coulomb+, coulomb- (same as
-    /// + when symmetric), stribeck+, stribeck-.
+    /// + when symmetric), stribeck+, stribeck-, load (`|G_j| s(qd)`, with
+    /// [`FrictionModel::Load`]).
     pub(super) asym: bool,
     pub(super) stribeck: Option<f64>,
+    pub(super) load: bool,
     pub(super) friction_per_joint: usize,
     /// Whether the inertial columns are in the fitted set.
     pub(super) full: bool,
@@ -41,7 +43,8 @@ impl Layout {
             + usize::from(opts.asymmetric_coulomb)
             + opts
                 .stribeck_velocity
-                .map_or(0, |_| 1 + usize::from(opts.asymmetric_coulomb));
+                .map_or(0, |_| 1 + usize::from(opts.asymmetric_coulomb))
+            + usize::from(opts.friction_model == FrictionModel::Load);
         let mut rotor_loss = Vec::with_capacity(n);
         for j in 0..n {
             let r = robot.drive()[j].gear_ratio;
@@ -55,11 +58,17 @@ impl Layout {
             pi_model: pi,
             asym: opts.asymmetric_coulomb,
             stribeck: opts.stribeck_velocity,
+            load: opts.friction_model == FrictionModel::Load,
             friction_per_joint: fpj,
             full: true,
             armature: robot.armature(),
             rotor_loss,
         })
+    }
+
+    /// The load column's offset in a joint's friction columns (the last).
+    pub(super) fn load_offset(&self) -> Option<usize> {
+        self.load.then(|| self.friction_per_joint - 1)
     }
 
     pub(super) fn nb(&self) -> usize {
@@ -89,6 +98,9 @@ impl Layout {
                     v.push((format!("stribeck_excess_{name}"), "N*m"));
                 }
             }
+            if self.load {
+                v.push((format!("load_{name}"), "1"));
+            }
         }
         v
     }
@@ -113,13 +125,16 @@ impl Layout {
                     v.push(sn);
                 }
             }
+            if self.load {
+                v.push(f.load);
+            }
         }
         v
     }
 
-    /// Fills the friction columns of joint `j` for one sample (added, for
-    /// block averaging).
-    pub(super) fn add_friction(&self, j: usize, qd: f64, w: f64, phi: &mut [f64]) {
+    /// Fills the friction columns of joint `j` for one sample at the
+    /// gravity load `load = |G_j(q)|` \[N*m\] (added, for block averaging).
+    pub(super) fn add_friction(&self, j: usize, qd: f64, load: f64, w: f64, phi: &mut [f64]) {
         let o = self.nb() + self.friction_per_joint * j;
         let s = if qd > 0.0 { 1.0 } else { -1.0 };
         let mut c = o;
@@ -147,6 +162,9 @@ impl Layout {
             } else {
                 phi[c] += w * s * e;
             }
+        }
+        if let Some(off) = self.load_offset() {
+            phi[o + off] += w * load * s;
         }
     }
 }
@@ -247,6 +265,9 @@ pub(super) struct Row<'a> {
     pub(super) rotor: f64,
     /// The model's rigid-body torque `Y pi_model` \[N*m\].
     pub(super) rigid_model: f64,
+    /// The block's mean gravity load `|G_j(q)|` of the model \[N*m\] (0
+    /// without the load term).
+    pub(super) load: f64,
 }
 
 /// Walks the records in blocks and calls `f` for every usable equation.
@@ -260,6 +281,9 @@ pub(super) fn for_each_row(
     let n = robot.dof();
     let p = lay.ncols();
     let mut rws = RegressorWorkspace::new(robot);
+    let mut ws = Workspace::new(robot);
+    let mut gabs = vec![0.0; n];
+    let mut load = vec![0.0; n];
     let st = compute_states(recs, opts.state, n, JERK_SPAN);
     let dt = if recs.len() >= 2 {
         ((recs[recs.len() - 1].t - recs[0].t) / (recs.len() - 1) as f64).max(1e-9)
@@ -282,6 +306,7 @@ pub(super) fn for_each_row(
             meas[j] = 0.0;
             rotor[j] = 0.0;
             rigid[j] = 0.0;
+            load[j] = 0.0;
             sign[j] = 0;
             ok[j] = true;
         }
@@ -318,6 +343,19 @@ pub(super) fn for_each_row(
                     continue;
                 }
             };
+            if lay.load {
+                match gravity_torque(robot, &mut ws, q) {
+                    Ok(g) => {
+                        for j in 0..n {
+                            gabs[j] = g[j].abs();
+                        }
+                    }
+                    Err(_) => {
+                        ok.fill(false);
+                        continue;
+                    }
+                }
+            }
             count += 1;
             let r = &recs[kk];
             for j in 0..n {
@@ -333,7 +371,8 @@ pub(super) fn for_each_row(
                     rm += y[(j, c)] * v;
                 }
                 rigid[j] += rm;
-                lay.add_friction(j, qd[j], 1.0, pj);
+                lay.add_friction(j, qd[j], gabs[j], 1.0, pj);
+                load[j] += gabs[j];
                 meas[j] += r.tau_joint[j] + r.tau_operator[j];
                 rotor[j] += lay.armature[j] * qdd[j] + lay.rotor_loss[j] * qd[j];
             }
@@ -353,6 +392,7 @@ pub(super) fn for_each_row(
                     measured: meas[j] * w,
                     rotor: rotor[j] * w,
                     rigid_model: rigid[j] * w,
+                    load: load[j] * w,
                 });
             }
         }

@@ -94,6 +94,13 @@ pub(crate) struct IdentifyArgs {
     /// Also fit a Stribeck excess with this Stribeck velocity [rad/s].
     #[arg(long, value_name = "RAD_S")]
     stribeck_velocity: Option<f64>,
+    /// Friction model: standard (viscous + Coulomb) | load (also the load
+    /// coefficient mu of each joint: Coulomb levels Fc + mu |G_j(q)|, G_j
+    /// the model's gravity torque; written into --out as friction.load, and
+    /// the compensator uses it). Needs a run whose gravity loads vary, e.g.
+    /// `--scenario friction-sweep-load`.
+    #[arg(long, default_value = "standard", value_name = "MODEL")]
+    friction_model: String,
     /// Predict the torques of another run's log with the identified model.
     #[arg(long, value_name = "OTHER.mcap")]
     validate: Option<PathBuf>,
@@ -256,6 +263,7 @@ fn identify(a: IdentifyArgs) -> Result<(), Error> {
         min_speed: a.min_speed,
         asymmetric_coulomb: !a.symmetric,
         stribeck_velocity: a.stribeck_velocity,
+        friction_model: a.friction_model.parse()?,
         ..zfd::IdentifyOptions::default()
     };
     let (ident, info) = zfd::identify_log(&a.from, &robot, &opts, state)?;

@@ -9,7 +9,12 @@
 //!
 //! with per-term gains `kg` (gravity), `ki` (inertial, including
 //! Coriolis/centrifugal and the rotor), `kv` (viscous), `kc` (Coulomb) and a
-//! sign function `s` ([`SignModel`]). The three presets of [`Mode`] are the
+//! sign function `s` ([`SignModel`]). `N` is the Coulomb level of the
+//! direction of motion, `Fc + mu |G_j(q)|` when the model's friction has a
+//! load coefficient `mu` ([`JointFriction::load`]; the model's own gravity
+//! `G(q)`, with gain 1, computed in the same call), and the Stribeck excess
+//! if the model has one; [`Compensator::coulomb_levels`] gives a joint's
+//! levels at the last computed state. The three presets of [`Mode`] are the
 //! classical gravity-only drag, what the paper says the maker ships (gravity
 //! and friction), and the paper's full model.
 //!
@@ -123,7 +128,8 @@ impl Gains {
 pub struct Terms {
     /// Gravity `kg G(q)`.
     pub gravity: DVector<f64>,
-    /// Coulomb `kc N s(qd)` (Stribeck included, if the model has it).
+    /// Coulomb `kc N s(qd)` (Stribeck and the load term `mu |G(q)|`
+    /// included, if the model has them).
     pub coulomb: DVector<f64>,
     /// Viscous `kv Fv qd`.
     pub viscous: DVector<f64>,
@@ -282,6 +288,22 @@ impl Compensator {
         &self.out
     }
 
+    /// The friction model in use, one per joint.
+    pub fn friction(&self) -> &[JointFriction] {
+        &self.friction
+    }
+
+    /// Joint `j`'s Coulomb and static (breakaway) levels \[N*m\] for the
+    /// direction of `direction` (`>= 0`: positive), at the state of the last
+    /// [`Compensator::compute`] (its gravity `G_j(q)`, the load torque of
+    /// the load term): `(Fc + mu |G_j|, Fs + mu |G_j|)`, `Fs = Fc` without a
+    /// Stribeck term ([`JointFriction::levels`]); the model's, without the
+    /// Coulomb gain. Before any `compute`, at `G = 0`. Panics if `j` is not
+    /// a joint.
+    pub fn coulomb_levels(&self, j: usize, direction: f64) -> (f64, f64) {
+        self.friction[j].levels(direction, self.out.nominal_gravity[j])
+    }
+
     /// Computes the motor-side torque for the estimated state (`q` \[rad\],
     /// `qd` \[rad/s\], `qdd` \[rad/s^2\]) and its breakdown by term.
     pub fn compute(&mut self, q: &[f64], qd: &[f64], qdd: &[f64]) -> Result<&Terms> {
@@ -318,7 +340,7 @@ impl Compensator {
             let (f, d, k) = (&fr[i], &dr[i], gains[i]);
             // the model's terms once, then the gains
             let viscous = f.viscous_torque(qd[i]);
-            let coulomb = f.coulomb_torque(qd[i], sign);
+            let coulomb = f.coulomb_torque_loaded(qd[i], sign, gv[i]);
             let rotor = d.reflected_inertia() * qdd[i];
             let (g, hq, cq) = (gv[i], hqv[i], cqv[i]);
             og[i] = k.gravity * g;

@@ -127,6 +127,10 @@ pub struct JointFrictionSpec {
     /// Stribeck velocity \[rad/s\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stribeck_velocity: Option<f64>,
+    /// Load coefficient `mu` (dimensionless, 0..=1): the Coulomb levels
+    /// grow by `mu |G_j(q)|` ([`JointFriction::load`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub load: Option<f64>,
 }
 
 /// A joint's limits in a drives file.
@@ -253,6 +257,9 @@ fn apply_friction(f: &mut JointFriction, s: &JointFrictionSpec, joint: &str) -> 
     }
     if let Some(c) = s.coulomb_negative {
         f.coulomb_negative = c;
+    }
+    if let Some(mu) = s.load {
+        f.load = mu;
     }
     let any_stribeck = s.stribeck_static.is_some()
         || s.stribeck_velocity.is_some()

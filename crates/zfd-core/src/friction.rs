@@ -13,6 +13,27 @@
 //! * the optional Stribeck term raises the level at low speed to the static
 //!   (breakaway) friction `Fs`, decaying with the Stribeck velocity `vs`.
 //!
+//! **Load-dependent Coulomb friction** (strain-wave and other gears whose
+//! tooth and bearing forces grow with the torque they carry): both levels
+//! grow by `mu |tau_load|`,
+//!
+//! ```text
+//! Fc(dir, tau_load) = Fc(dir) + mu |tau_load|,   Fs(dir, tau_load) = Fs(dir) + mu |tau_load|
+//! ```
+//!
+//! the additive form of the load-dependent joint-friction models (a Coulomb
+//! level linear in the load torque, as Bittencourt et al., IROS 2010, fit
+//! on strain-wave robot joints; about `mu = 0.1` on some), with `mu`
+//! ([`JointFriction::load`]) dimensionless. The Stribeck excess `Fs - Fc`
+//! does not grow with the load, so the term stays linear in the parameters
+//! for identification: its regressor column is `|tau_load| s(qd)`. The
+//! load torque in this crate is the **gravity torque `G_j(q)` of the joint**:
+//! the torque the gear carries in hand guiding, where the arm moves slowly
+//! and gravity dominates the joint torque, and the one torque a compensator
+//! has without a loop through its own output (the transmitted torque
+//! includes the friction compensation itself). `load = 0` (the default):
+//! none, the paper's model.
+//!
 //! The sign convention is that of a dissipative torque written on the
 //! equation's torque side: the torque a motor must add to overcome friction,
 //! `tau = H qdd + C qd + G + tau_f`.
@@ -124,7 +145,16 @@ pub struct JointFriction {
     pub coulomb_negative: f64,
     /// Optional Stribeck term.
     pub stribeck: Option<Stribeck>,
+    /// Load coefficient `mu` (dimensionless, `0 ..= MAX_LOAD_COEFFICIENT`):
+    /// both Coulomb levels (and the static ones) grow by `mu |tau_load|`,
+    /// `tau_load` the joint's gravity torque (module documentation). 0: none.
+    pub load: f64,
 }
+
+/// Largest load coefficient a model may give (dimensionless): a Coulomb
+/// level that grows by the whole load torque is no gear's (reported
+/// strain-wave values are about 0.1).
+pub const MAX_LOAD_COEFFICIENT: f64 = 1.0;
 
 impl JointFriction {
     /// Symmetric viscous + Coulomb friction, the paper's model.
@@ -134,6 +164,64 @@ impl JointFriction {
             coulomb_positive: coulomb,
             coulomb_negative: coulomb,
             stribeck: None,
+            load: 0.0,
+        }
+    }
+
+    /// The Coulomb and static (breakaway) levels for the direction of
+    /// `direction` (`>= 0`: positive) at the load torque `tau_load`
+    /// \[N*m\]: `(Fc + mu |tau_load|, Fs + mu |tau_load|)`, `Fs = Fc`
+    /// without a Stribeck term. Both are magnitudes.
+    #[inline]
+    pub fn levels(&self, direction: f64, tau_load: f64) -> (f64, f64) {
+        let (fc, fs) = if direction >= 0.0 {
+            (
+                self.coulomb_positive,
+                self.stribeck
+                    .map_or(self.coulomb_positive, |s| s.static_positive),
+            )
+        } else {
+            (
+                self.coulomb_negative,
+                self.stribeck
+                    .map_or(self.coulomb_negative, |s| s.static_negative),
+            )
+        };
+        let extra = self.load * tau_load.abs();
+        (fc + extra, fs + extra)
+    }
+
+    /// This friction at the load torque `tau_load` \[N*m\]: the levels
+    /// raised by `mu |tau_load|` and the load coefficient folded in (0),
+    /// so that [`JointFriction::torque`] (and [`JointFriction::prepare`])
+    /// give the loaded friction. Itself when `load` is 0.
+    pub fn at_load(&self, tau_load: f64) -> Self {
+        if self.load == 0.0 {
+            return *self;
+        }
+        let extra = self.load * tau_load.abs();
+        Self {
+            viscous: self.viscous,
+            coulomb_positive: self.coulomb_positive + extra,
+            coulomb_negative: self.coulomb_negative + extra,
+            stribeck: self.stribeck.map(|s| Stribeck {
+                static_positive: s.static_positive + extra,
+                static_negative: s.static_negative + extra,
+                velocity: s.velocity,
+            }),
+            load: 0.0,
+        }
+    }
+
+    /// Coulomb (plus Stribeck) torque at the load torque `tau_load`
+    /// \[N*m\]: [`JointFriction::coulomb_torque`] plus `mu |tau_load| s(qd)`.
+    #[inline]
+    pub fn coulomb_torque_loaded(&self, qd: f64, sign: &SignModel, tau_load: f64) -> f64 {
+        let tau = self.coulomb_torque(qd, sign);
+        if self.load == 0.0 {
+            tau
+        } else {
+            tau + self.load * tau_load.abs() * sign.eval(qd)
         }
     }
 
@@ -172,6 +260,15 @@ impl JointFriction {
                 });
             }
         }
+        check("load friction coefficient", self.load)?;
+        if self.load > MAX_LOAD_COEFFICIENT {
+            return Err(ModelError::InvalidParameter {
+                what: "load friction coefficient",
+                name: joint.to_string(),
+                value: self.load,
+                reason: "must be <= 1 (the Coulomb level grows by at most the whole load torque)",
+            });
+        }
         Ok(())
     }
 
@@ -181,7 +278,9 @@ impl JointFriction {
         self.viscous * qd
     }
 
-    /// Coulomb (plus Stribeck, if any) torque with the given sign model \[N*m\].
+    /// Coulomb (plus Stribeck, if any) torque with the given sign model
+    /// \[N*m\], without the load term (no load torque: see
+    /// [`JointFriction::coulomb_torque_loaded`]).
     #[inline]
     pub fn coulomb_torque(&self, qd: f64, sign: &SignModel) -> f64 {
         let s = sign.eval(qd);
@@ -215,7 +314,8 @@ impl JointFriction {
     }
 
     /// The same friction with the viscous and Coulomb parts scaled
-    /// (the Stribeck excess scales with the Coulomb part).
+    /// (the Stribeck excess and the load coefficient scale with the Coulomb
+    /// part).
     pub fn scaled(&self, viscous_scale: f64, coulomb_scale: f64) -> Self {
         Self {
             viscous: self.viscous * viscous_scale,
@@ -226,6 +326,7 @@ impl JointFriction {
                 static_negative: s.static_negative * coulomb_scale,
                 velocity: s.velocity,
             }),
+            load: self.load * coulomb_scale,
         }
     }
 }
@@ -278,7 +379,8 @@ impl JointFriction {
     /// This friction with the sign model `sign`, prepared for repeated
     /// evaluation ([`PreparedFriction::torque`]). The parameters are used as
     /// given (validate them first with [`JointFriction::validate`] and
-    /// [`SignModel::validate`]).
+    /// [`SignModel::validate`]); the load term is not in it: prepare
+    /// [`JointFriction::at_load`] for a load torque.
     pub fn prepare(&self, sign: &SignModel) -> PreparedFriction {
         let (static_level, inv_stribeck) = match self.stribeck {
             Some(st) => ([st.static_positive, st.static_negative], 1.0 / st.velocity),
@@ -380,6 +482,7 @@ mod tests {
                 static_negative: 2.1,
                 velocity: 0.013,
             }),
+            load: 0.0,
         };
         let plain = JointFriction::new(0.5, 1.2);
         let signs = [
@@ -450,6 +553,7 @@ mod tests {
                 static_negative: 4.0,
                 velocity: 0.1,
             }),
+            load: 0.0,
         };
         let s = SignModel::Sign;
         assert!((f.coulomb_torque(1e-9, &s) - 1.5).abs() < 1e-9);
@@ -457,5 +561,44 @@ mod tests {
         assert!((f.coulomb_torque(10.0, &s) - 1.0).abs() < 1e-12);
         assert!((f.torque(-10.0, &s) + 23.0).abs() < 1e-12);
         assert!(JointFriction::new(-1.0, 0.0).validate("j").is_err());
+    }
+
+    /// The load term raises both levels by `mu |tau_load|` (the Stribeck
+    /// excess unchanged), whatever the sign of the load; `at_load` folds it
+    /// in; bad coefficients are refused.
+    #[test]
+    fn load_dependent_coulomb() {
+        let mut f = JointFriction {
+            viscous: 1.0,
+            coulomb_positive: 2.0,
+            coulomb_negative: 3.0,
+            stribeck: Some(Stribeck {
+                static_positive: 4.0,
+                static_negative: 5.0,
+                velocity: 0.1,
+            }),
+            load: 0.1,
+        };
+        assert_eq!(f.levels(1.0, -20.0), (4.0, 6.0));
+        assert_eq!(f.levels(-1.0, 20.0), (5.0, 7.0));
+        let s = SignModel::Sign;
+        let loaded = f.at_load(-20.0);
+        assert_eq!(loaded.load, 0.0);
+        for qd in [-1.0, -1e-3, 0.0, 1e-3, 0.05, 2.0] {
+            let a = f.coulomb_torque_loaded(qd, &s, 20.0);
+            let b = loaded.coulomb_torque(qd, &s);
+            assert!((a - b).abs() < 1e-12, "{qd}: {a} vs {b}");
+        }
+        assert_eq!(
+            f.coulomb_torque_loaded(2.0, &s, 0.0),
+            f.coulomb_torque(2.0, &s)
+        );
+        assert!(f.validate("j").is_ok());
+        for bad in [-0.1, 1.5, f64::NAN, f64::INFINITY] {
+            f.load = bad;
+            assert!(f.validate("j").is_err(), "{bad}");
+        }
+        f.load = 0.0;
+        assert_eq!(f.at_load(100.0), f);
     }
 }

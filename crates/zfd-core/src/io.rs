@@ -145,7 +145,10 @@ pub(crate) mod null_is_unbounded {
 /// level for negative velocity, a magnitude; default: `coulomb`) and
 /// `stribeck_static` / `stribeck_velocity` (breakaway level \[N*m\] and
 /// Stribeck velocity \[rad/s\]; `stribeck_static_negative` for the negative
-/// direction, default `stribeck_static`).
+/// direction, default `stribeck_static`) and `load` (the load coefficient
+/// `mu` of each joint, dimensionless, 0..=1: the Coulomb and static levels
+/// grow by `mu |G_j(q)|`, the joint's gravity torque; default none, see
+/// [`JointFriction::load`]).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FrictionSpec {
@@ -165,6 +168,9 @@ pub struct FrictionSpec {
     /// Stribeck velocities \[rad/s\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stribeck_velocity: Option<Vec<f64>>,
+    /// Load coefficients `mu` (dimensionless): Coulomb levels `Fc + mu |G_j(q)|`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub load: Option<Vec<f64>>,
 }
 
 /// Drive trains in a model file.
@@ -305,6 +311,7 @@ impl ModelFile {
                 &f.stribeck_static_negative,
             )?;
             opt("friction.stribeck_velocity", &f.stribeck_velocity)?;
+            opt("friction.load", &f.load)?;
             if f.stribeck_static.is_some() != f.stribeck_velocity.is_some() {
                 return Err(ModelError::Json(
                     "friction: stribeck_static and stribeck_velocity go together".into(),
@@ -329,6 +336,7 @@ impl ModelFile {
                                 }),
                                 _ => None,
                             },
+                            load: f.load.as_ref().map_or(0.0, |v| v[i]),
                         }
                     })
                     .collect(),
@@ -503,6 +511,11 @@ impl Robot {
             stribeck_static_negative: strib
                 .then(|| col(&|f| f.stribeck.map_or(f.coulomb_negative, |s| s.static_negative))),
             stribeck_velocity: strib.then(|| col(&|f| f.stribeck.map_or(1.0, |s| s.velocity))),
+            load: self
+                .friction
+                .iter()
+                .any(|f| f.load != 0.0)
+                .then(|| col(&|f| f.load)),
         }
     }
 }

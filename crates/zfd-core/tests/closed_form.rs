@@ -307,6 +307,7 @@ fn motor_torque_matches_compensator() {
             static_negative: 2.4,
             velocity: 0.05,
         }),
+        load: 0.0,
     };
     let mut friction = arm.friction().to_vec();
     friction[1] = fr;

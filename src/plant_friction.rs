@@ -1,0 +1,283 @@
+//! The true arm's friction as real joints have it, beyond the model's
+//! viscous + Coulomb + Stribeck levels: the terms the virtual hardware
+//! ([`crate::VirtualHardware`]) adds, each off unless asked for.
+//!
+//! * **Stribeck breakaway** ([`crate::PlantOptions::stribeck_ratio`]): where
+//!   the model has no Stribeck term, the true static level is
+//!   `ratio * Fc` (default 1.2; 1 ..= [`MAX_STRIBECK_RATIO`]).
+//! * **Load-dependent Coulomb friction** ([`FrictionEffects::load`], or the
+//!   model file's `friction.load`): both levels grow by `mu |G_j(q)|`, with
+//!   `G_j(q)` the gravity torque of joint `j` of the *true* arm (its masses,
+//!   its payload) — the load the gear carries in hand guiding, see
+//!   [`zfd_core::JointFriction::load`]. The plant evaluates `G(q)` once per
+//!   control period, at the period's start, and holds it over the RK4
+//!   stages like the held voltages (at drag speeds `q` moves less than
+//!   1e-4 rad in a 100 us period, so `G` changes by less than 1e-4 of itself).
+//! * **Thermal drift** ([`FrictionEffects::thermal`]): each joint has a
+//!   temperature rise `T` over ambient \[K\] driven by its friction power,
+//!   `dT/dt = (P_f - T / R_th) / C_th` with `P_f = |tau_f(qd) qd|`, and the
+//!   whole friction (viscous, Coulomb, Stribeck, load) scales by
+//!   `max(1 - alpha T, 1 - max_drop)` (lubricant viscosity falls as the
+//!   joint warms). Integrated once per control period, exactly for the
+//!   period's power held constant (`T` relaxes by `exp(-dt / tau)`): it is
+//!   slow (minutes) against the 100 us period.
+//!
+//! Thermal parameters per joint: `C_th = capacity_per_nm * Fc_j` (a joint's
+//! heat capacity taken proportional to its Coulomb level, a stand-in for its
+//! size: bigger joints have bigger gears and housings) and `R_th = tau /
+//! C_th`, so every joint has the time constant `tau` and heats at a rate
+//! `P_f / C_th ~ |qd| / capacity_per_nm` that depends on how fast it moves,
+//! not on its size. The defaults ([`Thermal::default`]) give about -20 %
+//! friction after ten minutes of the `drag-cycle` scenario's motion (the
+//! dragged joint at 0.4 rad/s RMS): measured in `docs/calibration.md`.
+
+use zfd_control::MAX_JOINTS;
+use zfd_core::{JointFriction, PreparedFriction, SignModel};
+
+/// Largest Stribeck ratio (static over Coulomb friction) the plant takes:
+/// real actuators' breakaway torque is 2-4 times the sliding friction; 3
+/// is the largest this plant's integrator is checked with (the stiff
+/// substeps grow with the static level, `tests/friction_load.rs`).
+pub const MAX_STRIBECK_RATIO: f64 = 3.0;
+
+/// The thermal model of the true arm's joints (module documentation).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Thermal {
+    /// Friction's relative drop per kelvin of temperature rise \[1/K\]
+    /// (default 0.01: 1 % per K).
+    pub alpha: f64,
+    /// Thermal time constant `R_th C_th` of every joint \[s\] (default 600).
+    pub time_constant: f64,
+    /// Heat capacity per N*m of the joint's Coulomb level \[J/K per N*m\]
+    /// (default 3.0).
+    pub capacity_per_nm: f64,
+    /// Largest relative drop of the friction (default 0.5: the factor
+    /// `1 - alpha T` is bounded below by 0.5).
+    pub max_drop: f64,
+}
+
+impl Default for Thermal {
+    /// About -20 % friction after 10 min of `drag-cycle` motion: 1 %/K,
+    /// 600 s, 3 J/K per N*m, at most -50 %.
+    fn default() -> Self {
+        Self {
+            alpha: 0.01,
+            time_constant: 600.0,
+            capacity_per_nm: 3.0,
+            max_drop: 0.5,
+        }
+    }
+}
+
+impl Thermal {
+    /// Checks every parameter is finite and in range: `alpha >= 0`, the
+    /// time constant and the capacity > 0, `0 <= max_drop < 1`. The name
+    /// of the first bad one, its value and what it must be.
+    pub fn check(&self) -> Result<(), (&'static str, f64, &'static str)> {
+        let bad = |what, v: f64, ok: bool, reason| {
+            if ok && v.is_finite() {
+                Ok(())
+            } else {
+                Err((what, v, reason))
+            }
+        };
+        bad(
+            "thermal alpha",
+            self.alpha,
+            self.alpha >= 0.0,
+            "must be >= 0",
+        )?;
+        bad(
+            "thermal time constant",
+            self.time_constant,
+            self.time_constant > 0.0,
+            "must be > 0",
+        )?;
+        bad(
+            "thermal capacity",
+            self.capacity_per_nm,
+            self.capacity_per_nm > 0.0,
+            "must be > 0",
+        )?;
+        bad(
+            "thermal max drop",
+            self.max_drop,
+            (0.0..1.0).contains(&self.max_drop),
+            "must be in [0, 1)",
+        )
+    }
+}
+
+/// The terms the plant adds to the true friction (module documentation);
+/// the default adds none.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct FrictionEffects {
+    /// The true arm's load coefficient `mu`, every joint (`None`: the
+    /// model's own `friction.load`, scaled as its Coulomb levels).
+    pub load: Option<f64>,
+    /// The thermal model (`None`: off, the friction stays cold).
+    pub thermal: Option<Thermal>,
+}
+
+/// The true friction's state over a run: the cold friction (the load
+/// coefficient in it), the joints' temperatures, and the friction as the
+/// RK4 stages evaluate it this period.
+#[derive(Clone, Debug)]
+pub(crate) struct FrictionState {
+    /// The true friction at ambient temperature.
+    cold: Vec<JointFriction>,
+    thermal: Option<Thermal>,
+    /// Per joint: `R_th` \[K/W\] and the temperature rise \[K\].
+    resistance: [f64; MAX_JOINTS],
+    temperature: [f64; MAX_JOINTS],
+    /// `exp(-period / tau)`.
+    decay: f64,
+    /// Whether any joint has a load term.
+    loaded: bool,
+    sign: SignModel,
+}
+
+impl FrictionState {
+    /// The state for the true friction `cold` (the load coefficients in it)
+    /// with the Coulomb sign `sign`, at ambient temperature, integrated
+    /// every `period` \[s\].
+    pub(crate) fn new(
+        cold: Vec<JointFriction>,
+        thermal: Option<Thermal>,
+        sign: SignModel,
+        period: f64,
+    ) -> Self {
+        let mut resistance = [0.0; MAX_JOINTS];
+        let mut decay = 1.0;
+        if let Some(th) = thermal {
+            for (j, f) in cold.iter().enumerate() {
+                // a floor so that a joint without Coulomb friction (it then
+                // heats only by its viscous power) has a finite resistance
+                let c = th.capacity_per_nm * f.coulomb_positive.max(f.coulomb_negative).max(1e-3);
+                resistance[j] = th.time_constant / c;
+            }
+            decay = (-period / th.time_constant).exp();
+        }
+        Self {
+            loaded: cold.iter().any(|f| f.load != 0.0),
+            cold,
+            thermal,
+            resistance,
+            temperature: [0.0; MAX_JOINTS],
+            decay,
+            sign,
+        }
+    }
+
+    /// Whether the friction changes over the run (a load term or the
+    /// thermal model): otherwise it is prepared once.
+    pub(crate) fn varies(&self) -> bool {
+        self.loaded || self.thermal.is_some()
+    }
+
+    /// Whether any joint's friction depends on its gravity load.
+    pub(crate) fn loaded(&self) -> bool {
+        self.loaded
+    }
+
+    /// The true friction at ambient temperature, without load.
+    pub(crate) fn cold(&self) -> &[JointFriction] {
+        &self.cold
+    }
+
+    /// Joint `j`'s thermal factor on its friction: `max(1 - alpha T, 1 -
+    /// max_drop)`, 1 without the thermal model.
+    pub(crate) fn factor(&self, j: usize) -> f64 {
+        match self.thermal {
+            Some(th) => (1.0 - th.alpha * self.temperature[j]).max(1.0 - th.max_drop),
+            None => 1.0,
+        }
+    }
+
+    /// The temperature rises over ambient \[K\], one per joint.
+    pub(crate) fn temperatures(&self) -> &[f64] {
+        &self.temperature[..self.cold.len()]
+    }
+
+    /// Joint `j`'s true friction now: scaled by its thermal factor, at
+    /// the load torque `tau_load` \[N*m\].
+    pub(crate) fn current(&self, j: usize, tau_load: f64) -> JointFriction {
+        let k = self.factor(j);
+        let f = if k == 1.0 {
+            self.cold[j]
+        } else {
+            self.cold[j].scaled(k, k)
+        };
+        f.at_load(tau_load)
+    }
+
+    /// Prepares every joint's friction for this period into `out`, at the
+    /// load torques `gravity` (the true arm's `G(q)`; ignored without a load
+    /// term) and the current temperatures.
+    pub(crate) fn prepare(&self, gravity: &[f64], out: &mut [PreparedFriction]) {
+        for (j, o) in out.iter_mut().enumerate() {
+            let g = if self.loaded { gravity[j] } else { 0.0 };
+            *o = self.current(j, g).prepare(&self.sign);
+        }
+    }
+
+    /// Advances the temperatures by one period with each joint's friction
+    /// power at the velocity `qd` \[rad/s\], `|tau_f(qd) qd|` by `friction`
+    /// (this period's), held over the period.
+    pub(crate) fn heat(&mut self, qd: &[f64], friction: &[PreparedFriction]) {
+        if self.thermal.is_none() {
+            return;
+        }
+        for (j, f) in friction.iter().enumerate() {
+            let p = (f.torque(qd[j]) * qd[j]).abs();
+            let target = p * self.resistance[j];
+            let t = target + (self.temperature[j] - target) * self.decay;
+            // a non-finite velocity leaves the temperature as it was
+            if t.is_finite() {
+                self.temperature[j] = t;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Constant power: the temperature follows `P R (1 - exp(-t / tau))`
+    /// (exact per period), the factor falls with it and stops at the bound.
+    #[test]
+    fn thermal_step_response() {
+        let th = Thermal {
+            alpha: 0.01,
+            time_constant: 10.0,
+            capacity_per_nm: 2.0,
+            max_drop: 0.3,
+        };
+        let f = JointFriction::new(0.0, 1.5);
+        let sign = SignModel::Tanh {
+            velocity_scale: 1e-3,
+        };
+        let mut s = FrictionState::new(vec![f], Some(th), sign, 1e-3);
+        let prep = [f.prepare(&sign)];
+        // 1.5 N*m at 1 rad/s: 1.5 W into 3 J/K with R = 10 / 3 K/W
+        for _ in 0..10_000 {
+            s.heat(&[1.0], &prep);
+        }
+        let want = 1.5 * (10.0 / 3.0) * (1.0 - (-1.0f64).exp());
+        assert!((s.temperatures()[0] - want).abs() < 1e-9 * want);
+        assert!((s.factor(0) - (1.0 - 0.01 * want)).abs() < 1e-12);
+        for _ in 0..100_000 {
+            s.heat(&[1.0], &prep);
+        }
+        assert_eq!(s.factor(0), 0.7);
+        assert!(Thermal { alpha: -1.0, ..th }.check().is_err());
+        assert!(Thermal {
+            max_drop: 1.0,
+            ..th
+        }
+        .check()
+        .is_err());
+        assert!(Thermal::default().check().is_ok());
+    }
+}
