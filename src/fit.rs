@@ -17,6 +17,11 @@ pub(crate) const HOLD_POSE: [f64; 6] = [0.3, 0.6, -0.9, 0.3, 1.2, 0.4];
 pub(crate) const CARTESIAN_POSE: [f64; 6] = [0.2, 0.6, -1.2, 0.4, 1.3, 0.0];
 /// Start pose of the tracking scenarios (`friction-sweep`, `teach-replay`, `excitation`).
 pub(crate) const TRACKING_POSE: [f64; 6] = [0.0, 0.5, -0.8, 0.3, 1.0, 0.0];
+/// `friction-sweep-load`'s second pose: the shoulder raised, the elbow
+/// opened, the wrist turned, so that the gravity loads differ from
+/// [`TRACKING_POSE`]'s (on the paper arm joint 2 carries 6.7 against
+/// 17.0 N*m, joint 3 2.1 against 5.8 N*m, joint 4 1.2 against 0.1 N*m).
+pub(crate) const LOAD_POSE: [f64; 6] = [0.0, 1.2, -0.2, 0.3, 0.2, 0.0];
 /// Start pose of `drag-j2` and `drag-release`.
 pub(crate) const DRAG_POSE: [f64; 6] = [0.0; 6];
 

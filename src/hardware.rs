@@ -42,6 +42,11 @@ pub trait PlantTruth {
     /// Whether the operator holds the guiding button from the next
     /// [`Hardware::read`] on.
     fn set_guide_button(&mut self, pressed: bool);
+    /// The true friction's thermal factor per joint (1: cold), when the
+    /// plant has a thermal model (default: `None`).
+    fn friction_factors(&self) -> Option<Vec<f64>> {
+        None
+    }
 }
 
 /// Sensor noise of the virtual drives.
@@ -701,6 +706,13 @@ impl PlantTruth for VirtualHardware {
     #[inline]
     fn set_guide_button(&mut self, pressed: bool) {
         self.guide_button = pressed;
+    }
+
+    fn friction_factors(&self) -> Option<Vec<f64>> {
+        self.opts
+            .effects
+            .thermal
+            .map(|_| (0..self.n).map(|j| self.friction.factor(j)).collect())
     }
 
     #[inline]

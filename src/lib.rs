@@ -55,6 +55,7 @@ pub use scenario::{
 };
 pub use sim::{
     check_start, run, JitterStats, RunOutput, SimConfig, SimError, SinkError, Summary, TickSink,
+    WARM_WINDOW,
 };
 pub use zfd_control::{
     check_has_mass, motor_params_for, DriveCommand, DriveMode, GuideHoldConfig, Guiding, Hardware,

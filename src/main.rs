@@ -101,7 +101,7 @@ fn main() -> ExitCode {
         Command::Scenarios => {
             for k in ScenarioKind::ALL {
                 println!(
-                    "{:<16} {:>5.1} s  {}",
+                    "{:<19} {:>5.1} s  {}",
                     k.name(),
                     k.default_duration(),
                     k.description()

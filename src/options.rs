@@ -52,6 +52,20 @@ pub struct SimOptions {
     /// `--tool`: the controller's model of the tool at the flange (`None`:
     /// none), e.g. an identified payload ([`load_tool`]).
     pub tool: Option<Payload>,
+    /// `--stribeck-ratio`: the true arm's static over Coulomb friction where
+    /// the model has no Stribeck term (1 ..= 3, default 1.2).
+    pub stribeck_ratio: f64,
+    /// `--load-friction`: the true arm's load coefficient `mu` of every
+    /// joint, Coulomb levels `Fc + mu |G_j(q)|` (0 ..= 1; `None`: the
+    /// model's `friction.load`, none on the built-in arms).
+    pub load_friction: Option<f64>,
+    /// `--thermal`: the true friction falls as the joints warm
+    /// ([`crate::plant_friction`], default parameters).
+    pub thermal: bool,
+    /// `--thermal-speedup`: the thermal model runs this many times faster
+    /// (its time constant and heat capacities divided by it: the drift of
+    /// `K` times the run's duration, in a short run); implies `thermal`.
+    pub thermal_speedup: Option<f64>,
 }
 
 impl Default for SimOptions {
@@ -77,6 +91,10 @@ impl Default for SimOptions {
             guiding: zfd_control::Guiding::default().name().into(),
             payload: None,
             tool: None,
+            stribeck_ratio: crate::PlantOptions::default().stribeck_ratio,
+            load_friction: None,
+            thermal: false,
+            thermal_speedup: None,
         }
     }
 }
@@ -299,7 +317,47 @@ impl SimOptions {
         cfg.tool = self.tool.unwrap_or_default();
         cfg.tool.validate()?;
         cfg.trace_decimate = self.decimate;
+        self.friction_effects(&mut cfg)?;
         Ok(cfg)
+    }
+
+    /// The true friction's Stribeck ratio, load and thermal terms into
+    /// `cfg`, checked.
+    fn friction_effects(&self, cfg: &mut SimConfig) -> Result<(), OptionsError> {
+        let r = self.stribeck_ratio;
+        if !(r.is_finite() && (1.0..=crate::MAX_STRIBECK_RATIO).contains(&r)) {
+            return Err(out_of_range(
+                "stribeck_ratio",
+                r,
+                "in [1, 3] (breakaway up to 3 times the sliding friction)",
+            ));
+        }
+        cfg.stribeck_ratio = r;
+        if let Some(mu) = self.load_friction {
+            if !(mu.is_finite() && (0.0..=zfd_core::MAX_LOAD_COEFFICIENT).contains(&mu)) {
+                return Err(out_of_range(
+                    "load_friction",
+                    mu,
+                    "in [0, 1] (dimensionless: Coulomb levels Fc + mu |G_j(q)|)",
+                ));
+            }
+        }
+        let thermal = match self.thermal_speedup {
+            Some(k) if !(k.is_finite() && k > 0.0 && k <= 1e4) => {
+                return Err(out_of_range(
+                    "thermal_speedup",
+                    k,
+                    "a positive factor, at most 1e4",
+                ))
+            }
+            Some(k) => Some(crate::Thermal::default().sped_up(k)),
+            None => self.thermal.then(crate::Thermal::default),
+        };
+        cfg.friction_effects = crate::FrictionEffects {
+            load: self.load_friction,
+            thermal,
+        };
+        Ok(())
     }
 
     /// Joint `j`'s gains: the mode's, with what the gain options give.
@@ -344,6 +402,25 @@ impl SimOptions {
             "robot": robot_spec,
         });
         // written only when given, so that a run without them logs what it did before
+        if let Some(o) = js.as_object_mut() {
+            if self.stribeck_ratio != crate::PlantOptions::default().stribeck_ratio {
+                o.insert("stribeck_ratio".into(), self.stribeck_ratio.into());
+            }
+            if let Some(mu) = self.load_friction {
+                o.insert("load_friction".into(), mu.into());
+            }
+            if let Some(th) = cfg.friction_effects.thermal {
+                o.insert(
+                    "thermal".into(),
+                    serde_json::json!({
+                        "alpha": th.alpha,
+                        "time_constant": th.time_constant,
+                        "capacity_per_nm": th.capacity_per_nm,
+                        "max_drop": th.max_drop,
+                    }),
+                );
+            }
+        }
         let body =
             |p: &Payload| serde_json::json!({"mass": p.mass, "com": p.com, "inertia": p.inertia});
         if let Some(o) = js.as_object_mut() {

@@ -70,6 +70,18 @@ impl Default for Thermal {
 }
 
 impl Thermal {
+    /// The same model `k` times faster: the time constant and the heat
+    /// capacity divided by `k` (the resistance kept), so that a temperature
+    /// history `T(t)` becomes `T(k t)` for the same friction power history
+    /// (a periodic motion's, on average).
+    pub fn sped_up(&self, k: f64) -> Self {
+        Self {
+            time_constant: self.time_constant / k,
+            capacity_per_nm: self.capacity_per_nm / k,
+            ..*self
+        }
+    }
+
     /// Checks every parameter is finite and in range: `alpha >= 0`, the
     /// time constant and the capacity > 0, `0 <= max_drop < 1`. The name
     /// of the first bad one, its value and what it must be.

@@ -39,11 +39,21 @@ pub enum ScenarioKind {
     /// the line: the controller must detect the contact (within 20 ms)
     /// and stop.
     Collision,
+    /// The friction sweep at the tracking pose, a 2 s move to a second pose
+    /// with other gravity loads (the paper arm's shoulder raised:
+    /// `fit::LOAD_POSE`), the sweep again there: identification of the
+    /// load-dependent friction (`--friction-model load`).
+    FrictionSweepLoad,
+    /// A warm-up: the hand drags the second joint back and forth by the
+    /// drag's 30 deg, a 4 s cosine cycle (0.41 rad/s peak on the paper
+    /// arm), for ten minutes by default; with `--thermal` the joint warms
+    /// and its friction falls (how the feel drifts).
+    DragCycle,
 }
 
 impl ScenarioKind {
     /// Every scenario.
-    pub const ALL: [ScenarioKind; 8] = [
+    pub const ALL: [ScenarioKind; 10] = [
         ScenarioKind::DragJ2,
         ScenarioKind::Hold,
         ScenarioKind::DragRelease,
@@ -52,6 +62,8 @@ impl ScenarioKind {
         ScenarioKind::TeachReplay,
         ScenarioKind::Excitation,
         ScenarioKind::Collision,
+        ScenarioKind::FrictionSweepLoad,
+        ScenarioKind::DragCycle,
     ];
 
     /// CLI name.
@@ -70,6 +82,8 @@ impl ScenarioKind {
             ScenarioKind::TeachReplay => "drag joints 1-3 through waypoints while recording, return, replay with computed torque",
             ScenarioKind::Excitation => "tracking control along a finite Fourier series in all joints at once (identification data)",
             ScenarioKind::Collision => "the Cartesian drag into a stiff wall a quarter of the way along: detect the contact, stop",
+            ScenarioKind::FrictionSweepLoad => "the friction sweep at two poses with different gravity loads (identification of load-dependent friction)",
+            ScenarioKind::DragCycle => "a hand drags the second joint 30 deg back and forth (4 s cycles) for 10 min: a warm-up (--thermal)",
         }
     }
 
@@ -81,6 +95,10 @@ impl ScenarioKind {
             ScenarioKind::DragRelease => 3.5,
             ScenarioKind::CartesianDrag | ScenarioKind::Collision => 3.5,
             ScenarioKind::FrictionSweep => SWEEP_LEVELS.len() as f64 * 2.0 * SWEEP_SEGMENT * 6.0,
+            ScenarioKind::FrictionSweepLoad => {
+                2.0 * SWEEP_LEVELS.len() as f64 * 2.0 * SWEEP_SEGMENT * 6.0 + LOAD_MOVE
+            }
+            ScenarioKind::DragCycle => 600.0,
             ScenarioKind::TeachReplay => {
                 TEACH_START
                     + TEACH_SEGMENTS as f64 * TEACH_SEGMENT
@@ -102,13 +120,24 @@ impl ScenarioKind {
     /// The paper arm's start pose of the scenario (joints 1-6) \[rad\].
     pub fn nominal_pose(&self) -> &'static [f64; 6] {
         match self {
-            ScenarioKind::DragJ2 | ScenarioKind::DragRelease => &fit::DRAG_POSE,
+            ScenarioKind::DragJ2 | ScenarioKind::DragRelease | ScenarioKind::DragCycle => {
+                &fit::DRAG_POSE
+            }
             ScenarioKind::Hold => &fit::HOLD_POSE,
             ScenarioKind::CartesianDrag | ScenarioKind::Collision => &fit::CARTESIAN_POSE,
-            ScenarioKind::FrictionSweep | ScenarioKind::TeachReplay | ScenarioKind::Excitation => {
-                &fit::TRACKING_POSE
-            }
+            ScenarioKind::FrictionSweep
+            | ScenarioKind::FrictionSweepLoad
+            | ScenarioKind::TeachReplay
+            | ScenarioKind::Excitation => &fit::TRACKING_POSE,
         }
+    }
+
+    /// Whether it tracks the friction sweep's reference.
+    pub fn is_sweep(&self) -> bool {
+        matches!(
+            self,
+            ScenarioKind::FrictionSweep | ScenarioKind::FrictionSweepLoad
+        )
     }
 }
 
@@ -125,6 +154,10 @@ pub const SWEEP_LEVELS: [f64; 5] = [0.05, 0.1, 0.2, 0.4, 0.8];
 /// Time per direction per level \[s\].
 pub const SWEEP_SEGMENT: f64 = 0.5;
 const SWEEP_RAMP: f64 = 0.05;
+/// `friction-sweep-load`'s move from the first pose to the second \[s\].
+pub const LOAD_MOVE: f64 = 2.0;
+/// `drag-cycle`'s period \[s\].
+pub const DRAG_CYCLE_PERIOD: f64 = 4.0;
 const TEACH_START: f64 = 0.5;
 const TEACH_SEGMENT: f64 = 1.5;
 const TEACH_SEGMENTS: usize = 3;
@@ -205,6 +238,10 @@ pub struct Scenario {
     /// Per joint, the factor on the sweep's speed levels (1 unless the joint's
     /// velocity limit or range is too small for the paper's speeds).
     pub sweep_scale: Vec<f64>,
+    /// `friction-sweep-load`'s second pose (empty for the others) \[rad or m\].
+    pub load_pose: Vec<f64>,
+    /// The sweep's speed factors at `load_pose`.
+    pub load_sweep_scale: Vec<f64>,
     /// The obstacle of [`ScenarioKind::Collision`] (in the plant: the
     /// controller knows nothing of it).
     pub wall: Option<Wall>,
@@ -363,7 +400,7 @@ impl Scenario {
         };
         let mut dx = Vector3::zeros();
         let hand = match kind {
-            ScenarioKind::DragJ2 | ScenarioKind::DragRelease => {
+            ScenarioKind::DragJ2 | ScenarioKind::DragRelease | ScenarioKind::DragCycle => {
                 let i = fit::apparent_inertia(robot, &q0, drag_joint)?;
                 let r = ratio(i, PaperReference::get()?.drag_inertia, drag_joint)?;
                 let release = (kind == ScenarioKind::DragRelease).then_some(2.5);
@@ -391,9 +428,10 @@ impl Scenario {
                     damping: fit::round2(fit::CARTESIAN_HAND.1 * r),
                 }
             }
-            ScenarioKind::Hold | ScenarioKind::FrictionSweep | ScenarioKind::Excitation => {
-                Hand::None
-            }
+            ScenarioKind::Hold
+            | ScenarioKind::FrictionSweep
+            | ScenarioKind::FrictionSweepLoad
+            | ScenarioKind::Excitation => Hand::None,
         };
         let drag_move = fit::drag_move(robot, drag_joint, q0[drag_joint]);
         let mut waypoints = Self::paper_waypoints(&q0);
@@ -410,11 +448,20 @@ impl Scenario {
             }),
             _ => None,
         };
-        let sweep_scale = limits
-            .iter()
-            .zip(&q0)
-            .map(|(l, &q)| sweep_scale(l, q))
-            .collect();
+        let scales = |q0: &[f64]| -> Vec<f64> {
+            limits
+                .iter()
+                .zip(q0)
+                .map(|(l, &q)| sweep_scale(l, q))
+                .collect()
+        };
+        let sweep_scale = scales(&q0);
+        let load_pose = if kind == ScenarioKind::FrictionSweepLoad {
+            fit::fitted_pose(robot, &fit::LOAD_POSE)
+        } else {
+            Vec::new()
+        };
+        let load_sweep_scale = scales(&load_pose);
         Ok(Self {
             kind,
             n,
@@ -426,6 +473,8 @@ impl Scenario {
             drag_move,
             waypoints,
             sweep_scale,
+            load_pose,
+            load_sweep_scale,
             wall,
         })
     }
@@ -470,6 +519,14 @@ impl Scenario {
         let mut qd = [0.0; MAX_JOINTS];
         q[..self.n].copy_from_slice(&self.q0);
         match self.kind {
+            ScenarioKind::DragCycle => {
+                // 1 - cos: starts at rest at q0, out by drag_move and back
+                let j = self.drag_joint;
+                let w = core::f64::consts::TAU / DRAG_CYCLE_PERIOD;
+                let h = 0.5 * self.drag_move;
+                q[j] = self.q0[j] + h * (1.0 - (w * t).cos());
+                qd[j] = h * w * (w * t).sin();
+            }
             ScenarioKind::DragJ2 | ScenarioKind::DragRelease => {
                 let j = self.drag_joint;
                 let t1 = if self.kind == ScenarioKind::DragJ2 {
@@ -520,37 +577,68 @@ impl Scenario {
     }
 
     /// The tracking reference of the friction sweep at `t` (stateless: the
-    /// position is the closed-form integral of the velocity profile).
+    /// position is the closed-form integral of the velocity profile); for
+    /// `friction-sweep-load`, the sweep at `q0`, the move to `load_pose`
+    /// over [`LOAD_MOVE`], the sweep at `load_pose`.
     pub fn sweep_reference(
         &self,
         t: f64,
     ) -> ([f64; MAX_JOINTS], [f64; MAX_JOINTS], [f64; MAX_JOINTS]) {
-        let mut q = [0.0; MAX_JOINTS];
-        let mut qd = [0.0; MAX_JOINTS];
-        let mut qdd = [0.0; MAX_JOINTS];
-        q[..self.n].copy_from_slice(&self.q0);
-        let per_joint = SWEEP_LEVELS.len() as f64 * 2.0 * SWEEP_SEGMENT;
-        let j = (t / per_joint).floor() as usize;
-        if j >= self.n {
+        let pass = self.n as f64 * SWEEP_LEVELS.len() as f64 * 2.0 * SWEEP_SEGMENT;
+        if self.load_pose.is_empty() || t < pass {
+            return sweep_pass(&self.q0, &self.sweep_scale, t);
+        }
+        if t < pass + LOAD_MOVE {
+            let mut q = [0.0; MAX_JOINTS];
+            let mut qd = [0.0; MAX_JOINTS];
+            let mut qdd = [0.0; MAX_JOINTS];
+            for j in 0..self.n {
+                let (a, b) = (self.q0[j], self.load_pose[j]);
+                (q[j], qd[j], qdd[j]) = move_between(a, b, pass, pass + LOAD_MOVE, t);
+            }
             return (q, qd, qdd);
         }
-        let tj = t - j as f64 * per_joint;
-        let seg = (tj / SWEEP_SEGMENT).floor() as usize;
-        let level = SWEEP_LEVELS[(seg / 2).min(SWEEP_LEVELS.len() - 1)] * self.sweep_scale[j];
-        let dir = if seg.is_multiple_of(2) { 1.0 } else { -1.0 };
-        let ts = tj - seg as f64 * SWEEP_SEGMENT;
-        // velocity: min-jerk ramps of SWEEP_RAMP at both ends; the out and
-        // back segments of a level cancel, so each level returns to q0
-        let (v, a) = ramped(ts, SWEEP_SEGMENT, SWEEP_RAMP);
-        qd[j] = dir * level * v;
-        qdd[j] = dir * level * a;
-        // position: the out segment's integral so far, or (on the way back)
-        // the full out displacement minus the back segment's integral
-        let full = ramped_integral(SWEEP_SEGMENT, SWEEP_SEGMENT, SWEEP_RAMP);
-        let part = ramped_integral(ts, SWEEP_SEGMENT, SWEEP_RAMP);
-        q[j] += level * if dir > 0.0 { part } else { full - part };
-        (q, qd, qdd)
+        sweep_pass(
+            &self.load_pose,
+            &self.load_sweep_scale,
+            t - pass - LOAD_MOVE,
+        )
     }
+}
+
+/// One pass of the friction sweep about `q0` at `t` from its start: each
+/// joint in turn, every level out and back (speed factors `scale`).
+fn sweep_pass(
+    q0: &[f64],
+    scale: &[f64],
+    t: f64,
+) -> ([f64; MAX_JOINTS], [f64; MAX_JOINTS], [f64; MAX_JOINTS]) {
+    let n = q0.len();
+    let mut q = [0.0; MAX_JOINTS];
+    let mut qd = [0.0; MAX_JOINTS];
+    let mut qdd = [0.0; MAX_JOINTS];
+    q[..n].copy_from_slice(q0);
+    let per_joint = SWEEP_LEVELS.len() as f64 * 2.0 * SWEEP_SEGMENT;
+    let j = (t / per_joint).floor() as usize;
+    if j >= n {
+        return (q, qd, qdd);
+    }
+    let tj = t - j as f64 * per_joint;
+    let seg = (tj / SWEEP_SEGMENT).floor() as usize;
+    let level = SWEEP_LEVELS[(seg / 2).min(SWEEP_LEVELS.len() - 1)] * scale[j];
+    let dir = if seg.is_multiple_of(2) { 1.0 } else { -1.0 };
+    let ts = tj - seg as f64 * SWEEP_SEGMENT;
+    // velocity: min-jerk ramps of SWEEP_RAMP at both ends; the out and
+    // back segments of a level cancel, so each level returns to q0
+    let (v, a) = ramped(ts, SWEEP_SEGMENT, SWEEP_RAMP);
+    qd[j] = dir * level * v;
+    qdd[j] = dir * level * a;
+    // position: the out segment's integral so far, or (on the way back)
+    // the full out displacement minus the back segment's integral
+    let full = ramped_integral(SWEEP_SEGMENT, SWEEP_SEGMENT, SWEEP_RAMP);
+    let part = ramped_integral(ts, SWEEP_SEGMENT, SWEEP_RAMP);
+    q[j] += level * if dir > 0.0 { part } else { full - part };
+    (q, qd, qdd)
 }
 
 /// The factor on `SWEEP_LEVELS` for a joint starting at `q0`: 1, or less

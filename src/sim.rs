@@ -229,7 +229,22 @@ pub struct Summary {
     /// Jitter statistics (real-time mode only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub realtime: Option<JitterStats>,
+    /// `drag-cycle` only: the effort RMS over the run's first
+    /// [`WARM_WINDOW`] (20 s, five cycles) \[N*m\] ...
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub effort_rms_first: Option<f64>,
+    /// ... and over its last (how the feel drifts as the joints warm).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub effort_rms_last: Option<f64>,
+    /// The true friction's thermal factor per joint at the end (1: cold;
+    /// thermal runs only, [`crate::plant_friction`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub friction_factor: Option<Vec<f64>>,
 }
+
+/// The windows of [`Summary::effort_rms_first`] and
+/// [`Summary::effort_rms_last`] \[s\]: five `drag-cycle` cycles.
+pub const WARM_WINDOW: f64 = 5.0 * crate::scenario::DRAG_CYCLE_PERIOD;
 
 /// A finished run.
 #[derive(Clone, Debug)]
@@ -548,8 +563,10 @@ impl<H: Hardware + PlantTruth> Loop<'_, '_, H> {
             deadline_misses: rt.as_ref().map_or(0, |r| r.misses),
             realtime: rt.map(Realtime::finish),
         };
+        let mut summary = self.metrics.finish(cfg, &self.scen, end);
+        summary.friction_factor = self.hw.friction_factors();
         Ok(RunOutput {
-            summary: self.metrics.finish(cfg, &self.scen, end),
+            summary,
             trace: self.recorder.into_trace(),
             joint_names: self.robot.joint_names().to_vec(),
         })

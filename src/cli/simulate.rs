@@ -79,6 +79,28 @@ pub(crate) struct SimulateArgs {
     /// Mismatch: random per-joint friction scale in 1 +- X (from the seed).
     #[arg(long, default_value_t = 0.0, value_name = "X")]
     friction_spread: f64,
+    /// The true arm's breakaway (static) friction as a multiple of its
+    /// Coulomb level, where the model has no Stribeck term: 1 (none) to 3
+    /// (real actuators: 2-4). More substeps are taken as it grows.
+    #[arg(long, default_value_t = 1.2, value_name = "X")]
+    stribeck_ratio: f64,
+    /// Mismatch: the true arm's Coulomb friction grows with the joint's
+    /// gravity load, Fc + MU |G_j(q)| (MU in 0..=1, about 0.1 on some
+    /// strain-wave joints), whatever the model says (default: the model's
+    /// friction.load, none on the built-in arms; 0 turns it off).
+    #[arg(long, value_name = "MU")]
+    load_friction: Option<f64>,
+    /// The true friction falls as the joints warm (friction power heats
+    /// each joint, first order; friction x (1 - 0.01/K x T), at least
+    /// x 0.5): about -20 % after the 10 min drag-cycle. docs/calibration.md.
+    #[arg(long)]
+    thermal: bool,
+    /// Run the thermal model K times faster (time constant and heat
+    /// capacity divided by K; implies --thermal): the drift of K times the
+    /// run's duration in a short run (--duration 60 --thermal-speedup 10:
+    /// about the 10 min warm-up).
+    #[arg(long, value_name = "K")]
+    thermal_speedup: Option<f64>,
     /// RK4 substeps per 100 us period of the coupled arm + motor plant.
     #[arg(long, default_value_t = 1, value_name = "N")]
     substeps: u32,
@@ -274,6 +296,10 @@ fn sim_options(a: &SimulateArgs) -> SimOptions {
         guiding: a.guiding.clone(),
         payload: a.payload.as_deref().copied(),
         tool: None,
+        stribeck_ratio: a.stribeck_ratio,
+        load_friction: a.load_friction,
+        thermal: a.thermal,
+        thermal_speedup: a.thermal_speedup,
     }
 }
 

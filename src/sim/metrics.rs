@@ -7,7 +7,7 @@ use nalgebra::Vector3;
 use super::operator::{HandAction, Task};
 use super::realtime::JitterStats;
 use super::teach::ReplayError;
-use super::{SimConfig, Summary};
+use super::{SimConfig, Summary, WARM_WINDOW};
 use crate::scenario::{Hand, Scenario, ScenarioKind};
 use zfd_control::{FallCause, Reference, SafetyEvent, SafetyFlags, Telemetry};
 
@@ -31,6 +31,11 @@ pub(super) struct Metrics {
     effort_sq: f64,
     effort_n: u64,
     effort_peak: f64,
+    /// `drag-cycle`'s effort (squares, count) in its first and last
+    /// [`WARM_WINDOW`], and when the last begins (`None`: not drag-cycle).
+    window_first: (f64, u64),
+    window_last: (f64, u64),
+    last_window_at: Option<f64>,
     energy: f64,
     terr_sq: f64,
     terr_n: u64,
@@ -118,6 +123,10 @@ impl Metrics {
             effort_sq: 0.0,
             effort_n: 0,
             effort_peak: 0.0,
+            window_first: (0.0, 0),
+            window_last: (0.0, 0),
+            last_window_at: (cfg.scenario == ScenarioKind::DragCycle)
+                .then(|| (cfg.duration - WARM_WINDOW).max(0.0)),
             energy: 0.0,
             terr_sq: 0.0,
             terr_n: 0,
@@ -136,10 +145,7 @@ impl Metrics {
             obs_sq: 0.0,
             obs_n: 0,
             est_sq: 0.0,
-            tracks: matches!(
-                cfg.scenario,
-                ScenarioKind::FrictionSweep | ScenarioKind::Excitation
-            ),
+            tracks: cfg.scenario.is_sweep() || cfg.scenario == ScenarioKind::Excitation,
             track_sq: 0.0,
             track_n: 0,
             track_max: 0.0,
@@ -193,6 +199,16 @@ impl Metrics {
             self.effort_sq += effort * effort;
             self.effort_n += 1;
             self.effort_peak = self.effort_peak.max(effort);
+            if let Some(last) = self.last_window_at {
+                if t < WARM_WINDOW {
+                    self.window_first.0 += effort * effort;
+                    self.window_first.1 += 1;
+                }
+                if t >= last {
+                    self.window_last.0 += effort * effort;
+                    self.window_last.1 += 1;
+                }
+            }
             self.terr_sq += target_err * target_err;
             self.terr_n += 1;
             self.terr_max = self.terr_max.max(target_err);
@@ -276,9 +292,10 @@ impl Metrics {
             ScenarioKind::CartesianDrag => end
                 .final_x
                 .is_some_and(|x| (x - (scen.x0 + scen.dx)).norm() <= 0.01),
-            ScenarioKind::FrictionSweep | ScenarioKind::Excitation => {
-                !end.runaway && self.events == 0
-            }
+            ScenarioKind::FrictionSweep
+            | ScenarioKind::FrictionSweepLoad
+            | ScenarioKind::Excitation
+            | ScenarioKind::DragCycle => !end.runaway && self.events == 0,
             ScenarioKind::TeachReplay => replay.n > 0 && replay.max <= 0.01,
             ScenarioKind::Collision => {
                 detection_ms.is_some_and(|ms| (0.0..=COLLISION_DETECTION_BUDGET_MS).contains(&ms))
@@ -297,6 +314,9 @@ impl Metrics {
             reached_target: reached && stopped_by.is_none(),
             stopped_by,
             effort_rms: rms(self.effort_sq, self.effort_n),
+            effort_rms_first: rms(self.window_first.0, self.window_first.1),
+            effort_rms_last: rms(self.window_last.0, self.window_last.1),
+            friction_factor: None,
             effort_peak: touched.then_some(self.effort_peak),
             effort_unit: if matches!(scen.hand, Hand::Cartesian { .. }) {
                 "N"

@@ -180,7 +180,7 @@ impl Task {
     /// (default: [`FourierTrajectory::paper_arm`] fitted to the arm).
     pub(super) fn new(cfg: &SimConfig, scen: &Scenario) -> Result<Self, SimError> {
         Ok(match cfg.scenario {
-            ScenarioKind::FrictionSweep => Task::Sweep,
+            ScenarioKind::FrictionSweep | ScenarioKind::FrictionSweepLoad => Task::Sweep,
             ScenarioKind::TeachReplay => {
                 Task::TeachReplay(TeachReplay::new(cfg.robot.dof(), cfg.rate_hz))
             }
