@@ -29,7 +29,7 @@
 //! `P_f / C_th ~ |qd| / capacity_per_nm` that depends on how fast it moves,
 //! not on its size. The defaults ([`Thermal::default`]) give about -20 %
 //! friction after ten minutes of the `drag-cycle` scenario's motion (the
-//! dragged joint at 0.4 rad/s RMS): measured in `docs/calibration.md`.
+//! dragged joint at 0.29 rad/s RMS, 0.41 peak): measured in `docs/calibration.md`.
 
 use zfd_control::MAX_JOINTS;
 use zfd_core::{JointFriction, PreparedFriction, SignModel};
@@ -49,7 +49,7 @@ pub struct Thermal {
     /// Thermal time constant `R_th C_th` of every joint \[s\] (default 600).
     pub time_constant: f64,
     /// Heat capacity per N*m of the joint's Coulomb level \[J/K per N*m\]
-    /// (default 3.0).
+    /// (default 5.8).
     pub capacity_per_nm: f64,
     /// Largest relative drop of the friction (default 0.5: the factor
     /// `1 - alpha T` is bounded below by 0.5).
@@ -58,12 +58,12 @@ pub struct Thermal {
 
 impl Default for Thermal {
     /// About -20 % friction after 10 min of `drag-cycle` motion: 1 %/K,
-    /// 600 s, 3 J/K per N*m, at most -50 %.
+    /// 600 s, 5.8 J/K per N*m, at most -50 %.
     fn default() -> Self {
         Self {
             alpha: 0.01,
             time_constant: 600.0,
-            capacity_per_nm: 3.0,
+            capacity_per_nm: 5.8,
             max_drop: 0.5,
         }
     }
