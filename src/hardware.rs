@@ -559,10 +559,9 @@ impl VirtualHardware {
     fn update_friction(&mut self) {
         let n = self.n;
         if self.friction.loaded() {
-            match gravity_torque(&self.robot, &mut self.ws, &self.q[..n]) {
-                Ok(g) => self.friction.prepare(g.as_slice(), &mut self.friction_eval),
-                // a non-finite state: the dynamics freeze it anyway
-                Err(_) => {}
+            // a non-finite state keeps the last friction: the dynamics freeze it anyway
+            if let Ok(g) = gravity_torque(&self.robot, &mut self.ws, &self.q[..n]) {
+                self.friction.prepare(g.as_slice(), &mut self.friction_eval);
             }
         } else {
             self.friction.prepare(&[], &mut self.friction_eval);

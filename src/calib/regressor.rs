@@ -19,9 +19,9 @@ pub(super) struct Layout {
     pub(super) base_model: Vec<f64>,
     /// Model pi (for the friction-only target).
     pub(super) pi_model: Vec<f64>,
-    /// Columns per joint for friction: viscous, coulomb+, coulomb- (same as
-    /// + when symmetric), stribeck+, stribeck-, load (`|G_j| s(qd)`, with
-    /// [`FrictionModel::Load`]).
+    /// Columns per joint for friction: viscous, coulomb+, coulomb- (the
+    /// same as coulomb+ when symmetric), stribeck+, stribeck-, load
+    /// (`|G_j| s(qd)`, with the load friction model).
     pub(super) asym: bool,
     pub(super) stribeck: Option<f64>,
     pub(super) load: bool,

@@ -203,6 +203,14 @@ def simulate(
     the tool: the same forms, or a tool file's path, e.g. what
     ``identify_payload`` returns or ``zfd calibrate payload --out``
     writes; as ``--tool``). A bad payload or tool raises PayloadError.
+    The true arm's friction (docs/calibration.md, "Friction as real joints
+    have it"): stribeck_ratio (breakaway over Coulomb friction where the
+    model has no Stribeck term, 1 to 3, default 1.2), load_friction (the
+    true load coefficient mu of every joint, Coulomb levels
+    ``Fc + mu |G_j(q)|``, 0 to 1; default the model's), thermal (bool: the
+    friction falls as the joints warm, about -20 % after the 10 min
+    ``drag-cycle``), thermal_speedup (run the thermal model K times faster;
+    implies thermal). Out-of-range values raise ValueError.
 
     Returns a SimulatedTrace (a Trace); ``trace.summary`` is the CLI's
     ``--json``. Releases the GIL.
@@ -231,6 +239,7 @@ def identify(
     params: str = "auto",
     stribeck_velocity: Optional[float] = None,
     min_speed: float = 0.04,
+    friction_model: str = "standard",
 ) -> Dict[str, Any]:
     """Identifies joint friction (viscous, Coulomb in both directions) and,
     when the data excites them, the base inertial parameters, from a trace
@@ -243,6 +252,9 @@ def identify(
     params: "auto", "friction" or "full".
     stribeck_velocity: fit a Stribeck term with this velocity [rad/s].
     min_speed: a joint's equation is used only above this speed [rad/s].
+    friction_model: "standard" or "load" (also the load coefficient mu of
+    each joint, Coulomb levels ``Fc + mu |G_j(q)|``; needs a run whose
+    gravity loads vary, e.g. ``simulate("friction-sweep-load", ...)``).
 
     Returns a dict: every parameter with its value and standard error
     (``parameters``), ``condition_number``, ``residual_rms`` [N*m], ...,
@@ -255,7 +267,7 @@ def identify(
 
     raw = trace._raw if isinstance(trace, Trace) else trace
     report_json, model_json, report = _zfd.identify(
-        raw, robot, state, params, stribeck_velocity, min_speed
+        raw, robot, state, params, stribeck_velocity, min_speed, friction_model
     )
     out: Dict[str, Any] = json.loads(report_json)
     out["model_json"] = model_json

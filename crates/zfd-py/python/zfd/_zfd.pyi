@@ -276,6 +276,10 @@ def simulate(
     guiding: str = "always",
     payload: PayloadArg = None,
     tool: Union[PayloadArg, PathLike] = None,
+    stribeck_ratio: float = 1.2,
+    load_friction: Optional[float] = None,
+    thermal: bool = False,
+    thermal_speedup: Optional[float] = None,
 ) -> RawTrace: ...
 def read_mcap(path: PathLike) -> RawTrace: ...
 def scenarios() -> List[Tuple[str, float, str]]:
@@ -290,6 +294,7 @@ def identify(
     params: str = "auto",
     stribeck_velocity: Optional[float] = None,
     min_speed: float = 0.04,
+    friction_model: str = "standard",
 ) -> Tuple[str, str, str]:
     """(report JSON, identified model file JSON or None, report text)."""
     ...

@@ -16,11 +16,13 @@ use super::trace::PyRawTrace;
 /// `robot` is the model the trace was run with (default: the paper arm);
 /// `state` "auto" (the true state for ideal-sensor runs, else the
 /// estimate), "estimated", "estimated-raw" or "true"; `params` "auto",
-/// "friction" or "full"; `stribeck_velocity` [rad/s] fits a Stribeck term.
+/// "friction" or "full"; `stribeck_velocity` [rad/s] fits a Stribeck term;
+/// `friction_model` "standard" or "load" (also the load coefficient of each
+/// joint, as `--friction-model load`).
 /// Returns (report as JSON, the identified model file as JSON text (any
 /// robot has one), the report as text). Releases the GIL.
 #[pyfunction]
-#[pyo3(signature = (trace, robot = None, state = "auto", params = "auto", stribeck_velocity = None, min_speed = 0.04))]
+#[pyo3(signature = (trace, robot = None, state = "auto", params = "auto", stribeck_velocity = None, min_speed = 0.04, friction_model = "standard"))]
 pub(super) fn identify(
     py: Python<'_>,
     trace: &PyRawTrace,
@@ -29,6 +31,7 @@ pub(super) fn identify(
     params: &str,
     stribeck_velocity: Option<f64>,
     min_speed: f64,
+    friction_model: &str,
 ) -> PyResult<(String, String, String)> {
     let robot = robot
         .map(|r| r.robot.clone())
@@ -45,6 +48,9 @@ pub(super) fn identify(
             .map_err(|e: zfd_core::UnknownName| PyValueError::new_err(e.to_string()))?,
         stribeck_velocity,
         min_speed,
+        friction_model: friction_model
+            .parse()
+            .map_err(|e: zfd_core::UnknownName| PyValueError::new_err(e.to_string()))?,
         ..zfd::IdentifyOptions::default()
     };
     opts.state = match state {
