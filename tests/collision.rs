@@ -48,13 +48,16 @@ fn the_wall_is_detected_within_20_ms() {
 }
 
 /// The hand never trips the collision (or the fall) detector: every other
-/// scenario on the paper arm over 10 seeds, the UR10's and the Panda's
-/// drags over 3.
+/// scenario on the paper arm over 10 seeds (but the long `drag-cycle` and
+/// `friction-sweep-load`, whose hand and moves are `drag-j2`'s and
+/// `friction-sweep`'s: 60 s of the first here, seed 0), the UR10's and the
+/// Panda's drags over 3.
 #[test]
 fn the_hand_never_trips_it() {
+    let long = [ScenarioKind::DragCycle, ScenarioKind::FrictionSweepLoad];
     let others: Vec<ScenarioKind> = ScenarioKind::ALL
         .into_iter()
-        .filter(|k| *k != ScenarioKind::Collision)
+        .filter(|k| *k != ScenarioKind::Collision && !long.contains(k))
         .collect();
     let drags = [
         ScenarioKind::DragJ2,
@@ -81,7 +84,17 @@ fn the_hand_never_trips_it() {
             }
         }
     }
-    println!("{runs} runs, no detection");
+    // the warm-up's cycles, warm (the friction falls, the compensator
+    // overcompensates): the hand still trips nothing
+    let mut cfg = SimConfig::new(ScenarioKind::DragCycle);
+    cfg.duration = 60.0;
+    cfg.friction_effects.thermal = Some(zfd::Thermal::default().sped_up(10.0));
+    let s = run(&cfg, None, None).unwrap().summary;
+    assert!(
+        !s.collision_detected && !s.fall_detected && s.stopped_at_s.is_none(),
+        "drag-cycle: {s:?}"
+    );
+    println!("{} runs, no detection", runs + 1);
 }
 
 /// The observer beside the filtered estimate, on the paper arm's drags.
