@@ -472,7 +472,9 @@ robot_pymethods! {
         PyArray1::from_vec(py, self.robot.armature())
     }
 
-    /// Joint friction: {"viscous": Fv [N*m*s/rad], "coulomb": Fc for qd > 0 [N*m]}, arrays (dof,).
+    /// Joint friction: {"viscous": Fv [N*m*s/rad], "coulomb": Fc for qd > 0
+    /// [N*m], "load": the load coefficient mu (Coulomb levels Fc + mu |G_j(q)|)},
+    /// arrays (dof,).
     #[getter]
     fn friction<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
@@ -484,6 +486,10 @@ robot_pymethods! {
         d.set_item(
             "coulomb",
             PyArray1::from_vec(py, f.iter().map(|x| x.coulomb_positive).collect()),
+        )?;
+        d.set_item(
+            "load",
+            PyArray1::from_vec(py, f.iter().map(|x| x.load).collect()),
         )?;
         Ok(d)
     }
