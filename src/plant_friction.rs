@@ -279,10 +279,14 @@ mod tests {
         let want = 1.5 * (10.0 / 3.0) * (1.0 - (-1.0f64).exp());
         assert!((s.temperatures()[0] - want).abs() < 1e-9 * want);
         assert!((s.factor(0) - (1.0 - 0.01 * want)).abs() < 1e-12);
+        // at 10 %/K the 5 K of the steady state would be -50 %: bounded at -30 %
+        let hot = Thermal { alpha: 0.1, ..th };
+        let mut s = FrictionState::new(vec![f], Some(hot), sign, 1e-3);
         for _ in 0..100_000 {
             s.heat(&[1.0], &prep);
         }
-        assert_eq!(s.factor(0), 0.7);
+        assert!((s.temperatures()[0] - 5.0).abs() < 1e-3);
+        assert_eq!(s.factor(0), 1.0 - hot.max_drop);
         assert!(Thermal { alpha: -1.0, ..th }.check().is_err());
         assert!(Thermal {
             max_drop: 1.0,
