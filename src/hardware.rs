@@ -333,7 +333,8 @@ impl VirtualHardware {
         let sign = SignModel::Tanh {
             velocity_scale: opts.coulomb_velocity_scale,
         };
-        let friction = FrictionState::new(friction, opts.effects.thermal, sign, opts.period);
+        let thermal = opts.effects.thermal.resolve(model);
+        let friction = FrictionState::new(friction, thermal, sign, opts.period);
         let mut friction_eval: Vec<PreparedFriction> =
             friction.cold().iter().map(|f| f.prepare(&sign)).collect();
         let mut ws = Workspace::new(&robot);
@@ -708,10 +709,9 @@ impl PlantTruth for VirtualHardware {
     }
 
     fn friction_factors(&self) -> Option<Vec<f64>> {
-        self.opts
-            .effects
-            .thermal
-            .map(|_| (0..self.n).map(|j| self.friction.factor(j)).collect())
+        self.friction
+            .thermal()
+            .then(|| (0..self.n).map(|j| self.friction.factor(j)).collect())
     }
 
     #[inline]
@@ -782,9 +782,8 @@ fn check_plant_options(
             "must be in [0, 1] (dimensionless: the Coulomb level grows by mu |G_j(q)|)",
         )?;
     }
-    if let Some(th) = &opts.effects.thermal {
-        th.check()
-            .or_else(|(what, value, reason)| check_setting(what, value, false, reason))?;
+    if let Some(th) = opts.effects.thermal.resolve(model) {
+        th.validate()?;
     }
     check_setting(
         "stribeck velocity",

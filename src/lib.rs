@@ -44,7 +44,7 @@ pub use hardware::{
 };
 pub use log::{read_log, LogError, LogOptions, LogStats, LoggedRun, McapLogger, RunInfo};
 pub use options::{load_tool, OptionsError, PerJoint, SimOptions};
-pub use plant_friction::{FrictionEffects, Thermal, MAX_STRIBECK_RATIO};
+pub use plant_friction::{FrictionEffects, Thermal, ThermalSetting, MAX_STRIBECK_RATIO};
 pub use preflight::{check_inertia_at, PIVOT_TOLERANCE};
 pub use rng::Rng;
 pub use robot_spec::{load_robot, load_robot_with_report, parse_lock, LoadError, RobotSpec};

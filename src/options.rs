@@ -59,9 +59,11 @@ pub struct SimOptions {
     /// joint, Coulomb levels `Fc + mu |G_j(q)|` (0 ..= 1; `None`: the
     /// model's `friction.load`, none on the built-in arms).
     pub load_friction: Option<f64>,
-    /// `--thermal`: the true friction falls as the joints warm
-    /// ([`crate::plant_friction`], default parameters).
-    pub thermal: bool,
+    /// `--thermal` (`Some(true)`: the true friction falls as the joints
+    /// warm, with the model's `friction.thermal` or the default
+    /// parameters, [`crate::plant_friction`]) or `--no-thermal`
+    /// (`Some(false)`: it stays cold); `None`: as the model file says.
+    pub thermal: Option<bool>,
     /// `--thermal-speedup`: the thermal model runs this many times faster
     /// (its time constant and heat capacities divided by it: the drift of
     /// `K` times the run's duration, in a short run); implies `thermal`.
@@ -93,7 +95,7 @@ impl Default for SimOptions {
             tool: None,
             stribeck_ratio: crate::PlantOptions::default().stribeck_ratio,
             load_friction: None,
-            thermal: false,
+            thermal: None,
             thermal_speedup: None,
         }
     }
@@ -342,16 +344,26 @@ impl SimOptions {
                 ));
             }
         }
-        let thermal = match self.thermal_speedup {
-            Some(k) if !(k.is_finite() && k > 0.0 && k <= 1e4) => {
+        let params = cfg.robot.friction_thermal().unwrap_or_default();
+        let thermal = match (self.thermal_speedup, self.thermal) {
+            (Some(k), _) if !(k.is_finite() && k > 0.0 && k <= 1e4) => {
                 return Err(out_of_range(
                     "thermal_speedup",
                     k,
                     "a positive factor, at most 1e4",
                 ))
             }
-            Some(k) => Some(crate::Thermal::default().sped_up(k)),
-            None => self.thermal.then(crate::Thermal::default),
+            (Some(k), Some(false)) => {
+                return Err(out_of_range(
+                    "thermal_speedup",
+                    k,
+                    "given without the thermal model (no_thermal)",
+                ))
+            }
+            (Some(k), _) => crate::ThermalSetting::On(params.sped_up(k)),
+            (None, Some(true)) => crate::ThermalSetting::On(params),
+            (None, Some(false)) => crate::ThermalSetting::Off,
+            (None, None) => crate::ThermalSetting::Model,
         };
         cfg.friction_effects = crate::FrictionEffects {
             load: self.load_friction,
@@ -409,7 +421,7 @@ impl SimOptions {
             if let Some(mu) = self.load_friction {
                 o.insert("load_friction".into(), mu.into());
             }
-            if let Some(th) = cfg.friction_effects.thermal {
+            if let Some(th) = cfg.friction_effects.thermal.resolve(&cfg.robot) {
                 o.insert(
                     "thermal".into(),
                     serde_json::json!({

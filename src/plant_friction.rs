@@ -13,7 +13,8 @@
 //!   control period, at the period's start, and holds it over the RK4
 //!   stages like the held voltages (at drag speeds `q` moves less than
 //!   1e-4 rad in a 100 us period, so `G` changes by less than 1e-4 of itself).
-//! * **Thermal drift** ([`FrictionEffects::thermal`]): each joint has a
+//! * **Thermal drift** ([`FrictionEffects::thermal`], or the model file's
+//!   `friction.thermal`): each joint has a
 //!   temperature rise `T` over ambient \[K\] driven by its friction power,
 //!   `dT/dt = (P_f - T / R_th) / C_th` with `P_f = |tau_f(qd) qd|`, and the
 //!   whole friction (viscous, Coulomb, Stribeck, load) scales by
@@ -40,83 +41,30 @@ use zfd_core::{JointFriction, PreparedFriction, SignModel};
 /// substeps grow with the static level, `tests/friction_load.rs`).
 pub const MAX_STRIBECK_RATIO: f64 = 3.0;
 
-/// The thermal model of the true arm's joints (module documentation).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Thermal {
-    /// Friction's relative drop per kelvin of temperature rise \[1/K\]
-    /// (default 0.01: 1 % per K).
-    pub alpha: f64,
-    /// Thermal time constant `R_th C_th` of every joint \[s\] (default 600).
-    pub time_constant: f64,
-    /// Heat capacity per N*m of the joint's Coulomb level \[J/K per N*m\]
-    /// (default 5.8).
-    pub capacity_per_nm: f64,
-    /// Largest relative drop of the friction (default 0.5: the factor
-    /// `1 - alpha T` is bounded below by 0.5).
-    pub max_drop: f64,
+/// The thermal model of the true arm's joints (module documentation): a
+/// model file's `friction.thermal` ([`zfd_core::FrictionThermal`]).
+pub use zfd_core::FrictionThermal as Thermal;
+
+/// Whether the true friction drifts with temperature.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum ThermalSetting {
+    /// As the model says: its `friction.thermal`, if any (the default).
+    #[default]
+    Model,
+    /// Off, whatever the model says: the friction stays cold.
+    Off,
+    /// On with these parameters, whatever the model says.
+    On(Thermal),
 }
 
-impl Default for Thermal {
-    /// About -20 % friction after 10 min of `drag-cycle` motion: 1 %/K,
-    /// 600 s, 5.8 J/K per N*m, at most -50 %.
-    fn default() -> Self {
-        Self {
-            alpha: 0.01,
-            time_constant: 600.0,
-            capacity_per_nm: 5.8,
-            max_drop: 0.5,
+impl ThermalSetting {
+    /// The thermal model of a plant built from `model`.
+    pub fn resolve(&self, model: &zfd_core::Robot) -> Option<Thermal> {
+        match *self {
+            ThermalSetting::Model => model.friction_thermal(),
+            ThermalSetting::Off => None,
+            ThermalSetting::On(t) => Some(t),
         }
-    }
-}
-
-impl Thermal {
-    /// The same model `k` times faster: the time constant and the heat
-    /// capacity divided by `k` (the resistance kept), so that a temperature
-    /// history `T(t)` becomes `T(k t)` for the same friction power history
-    /// (a periodic motion's, on average).
-    pub fn sped_up(&self, k: f64) -> Self {
-        Self {
-            time_constant: self.time_constant / k,
-            capacity_per_nm: self.capacity_per_nm / k,
-            ..*self
-        }
-    }
-
-    /// Checks every parameter is finite and in range: `alpha >= 0`, the
-    /// time constant and the capacity > 0, `0 <= max_drop < 1`. The name
-    /// of the first bad one, its value and what it must be.
-    pub fn check(&self) -> Result<(), (&'static str, f64, &'static str)> {
-        let bad = |what, v: f64, ok: bool, reason| {
-            if ok && v.is_finite() {
-                Ok(())
-            } else {
-                Err((what, v, reason))
-            }
-        };
-        bad(
-            "thermal alpha",
-            self.alpha,
-            self.alpha >= 0.0,
-            "must be >= 0",
-        )?;
-        bad(
-            "thermal time constant",
-            self.time_constant,
-            self.time_constant > 0.0,
-            "must be > 0",
-        )?;
-        bad(
-            "thermal capacity",
-            self.capacity_per_nm,
-            self.capacity_per_nm > 0.0,
-            "must be > 0",
-        )?;
-        bad(
-            "thermal max drop",
-            self.max_drop,
-            (0.0..1.0).contains(&self.max_drop),
-            "must be in [0, 1)",
-        )
     }
 }
 
@@ -127,8 +75,9 @@ pub struct FrictionEffects {
     /// The true arm's load coefficient `mu`, every joint (`None`: the
     /// model's own `friction.load`, scaled as its Coulomb levels).
     pub load: Option<f64>,
-    /// The thermal model (`None`: off, the friction stays cold).
-    pub thermal: Option<Thermal>,
+    /// The thermal model (default: the model's `friction.thermal`, none on
+    /// the built-in arms).
+    pub thermal: ThermalSetting,
 }
 
 /// The true friction's state over a run: the cold friction (the load
@@ -185,6 +134,11 @@ impl FrictionState {
     /// thermal model): otherwise it is prepared once.
     pub(crate) fn varies(&self) -> bool {
         self.loaded || self.thermal.is_some()
+    }
+
+    /// Whether the thermal model is on.
+    pub(crate) fn thermal(&self) -> bool {
+        self.thermal.is_some()
     }
 
     /// Whether any joint's friction depends on its gravity load.
@@ -287,13 +241,13 @@ mod tests {
         }
         assert!((s.temperatures()[0] - 5.0).abs() < 1e-3);
         assert_eq!(s.factor(0), 1.0 - hot.max_drop);
-        assert!(Thermal { alpha: -1.0, ..th }.check().is_err());
+        assert!(Thermal { alpha: -1.0, ..th }.validate().is_err());
         assert!(Thermal {
             max_drop: 1.0,
             ..th
         }
-        .check()
+        .validate()
         .is_err());
-        assert!(Thermal::default().check().is_ok());
+        assert!(Thermal::default().validate().is_ok());
     }
 }

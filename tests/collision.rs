@@ -88,7 +88,7 @@ fn the_hand_never_trips_it() {
     // overcompensates): the hand still trips nothing
     let mut cfg = SimConfig::new(ScenarioKind::DragCycle);
     cfg.duration = 60.0;
-    cfg.friction_effects.thermal = Some(zfd::Thermal::default().sped_up(10.0));
+    cfg.friction_effects.thermal = zfd::ThermalSetting::On(zfd::Thermal::default().sped_up(10.0));
     let s = run(&cfg, None, None).unwrap().summary;
     assert!(
         !s.collision_detected && !s.fall_detected && s.stopped_at_s.is_none(),

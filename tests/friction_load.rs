@@ -129,7 +129,7 @@ fn warm_up_drifts_the_feel() {
     let robot = Robot::paper_arm();
     let warm = summary(&sim(&robot, ScenarioKind::DragCycle, |c| {
         c.duration = 60.0;
-        c.friction_effects.thermal = Some(zfd::Thermal::default().sped_up(10.0));
+        c.friction_effects.thermal = zfd::ThermalSetting::On(zfd::Thermal::default().sped_up(10.0));
     }));
     let cold = summary(&sim(&robot, ScenarioKind::DragCycle, |c| c.duration = 60.0));
     let k = warm.friction_factor.clone().unwrap();
@@ -168,7 +168,7 @@ fn stribeck_ratio_three_is_stable() {
                 stribeck_ratio: ratio,
                 effects: FrictionEffects {
                     load,
-                    thermal: None,
+                    ..FrictionEffects::default()
                 },
                 ..PlantOptions::default()
             };
@@ -298,4 +298,62 @@ fn bad_friction_settings_are_refused() {
     let ok = with("\"load\": [0, 0.1, 0.1, 0, 0, 0],");
     let r = ModelFile::from_json_str(&ok).unwrap().to_robot().unwrap();
     assert_eq!(r.friction()[1].load, 0.1);
+}
+
+/// The thermal model in the model file (`friction.thermal`): read back bit
+/// for bit, bad values and unknown keys refused; a run of such a model warms
+/// without `--thermal`, `--no-thermal` keeps it cold, and `--thermal-speedup`
+/// speeds up the model's own parameters.
+#[test]
+fn thermal_model_in_the_model_file() {
+    let th = zfd::Thermal {
+        alpha: 0.02,
+        ..zfd::Thermal::default()
+    };
+    let r = Robot::paper_arm().with_friction_thermal(Some(th)).unwrap();
+    let text = r.to_model_file().to_json_string();
+    let back = ModelFile::from_json_str(&text).unwrap().to_robot().unwrap();
+    assert_eq!(back.friction_thermal(), Some(th));
+    assert!(back
+        .with_friction_thermal(Some(zfd::Thermal {
+            max_drop: 1.0,
+            ..th
+        }))
+        .is_err());
+    for bad in ["\"alpha\": -0.02", "\"alpha\": 0.02, \"beta\": 1"] {
+        let t = text.replacen("\"alpha\": 0.02", bad, 1);
+        assert_ne!(t, text);
+        assert!(
+            ModelFile::from_json_str(&t)
+                .and_then(|m| m.to_robot())
+                .is_err(),
+            "{bad}"
+        );
+    }
+    let factor = |thermal: Option<bool>, speedup: Option<f64>| {
+        let o = SimOptions {
+            scenario: "drag-cycle".into(),
+            duration: Some(20.0),
+            thermal,
+            thermal_speedup: speedup,
+            ..SimOptions::default()
+        };
+        let cfg = o.to_config(back.clone()).unwrap();
+        summary(&cfg).friction_factor.map(|k| k[1])
+    };
+    let (model, off, fast) = (
+        factor(None, None),
+        factor(Some(false), None),
+        factor(None, Some(30.0)),
+    );
+    println!("joint 2's factor after 20 s: model's {model:?}, --no-thermal {off:?}, 30 times faster {fast:?}");
+    assert!(model.unwrap() < 1.0 && off.is_none());
+    // 600 s of the model's doubled alpha: about twice the default's drop
+    assert!((0.55..0.7).contains(&fast.unwrap()), "{fast:?}");
+    let o = SimOptions {
+        thermal: Some(false),
+        thermal_speedup: Some(10.0),
+        ..SimOptions::default()
+    };
+    assert!(o.to_config(back).is_err());
 }

@@ -92,9 +92,15 @@ pub(crate) struct SimulateArgs {
     load_friction: Option<f64>,
     /// The true friction falls as the joints warm (friction power heats
     /// each joint, first order; friction x (1 - 0.01/K x T), at least
-    /// x 0.5): about -20 % after the 10 min drag-cycle. docs/calibration.md.
-    #[arg(long)]
+    /// x 0.5; or the model file's friction.thermal): about -20 % after the
+    /// 10 min drag-cycle. docs/calibration.md. Default: as the model file
+    /// says (none on the built-in arms).
+    #[arg(long, conflicts_with = "no_thermal")]
     thermal: bool,
+    /// The true friction stays cold, whatever the model file's
+    /// friction.thermal says.
+    #[arg(long)]
+    no_thermal: bool,
     /// Run the thermal model K times faster (time constant and heat
     /// capacity divided by K; implies --thermal): the drift of K times the
     /// run's duration in a short run (--duration 60 --thermal-speedup 10:
@@ -298,7 +304,11 @@ fn sim_options(a: &SimulateArgs) -> SimOptions {
         tool: None,
         stribeck_ratio: a.stribeck_ratio,
         load_friction: a.load_friction,
-        thermal: a.thermal,
+        thermal: match (a.thermal, a.no_thermal) {
+            (true, _) => Some(true),
+            (_, true) => Some(false),
+            _ => None,
+        },
         thermal_speedup: a.thermal_speedup,
     }
 }

@@ -426,6 +426,7 @@ impl Robot {
             None,
         )?;
         r.mdh = self.mdh.clone();
+        r.friction_thermal = self.friction_thermal;
         Ok(r)
     }
 

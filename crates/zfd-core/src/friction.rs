@@ -151,6 +151,92 @@ pub struct JointFriction {
     pub load: f64,
 }
 
+/// The thermal drift of a robot's joint friction (a model file's
+/// `friction.thermal`; what a plant with temperature does, not what a
+/// compensator uses): each joint's temperature rise `T` over ambient \[K\]
+/// follows `dT/dt = (P_f - T / R_th) / C_th`, `P_f = |tau_f qd|` the
+/// friction power, and the whole friction (viscous, Coulomb, Stribeck,
+/// load) scales by `max(1 - alpha T, 1 - max_drop)`. Per joint `C_th =
+/// capacity_per_nm * Fc` (its Coulomb level standing for its size) and
+/// `R_th = time_constant / C_th`. The defaults give about -20 % friction
+/// after ten minutes of drag motion (zfd's `drag-cycle` scenario).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrictionThermal {
+    /// Friction's relative drop per kelvin of temperature rise \[1/K\]
+    /// (default 0.01).
+    pub alpha: f64,
+    /// Thermal time constant `R_th C_th` of every joint \[s\] (default 600).
+    pub time_constant: f64,
+    /// Heat capacity per N*m of the joint's Coulomb level \[J/K per N*m\]
+    /// (default 5.8).
+    pub capacity_per_nm: f64,
+    /// Largest relative drop of the friction, in \[0, 1) (default 0.5).
+    pub max_drop: f64,
+}
+
+impl Default for FrictionThermal {
+    /// 1 %/K, 600 s, 5.8 J/K per N*m, at most -50 %.
+    fn default() -> Self {
+        Self {
+            alpha: 0.01,
+            time_constant: 600.0,
+            capacity_per_nm: 5.8,
+            max_drop: 0.5,
+        }
+    }
+}
+
+impl FrictionThermal {
+    /// The same model `k` times faster: the time constant and the heat
+    /// capacity divided by `k` (the resistance kept), so that a temperature
+    /// history `T(t)` becomes `T(k t)` for the same friction power history
+    /// (a periodic motion's, on average).
+    pub fn sped_up(&self, k: f64) -> Self {
+        Self {
+            time_constant: self.time_constant / k,
+            capacity_per_nm: self.capacity_per_nm / k,
+            ..*self
+        }
+    }
+
+    /// Checks every parameter is finite and in range: `alpha >= 0`, the
+    /// time constant and the capacity > 0, `0 <= max_drop < 1`.
+    pub fn validate(&self) -> Result<()> {
+        let check = |what: &'static str, v: f64, ok: bool, reason: &'static str| {
+            if ok && v.is_finite() {
+                Ok(())
+            } else {
+                Err(ModelError::InvalidParameter {
+                    what,
+                    name: "friction.thermal".into(),
+                    value: v,
+                    reason,
+                })
+            }
+        };
+        check("alpha", self.alpha, self.alpha >= 0.0, "must be >= 0")?;
+        check(
+            "time_constant",
+            self.time_constant,
+            self.time_constant > 0.0,
+            "must be > 0",
+        )?;
+        check(
+            "capacity_per_nm",
+            self.capacity_per_nm,
+            self.capacity_per_nm > 0.0,
+            "must be > 0",
+        )?;
+        check(
+            "max_drop",
+            self.max_drop,
+            (0.0..1.0).contains(&self.max_drop),
+            "must be in [0, 1)",
+        )
+    }
+}
+
 /// Largest load coefficient a model may give (dimensionless): a Coulomb
 /// level that grows by the whole load torque is no gear's (reported
 /// strain-wave values are about 0.1).

@@ -8,7 +8,7 @@ use std::path::Path;
 
 use crate::drive::{DriveSource, DriveTrain};
 use crate::error::{ModelError, Result};
-use crate::friction::{JointFriction, Stribeck};
+use crate::friction::{FrictionThermal, JointFriction, Stribeck};
 use crate::inertial::Inertial;
 use crate::model::{JointLimits, MdhExtras, MdhJoint, MotorSpec, Robot};
 use crate::model_json::TreeSpec;
@@ -171,6 +171,11 @@ pub struct FrictionSpec {
     /// Load coefficients `mu` (dimensionless): Coulomb levels `Fc + mu |G_j(q)|`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub load: Option<Vec<f64>>,
+    /// The friction's thermal drift (one set for the arm; a plant's, not
+    /// the compensator's): `alpha`, `time_constant`, `capacity_per_nm`,
+    /// `max_drop`, all four ([`FrictionThermal`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thermal: Option<FrictionThermal>,
 }
 
 /// Drive trains in a model file.
@@ -233,6 +238,16 @@ impl ModelFile {
     /// \[rad or m\]: an MDH table's before the [`MAX_DOF`](crate::MAX_DOF)
     /// limit is checked, a tree form's after it.
     pub fn to_robot_locked(&self, locked: &[(&str, f64)]) -> Result<Robot> {
+        let mut r = self.to_robot_locked_cold(locked)?;
+        if let Some(th) = self.friction.as_ref().and_then(|f| f.thermal) {
+            th.validate()?;
+            r.friction_thermal = Some(th);
+        }
+        Ok(r)
+    }
+
+    /// [`ModelFile::to_robot_locked`] without the friction's thermal section.
+    fn to_robot_locked_cold(&self, locked: &[(&str, f64)]) -> Result<Robot> {
         if let Some(tree) = &self.tree {
             let r = self.tree_to_robot(tree)?;
             return if locked.is_empty() {
@@ -516,6 +531,7 @@ impl Robot {
                 .iter()
                 .any(|f| f.load != 0.0)
                 .then(|| col(&|f| f.load)),
+            thermal: self.friction_thermal,
         }
     }
 }

@@ -96,7 +96,9 @@ pub use dynamics::{
     kinetic_energy, mass_matrix, nonlinear_effects, potential_energy, rnea,
 };
 pub use error::{ModelError, Result, UnknownName};
-pub use friction::{JointFriction, PreparedFriction, SignModel, Stribeck, MAX_LOAD_COEFFICIENT};
+pub use friction::{
+    FrictionThermal, JointFriction, PreparedFriction, SignModel, Stribeck, MAX_LOAD_COEFFICIENT,
+};
 pub use inertial::{Inertial, INERTIA_ABS_TOL_M2, INERTIA_REL_TOL};
 pub use io::{
     ControlSpec, DriveSpec, FrictionSpec, LimitsSpec, LinkSpec, ModelFile, PAPER_ARM_JSON,

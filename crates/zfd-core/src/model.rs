@@ -24,7 +24,7 @@ use nalgebra::{Matrix3, Rotation3, Vector3};
 
 use crate::drive::{DriveSource, DriveTrain};
 use crate::error::{ModelError, Result};
-use crate::friction::JointFriction;
+use crate::friction::{FrictionThermal, JointFriction};
 use crate::inertial::Inertial;
 use crate::payload::Payload;
 use crate::warning::ModelWarning;
@@ -260,6 +260,8 @@ pub struct Robot {
     pub(crate) motors: BTreeMap<String, MotorSpec>,
     pub(crate) encoder_counts_per_rev: Option<u64>,
     pub(crate) control_rate_hz: Option<f64>,
+    /// The friction's thermal drift, if the model file gives it.
+    pub(crate) friction_thermal: Option<FrictionThermal>,
     /// The MDH table, when the model was built from one (for export).
     pub(crate) mdh: Option<Vec<MdhJoint>>,
     /// A serial chain of revolute joints only (see `revolute_chain`),
@@ -435,6 +437,7 @@ impl Robot {
             None,
         )?;
         r.keep_loader_warnings(&self.warnings);
+        r.friction_thermal = self.friction_thermal;
         Ok(r)
     }
 
@@ -614,6 +617,24 @@ impl Robot {
     /// Control rate of the model file \[Hz\], if given.
     pub fn control_rate_hz(&self) -> Option<f64> {
         self.control_rate_hz
+    }
+
+    /// The friction's thermal drift of the model file (`friction.thermal`),
+    /// if given: what a plant with temperature does (the compensator does
+    /// not use it).
+    pub fn friction_thermal(&self) -> Option<FrictionThermal> {
+        self.friction_thermal
+    }
+
+    /// The same robot with the friction's thermal drift `thermal` (`None`:
+    /// none), checked.
+    pub fn with_friction_thermal(&self, thermal: Option<FrictionThermal>) -> Result<Self> {
+        if let Some(t) = &thermal {
+            t.validate()?;
+        }
+        let mut r = self.clone();
+        r.friction_thermal = thermal;
+        Ok(r)
     }
 
     /// The joint type of each moving joint.

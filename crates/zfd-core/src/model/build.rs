@@ -77,6 +77,7 @@ impl Robot {
             motors,
             encoder_counts_per_rev,
             control_rate_hz,
+            friction_thermal: None,
             mdh,
             is_revolute_chain,
             warnings,

@@ -207,10 +207,11 @@ def simulate(
     have it"): stribeck_ratio (breakaway over Coulomb friction where the
     model has no Stribeck term, 1 to 3, default 1.2), load_friction (the
     true load coefficient mu of every joint, Coulomb levels
-    ``Fc + mu |G_j(q)|``, 0 to 1; default the model's), thermal (bool: the
+    ``Fc + mu |G_j(q)|``, 0 to 1; default the model's), thermal (True: the
     friction falls as the joints warm, about -20 % after the 10 min
-    ``drag-cycle``), thermal_speedup (run the thermal model K times faster;
-    implies thermal). Out-of-range values raise ValueError.
+    ``drag-cycle``; False: it stays cold; None, the default: as the model
+    file's ``friction.thermal`` says), thermal_speedup (run the thermal
+    model K times faster; implies thermal). Out-of-range values raise ValueError.
 
     Returns a SimulatedTrace (a Trace); ``trace.summary`` is the CLI's
     ``--json``. Releases the GIL.

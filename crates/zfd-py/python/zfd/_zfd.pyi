@@ -278,7 +278,7 @@ def simulate(
     tool: Union[PayloadArg, PathLike] = None,
     stribeck_ratio: float = 1.2,
     load_friction: Optional[float] = None,
-    thermal: bool = False,
+    thermal: Optional[bool] = None,
     thermal_speedup: Optional[float] = None,
 ) -> RawTrace: ...
 def read_mcap(path: PathLike) -> RawTrace: ...

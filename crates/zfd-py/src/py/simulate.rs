@@ -74,7 +74,7 @@ pub(super) fn apply_lock(robot: Robot, lock: &[(String, f64)]) -> PyResult<Robot
 /// does with the same options (the CLI's flags in snake_case). Returns the
 /// raw trace (every `decimate`-th tick). Releases the GIL.
 #[pyfunction]
-#[pyo3(signature = (scenario = "drag-j2", mode = "full", duration = None, seed = 0, *, ideal_sensors = false, coulomb_gain = None, viscous_gain = None, gravity_gain = None, inertia_gain = None, mass_scale = 1.0, friction_scale = 1.0, friction_spread = 0.0, substeps = 1, robot = None, plant = None, decimate = 1, realtime = false, drives = None, lock = None, drive_mode = "voltage", drive_loop_rate = 20000.0, guiding = "always", payload = None, tool = None, stribeck_ratio = 1.2, load_friction = None, thermal = false, thermal_speedup = None))]
+#[pyo3(signature = (scenario = "drag-j2", mode = "full", duration = None, seed = 0, *, ideal_sensors = false, coulomb_gain = None, viscous_gain = None, gravity_gain = None, inertia_gain = None, mass_scale = 1.0, friction_scale = 1.0, friction_spread = 0.0, substeps = 1, robot = None, plant = None, decimate = 1, realtime = false, drives = None, lock = None, drive_mode = "voltage", drive_loop_rate = 20000.0, guiding = "always", payload = None, tool = None, stribeck_ratio = 1.2, load_friction = None, thermal = None, thermal_speedup = None))]
 pub(super) fn simulate(
     py: Python<'_>,
     scenario: &str,
@@ -103,7 +103,7 @@ pub(super) fn simulate(
     tool: Option<&Bound<'_, PyAny>>,
     stribeck_ratio: f64,
     load_friction: Option<f64>,
-    thermal: bool,
+    thermal: Option<bool>,
     thermal_speedup: Option<f64>,
 ) -> PyResult<PyRawTrace> {
     let lock = match lock {
