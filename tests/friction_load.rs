@@ -295,6 +295,19 @@ fn bad_friction_settings_are_refused() {
         let r = ModelFile::from_json_str(&t).and_then(|m| m.to_robot());
         assert!(r.is_err(), "{field}");
     }
+    // the same model file on the command line: one line, exit code 2
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad-load.json");
+    std::fs::write(&path, with("\"load\": [2, 0, 0, 0, 0, 0],")).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_zfd"))
+        .args(["simulate", "--duration", "0.01", "--robot"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("load"), "{err}");
     let ok = with("\"load\": [0, 0.1, 0.1, 0, 0, 0],");
     let r = ModelFile::from_json_str(&ok).unwrap().to_robot().unwrap();
     assert_eq!(r.friction()[1].load, 0.1);

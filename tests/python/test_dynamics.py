@@ -240,7 +240,7 @@ def test_model_io_round_trip(tmp_path):
     np.testing.assert_array_equal(zfd.Robot.from_json(DATA / "paper-arm.json").gravity_torque(q), r.gravity_torque(q))
     assert r.total_mass > 0 and r.armature.shape == (6,)
     assert r.position_limits.shape == (6, 2)
-    assert set(r.friction) == {"viscous", "coulomb"}
+    assert set(r.friction) == {"viscous", "coulomb", "load"}
 
 
 def test_locked_joints():
