@@ -202,6 +202,29 @@ fn stribeck_ratio_three_is_stable() {
     }
 }
 
+/// A drives file's `joints.NAME.friction.load` sets the joint's load
+/// coefficient (and keeps the rest of its friction); a bad one is refused.
+#[test]
+fn drives_file_gives_a_load_coefficient() {
+    let base = common::ur10();
+    let text = r#"{"joints": {"shoulder_lift_joint": {"friction": {"load": 0.08}}}}"#;
+    let d = zfd_core::DrivesFile::from_json_str(text).unwrap();
+    let r = base.with_drives_file(&d).unwrap();
+    let j = r
+        .joint_names()
+        .iter()
+        .position(|n| n == "shoulder_lift_joint")
+        .unwrap();
+    assert_eq!(r.friction()[j].load, 0.08);
+    assert_eq!(
+        r.friction()[j].coulomb_positive,
+        base.friction()[j].coulomb_positive
+    );
+    let bad = text.replace("0.08", "1.5");
+    let d = zfd_core::DrivesFile::from_json_str(&bad).unwrap();
+    assert!(base.with_drives_file(&d).is_err());
+}
+
 /// A model file's `friction.load` reads back bit for bit (MDH and tree
 /// form), and the compensator's Coulomb level at a state has the load term.
 #[test]
