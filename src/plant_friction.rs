@@ -1,6 +1,7 @@
 //! The true arm's friction as real joints have it, beyond the model's
 //! viscous + Coulomb + Stribeck levels: the terms the virtual hardware
-//! ([`crate::VirtualHardware`]) adds, each off unless asked for.
+//! ([`crate::VirtualHardware`]) adds, each off unless asked for (by an
+//! option, or by the model file).
 //!
 //! * **Stribeck breakaway** ([`crate::PlantOptions::stribeck_ratio`]): where
 //!   the model has no Stribeck term, the true static level is
@@ -11,8 +12,9 @@
 //!   its payload) — the load the gear carries in hand guiding, see
 //!   [`zfd_core::JointFriction::load`]. The plant evaluates `G(q)` once per
 //!   control period, at the period's start, and holds it over the RK4
-//!   stages like the held voltages (at drag speeds `q` moves less than
-//!   1e-4 rad in a 100 us period, so `G` changes by less than 1e-4 of itself).
+//!   stages like the held voltages (at drag speeds, below 0.5 rad/s, `q`
+//!   moves less than 5e-5 rad in a 100 us period, and `mu G` by less than
+//!   `mu |dG/dq| 5e-5`: 1e-4 N*m on the paper arm's shoulder at `mu = 0.1`).
 //! * **Thermal drift** ([`FrictionEffects::thermal`], or the model file's
 //!   `friction.thermal`): each joint has a
 //!   temperature rise `T` over ambient \[K\] driven by its friction power,
@@ -69,7 +71,7 @@ impl ThermalSetting {
 }
 
 /// The terms the plant adds to the true friction (module documentation);
-/// the default adds none.
+/// the default adds what the model file has (none on the built-in arms).
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct FrictionEffects {
     /// The true arm's load coefficient `mu`, every joint (`None`: the
