@@ -59,6 +59,22 @@ pub struct SimOptions {
     /// torques, corrected from the encoders), `kinematic` (from the
     /// encoders alone) or `auto` (the mode's: `model` in `full`).
     pub estimator: String,
+    /// `--stribeck-ratio`: the true arm's static over Coulomb friction where
+    /// the model has no Stribeck term (1 ..= 3, default 1.2).
+    pub stribeck_ratio: f64,
+    /// `--load-friction`: the true arm's load coefficient `mu` of every
+    /// joint, Coulomb levels `Fc + mu |G_j(q)|` (0 ..= 1; `None`: the
+    /// model's `friction.load`, none on the built-in arms).
+    pub load_friction: Option<f64>,
+    /// `--thermal` (`Some(true)`: the true friction falls as the joints
+    /// warm, with the model's `friction.thermal` or the default
+    /// parameters, [`crate::plant_friction`]) or `--no-thermal`
+    /// (`Some(false)`: it stays cold); `None`: as the model file says.
+    pub thermal: Option<bool>,
+    /// `--thermal-speedup`: the thermal model runs this many times faster
+    /// (its time constant and heat capacities divided by it: the drift of
+    /// `K` times the run's duration, in a short run); implies `thermal`.
+    pub thermal_speedup: Option<f64>,
 }
 
 impl Default for SimOptions {
@@ -86,6 +102,10 @@ impl Default for SimOptions {
             tool: None,
             startup_comp: false,
             estimator: "auto".into(),
+            stribeck_ratio: crate::PlantOptions::default().stribeck_ratio,
+            load_friction: None,
+            thermal: None,
+            thermal_speedup: None,
         }
     }
 }
@@ -319,7 +339,57 @@ impl SimOptions {
         } else {
             zfd_control::StartupConfig::off()
         };
+        self.friction_effects(&mut cfg)?;
         Ok(cfg)
+    }
+
+    /// The true friction's Stribeck ratio, load and thermal terms into
+    /// `cfg`, checked.
+    fn friction_effects(&self, cfg: &mut SimConfig) -> Result<(), OptionsError> {
+        let r = self.stribeck_ratio;
+        if !(r.is_finite() && (1.0..=crate::MAX_STRIBECK_RATIO).contains(&r)) {
+            return Err(out_of_range(
+                "stribeck_ratio",
+                r,
+                "in [1, 3] (breakaway up to 3 times the sliding friction)",
+            ));
+        }
+        cfg.stribeck_ratio = r;
+        if let Some(mu) = self.load_friction {
+            if !(mu.is_finite() && (0.0..=zfd_core::MAX_LOAD_COEFFICIENT).contains(&mu)) {
+                return Err(out_of_range(
+                    "load_friction",
+                    mu,
+                    "in [0, 1] (dimensionless: Coulomb levels Fc + mu |G_j(q)|)",
+                ));
+            }
+        }
+        let params = cfg.robot.friction_thermal().unwrap_or_default();
+        let thermal = match (self.thermal_speedup, self.thermal) {
+            (Some(k), _) if !(k.is_finite() && k > 0.0 && k <= 1e4) => {
+                return Err(out_of_range(
+                    "thermal_speedup",
+                    k,
+                    "a positive factor, at most 1e4",
+                ))
+            }
+            (Some(k), Some(false)) => {
+                return Err(out_of_range(
+                    "thermal_speedup",
+                    k,
+                    "given without the thermal model (no_thermal)",
+                ))
+            }
+            (Some(k), _) => crate::ThermalSetting::On(params.sped_up(k)),
+            (None, Some(true)) => crate::ThermalSetting::On(params),
+            (None, Some(false)) => crate::ThermalSetting::Off,
+            (None, None) => crate::ThermalSetting::Model,
+        };
+        cfg.friction_effects = crate::FrictionEffects {
+            load: self.load_friction,
+            thermal,
+        };
+        Ok(())
     }
 
     /// Joint `j`'s gains: the mode's, with what the gain options give.
@@ -370,6 +440,25 @@ impl SimOptions {
             "robot": robot_spec,
         });
         // written only when given, so that a run without them logs what it did before
+        if let Some(o) = js.as_object_mut() {
+            if self.stribeck_ratio != crate::PlantOptions::default().stribeck_ratio {
+                o.insert("stribeck_ratio".into(), self.stribeck_ratio.into());
+            }
+            if let Some(mu) = self.load_friction {
+                o.insert("load_friction".into(), mu.into());
+            }
+            if let Some(th) = cfg.friction_effects.thermal.resolve(&cfg.robot) {
+                o.insert(
+                    "thermal".into(),
+                    serde_json::json!({
+                        "alpha": th.alpha,
+                        "time_constant": th.time_constant,
+                        "capacity_per_nm": th.capacity_per_nm,
+                        "max_drop": th.max_drop,
+                    }),
+                );
+            }
+        }
         let body =
             |p: &Payload| serde_json::json!({"mass": p.mass, "com": p.com, "inertia": p.inertia});
         if let Some(o) = js.as_object_mut() {

@@ -95,6 +95,12 @@ pub struct SimConfig {
     /// The controller's state estimator (`None`: the mode's,
     /// [`zfd_control::Estimator::for_mode`]).
     pub estimator: Option<zfd_control::Estimator>,
+    /// The true arm's static over Coulomb friction where the model has no
+    /// Stribeck term (default 1.2; 1 ..= 3: [`PlantOptions::stribeck_ratio`]).
+    pub stribeck_ratio: f64,
+    /// The true friction's load-dependent and thermal terms
+    /// ([`crate::plant_friction`]; default: the model's load term only).
+    pub friction_effects: crate::FrictionEffects,
 }
 
 impl SimConfig {
@@ -124,6 +130,8 @@ impl SimConfig {
             tool: Payload::default(),
             startup: StartupConfig::default(),
             estimator: None,
+            stribeck_ratio: PlantOptions::default().stribeck_ratio,
+            friction_effects: crate::FrictionEffects::default(),
         }
     }
 
@@ -251,7 +259,22 @@ pub struct Summary {
     /// Jitter statistics (real-time mode only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub realtime: Option<JitterStats>,
+    /// `drag-cycle` only: the effort RMS over the run's first
+    /// [`WARM_WINDOW`] (20 s, five cycles) \[N*m\] ...
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub effort_rms_first: Option<f64>,
+    /// ... and over its last (how the feel drifts as the joints warm).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub effort_rms_last: Option<f64>,
+    /// The true friction's thermal factor per joint at the end (1: cold;
+    /// thermal runs only, [`crate::plant_friction`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub friction_factor: Option<Vec<f64>>,
 }
+
+/// The windows of [`Summary::effort_rms_first`] and
+/// [`Summary::effort_rms_last`] \[s\]: five `drag-cycle` cycles.
+pub const WARM_WINDOW: f64 = 5.0 * crate::scenario::DRAG_CYCLE_PERIOD;
 
 /// A finished run.
 #[derive(Clone, Debug)]
@@ -401,6 +424,8 @@ pub fn run(
         mismatch: cfg.mismatch,
         seed: cfg.seed,
         drive_loop_hz: cfg.drive_loop_hz,
+        stribeck_ratio: cfg.stribeck_ratio,
+        effects: cfg.friction_effects,
         ..PlantOptions::default()
     };
     let mut hw = VirtualHardware::new(plant_robot.as_ref().unwrap_or(robot), &scen.q0, plant_opts)?;
@@ -572,8 +597,10 @@ impl<H: Hardware + PlantTruth> Loop<'_, '_, H> {
             deadline_misses: rt.as_ref().map_or(0, |r| r.misses),
             realtime: rt.map(Realtime::finish),
         };
+        let mut summary = self.metrics.finish(cfg, &self.scen, end);
+        summary.friction_factor = self.hw.friction_factors();
         Ok(RunOutput {
-            summary: self.metrics.finish(cfg, &self.scen, end),
+            summary,
             trace: self.recorder.into_trace(),
             joint_names: self.robot.joint_names().to_vec(),
         })

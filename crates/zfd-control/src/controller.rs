@@ -502,6 +502,7 @@ impl Controller {
             return cmd;
         }
         let compensating = self.cfg.guiding == Guiding::Always || s.guide_button;
+        self.startup.set_gravity(&self.gravity_model);
         if !tracking && compensating && self.phase == Phase::Normal {
             self.start_up(&mut tau_joint, &mut tau_model);
         } else if let (Some(r), Phase::Normal) = (reference, self.phase) {

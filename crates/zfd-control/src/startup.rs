@@ -45,7 +45,8 @@
 //!
 //! Conventions: `Fc(dir)` is the model's Coulomb level of the direction
 //! (`coulomb_positive` or `coulomb_negative`; the dither's crest in each
-//! direction uses that direction's). `kc` is the joint's Coulomb gain, so the mode `gravity` (kc =
+//! direction uses that direction's), with its load term `mu |G_j(q)|` when
+//! the model has one (`JointFriction::load`, at the estimate's gravity). `kc` is the joint's Coulomb gain, so the mode `gravity` (kc =
 //! 0) has none. The torque is joint side \[N*m or N\], on the equation's
 //! torque side like the compensator's terms.
 //!
@@ -161,8 +162,13 @@ pub(crate) struct Startup {
     cfg: StartupConfig,
     n: usize,
     /// The model's Coulomb levels times the gain and amplitude, per
-    /// direction (+, -).
+    /// direction (+, -) ...
     level: [(f64, f64); MAX_JOINTS],
+    /// ... and its load coefficient `mu` times the same: the level at a
+    /// gravity torque `G_j` is `level + load |G_j|`.
+    load: [f64; MAX_JOINTS],
+    /// `|G_j|` at this tick's estimate (the load term's load torque).
+    gravity: [f64; MAX_JOINTS],
     /// The dither's phase in turns, in `[0, 1)`.
     phase: f64,
     /// Latched direction (-1, 0, +1).
@@ -192,6 +198,7 @@ impl Startup {
     /// The compensation of joints with `friction` and Coulomb gains `kc`.
     pub(crate) fn new(cfg: StartupConfig, friction: &[JointFriction], kc: &[f64]) -> Self {
         let mut level = [(0.0, 0.0); MAX_JOINTS];
+        let mut load = [0.0; MAX_JOINTS];
         let n = friction.len().min(MAX_JOINTS);
         if cfg.enabled {
             for j in 0..n {
@@ -200,12 +207,15 @@ impl Startup {
                     a * friction[j].coulomb_positive,
                     a * friction[j].coulomb_negative,
                 );
+                load[j] = a * friction[j].load;
             }
         }
         Self {
             cfg,
             n,
             level,
+            load,
+            gravity: [0.0; MAX_JOINTS],
             phase: 0.0,
             dir: [0.0; MAX_JOINTS],
             timer: [0.0; MAX_JOINTS],
@@ -214,6 +224,23 @@ impl Startup {
             armed: [true; MAX_JOINTS],
             scale: [1.0; MAX_JOINTS],
         }
+    }
+
+    /// The model's gravity torque at this tick's estimate, for the load
+    /// term of the levels.
+    #[inline]
+    pub(crate) fn set_gravity(&mut self, g: &[f64; MAX_JOINTS]) {
+        for j in 0..self.n {
+            self.gravity[j] = g[j].abs();
+        }
+    }
+
+    /// Joint `j`'s levels (+, -) at this tick, the load term's included.
+    #[inline]
+    fn levels(&self, j: usize) -> (f64, f64) {
+        let (pos, neg) = self.level[j];
+        let l = self.load[j] * self.gravity[j];
+        (pos + l, neg + l)
     }
 
     /// A joint under the dither, at speed `v`: a slip is the speed above the
@@ -302,7 +329,7 @@ impl Startup {
             } else {
                 self.timer[j] = 0.0;
             }
-            let (pos, neg) = self.level[j];
+            let (pos, neg) = self.levels(j);
             let d = if self.dir[j] != 0.0 {
                 self.dir[j]
             } else {
@@ -333,7 +360,7 @@ impl Startup {
             return;
         }
         for j in 0..self.n {
-            let (pos, neg) = self.level[j];
+            let (pos, neg) = self.levels(j);
             let d = qd_ref[j];
             let a = if d > 0.0 {
                 pos

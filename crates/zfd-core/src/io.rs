@@ -8,7 +8,7 @@ use std::path::Path;
 
 use crate::drive::{DriveSource, DriveTrain};
 use crate::error::{ModelError, Result};
-use crate::friction::{JointFriction, Stribeck};
+use crate::friction::{FrictionThermal, JointFriction, Stribeck};
 use crate::inertial::Inertial;
 use crate::model::{JointLimits, MdhExtras, MdhJoint, MotorSpec, Robot};
 use crate::model_json::TreeSpec;
@@ -145,7 +145,10 @@ pub(crate) mod null_is_unbounded {
 /// level for negative velocity, a magnitude; default: `coulomb`) and
 /// `stribeck_static` / `stribeck_velocity` (breakaway level \[N*m\] and
 /// Stribeck velocity \[rad/s\]; `stribeck_static_negative` for the negative
-/// direction, default `stribeck_static`).
+/// direction, default `stribeck_static`) and `load` (the load coefficient
+/// `mu` of each joint, dimensionless, 0..=1: the Coulomb and static levels
+/// grow by `mu |G_j(q)|`, the joint's gravity torque; default none, see
+/// [`JointFriction::load`]).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FrictionSpec {
@@ -165,6 +168,14 @@ pub struct FrictionSpec {
     /// Stribeck velocities \[rad/s\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stribeck_velocity: Option<Vec<f64>>,
+    /// Load coefficients `mu` (dimensionless): Coulomb levels `Fc + mu |G_j(q)|`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub load: Option<Vec<f64>>,
+    /// The friction's thermal drift (one set for the arm; a plant's, not
+    /// the compensator's): `alpha`, `time_constant`, `capacity_per_nm`,
+    /// `max_drop`, all four ([`FrictionThermal`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thermal: Option<FrictionThermal>,
 }
 
 /// Drive trains in a model file.
@@ -227,6 +238,16 @@ impl ModelFile {
     /// \[rad or m\]: an MDH table's before the [`MAX_DOF`](crate::MAX_DOF)
     /// limit is checked, a tree form's after it.
     pub fn to_robot_locked(&self, locked: &[(&str, f64)]) -> Result<Robot> {
+        let mut r = self.to_robot_locked_cold(locked)?;
+        if let Some(th) = self.friction.as_ref().and_then(|f| f.thermal) {
+            th.validate()?;
+            r.friction_thermal = Some(th);
+        }
+        Ok(r)
+    }
+
+    /// [`ModelFile::to_robot_locked`] without the friction's thermal section.
+    fn to_robot_locked_cold(&self, locked: &[(&str, f64)]) -> Result<Robot> {
         if let Some(tree) = &self.tree {
             let r = self.tree_to_robot(tree)?;
             return if locked.is_empty() {
@@ -305,6 +326,7 @@ impl ModelFile {
                 &f.stribeck_static_negative,
             )?;
             opt("friction.stribeck_velocity", &f.stribeck_velocity)?;
+            opt("friction.load", &f.load)?;
             if f.stribeck_static.is_some() != f.stribeck_velocity.is_some() {
                 return Err(ModelError::Json(
                     "friction: stribeck_static and stribeck_velocity go together".into(),
@@ -329,6 +351,7 @@ impl ModelFile {
                                 }),
                                 _ => None,
                             },
+                            load: f.load.as_ref().map_or(0.0, |v| v[i]),
                         }
                     })
                     .collect(),
@@ -503,6 +526,12 @@ impl Robot {
             stribeck_static_negative: strib
                 .then(|| col(&|f| f.stribeck.map_or(f.coulomb_negative, |s| s.static_negative))),
             stribeck_velocity: strib.then(|| col(&|f| f.stribeck.map_or(1.0, |s| s.velocity))),
+            load: self
+                .friction
+                .iter()
+                .any(|f| f.load != 0.0)
+                .then(|| col(&|f| f.load)),
+            thermal: self.friction_thermal,
         }
     }
 }

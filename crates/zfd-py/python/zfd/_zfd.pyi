@@ -278,6 +278,10 @@ def simulate(
     tool: Union[PayloadArg, PathLike] = None,
     startup_comp: bool = False,
     estimator: str = "auto",
+    stribeck_ratio: float = 1.2,
+    load_friction: Optional[float] = None,
+    thermal: Optional[bool] = None,
+    thermal_speedup: Optional[float] = None,
 ) -> RawTrace: ...
 def read_mcap(path: PathLike) -> RawTrace: ...
 def scenarios() -> List[Tuple[str, float, str]]:
@@ -292,6 +296,7 @@ def identify(
     params: str = "auto",
     stribeck_velocity: Optional[float] = None,
     min_speed: float = 0.04,
+    friction_model: str = "standard",
 ) -> Tuple[str, str, str]:
     """(report JSON, identified model file JSON or None, report text)."""
     ...
