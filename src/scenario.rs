@@ -576,7 +576,7 @@ impl Scenario {
     /// The tracking reference of the friction sweep at `t` (stateless: the
     /// position is the closed-form integral of the velocity profile); for
     /// `friction-sweep-load`, the sweep at `q0`, the move to `load_pose`
-    /// over [`LOAD_MOVE`], the sweep at `load_pose`.
+    /// over `LOAD_MOVE`, the sweep at `load_pose`.
     pub fn sweep_reference(
         &self,
         t: f64,
