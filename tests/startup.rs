@@ -159,6 +159,24 @@ fn the_hold_margin_it_costs_is_measured() {
     assert!(!on.reached_target, "{on:?}");
 }
 
+/// An over-compensated joint (Coulomb gain 1.5) is the runaway detector's,
+/// as without start-up compensation: its level counts the gain as 1, so the
+/// dither does not start the arm at rest.
+#[test]
+fn an_over_compensated_joint_runs_away_as_without_it() {
+    let mut cfg = SimConfig::new(ScenarioKind::DragRelease).with_mode(Mode::GravityFriction);
+    cfg.gains.coulomb = 1.5;
+    cfg.gains.viscous = 1.5;
+    let off = run(&cfg, None, None).unwrap().summary;
+    cfg.startup = StartupConfig::on();
+    let on = run(&cfg, None, None).unwrap().summary;
+    assert_eq!(on.stopped_by, off.stopped_by, "{on:?}");
+    assert_eq!(
+        on.stopped_by.as_deref(),
+        Some("runaway on joint 2 (joint2)")
+    );
+}
+
 #[test]
 fn out_of_range_settings_are_refused() {
     for bad in [

@@ -46,9 +46,12 @@
 //! Conventions: `Fc(dir)` is the model's Coulomb level of the direction
 //! (`coulomb_positive` or `coulomb_negative`; the dither's crest in each
 //! direction uses that direction's), with its load term `mu |G_j(q)|` when
-//! the model has one (`JointFriction::load`, at the estimate's gravity). `kc` is the joint's Coulomb gain, so the mode `gravity` (kc =
-//! 0) has none. The torque is joint side \[N*m or N\], on the equation's
-//! torque side like the compensator's terms.
+//! the model has one (`JointFriction::load`, at the estimate's gravity).
+//! `kc` is the joint's Coulomb gain, so the mode `gravity` (kc = 0) has
+//! none, and a gain above 1 counts as 1 (it over-compensates sliding
+//! friction; at rest it would start the joint by itself). The torque is
+//! joint side \[N*m or N\], on the equation's torque side like the
+//! compensator's terms.
 //!
 //! Limits (docs/scenarios.md, Start-up compensation): the hold margin of
 //! a joint at rest against a torque error falls from `Fs` to `Fs - A`; a
@@ -202,7 +205,9 @@ impl Startup {
         let n = friction.len().min(MAX_JOINTS);
         if cfg.enabled {
             for j in 0..n {
-                let a = cfg.amplitude * kc[j];
+                // a gain above 1 over-compensates the sliding friction; at
+                // rest it would start the joint by itself
+                let a = cfg.amplitude * kc[j].clamp(0.0, 1.0);
                 level[j] = (
                     a * friction[j].coulomb_positive,
                     a * friction[j].coulomb_negative,
