@@ -159,6 +159,28 @@ fn the_hold_margin_it_costs_is_measured() {
     assert!(!on.reached_target, "{on:?}");
 }
 
+/// With the load term in the model (and the plant: `mu` = 0.1 on every
+/// joint, Coulomb levels `Fc + mu |G_j|`), the dither's level carries it:
+/// the start-up effort still falls by 60 % (paper arm, full mode).
+#[test]
+fn the_level_carries_the_models_load_term() {
+    let base = Robot::paper_arm();
+    let friction: Vec<_> = base
+        .friction()
+        .iter()
+        .map(|f| zfd_core::JointFriction { load: 0.1, ..*f })
+        .collect();
+    let robot = base.with_friction(&friction).unwrap();
+    let on = sim(&robot, ScenarioKind::DragJ2, Mode::Full, 0, true);
+    let off = sim(&robot, ScenarioKind::DragJ2, Mode::Full, 0, false);
+    let (e_on, e_off) = (on.startup_effort.unwrap(), off.startup_effort.unwrap());
+    println!("paper arm, mu 0.1: start-up effort {e_off:.3} -> {e_on:.3} N*m");
+    assert!(
+        on.reached_target && e_on <= 0.4 * e_off,
+        "{e_on} vs {e_off}"
+    );
+}
+
 /// An over-compensated joint (Coulomb gain 1.5) is the runaway detector's,
 /// as without start-up compensation: its level counts the gain as 1, so the
 /// dither does not start the arm at rest.

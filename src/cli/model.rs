@@ -146,6 +146,11 @@ fn show(r: &Robot) {
         "joint", "type", "limits [rad]", "v [r/s]", "tau[Nm]", "Fv", "Fc", "r", "Jm", "motor",
     );
     let types = r.joint_types();
+    // the friction's load term, where the model has one
+    let loads: Vec<(usize, f64)> = (0..r.dof())
+        .map(|j| (j, r.friction()[j].load))
+        .filter(|&(_, mu)| mu != 0.0)
+        .collect();
     for (j, name) in r.joint_names().iter().enumerate() {
         let l = r.limits()[j];
         let f = r.friction()[j];
@@ -164,6 +169,16 @@ fn show(r: &Robot) {
             d.rotor_inertia,
             d.motor.as_deref().unwrap_or("-"),
             r.drive_source()[j].name()
+        );
+    }
+    if !loads.is_empty() {
+        let list: Vec<String> = loads
+            .iter()
+            .map(|&(j, mu)| format!("{} {}", r.joint_names()[j], short(mu)))
+            .collect();
+        println!(
+            "  friction load term mu (Coulomb level Fc + mu |G_j(q)|): {}",
+            list.join(", ")
         );
     }
     for (name, m) in r.motors() {
