@@ -254,6 +254,7 @@ pub enum SafetyEvent {
 }
 
 mod reactions;
+mod start_up;
 
 /// The zero-force-drag controller. One [`Controller::step`] per period.
 #[derive(Debug)]
@@ -310,8 +311,6 @@ pub struct Controller {
     rotor_damping: JointArray,
     /// The start-up compensation.
     startup: Startup,
-    /// Each joint's inertia gain.
-    inertia_gain: JointArray,
     /// The diagonal of the mass matrix with the rotors, `M_jj`, at the
     /// last tick's estimate.
     inertia_diag: JointArray,
@@ -400,6 +399,7 @@ impl Controller {
         for j in 0..n {
             rotor_damping[j] = gear[j] * gear[j] * motors[j].params().viscous_loss;
         }
+        let startup = Startup::new(cfg.startup, model.friction(), comp.joint_gains());
         Ok(Self {
             n,
             comp,
@@ -439,12 +439,7 @@ impl Controller {
             nonlinear: [0.0; MAX_JOINTS],
             gravity_model: [0.0; MAX_JOINTS],
             rotor_damping,
-            startup: Startup::new(
-                cfg.startup,
-                model.friction(),
-                &joint_gain(&cfg, n, |g| g.coulomb),
-            ),
-            inertia_gain: joint_gain(&cfg, n, |g| g.inertia),
+            startup,
             inertia_diag: [0.0; MAX_JOINTS],
             cfg,
         })
@@ -502,18 +497,8 @@ impl Controller {
             return cmd;
         }
         let compensating = self.cfg.guiding == Guiding::Always || s.guide_button;
-        self.startup.set_gravity(&self.gravity_model);
-        if !tracking && compensating && self.phase == Phase::Normal {
-            self.start_up(&mut tau_joint, &mut tau_model);
-        } else if let (Some(r), Phase::Normal) = (reference, self.phase) {
-            let mut u = [0.0; MAX_JOINTS];
-            self.startup.track(&self.qd, &r.qd, &self.cfg.sign, &mut u);
-            for j in 0..self.n {
-                tau_joint[j] += u[j];
-                tau_model[j] += u[j];
-                self.nonlinear[j] += u[j];
-                self.telemetry.terms.coulomb[j] += u[j];
-            }
+        if self.cfg.startup.enabled && self.phase == Phase::Normal {
+            self.start_up(reference, compensating, &mut tau_joint, &mut tau_model);
         }
         if !tracking {
             self.estimate_external_torque(&tau_model, &delivered);
@@ -672,37 +657,6 @@ impl Controller {
             self.gravity_model[j] = terms.nominal_gravity[j];
         }
         true
-    }
-
-    /// The start-up compensation of the joints at rest ([`crate::startup`]):
-    /// added to the command, to the model's torque and to its `G + C qd + F`
-    /// (the model's friction at rest is the static friction that takes it
-    /// up), and to the telemetry's Coulomb term.
-    #[inline]
-    fn start_up(&mut self, tau_joint: &mut JointArray, tau_model: &mut JointArray) {
-        // the inertial torque the loop's gains leave: the loop's inertial
-        // terms less the model's (its torque without gravity and friction)
-        let mut unbalanced = [0.0; MAX_JOINTS];
-        let rec = &self.telemetry.terms;
-        let friction = self.comp.robot().friction();
-        for j in 0..self.n {
-            let v = self.qd[j];
-            let f = friction[j].viscous_torque(v) + friction[j].coulomb_torque(v, &self.cfg.sign);
-            let nominal = tau_model[j] - self.gravity_model[j] - f;
-            // less the joint's own acceleration's share, (ki - 1) M_jj qdd_j:
-            // given back at rest, it would cancel the joint's own inertia
-            let own = (self.inertia_gain[j] - 1.0) * self.inertia_diag[j] * self.qdd[j];
-            unbalanced[j] = rec.inertial[j] + rec.coriolis[j] + rec.rotor[j] - nominal - own;
-        }
-        let mut u = [0.0; MAX_JOINTS];
-        let (sign, dt) = (&self.cfg.sign, self.cfg.period);
-        self.startup.step(&self.qd, &unbalanced, sign, dt, &mut u);
-        for j in 0..self.n {
-            tau_joint[j] += u[j];
-            tau_model[j] += u[j];
-            self.nonlinear[j] += u[j];
-            self.telemetry.terms.coulomb[j] += u[j];
-        }
     }
 
     /// The joint torque the motors deliver through the gears, `r Te`, from
@@ -899,17 +853,6 @@ impl Controller {
         self.telemetry.tau_motor = tau_motor;
         flags
     }
-}
-
-/// One gain (`which`) of each of the first `n` joints.
-fn joint_gain(cfg: &ControllerConfig, n: usize, which: fn(&Gains) -> f64) -> JointArray {
-    let mut k = [which(&cfg.gains); MAX_JOINTS];
-    if let Some(g) = &cfg.joint_gains {
-        for (k, g) in k.iter_mut().zip(g).take(n) {
-            *k = which(g);
-        }
-    }
-    k
 }
 
 /// Checks a model can be driven by the loop (used by the CLI before a run):

@@ -61,7 +61,7 @@
 //! runaway detector then brakes it (over-compensation).
 
 use crate::MAX_JOINTS;
-use zfd_core::{JointFriction, SignModel};
+use zfd_core::{Gains, JointFriction, SignModel};
 
 /// Settings of the start-up compensation.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -198,8 +198,9 @@ const BACK_OFF: f64 = 0.8;
 const MIN_SCALE: f64 = 0.2;
 
 impl Startup {
-    /// The compensation of joints with `friction` and Coulomb gains `kc`.
-    pub(crate) fn new(cfg: StartupConfig, friction: &[JointFriction], kc: &[f64]) -> Self {
+    /// The compensation of joints with `friction` and `gains` (their
+    /// Coulomb gains).
+    pub(crate) fn new(cfg: StartupConfig, friction: &[JointFriction], gains: &[Gains]) -> Self {
         let mut level = [(0.0, 0.0); MAX_JOINTS];
         let mut load = [0.0; MAX_JOINTS];
         let n = friction.len().min(MAX_JOINTS);
@@ -207,7 +208,7 @@ impl Startup {
             for j in 0..n {
                 // a gain above 1 over-compensates the sliding friction; at
                 // rest it would start the joint by itself
-                let a = cfg.amplitude * kc[j].clamp(0.0, 1.0);
+                let a = cfg.amplitude * gains[j].coulomb.clamp(0.0, 1.0);
                 level[j] = (
                     a * friction[j].coulomb_positive,
                     a * friction[j].coulomb_negative,
@@ -382,10 +383,11 @@ impl Startup {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use zfd_core::Mode;
 
     fn startup() -> Startup {
         let f = [JointFriction::new(0.0, 2.0)];
-        Startup::new(StartupConfig::on(), &f, &[1.0])
+        Startup::new(StartupConfig::on(), &f, &[Gains::for_mode(Mode::Full)])
     }
 
     const SIGN: SignModel = SignModel::Tanh {
@@ -491,8 +493,8 @@ mod tests {
         let mut tau = [0.0; MAX_JOINTS];
         let qd = [0.0; MAX_JOINTS];
         for s in [
-            &mut Startup::new(StartupConfig::off(), &f, &[1.0]),
-            &mut Startup::new(StartupConfig::on(), &f, &[0.0]),
+            &mut Startup::new(StartupConfig::off(), &f, &[Gains::for_mode(Mode::Full)]),
+            &mut Startup::new(StartupConfig::on(), &f, &[Gains::for_mode(Mode::Gravity)]),
         ] {
             for _ in 0..100 {
                 s.step(&qd, &ZERO, &SIGN, 1e-4, &mut tau);
