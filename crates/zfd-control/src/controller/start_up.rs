@@ -53,8 +53,11 @@ impl Controller {
         let gains = self.comp.joint_gains();
         for j in 0..self.n {
             let v = self.qd[j];
-            let f = friction[j].viscous_torque(v) + friction[j].coulomb_torque(v, &self.cfg.sign);
-            let nominal = tau_model[j] - self.gravity_model[j] - f;
+            // the model's friction as the compensator has it, load term included
+            let g = self.gravity_model[j];
+            let f = friction[j].viscous_torque(v)
+                + friction[j].coulomb_torque_loaded(v, &self.cfg.sign, g);
+            let nominal = tau_model[j] - g - f;
             let own = (gains[j].inertia - 1.0) * self.inertia_diag[j] * self.qdd[j];
             unbalanced[j] = rec.inertial[j] + rec.coriolis[j] + rec.rotor[j] - nominal - own;
         }
