@@ -1,16 +1,16 @@
 //! Cost of MCAP logging per control tick.
 //!
-//! * `log/record_all_channels/paper-arm`: one [`McapLogger::log`] call at
-//!   decimation 1 with zstd chunks, all channels (five per-tick JSON
-//!   messages, FK of the true `q` and one `/tf` message per link), for the
-//!   paper arm. The records cycle through 10 000 pre-made ticks of a
-//!   sinusoidal motion (so zstd sees realistic, varying numbers), their tick
-//!   and time incrementing. The file goes to a temp dir; every 100 000 ticks
-//!   it is finished (untimed) and removed, to bound disk use.
+//! * `log/record_all_channels/paper-arm`: one [`McapLogger::log`] call with
+//!   every channel at every tick, lz4 chunks (six protobuf messages: five
+//!   per-tick ones and `/tf` with FK of the true `q`), for the paper arm.
+//!   The records cycle through 10 000 pre-made ticks of a sinusoidal motion
+//!   (so lz4 sees realistic, varying numbers), their tick and time
+//!   incrementing. The file goes to a temp dir; every 100 000 ticks it is
+//!   finished (untimed) and removed, to bound disk use.
 //! * `log/record_all_channels_uncompressed/paper-arm`: the same without
-//!   compression (the JSON + FK part alone).
-//! * `log/record_decimated_10/paper-arm`: decimation 10 (the mean cost per
-//!   tick when one in ten is logged).
+//!   compression (the encoding and FK alone).
+//! * `log/record_default/paper-arm`: the default rates (joint states every
+//!   tick, zfd's channels every 10th, `/tf` every 100th).
 //!
 //! [`McapLogger::log`] only queues the record for the logger's writer
 //! thread, so the timed span runs from [`McapLogger::create`] to the end of
@@ -25,7 +25,7 @@ use std::time::{Duration, Instant};
 
 use criterion::measurement::WallTime;
 use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion};
-use zfd::{LogOptions, McapLogger, RunInfo, TickRecord};
+use zfd::{LogCompression, LogOptions, McapLogger, RunInfo, TickRecord};
 use zfd_core::Robot;
 
 const RING: usize = 10_000;
@@ -113,30 +113,22 @@ fn logging(c: &mut Criterion) {
     let mut g = c.benchmark_group("log");
     g.sample_size(10);
     let c = &mut g;
-    bench_log(
-        c,
-        "record_all_channels/paper-arm",
-        &robot,
-        LogOptions::default(),
-    );
+    let all = LogOptions {
+        diag_decimate: 1,
+        tf_decimate: 1,
+        ..Default::default()
+    };
+    bench_log(c, "record_all_channels/paper-arm", &robot, all);
     bench_log(
         c,
         "record_all_channels_uncompressed/paper-arm",
         &robot,
         LogOptions {
-            compression: false,
-            ..Default::default()
+            compression: LogCompression::None,
+            ..all
         },
     );
-    bench_log(
-        c,
-        "record_decimated_10/paper-arm",
-        &robot,
-        LogOptions {
-            decimate: 10,
-            ..Default::default()
-        },
-    );
+    bench_log(c, "record_default/paper-arm", &robot, LogOptions::default());
     g.finish();
 }
 

@@ -5,10 +5,11 @@
 //! runs a simulation of exactly that many ticks of drag-j2 (setup, a few
 //! microseconds, is included but spread over thousands of ticks).
 //!
-//! With logging, the span runs from `McapLogger::create` to the end of
-//! `finish`: the logger's writer and zstd threads work beside the loop's, so
-//! on a 2-core machine the figure is bounded by the three threads' total CPU
-//! when the cores are shared.
+//! With logging (every channel at every tick: `/joint_states`, zfd's four
+//! channels and `/tf`, protobuf, lz4), the span runs from `McapLogger::create`
+//! to the end of `finish`: the logger's writer thread works beside the
+//! loop's, so on a 2-core machine the figure is the slower of the two
+//! threads when the cores are free.
 
 use std::time::{Duration, Instant};
 
@@ -55,8 +56,12 @@ fn bench(c: &mut Criterion) {
             };
             let mut total = Duration::ZERO;
             let t0 = Instant::now();
-            let logger =
-                McapLogger::create(&path, &cfg.robot, &info, LogOptions::default()).unwrap();
+            let every_tick = LogOptions {
+                diag_decimate: 1,
+                tf_decimate: 1,
+                ..LogOptions::default()
+            };
+            let logger = McapLogger::create(&path, &cfg.robot, &info, every_tick).unwrap();
             let mut sink = Sink(logger);
             std::hint::black_box(run(&cfg, Some(&mut sink), None).unwrap().summary.ticks);
             sink.0.finish(None).unwrap();

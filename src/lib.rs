@@ -42,7 +42,11 @@ pub use hardware::PlantTruth;
 pub use hardware::{
     stiff_substeps, Mismatch, PlantOptions, SensorNoise, VirtualHardware, STIFF_STEP_LIMIT,
 };
-pub use log::{read_log, LogError, LogOptions, LogStats, LoggedRun, McapLogger, RunInfo};
+pub use log::proto;
+pub use log::{
+    read_log, LogCompression, LogError, LogFormat, LogOptions, LogStats, LoggedRun, McapLogger,
+    RunInfo,
+};
 pub use options::{load_tool, OptionsError, PerJoint, SimOptions};
 pub use plant_friction::{FrictionEffects, Thermal, ThermalSetting, MAX_STRIBECK_RATIO};
 pub use preflight::{check_inertia_at, PIVOT_TOLERANCE};

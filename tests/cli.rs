@@ -151,6 +151,8 @@ fn same_seed_same_log() {
             seed,
             "--decimate",
             "5",
+            "--log-start",
+            "2026-01-01T00:00:00Z",
             "--out",
             p.to_str().unwrap(),
         ]);
@@ -371,22 +373,23 @@ fn cli_log_has_the_expected_channels_and_counts() {
             .as_ref()
             .map(|s| s.name.clone())
             .unwrap_or_default();
-        assert_eq!(ch.message_encoding, "json", "{}", ch.topic);
+        assert_eq!(ch.message_encoding, "protobuf", "{}", ch.topic);
         per_topic.insert(ch.topic.clone(), (schema, n));
     }
     let per_tick = (0.5 * 10_000.0 / 4.0) as u64; // 1250
-    for topic in [
-        "/joint_states",
-        "/joint_estimate",
-        "/compensator",
-        "/motors",
-        "/operator",
-    ] {
-        assert_eq!(per_topic[topic].1, per_tick, "{topic}");
+    assert_eq!(
+        per_topic["/joint_states"],
+        ("foxglove.JointStates".to_string(), per_tick)
+    );
+    // the defaults at a logged rate of 2.5 kHz: zfd's channels every 3rd
+    // logged tick (833 Hz, the highest up to 1 kHz that divides 2.5 kHz),
+    // /tf every 25th (100 Hz)
+    for topic in ["/joint_estimate", "/compensator", "/motors", "/operator"] {
+        assert_eq!(per_topic[topic].1, per_tick.div_ceil(3), "{topic}");
     }
     assert_eq!(
         per_topic["/tf"],
-        ("foxglove.FrameTransform".to_string(), per_tick * 6)
+        ("foxglove.FrameTransforms".to_string(), per_tick / 25)
     );
     assert_eq!(per_topic["/robot_description"].1, 1);
     assert!(

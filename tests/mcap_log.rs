@@ -4,7 +4,10 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-use zfd::{read_log, LogError, LogOptions, McapLogger, RunInfo, TickRecord, MAX_JOINTS};
+use zfd::{
+    read_log, LogCompression, LogError, LogFormat, LogOptions, McapLogger, RunInfo, TickRecord,
+    MAX_JOINTS,
+};
 use zfd_core::{fk, Robot, Workspace};
 
 /// A fresh directory for one test.
@@ -106,20 +109,49 @@ fn counts(data: &[u8]) -> BTreeMap<String, u64> {
         .collect()
 }
 
+/// 2026-01-01T00:00:00Z in ns since the Unix epoch: a fixed log start.
+const START: u64 = 1_767_225_600_000_000_000;
+
+/// Every channel at every tick, from a fixed start.
+fn every_tick() -> LogOptions {
+    LogOptions {
+        diag_decimate: 1,
+        tf_decimate: 1,
+        start_ns: Some(START),
+        ..LogOptions::default()
+    }
+}
+
+/// The `/tf` pairs a robot's URDF declares: (parent link, child link) of
+/// every `<joint>`.
+fn urdf_joints(urdf: &str) -> BTreeSet<(String, String)> {
+    let doc = roxmltree::Document::parse(urdf).unwrap();
+    doc.descendants()
+        .filter(|n| n.has_tag_name("joint") && n.parent().is_some_and(|p| p.has_tag_name("robot")))
+        .map(|j| {
+            let link = |tag: &str| {
+                j.children()
+                    .find(|c| c.has_tag_name(tag))
+                    .and_then(|c| c.attribute("link"))
+                    .unwrap()
+                    .to_string()
+            };
+            (link("parent"), link("child"))
+        })
+        .collect()
+}
+
 #[test]
 fn structure_read_with_the_mcap_crate() {
+    use prost::Message as _;
+    use zfd::proto::{foxglove, zfd as pb};
     let robot = Robot::paper_arm();
     let dir = tmp_dir("structure");
     let path = dir.join("run.mcap");
     let recs = synth(&robot, 1000);
-    let log = McapLogger::create(&path, &robot, &info(), LogOptions::default()).unwrap();
-    let frames: Vec<String> = log.tf_frames().iter().map(|s| s.to_string()).collect();
-    drop(log);
-    assert!(!frames.is_empty());
-    let stats = write(&path, &robot, &recs, LogOptions::default());
+    let stats = write(&path, &robot, &recs, every_tick());
     assert_eq!(stats.ticks_logged, 1000);
-    let l = frames.len() as u64;
-    assert_eq!(stats.messages, 1 + 1000 * (5 + l));
+    assert_eq!(stats.messages, 1 + 1000 * 6);
     assert!(!dir.join("run.mcap.partial").exists());
     let data = std::fs::read(&path).unwrap();
     assert_eq!(stats.bytes, data.len() as u64);
@@ -127,22 +159,29 @@ fn structure_read_with_the_mcap_crate() {
     let summary = mcap::Summary::read(&data).unwrap().expect("summary");
     let mut schemas = BTreeMap::new();
     for c in summary.channels.values() {
-        assert_eq!(c.message_encoding, "json", "{}", c.topic);
+        assert_eq!(c.message_encoding, "protobuf", "{}", c.topic);
         let s = c.schema.as_ref().expect("schema");
-        assert_eq!(s.encoding, "jsonschema", "{}", c.topic);
-        let schema: serde_json::Value = serde_json::from_slice(&s.data).unwrap();
-        assert_eq!(schema["type"], "object", "{}", c.topic);
-        assert!(schema["properties"]["timestamp"].is_object() || c.topic == "/robot_description");
+        assert_eq!(s.encoding, "protobuf", "{}", c.topic);
+        // MCAP's protobuf profile: a FileDescriptorSet holding the message
+        let fds = prost_types::FileDescriptorSet::decode(&s.data[..]).unwrap();
+        let (pkg, msg) = s.name.split_once('.').unwrap();
+        assert!(
+            fds.file
+                .iter()
+                .any(|f| f.package() == pkg && f.message_type.iter().any(|m| m.name() == msg)),
+            "{}",
+            s.name
+        );
         schemas.insert(c.topic.clone(), s.name.clone());
     }
     let expect: BTreeMap<String, String> = [
-        ("/joint_states", "zfd.JointStates"),
+        ("/joint_states", "foxglove.JointStates"),
         ("/joint_estimate", "zfd.JointEstimate"),
         ("/compensator", "zfd.Compensator"),
         ("/motors", "zfd.Motors"),
         ("/operator", "zfd.Operator"),
-        ("/tf", "foxglove.FrameTransform"),
-        ("/robot_description", "zfd.RobotDescription"),
+        ("/tf", "foxglove.FrameTransforms"),
+        ("/robot_description", "foxglove.RobotDescription"),
     ]
     .into_iter()
     .map(|(a, b)| (a.to_string(), b.to_string()))
@@ -153,12 +192,11 @@ fn structure_read_with_the_mcap_crate() {
     for t in PER_TICK {
         assert_eq!(c[t], 1000, "{t}");
     }
-    assert_eq!(c["/tf"], 1000 * l);
+    assert_eq!(c["/tf"], 1000);
     assert_eq!(c["/robot_description"], 1);
-    // Chunks are zstd-compressed.
     assert!(!summary.chunk_indexes.is_empty());
     for ci in &summary.chunk_indexes {
-        assert_eq!(ci.compression, "zstd");
+        assert_eq!(ci.compression, "lz4");
     }
 
     // Attachment and metadata.
@@ -178,140 +216,197 @@ fn structure_read_with_the_mcap_crate() {
     let run = &meta["zfd.run"];
     assert_eq!(run["status"], "complete");
     assert_eq!(run["scenario"], "synthetic");
-    assert_eq!(run["mode"], "full");
     assert_eq!(run["seed"], "42");
     assert_eq!(run["duration_s"], "0.1");
-    assert_eq!(run["options_json"], "{\"decimate\":1}");
+    assert_eq!(run["format"], "protobuf");
+    assert_eq!(run["compression"], "lz4");
+    assert_eq!(run["log_start_ns"], START.to_string());
     assert_eq!(meta["zfd.summary"]["json"], "{\"max_tracking_error\":0.01}");
 
-    // Every message is JSON; times, sequence numbers and content check out.
+    // Times, sequence numbers (one counter per channel) and content.
     let mut ws = Workspace::new(&robot);
-    let mut seen = BTreeMap::<String, u64>::new();
-    let mut child_frames = BTreeSet::new();
+    let mut seq = BTreeMap::<String, u32>::new();
+    let urdf_pairs = urdf_joints(&robot.to_urdf());
     for m in mcap::MessageStream::new(&data).unwrap() {
         let m = m.unwrap();
-        let v: serde_json::Value =
-            serde_json::from_slice(&m.data).unwrap_or_else(|e| panic!("{}: {e}", m.channel.topic));
         let topic = m.channel.topic.as_str();
-        *seen.entry(topic.into()).or_default() += 1;
+        let k = seq.entry(topic.into()).or_default();
+        assert_eq!(m.sequence, *k, "{topic}");
+        *k += 1;
         assert_eq!(m.log_time, m.publish_time);
         if topic == "/robot_description" {
-            assert_eq!(m.log_time, 0);
-            assert_eq!(v["data"].as_str().unwrap(), robot.to_urdf());
+            assert_eq!(m.log_time, START);
+            let d = foxglove::RobotDescription::decode(&m.data[..]).unwrap();
+            assert_eq!(d.format, "urdf");
+            assert_eq!(d.data, robot.to_urdf().as_bytes());
             continue;
         }
-        let seq = m.sequence as usize;
-        let rec = &recs[seq];
-        let ns = (rec.t * 1e9).round() as u64;
-        assert_eq!(m.log_time, ns);
-        assert_eq!(v["timestamp"]["sec"].as_u64().unwrap(), ns / 1_000_000_000);
-        assert_eq!(v["timestamp"]["nsec"].as_u64().unwrap(), ns % 1_000_000_000);
+        let rec = &recs[m.sequence as usize];
+        let ns = START + (rec.t * 1e9).round() as u64;
+        assert_eq!(m.log_time, ns, "{topic}");
+        let ts = |t: Option<prost_types::Timestamp>| {
+            let t = t.unwrap();
+            t.seconds as u64 * 1_000_000_000 + t.nanos as u64
+        };
         match topic {
             "/joint_states" => {
-                let names: Vec<&str> = v["name"]
-                    .as_array()
-                    .unwrap()
-                    .iter()
-                    .map(|s| s.as_str().unwrap())
-                    .collect();
+                let js = foxglove::JointStates::decode(&m.data[..]).unwrap();
+                assert_eq!(ts(js.timestamp), ns);
+                let names: Vec<&str> = js.joints.iter().map(|j| j.name.as_str()).collect();
                 assert_eq!(names, robot.joint_names());
-                assert_eq!(v["position"].as_array().unwrap().len(), 6);
-                assert_eq!(v["velocity"].as_array().unwrap().len(), 6);
-                assert_eq!(v["effort"].as_array().unwrap().len(), 6);
+                for (j, s) in js.joints.iter().enumerate() {
+                    assert_eq!(s.position, Some(rec.q[j]));
+                    assert_eq!(s.velocity, Some(rec.qd[j]));
+                    assert_eq!(s.effort, Some(rec.tau_joint[j]));
+                    assert_eq!(s.acceleration, None, "not measured: absent");
+                }
+            }
+            "/compensator" => {
+                let c = pb::Compensator::decode(&m.data[..]).unwrap();
+                assert_eq!((c.tick, c.t, ts(c.timestamp)), (rec.tick, rec.t, ns));
+                assert_eq!(c.gravity, rec.terms.gravity[..6]);
             }
             "/tf" => {
-                let child = v["child_frame_id"].as_str().unwrap();
-                child_frames.insert(child.to_string());
-                assert_eq!(
-                    v["parent_frame_id"].as_str().unwrap(),
-                    robot.frames()[robot.dof()].name
-                );
-                let q: Vec<f64> = ["x", "y", "z", "w"]
+                let tf = foxglove::FrameTransforms::decode(&m.data[..]).unwrap();
+                let pairs: BTreeSet<(String, String)> = tf
+                    .transforms
                     .iter()
-                    .map(|k| v["rotation"][k].as_f64().unwrap())
+                    .map(|t| (t.parent_frame_id.clone(), t.child_frame_id.clone()))
                     .collect();
-                let norm = q.iter().map(|x| x * x).sum::<f64>().sqrt();
-                assert!((norm - 1.0).abs() < 1e-6); // f32 text
-                                                    // Compare with FK (rotation through nalgebra's quaternion).
+                assert_eq!(pairs, urdf_pairs, "every (parent, child) a joint of the URDF");
                 let poses = fk(&robot, &mut ws, &rec.q[..6]).unwrap();
-                let fi = robot.frame_index(child).unwrap();
-                let p = &poses[fi];
-                let tr = [
-                    v["translation"]["x"].as_f64().unwrap(),
-                    v["translation"]["y"].as_f64().unwrap(),
-                    v["translation"]["z"].as_f64().unwrap(),
-                ];
-                for i in 0..3 {
-                    assert!((tr[i] - p.translation[i]).abs() < 1e-6);
+                for t in &tf.transforms {
+                    assert_eq!(ts(t.timestamp), ns);
+                    let p = &poses[robot.frame_index(&t.parent_frame_id).unwrap()];
+                    let c = &poses[robot.frame_index(&t.child_frame_id).unwrap()];
+                    let (x, q) = (t.translation.unwrap(), t.rotation.unwrap());
+                    let r = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                        q.w, q.x, q.y, q.z,
+                    ));
+                    // the child's pose composed onto the parent's is FK's
+                    let pos = p.rotation * nalgebra::Vector3::new(x.x, x.y, x.z) + p.translation;
+                    assert!((pos - c.translation).amax() < 1e-12);
+                    let rot = p.rotation * r.to_rotation_matrix().matrix();
+                    assert!((rot - c.rotation).amax() < 1e-12);
                 }
-                let uq = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-                    q[3], q[0], q[1], q[2],
-                ));
-                let r = uq.to_rotation_matrix();
-                assert!((r.matrix() - p.rotation).amax() < 1e-6);
             }
             _ => assert!(PER_TICK.contains(&topic), "unexpected topic {topic}"),
         }
     }
-    assert_eq!(seen["/tf"], 1000 * l);
-    assert_eq!(child_frames.len(), frames.len());
+}
+
+/// A stock URDF arm (the UR10 of example-robot-data, with its fixed
+/// joints): `/tf`'s pairs are its URDF's joints, at the `/tf` rate.
+#[test]
+fn tf_follows_the_urdf_of_another_arm() {
+    use prost::Message as _;
+    let robot = Robot::from_urdf_file(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/ur10_robot.urdf"),
+    )
+    .unwrap();
+    let dir = tmp_dir("ur10");
+    let path = dir.join("run.mcap");
+    let recs = synth(&robot, 300);
+    write(&path, &robot, &recs, LogOptions::default());
+    let data = std::fs::read(&path).unwrap();
+    let c = counts(&data);
+    assert_eq!(c["/joint_states"], 300);
+    assert_eq!(c["/joint_estimate"], 30, "zfd's channels at 1 kHz by default");
+    assert_eq!(c["/tf"], 3, "/tf at 100 Hz by default");
+    let want = urdf_joints(&robot.to_urdf());
+    assert!(want.len() > robot.dof(), "the UR10 has fixed joints too");
+    for m in mcap::MessageStream::new(&data).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic == "/tf" {
+            let tf = zfd::proto::foxglove::FrameTransforms::decode(&m.data[..]).unwrap();
+            let got: BTreeSet<(String, String)> = tf
+                .transforms
+                .iter()
+                .map(|t| (t.parent_frame_id.clone(), t.child_frame_id.clone()))
+                .collect();
+            assert_eq!(got, want);
+        }
+        // the wall clock when no start is given: after 2020
+        assert!(m.log_time > 1_577_836_800_000_000_000);
+    }
+    let back = read_log(&path).unwrap();
+    assert_eq!(back.records.len(), 300);
+    assert_eq!(back.records[10].q, recs[10].q);
+    assert_eq!(back.records[10].q_est, recs[10].q_est);
+    assert!(back.records[11].q_est[0].is_nan(), "not logged at tick 11: NaN");
+    assert_eq!(back.records[11].q, recs[11].q);
+    assert_eq!(back.records[11].tick, 11);
 }
 
 #[test]
 fn read_log_round_trips_exactly() {
     let robot = Robot::paper_arm();
     let dir = tmp_dir("roundtrip");
-    let path = dir.join("run.mcap");
     let recs = synth(&robot, 1000);
-    write(&path, &robot, &recs, LogOptions::default());
-    let run = read_log(&path).unwrap();
-    assert_eq!(run.joint_names, robot.joint_names());
-    assert_eq!(run.records.len(), recs.len());
-    for (a, b) in run.records.iter().zip(&recs) {
-        assert_eq!(a, b, "tick {}", b.tick);
-        // -0.0 keeps its sign.
-        assert!(a.u_d[0].is_sign_negative());
+    for (name, format, compression) in [
+        ("lz4.mcap", LogFormat::Protobuf, LogCompression::Lz4),
+        ("zstd.mcap", LogFormat::Protobuf, LogCompression::Zstd),
+        ("plain.mcap", LogFormat::Protobuf, LogCompression::None),
+        ("json.mcap", LogFormat::Json, LogCompression::Lz4),
+    ] {
+        let path = dir.join(name);
+        let opts = LogOptions {
+            format,
+            compression,
+            ..every_tick()
+        };
+        write(&path, &robot, &recs, opts);
+        let run = read_log(&path).unwrap();
+        assert_eq!(run.joint_names, robot.joint_names());
+        assert_eq!(run.records.len(), recs.len());
+        for (a, b) in run.records.iter().zip(&recs) {
+            assert_eq!(a, b, "{name}: tick {}", b.tick);
+            // -0.0 keeps its sign.
+            assert!(a.u_d[0].is_sign_negative());
+        }
+        assert_eq!(run.run["status"], "complete");
+        assert_eq!(
+            run.summary_json.as_deref(),
+            Some("{\"max_tracking_error\":0.01}")
+        );
+        assert_eq!(run.urdf.as_deref(), Some(robot.to_urdf().as_str()));
+        let data = std::fs::read(&path).unwrap();
+        let summary = mcap::Summary::read(&data).unwrap().unwrap();
+        let want = match compression {
+            LogCompression::None => "",
+            c => <&str>::from(c),
+        };
+        assert!(summary.chunk_indexes.iter().all(|c| c.compression == want));
     }
-    assert_eq!(run.run["status"], "complete");
-    assert_eq!(
-        run.summary_json.as_deref(),
-        Some("{\"max_tracking_error\":0.01}")
-    );
-    assert_eq!(run.urdf.as_deref(), Some(robot.to_urdf().as_str()));
-
-    // Uncompressed files read the same.
-    let path2 = dir.join("plain.mcap");
-    write(
-        &path2,
-        &robot,
-        &recs[..100],
-        LogOptions {
-            decimate: 1,
-            compression: false,
-        },
-    );
-    let plain = read_log(&path2).unwrap();
-    assert_eq!(plain.records, recs[..100]);
-    let data = std::fs::read(&path2).unwrap();
-    let summary = mcap::Summary::read(&data).unwrap().unwrap();
-    assert!(summary
-        .chunk_indexes
-        .iter()
-        .all(|c| c.compression.is_empty()));
 }
 
+/// NaN and infinities: protobuf doubles carry them as they are; JSON
+/// writes `null`, read back as NaN.
 #[test]
-fn non_finite_values_are_null() {
+fn non_finite_values() {
     let robot = Robot::paper_arm();
     let dir = tmp_dir("nonfinite");
-    let path = dir.join("run.mcap");
     let mut recs = synth(&robot, 3);
     recs[1].qd[2] = f64::NAN;
     recs[1].u_q[0] = f64::INFINITY;
-    recs[2].q[0] = f64::NAN; // FK fails: the poses are null
+    recs[2].q[0] = f64::NAN; // FK fails: the poses are NaN
     recs[2].force_operator[1] = f64::NEG_INFINITY;
-    write(&path, &robot, &recs, LogOptions::default());
-    let data = std::fs::read(&path).unwrap();
+    let pb = dir.join("pb.mcap");
+    write(&pb, &robot, &recs, every_tick());
+    let back = read_log(&pb).unwrap();
+    assert!(back.records[1].qd[2].is_nan());
+    assert_eq!(back.records[1].u_q[0], f64::INFINITY);
+    assert!(back.records[2].q[0].is_nan());
+    assert_eq!(back.records[2].force_operator[1], f64::NEG_INFINITY);
+    assert_eq!(back.records[0], recs[0]);
+
+    let js = dir.join("json.mcap");
+    let opts = LogOptions {
+        format: LogFormat::Json,
+        ..every_tick()
+    };
+    write(&js, &robot, &recs, opts);
+    let data = std::fs::read(&js).unwrap();
     let mut nulls = 0;
     for m in mcap::MessageStream::new(&data).unwrap() {
         let m = m.unwrap();
@@ -319,15 +414,11 @@ fn non_finite_values_are_null() {
         serde_json::from_str::<serde_json::Value>(text).unwrap();
         nulls += text.matches("null").count();
     }
-    let l = McapLogger::create(&dir.join("x.mcap"), &robot, &info(), LogOptions::default())
-        .unwrap()
-        .tf_frames()
-        .len();
-    assert_eq!(nulls, 4 + 7 * l);
-    let back = read_log(&path).unwrap();
+    let tf_pairs = urdf_joints(&robot.to_urdf()).len();
+    assert_eq!(nulls, 4 + 7 * tf_pairs);
+    let back = read_log(&js).unwrap();
     assert!(back.records[1].qd[2].is_nan());
     assert!(back.records[1].u_q[0].is_nan());
-    assert!(back.records[2].q[0].is_nan());
     assert!(back.records[2].force_operator[1].is_nan());
     assert_eq!(back.records[0], recs[0]);
 }
@@ -340,29 +431,61 @@ fn decimation_counts() {
     let recs = synth(&robot, 1000);
     let opts = LogOptions {
         decimate: 7,
+        diag_decimate: 14,
+        tf_decimate: 70,
         ..Default::default()
     };
     let mut log = McapLogger::create(&path, &robot, &info(), opts).unwrap();
-    let l = log.tf_frames().len() as u64;
     for r in &recs {
         log.log(r).unwrap();
     }
-    let expected = 1000u64.div_ceil(7);
-    assert_eq!(expected, 143);
-    assert_eq!(log.ticks_logged(), expected);
-    assert_eq!(log.messages_written(), 1 + expected * (5 + l));
+    let (js, diag, tf) = (1000u64.div_ceil(7), 1000u64.div_ceil(14), 1000u64.div_ceil(70));
+    assert_eq!((js, diag, tf), (143, 72, 15));
+    assert_eq!(log.ticks_logged(), js);
+    assert_eq!(log.messages_written(), 1 + js + 4 * diag + tf);
     log.finish(None).unwrap();
     let data = std::fs::read(&path).unwrap();
     let c = counts(&data);
-    for t in PER_TICK {
-        assert_eq!(c[t], expected, "{t}");
+    assert_eq!(c["/joint_states"], js);
+    for t in &PER_TICK[1..] {
+        assert_eq!(c[*t], diag, "{t}");
     }
-    assert_eq!(c["/tf"], expected * l);
+    assert_eq!(c["/tf"], tf);
     let back = read_log(&path).unwrap();
-    let kept: Vec<TickRecord> = recs.iter().copied().step_by(7).collect();
-    assert_eq!(back.records, kept);
+    assert_eq!(back.records.len(), js as usize);
+    for (a, b) in back.records.iter().zip(recs.iter().step_by(7)) {
+        assert_eq!(a.tick, b.tick);
+        assert_eq!(a.q, b.q);
+        if b.tick % 14 == 0 {
+            assert_eq!(a, b);
+        } else {
+            assert!(a.i_q[0].is_nan() && a.tau_operator[5].is_nan());
+        }
+    }
     assert_eq!(back.summary_json, None);
     assert_eq!(back.run["decimate"], "7");
+    // The other channels' decimations must be multiples of `decimate`.
+    let bad = LogOptions {
+        decimate: 7,
+        diag_decimate: 14,
+        tf_decimate: 100,
+        ..Default::default()
+    };
+    let e = McapLogger::create(&dir.join("bad.mcap"), &robot, &info(), bad).unwrap_err();
+    assert!(matches!(e, LogError::BadDecimation { every: 100, .. }), "{e:?}");
+    // /tf and zfd's channels can be left out.
+    let none = LogOptions {
+        diag_decimate: 0,
+        tf_decimate: 0,
+        ..Default::default()
+    };
+    let p2 = dir.join("js-only.mcap");
+    write(&p2, &robot, &recs[..50], none);
+    let c = counts(&std::fs::read(&p2).unwrap());
+    assert_eq!(c.keys().collect::<Vec<_>>(), ["/joint_states", "/robot_description"]);
+    let back = read_log(&p2).unwrap();
+    assert_eq!(back.records[49].tick, 49);
+    assert!((back.records[49].t - recs[49].t).abs() < 1e-9);
 }
 
 #[test]
@@ -373,7 +496,7 @@ fn drop_without_finish_leaves_a_readable_file() {
     let partial = dir.join("run.mcap.partial");
     let recs = synth(&robot, 250);
     let result = std::panic::catch_unwind(|| {
-        let mut log = McapLogger::create(&path, &robot, &info(), LogOptions::default()).unwrap();
+        let mut log = McapLogger::create(&path, &robot, &info(), every_tick()).unwrap();
         for r in &recs[..123] {
             log.log(r).unwrap();
         }
@@ -475,8 +598,8 @@ fn identical_runs_give_identical_bytes() {
     let recs = synth(&robot, 20000);
     let a = dir.join("a.mcap");
     let b = dir.join("b.mcap");
-    write(&a, &robot, &recs, LogOptions::default());
-    write(&b, &robot, &recs, LogOptions::default());
+    write(&a, &robot, &recs, every_tick());
+    write(&b, &robot, &recs, every_tick());
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
 }
 
@@ -492,6 +615,8 @@ fn sample_file_for_other_readers() {
     let recs = synth(&robot, 2000);
     let opts = LogOptions {
         decimate: 10,
+        diag_decimate: 10,
+        tf_decimate: 10,
         ..Default::default()
     };
     let stats = write(Path::new(&out), &robot, &recs, opts);
@@ -508,7 +633,7 @@ fn logger_moves_between_threads_and_loses_nothing() {
     let dir = tmp_dir("threads");
     let path = dir.join("run.mcap");
     let recs = synth(&robot, 5000);
-    let log = McapLogger::create(&path, &robot, &info(), LogOptions::default()).unwrap();
+    let log = McapLogger::create(&path, &robot, &info(), every_tick()).unwrap();
     let recs2 = recs.clone();
     let stats = std::thread::spawn(move || {
         let mut log = log;
@@ -563,4 +688,23 @@ fn create_error_names_the_callers_path() {
         text.starts_with(&path.display().to_string()) && !text.contains(".partial"),
         "{text}"
     );
+}
+
+/// A log of zfd before the protobuf logs (JSON, `zfd.JointStates`, one
+/// `foxglove.FrameTransform` per link; tests/data/README.md) is still read.
+#[test]
+fn legacy_json_logs_are_still_read() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/legacy-json-log.mcap");
+    let run = read_log(&path).unwrap();
+    assert_eq!(run.joint_names, Robot::paper_arm().joint_names());
+    let ticks: Vec<u64> = run.records.iter().map(|r| r.tick).collect();
+    assert_eq!(ticks, [0, 5, 10, 15, 20, 25, 30, 35, 40, 45]);
+    assert!(run.complete.iter().all(|&c| c));
+    for r in &run.records {
+        assert_eq!(r.n, 6);
+        assert!((r.t - r.tick as f64 * 1e-4).abs() < 1e-15);
+        assert!(r.q[..6].iter().chain(&r.i_q[..6]).all(|x| x.is_finite()));
+    }
+    assert_eq!(run.run["status"], "complete");
+    assert!(run.summary_json.unwrap().contains("drag-j2"));
 }

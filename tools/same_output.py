@@ -139,7 +139,10 @@ def first_difference(a: dict, b: dict) -> str | None:
 
 
 def run(zfd: str, args: list[str], out: Path) -> str:
-    r = subprocess.run([zfd, "simulate", *args, "--json", "--out", str(out)], cwd=REPO,
+    # a fixed log start where the binary has one (its logs' times are real times)
+    helps = subprocess.run([zfd, "simulate", "--help"], capture_output=True, text=True).stdout
+    start = ["--log-start", "2026-01-01T00:00:00Z"] if "--log-start" in helps else []
+    r = subprocess.run([zfd, "simulate", *args, *start, "--json", "--out", str(out)], cwd=REPO,
                        capture_output=True, text=True, timeout=600)
     if r.returncode != 0:
         raise SystemExit(f"{zfd} simulate {' '.join(args)} failed: {r.stderr.strip()}")

@@ -53,7 +53,7 @@ pub struct LoggedRunInfo {
     pub ideal_sensors: bool,
     /// Channels (topics) in the file.
     pub topics: Vec<String>,
-    /// Records read.
+    /// Records read that have every channel (the ticks identification uses).
     pub records: usize,
 }
 
@@ -90,13 +90,21 @@ pub fn read_records(
         .and_then(|s| serde_json::from_str::<serde_json::Value>(s).ok())
         .and_then(|v| v.get("ideal_sensors").and_then(|b| b.as_bool()))
         .unwrap_or(false);
+    // a log whose own channels are decimated (the CLI's default, 1 kHz)
+    // identifies from the ticks that have every channel
+    let records: Vec<TickRecord> = run
+        .records
+        .into_iter()
+        .zip(&run.complete)
+        .filter_map(|(r, &c)| c.then_some(r))
+        .collect();
     let info = LoggedRunInfo {
         scenario: run.run.get("scenario").cloned().unwrap_or_default(),
         ideal_sensors: ideal,
         topics,
-        records: run.records.len(),
+        records: records.len(),
     };
-    Ok((run.records, info))
+    Ok((records, info))
 }
 
 /// Topics of an MCAP file's channels (from its summary section; empty if it

@@ -464,8 +464,11 @@ impl WizardLog {
             options_json: serde_json::to_string(&meta)
                 .map_err(|e| CalibError::Wizard(format!("log options: {e}")))?,
         };
+        // every channel at every logged tick: the fit reads the currents
         let log_opts = LogOptions {
             decimate: LOG_DECIMATE as u32,
+            diag_decimate: LOG_DECIMATE as u32,
+            tf_decimate: LOG_DECIMATE as u32 * 10,
             ..LogOptions::default()
         };
         Ok(Self {

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use zfd::{
-    run, LogOptions, McapLogger, RunInfo, SimConfig, SimOptions, Summary, TickRecord, TickSink,
+    run, McapLogger, RunInfo, SimConfig, SimOptions, Summary, TickRecord, TickSink,
 };
 
 use crate::cli::{self, Error, RobotArgs};
@@ -33,6 +33,8 @@ pub(crate) struct SimulateArgs {
     /// Log every K-th tick.
     #[arg(long, default_value_t = 1, value_name = "K")]
     decimate: u32,
+    #[command(flatten)]
+    log: super::log_options::LogArgs,
     /// Pace the loop to the wall clock (10 kHz) and report jitter.
     #[arg(long)]
     realtime: bool,
@@ -290,10 +292,7 @@ fn execute(a: &SimulateArgs) -> Result<(SimConfig, zfd::RunOutput), Error> {
             duration_s: cfg.duration,
             options_json: opts.options_json(&cfg, &a.robot.describe()),
         };
-        let opts = LogOptions {
-            decimate: a.decimate,
-            ..LogOptions::default()
-        };
+        let opts = a.log.options(cfg.rate_hz, a.decimate)?;
         logger.0 = Some(McapLogger::create(path, &cfg.robot, &info, opts)?);
     }
     let bar = progress_bar(&cfg);

@@ -8,6 +8,8 @@
 //!   of message encoding touches on the writing side).
 //! * `reader`: [`read_log`], the records rebuilt from the messages.
 
+mod encode;
+pub mod proto;
 mod reader;
 mod schema;
 mod writer;
@@ -92,6 +94,16 @@ pub enum LogError {
     /// `decimate` was 0.
     #[error("invalid option: decimate must be >= 1")]
     ZeroDecimate,
+    /// A channel's decimation is not a multiple of `decimate`.
+    #[error("invalid option: {what} every {every} ticks is not a multiple of the log's decimation {decimate}")]
+    BadDecimation {
+        /// The channels concerned.
+        what: &'static str,
+        /// Their decimation.
+        every: u32,
+        /// [`LogOptions::decimate`].
+        decimate: u32,
+    },
     /// A robot with more joints than a record holds.
     #[error("invalid option: robot has {found} joints, the log handles at most {max}")]
     TooManyJoints {
@@ -114,20 +126,71 @@ pub enum LogError {
     },
 }
 
+/// How a log's messages are encoded.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, strum::EnumString, strum::IntoStaticStr)]
+#[strum(serialize_all = "kebab-case")]
+pub enum LogFormat {
+    /// Protobuf (schema encoding `protobuf`: each schema a
+    /// `FileDescriptorSet`, as MCAP's protobuf profile asks). The default:
+    /// compact and cheap to write.
+    #[default]
+    Protobuf,
+    /// JSON (schema encoding `jsonschema`), the same fields and names;
+    /// readable as text, about 2x larger and 2-3x slower to write.
+    Json,
+}
+
+/// How a log's chunks are compressed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, strum::EnumString, strum::IntoStaticStr)]
+#[strum(serialize_all = "kebab-case")]
+pub enum LogCompression {
+    /// LZ4 (the default): fast to write and several times faster to read
+    /// than zstd.
+    #[default]
+    Lz4,
+    /// zstd level 1: about 13 % smaller files for about the same CPU when
+    /// writing (on a thread of its own); several times slower to read.
+    Zstd,
+    /// No compression.
+    None,
+}
+
 /// Options of a log.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct LogOptions {
-    /// Log the ticks with `tick % decimate == 0` (at least 1; 1 logs all).
+    /// Log `/joint_states` at the ticks with `tick % decimate == 0` (at
+    /// least 1; 1 logs every tick).
     pub decimate: u32,
-    /// Compress chunks with zstd (default `true`).
-    pub compression: bool,
+    /// Ticks between the messages of zfd's own channels (`/joint_estimate`,
+    /// `/compensator`, `/motors`, `/operator`): a multiple of `decimate`, or
+    /// 0 to leave them out. Default 10: 1 kHz at the 10 kHz loop, which
+    /// keeps a default log under 6 MB per simulated second (every channel at
+    /// every tick is about 11 MB/s: docs/logs.md).
+    pub diag_decimate: u32,
+    /// Ticks between the `/tf` messages (the link tree's poses, for
+    /// viewing): a multiple of `decimate`, or 0 to leave `/tf` out (Foxglove
+    /// then poses the arm from `/joint_states` and the URDF). Default 100:
+    /// 100 Hz at the 10 kHz loop.
+    pub tf_decimate: u32,
+    /// Message encoding.
+    pub format: LogFormat,
+    /// Chunk compression.
+    pub compression: LogCompression,
+    /// Log time of simulated time 0 \[ns since the Unix epoch\]: `None`
+    /// takes the wall clock when the log is created. Each message's log
+    /// time (and its `timestamp`) is this plus the tick's simulated time.
+    pub start_ns: Option<u64>,
 }
 
 impl Default for LogOptions {
     fn default() -> Self {
         Self {
             decimate: 1,
-            compression: true,
+            diag_decimate: 10,
+            tf_decimate: 100,
+            format: LogFormat::Protobuf,
+            compression: LogCompression::Lz4,
+            start_ns: None,
         }
     }
 }

@@ -14,9 +14,13 @@ use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Compression, McapError, WriteOptions, Writer};
 use zfd_core::{fk, Robot, Workspace};
 
-use super::schema::{encode_robot_description, Channels, TickEncoder};
+use super::encode::{robot_description, TickEncoder};
+use super::schema::{add_channels, ChannelSpec, Kind};
 use super::URDF_ATTACHMENT;
-use super::{LogError, LogOptions, LogStats, RunInfo, RUN_METADATA, SUMMARY_METADATA};
+use super::{
+    LogCompression, LogError, LogFormat, LogOptions, LogStats, RunInfo, RUN_METADATA,
+    SUMMARY_METADATA,
+};
 use crate::log_ring::{ring, Consumer, Producer};
 use zfd_control::{TickRecord, MAX_JOINTS};
 
@@ -47,7 +51,8 @@ struct Inner {
     ws: Workspace,
     n: usize,
     enc: TickEncoder,
-    seq: u32,
+    /// Log time of simulated time 0 \[ns since the Unix epoch\].
+    start_ns: u64,
     ticks_logged: u64,
     messages: u64,
     run: BTreeMap<String, String>,
@@ -152,11 +157,14 @@ pub struct McapLogger {
     /// The `.partial` file being written.
     partial: PathBuf,
     n: usize,
-    decimate: u64,
+    /// Each per-tick channel's decimation (`/robot_description` left out).
+    every: Vec<u64>,
     /// Ticks handed to the writer thread.
     ticks: u64,
-    /// Names of the `/tf` child frames.
-    tf_names: Vec<String>,
+    /// Messages of those ticks, `/robot_description`'s included.
+    messages: u64,
+    /// The (parent, child) frames of `/tf`.
+    tf_pairs: Vec<(String, String)>,
 }
 
 /// Where the logger's file is.
@@ -222,11 +230,22 @@ impl McapLogger {
             source,
         };
         let mut writer = open_mcap(file, opts).map_err(mcap_err)?;
-        let (ch, desc) = Channels::add(&mut writer).map_err(mcap_err)?;
-        write_robot(&mut writer, robot, desc).map_err(mcap_err)?;
-        let enc = TickEncoder::new(ch, robot);
-        let run = run_metadata(info, robot, opts, enc.base());
-        let tf_names = enc.tf_names();
+        let channels = add_channels(&mut writer, opts.format, |k| channel_decimate(opts, k))
+            .map_err(mcap_err)?;
+        let desc = channels
+            .iter()
+            .find(|c| c.kind == Kind::RobotDescription)
+            .map_or(0, |c| c.id);
+        let start_ns = opts.start_ns.unwrap_or_else(wall_clock_ns);
+        write_robot(&mut writer, robot, desc, opts.format, start_ns).map_err(mcap_err)?;
+        let every: Vec<u64> = channels
+            .iter()
+            .filter(|c| c.kind != Kind::RobotDescription)
+            .map(|c| c.decimate)
+            .collect();
+        let enc = TickEncoder::new(channels, robot, opts.format);
+        let run = run_metadata(info, robot, opts, start_ns, enc.channels());
+        let tf_pairs = enc.tf_pairs();
         let inner = Inner {
             writer,
             partial,
@@ -235,7 +254,7 @@ impl McapLogger {
             ws: Workspace::new(robot),
             n,
             enc,
-            seq: 0,
+            start_ns,
             ticks_logged: 0,
             messages: 1,
             run,
@@ -252,9 +271,10 @@ impl McapLogger {
             state: State::Running { ring, writer },
             partial: partial_path(path),
             n,
-            decimate: u64::from(opts.decimate),
+            every,
             ticks: 0,
-            tf_names,
+            messages: 1,
+            tf_pairs,
         })
     }
 
@@ -271,7 +291,12 @@ impl McapLogger {
         let State::Running { ring, writer } = &mut self.state else {
             return Err(LogError::Finished);
         };
-        if !rec.tick.is_multiple_of(self.decimate) {
+        let due = self
+            .every
+            .iter()
+            .filter(|&&k| rec.tick.is_multiple_of(k))
+            .count();
+        if due == 0 {
             return Ok(());
         }
         if rec.n != self.n {
@@ -285,20 +310,21 @@ impl McapLogger {
             return Err(self.stop().err().unwrap_or(LogError::Finished));
         }
         self.ticks += 1;
+        self.messages += due as u64;
         Ok(())
     }
 
     /// Whether [`McapLogger::log`] would keep tick `tick` (decimation), so
     /// a caller can skip assembling the records it would drop.
     pub fn wants(&self, tick: u64) -> bool {
-        tick.is_multiple_of(self.decimate)
+        self.every.iter().any(|&k| tick.is_multiple_of(k))
     }
 
     /// Messages logged so far on all channels (the `/robot_description`
     /// message included; those of ticks still queued for the writer thread
     /// too).
     pub fn messages_written(&self) -> u64 {
-        1 + self.ticks * (5 + self.tf_names.len() as u64)
+        self.messages
     }
 
     /// Ticks logged so far (after decimation; those still queued for the
@@ -307,10 +333,11 @@ impl McapLogger {
         self.ticks
     }
 
-    /// Names of the link frames published on `/tf` each logged tick (child
-    /// frames; the parent is the base link).
-    pub fn tf_frames(&self) -> Vec<&str> {
-        self.tf_names.iter().map(String::as_str).collect()
+    /// The (parent, child) frames of the transforms of each `/tf` message:
+    /// one per joint of the attached URDF, fixed joints included, in its
+    /// order.
+    pub fn tf_pairs(&self) -> &[(String, String)] {
+        &self.tf_pairs
     }
 
     /// Lets the writer thread write everything queued and stop; the file
@@ -395,23 +422,27 @@ impl Inner {
                 found: rec.n,
             });
         }
-        let ns = time_ns(rec.t);
-        let sequence = self.seq;
+        let ns = self.start_ns.saturating_add(time_ns(rec.t));
         let w = &mut self.writer;
-        let emit = |channel_id, msg: &[u8]| {
+        let mut messages = 0;
+        let emit = |_: usize, channel_id, sequence, msg: &[u8]| {
             let header = MessageHeader {
                 channel_id,
                 sequence,
                 log_time: ns,
                 publish_time: ns,
             };
+            messages += 1;
             w.write_to_known_channel(&header, msg)
         };
-        let poses = fk(&self.robot, &mut self.ws, &rec.q[..n]).ok();
+        let poses = if self.enc.wants_tf(rec.tick) {
+            fk(&self.robot, &mut self.ws, &rec.q[..n]).ok()
+        } else {
+            None
+        };
         let result = self.enc.encode(rec, ns, poses, emit);
+        self.messages += messages;
         result.map_err(|e| self.mcap_err(e))?;
-        self.messages += self.enc.messages_per_tick();
-        self.seq = self.seq.wrapping_add(1);
         self.ticks_logged += 1;
         Ok(())
     }
@@ -469,10 +500,23 @@ impl Inner {
     }
 }
 
-/// `decimate >= 1`, and a robot the records can hold.
+/// `decimate >= 1`, the other channels' decimations multiples of it, and a
+/// robot the records can hold.
 fn check_options(robot: &Robot, opts: LogOptions) -> Result<(), LogError> {
     if opts.decimate == 0 {
         return Err(LogError::ZeroDecimate);
+    }
+    for (what, every) in [
+        ("zfd's channels", opts.diag_decimate),
+        ("/tf", opts.tf_decimate),
+    ] {
+        if !every.is_multiple_of(opts.decimate) {
+            return Err(LogError::BadDecimation {
+                what,
+                every,
+                decimate: opts.decimate,
+            });
+        }
     }
     let n = robot.dof();
     if n > MAX_JOINTS {
@@ -484,10 +528,33 @@ fn check_options(robot: &Robot, opts: LogOptions) -> Result<(), LogError> {
     Ok(())
 }
 
+/// The decimation of a channel (0: not logged; `/robot_description`: 1, it
+/// is always there).
+fn channel_decimate(opts: LogOptions, kind: Kind) -> u64 {
+    u64::from(match kind {
+        Kind::JointStates => opts.decimate,
+        Kind::Zfd(_) => opts.diag_decimate,
+        Kind::Tf => opts.tf_decimate,
+        Kind::RobotDescription => 1,
+    })
+}
+
+/// The wall clock \[ns since the Unix epoch\] (0 before 1970).
+fn wall_clock_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
+}
+
 /// The MCAP writer on `file`: header written, chunks as set above.
 fn open_mcap(file: File, opts: LogOptions) -> Result<Writer<BufWriter<File>>, McapError> {
+    let compression = match opts.compression {
+        LogCompression::Lz4 => Some(Compression::Lz4),
+        LogCompression::Zstd => Some(Compression::Zstd),
+        LogCompression::None => None,
+    };
     WriteOptions::new()
-        .compression(opts.compression.then_some(Compression::Zstd))
+        .compression(compression)
         .chunk_size(Some(CHUNK_SIZE))
         .compression_level(ZSTD_LEVEL)
         .compression_threads(ZSTD_WORKERS)
@@ -496,28 +563,29 @@ fn open_mcap(file: File, opts: LogOptions) -> Result<Writer<BufWriter<File>>, Mc
 }
 
 /// The URDF: attachment `robot.urdf`, and the one message of
-/// `/robot_description` (channel `desc`) at t = 0.
+/// `/robot_description` (channel `desc`) at the run's start.
 fn write_robot(
     writer: &mut Writer<BufWriter<File>>,
     robot: &Robot,
     desc: u16,
+    format: LogFormat,
+    start_ns: u64,
 ) -> Result<(), McapError> {
     let urdf = robot.to_urdf();
     writer.attach(&Attachment {
-        log_time: 0,
-        create_time: 0,
+        log_time: start_ns,
+        create_time: start_ns,
         name: URDF_ATTACHMENT.into(),
         media_type: "application/xml".into(),
         data: Cow::Borrowed(urdf.as_bytes()),
     })?;
-    let mut buf = Vec::with_capacity(urdf.len() + 64);
-    encode_robot_description(&mut buf, &urdf)?;
+    let buf = robot_description(&urdf, format);
     writer.write_to_known_channel(
         &MessageHeader {
             channel_id: desc,
             sequence: 0,
-            log_time: 0,
-            publish_time: 0,
+            log_time: start_ns,
+            publish_time: start_ns,
         },
         &buf,
     )
@@ -529,7 +597,8 @@ fn run_metadata(
     info: &RunInfo,
     robot: &Robot,
     opts: LogOptions,
-    base: &str,
+    start_ns: u64,
+    channels: &[ChannelSpec],
 ) -> BTreeMap<String, String> {
     let mut run = BTreeMap::new();
     run.insert("scenario".into(), info.scenario.clone());
@@ -541,11 +610,24 @@ fn run_metadata(
     run.insert("options_json".into(), info.options_json.clone());
     run.insert("robot".into(), robot.name().to_string());
     run.insert("dof".into(), robot.dof().to_string());
-    run.insert("base_frame".into(), base.to_string());
+    run.insert("base_frame".into(), robot.base_link().to_string());
     run.insert("decimate".into(), opts.decimate.to_string());
-    run.insert("compression".into(), opts.compression.to_string());
+    for c in channels {
+        if c.kind != Kind::RobotDescription {
+            let topic = c.kind.topic().0;
+            run.insert(format!("decimate{topic}"), c.decimate.to_string());
+        }
+    }
+    let format: &str = opts.format.into();
+    run.insert("format".into(), format.into());
+    let compression: &str = opts.compression.into();
+    run.insert("compression".into(), compression.into());
     run.insert("zfd_version".into(), env!("CARGO_PKG_VERSION").into());
-    run.insert("time_unit".into(), "ns of simulated time".into());
+    run.insert("log_start_ns".into(), start_ns.to_string());
+    run.insert(
+        "time_unit".into(),
+        "log time: ns since the Unix epoch, log_start_ns + simulated time".into(),
+    );
     run
 }
 

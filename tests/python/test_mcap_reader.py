@@ -1,32 +1,39 @@
-"""Reads a log written by `zfd simulate` with the independent `mcap` package.
+"""Reads logs written by `zfd simulate` with readers independent of zfd: the
+`mcap` package, and `mcap-protobuf-support`, which decodes each message with
+the FileDescriptorSet its schema record carries (MCAP's protobuf profile).
 
-Needs: mcap (PyPI, with zstandard for the zstd chunks) and pytest.
-The binary: $ZFD_BIN if set, else <repo>/target/release/zfd.
+Needs: mcap, mcap-protobuf-support (protobuf), lz4 and zstandard (chunks), and
+pytest. The binary: $ZFD_BIN if set, else <repo>/target/release/zfd.
 """
 
 import json
 import math
 import os
 import subprocess
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
 
 REPO = Path(__file__).resolve().parents[2]
+DATA = REPO / "tests" / "data"
 DURATION = 0.2
 DECIMATE = 10
 RATE_HZ = 10_000
-PER_TICK = ["/joint_states", "/joint_estimate", "/compensator", "/motors", "/operator"]
+ZFD_CHANNELS = ["/joint_estimate", "/compensator", "/motors", "/operator"]
 SCHEMAS = {
-    "/joint_states": "zfd.JointStates",
+    "/joint_states": "foxglove.JointStates",
     "/joint_estimate": "zfd.JointEstimate",
     "/compensator": "zfd.Compensator",
     "/motors": "zfd.Motors",
     "/operator": "zfd.Operator",
-    "/tf": "foxglove.FrameTransform",
-    "/robot_description": "zfd.RobotDescription",
+    "/tf": "foxglove.FrameTransforms",
+    "/robot_description": "foxglove.RobotDescription",
 }
+# 2020-01-01T00:00:00Z [ns]
+Y2020 = 1_577_836_800_000_000_000
 
 
 def zfd_bin() -> Path:
@@ -34,120 +41,208 @@ def zfd_bin() -> Path:
     return Path(b) if b else REPO / "target" / "release" / "zfd"
 
 
-@pytest.fixture(scope="module")
-def log_file(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("mcap") / "run.mcap"
+def simulate(out: Path, *args: str) -> None:
     exe = zfd_bin()
     if not exe.exists():
         pytest.fail(f"{exe} not found: build it first (cargo build --release)")
     subprocess.run(
-        [
-            str(exe),
-            "simulate",
-            "--scenario",
-            "hold",
-            "--duration",
-            str(DURATION),
-            "--decimate",
-            str(DECIMATE),
-            "--out",
-            str(out),
-        ],
+        [str(exe), "simulate", *args, "--out", str(out)],
         check=True,
         timeout=300,
+        stdout=subprocess.DEVNULL,
     )
     assert out.exists()
     assert not Path(str(out) + ".partial").exists()
-    return out
 
 
-@pytest.fixture(scope="module")
-def contents(log_file):
-    with open(log_file, "rb") as f:
-        reader = make_reader(f)
+def read(path: Path):
+    """Summary, decoded messages, attachments and metadata of a log."""
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
         summary = reader.get_summary()
         messages = [
-            (channel.topic, schema.name if schema else None, message)
-            for schema, channel, message in reader.iter_messages()
+            (channel.topic, schema.name, message, decoded)
+            for schema, channel, message, decoded in reader.iter_decoded_messages()
         ]
         attachments = list(reader.iter_attachments())
         metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
     return summary, messages, attachments, metadata
 
 
-def test_channels_and_schemas(contents):
-    summary, _, _, _ = contents
+def urdf_joints(urdf: bytes) -> set:
+    """(parent link, child link) of every joint of a URDF."""
+    root = ET.fromstring(urdf)
+    return {
+        (j.find("parent").get("link"), j.find("child").get("link")) for j in root.findall("joint")
+    }
+
+
+@pytest.fixture(scope="module")
+def paper(tmp_path_factory):
+    out = tmp_path_factory.mktemp("mcap") / "run.mcap"
+    simulate(
+        out, "--scenario", "hold", "--duration", str(DURATION), "--decimate", str(DECIMATE),
+        "--diag-rate", "all", "--tf-rate", "100",
+    )
+    return read(out)
+
+
+@pytest.fixture(scope="module")
+def ur10(tmp_path_factory):
+    """A stock URDF arm at the default log settings."""
+    out = tmp_path_factory.mktemp("mcap") / "ur10.mcap"
+    simulate(
+        out, "--robot", str(DATA / "ur10_robot.urdf"), "--drives", str(DATA / "ur10.drives.json"),
+        "--scenario", "hold", "--duration", str(DURATION),
+    )
+    return read(out)
+
+
+def test_channels_and_schemas(paper):
+    summary, _, _, _ = paper
     topics = {c.topic: c for c in summary.channels.values()}
     assert set(topics) == set(SCHEMAS)
     for topic, ch in topics.items():
-        assert ch.message_encoding == "json", topic
+        assert ch.message_encoding == "protobuf", topic
         schema = summary.schemas[ch.schema_id]
         assert schema.name == SCHEMAS[topic], topic
-        assert schema.encoding == "jsonschema", topic
-        js = json.loads(schema.data)
-        assert js["type"] == "object"
-        assert "properties" in js
+        assert schema.encoding == "protobuf", topic
 
 
-def test_message_counts(contents):
-    summary, messages, _, _ = contents
-    ticks = round(DURATION * RATE_HZ)
-    expected = math.ceil(ticks / DECIMATE)
+def test_every_message_decodes(paper):
+    _, messages, _, _ = paper
+    names = None
+    for topic, schema, m, d in messages:
+        assert d.DESCRIPTOR.full_name == schema, topic
+        assert m.log_time == m.publish_time
+        assert m.log_time > Y2020, "log times are real times"
+        if topic == "/robot_description":
+            assert d.format == "urdf"
+            assert d.data.lstrip().startswith(b"<?xml")
+            continue
+        if topic == "/tf":
+            for t in d.transforms:
+                q = t.rotation
+                assert abs(math.sqrt(q.x**2 + q.y**2 + q.z**2 + q.w**2) - 1.0) < 1e-12
+                assert t.timestamp.seconds * 1_000_000_000 + t.timestamp.nanos == m.log_time
+            continue
+        assert d.timestamp.seconds * 1_000_000_000 + d.timestamp.nanos == m.log_time
+        if topic == "/joint_states":
+            names = names or [j.name for j in d.joints]
+            assert [j.name for j in d.joints] == names
+            for j in d.joints:
+                assert j.HasField("position") and j.HasField("velocity") and j.HasField("effort")
+        else:
+            assert len(d.position if topic == "/joint_estimate" else
+                       d.gravity if topic == "/compensator" else
+                       d.i_q if topic == "/motors" else d.tau_operator) == len(names)
+    assert names == ["joint1", "joint2", "joint3", "joint4", "joint5", "joint6"]
+
+
+def test_message_counts(paper):
+    summary, messages, _, _ = paper
+    expected = math.ceil(DURATION * RATE_HZ / DECIMATE)
     counts = {}
-    for topic, _, _ in messages:
+    for topic, _, _, _ in messages:
         counts[topic] = counts.get(topic, 0) + 1
-    for topic in PER_TICK:
-        assert counts.get(topic) == expected, (topic, counts)
+    assert counts["/joint_states"] == expected
+    for topic in ZFD_CHANNELS:
+        assert counts[topic] == expected, (topic, counts)
+    assert counts["/tf"] == math.ceil(DURATION * 100)
     assert counts["/robot_description"] == 1
-    # /tf: a whole number of link frames per logged tick.
-    assert counts["/tf"] > 0 and counts["/tf"] % expected == 0
-    # The statistics record agrees with what was read.
     by_id = {c.id: c.topic for c in summary.channels.values()}
     stats = {by_id[k]: v for k, v in summary.statistics.channel_message_counts.items()}
     assert stats == counts
 
 
-def test_every_message_is_json(contents):
-    _, messages, _, _ = contents
-    names = None
-    for topic, _, m in messages:
-        v = json.loads(m.data)  # raises on invalid JSON (NaN would be invalid)
-        assert m.log_time == m.publish_time
-        if topic == "/robot_description":
-            assert v["data"].lstrip().startswith("<?xml")
-            continue
-        ts = v["timestamp"]
-        assert ts["sec"] * 1_000_000_000 + ts["nsec"] == m.log_time
-        if topic == "/joint_states":
-            names = names or v["name"]
-            assert v["name"] == names
-            for k in ("position", "velocity", "effort"):
-                assert len(v[k]) == len(names)
-        elif topic == "/tf":
-            q = v["rotation"]
-            norm = math.sqrt(sum(q[k] ** 2 for k in "xyzw"))
-            assert abs(norm - 1.0) < 1e-5
-            assert set(v["translation"]) == {"x", "y", "z"}
-            assert v["parent_frame_id"] and v["child_frame_id"]
-
-
-def test_log_times_in_order(contents):
-    _, messages, _, _ = contents
-    times = [m.log_time for t, _, m in messages if t == "/joint_states"]
-    assert times == sorted(times)
+def test_sequences_per_channel_and_times_in_order(paper):
+    _, messages, _, _ = paper
+    per = {}
+    for topic, _, m, _ in messages:
+        per.setdefault(topic, []).append(m)
+    for topic, ms in per.items():
+        assert [m.sequence for m in ms] == list(range(len(ms))), topic
+    times = [m.log_time for m in per["/joint_states"]]
     step = round(DECIMATE / RATE_HZ * 1e9)
     assert all(b - a == step for a, b in zip(times, times[1:]))
 
 
-def test_attachment_and_metadata(contents):
-    _, _, attachments, metadata = contents
+def test_tf_pairs_are_joints_of_the_urdf(paper, ur10):
+    for log in (paper, ur10):
+        _, messages, attachments, _ = log
+        urdf = next(a for a in attachments if a.name == "robot.urdf").data
+        joints = urdf_joints(urdf)
+        desc = next(d for t, _, _, d in messages if t == "/robot_description")
+        assert desc.data == urdf
+        for topic, _, _, d in messages:
+            if topic == "/tf":
+                pairs = {(t.parent_frame_id, t.child_frame_id) for t in d.transforms}
+                assert pairs == joints
+
+
+def test_default_rates_on_another_arm(ur10):
+    _, messages, _, metadata = ur10
+    counts = {}
+    for topic, _, _, _ in messages:
+        counts[topic] = counts.get(topic, 0) + 1
+    ticks = round(DURATION * RATE_HZ)
+    assert counts["/joint_states"] == ticks, "joint states at every tick"
+    assert counts["/motors"] == ticks // 10, "zfd's channels at 1 kHz"
+    assert counts["/tf"] == ticks // 100, "/tf at 100 Hz"
+    assert metadata["zfd.run"]["compression"] == "lz4"
+
+
+def test_attachment_and_metadata(paper):
+    _, _, attachments, metadata = paper
     urdf = [a for a in attachments if a.name == "robot.urdf"]
     assert len(urdf) == 1
     assert urdf[0].media_type == "application/xml"
-    assert b"<robot" in urdf[0].data
     run = metadata["zfd.run"]
     assert run["status"] == "complete"
     assert run["scenario"] == "hold"
     assert run["decimate"] == str(DECIMATE)
-    if "zfd.summary" in metadata:
-        json.loads(metadata["zfd.summary"]["json"])
+    json.loads(metadata["zfd.summary"]["json"])
+
+
+def test_log_start_fixes_the_file(tmp_path):
+    """--log-start: the same seed gives the same messages, at the given time."""
+    a, b = tmp_path / "a.mcap", tmp_path / "b.mcap"
+    args = ["--duration", "0.05", "--log-start", "2026-01-01T00:00:00Z"]
+    simulate(a, *args)
+    simulate(b, *args)
+    ma, mb = read(a)[1], read(b)[1]
+    assert [m.data for _, _, m, _ in ma] == [m.data for _, _, m, _ in mb]
+    first = min(m.log_time for _, _, m, _ in ma)
+    assert first == 1_767_225_600_000_000_000
+
+
+def test_json_format(tmp_path):
+    """--log-format json: the same schemas' fields as JSON, JSON Schemas."""
+    out = tmp_path / "run.mcap"
+    simulate(out, "--duration", "0.02", "--log-format", "json", "--compression", "zstd")
+    with open(out, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        for c in summary.channels.values():
+            assert c.message_encoding == "json"
+            s = summary.schemas[c.schema_id]
+            assert s.encoding == "jsonschema" and s.name == SCHEMAS[c.topic]
+            json.loads(s.data)
+        for schema, channel, m in reader.iter_messages():
+            v = json.loads(m.data)
+            if channel.topic == "/joint_states":
+                assert {"name", "position", "velocity", "effort"} <= set(v["joints"][0])
+
+
+def test_default_size_of_a_10_s_run(tmp_path):
+    """At most 6 MB per simulated second at the default settings (joint
+    states at every tick): measured on a 10 s drag of the paper arm."""
+    out = tmp_path / "run.mcap"
+    simulate(out, "--duration", "10")
+    mb_per_s = out.stat().st_size / 1e6 / 10
+    print(f"default log: {mb_per_s:.2f} MB per simulated second")
+    assert mb_per_s <= 6.0
+    with open(out, "rb") as f:
+        summary = make_reader(f).get_summary()
+    by_topic = {c.topic: c.id for c in summary.channels.values()}
+    assert summary.statistics.channel_message_counts[by_topic["/joint_states"]] == 100_000

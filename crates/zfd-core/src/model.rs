@@ -566,6 +566,20 @@ impl Robot {
         &self.name
     }
 
+    /// The joints of the description, fixed ones included, as (parent
+    /// link, child link), in the order [`Robot::to_urdf`] writes them: the
+    /// tree of a transform tree (`/tf`) that matches the URDF.
+    pub fn link_pairs(&self) -> impl Iterator<Item = (&str, &str)> + '_ {
+        self.raw
+            .iter()
+            .map(|r| (r.parent_link.as_str(), r.child_link.as_str()))
+    }
+
+    /// Name of the base link (the root of [`Robot::link_pairs`]).
+    pub fn base_link(&self) -> &str {
+        &self.base_link
+    }
+
     /// Names of the moving joints, in model order.
     pub fn joint_names(&self) -> &[String] {
         &self.joint_names

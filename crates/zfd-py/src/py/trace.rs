@@ -159,7 +159,13 @@ impl PyRawTrace {
         let records = &self.records;
         let info = &self.info;
         py.detach(|| -> Result<(), RsLogError> {
-            let mut l = zfd::McapLogger::create(&path, robot, info, zfd::LogOptions::default())?;
+            // the trace as it is: every channel of every record
+            let opts = zfd::LogOptions {
+                diag_decimate: 1,
+                tf_decimate: 1,
+                ..zfd::LogOptions::default()
+            };
+            let mut l = zfd::McapLogger::create(&path, robot, info, opts)?;
             for r in records {
                 l.log(r)?;
             }
