@@ -25,7 +25,8 @@ pub struct LoggedRun {
     /// per-tick channels. Every logged field comes back exactly (NaN and
     /// infinities too in protobuf logs; as NaN in JSON logs); the fields of
     /// a channel that did not log that tick (a decimated one) are NaN;
-    /// entries past `n` are zero.
+    /// entries past `n` are zero. `t` is exact where `/compensator` logged
+    /// the tick, else the log time's (to the ns).
     pub records: Vec<TickRecord>,
     /// Per record: whether every per-tick channel of the file logged its
     /// tick (`false` where a decimated channel's fields are NaN).

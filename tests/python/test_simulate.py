@@ -137,11 +137,20 @@ def test_mcap_round_trip(tmp_path):
 
 def test_read_cli_log(tmp_path):
     p = tmp_path / "cli.mcap"
-    cli(["--scenario", "hold", "--duration", "0.1", "--decimate", "4", "--out", str(p)])
+    cli(["--scenario", "hold", "--duration", "0.1", "--decimate", "4", "--diag-rate", "all", "--out", str(p)])
     log = zfd.read_mcap(p)
     tr = zfd.simulate("hold", duration=0.1, decimate=4)
     compare_traces(tr, log)
     same_summary(tr.summary, log.summary)
+    # at the default rates zfd's own channels are logged every 3rd logged
+    # tick (833 Hz): NaN in between, the joint states at every one
+    p2 = tmp_path / "default.mcap"
+    cli(["--scenario", "hold", "--duration", "0.1", "--decimate", "4", "--out", str(p2)])
+    d = zfd.read_mcap(p2)
+    nan_equal(d.q, tr.q)
+    np.testing.assert_allclose(d.t, tr.t, atol=1e-9)  # from the log time (ns) where /compensator is absent
+    nan_equal(d.i_q[::3], tr.i_q[::3])
+    assert np.isnan(d.i_q[1::3]).all() and np.isnan(d.terms["gravity"][2::3]).all()
 
 
 def test_simulate_releases_the_gil():
