@@ -17,7 +17,10 @@ use prost_types::{FileDescriptorProto, FileDescriptorSet};
 const SCHEMAS: [(&str, &str); 7] = [
     ("foxglove/JointStates.proto", "foxglove.JointStates"),
     ("foxglove/FrameTransforms.proto", "foxglove.FrameTransforms"),
-    ("foxglove/RobotDescription.proto", "foxglove.RobotDescription"),
+    (
+        "foxglove/RobotDescription.proto",
+        "foxglove.RobotDescription",
+    ),
     ("zfd/JointEstimate.proto", "zfd.JointEstimate"),
     ("zfd/Compensator.proto", "zfd.Compensator"),
     ("zfd/Motors.proto", "zfd.Motors"),
@@ -33,17 +36,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let set = closure(&fds, file);
         std::fs::write(out.join(format!("{name}.fds")), set.encode_to_vec())?;
     }
-    prost_build::Config::new()
-        .out_dir(&out)
-        .compile_fds(fds)?;
+    prost_build::Config::new().out_dir(&out).compile_fds(fds)?;
     Ok(())
 }
 
 /// `file` and every file it imports, imports first (the order protoc's
 /// `--include_imports` writes).
 fn closure(fds: &FileDescriptorSet, file: &str) -> FileDescriptorSet {
-    fn visit<'a>(
-        fds: &'a FileDescriptorSet,
+    fn visit(
+        fds: &FileDescriptorSet,
         name: &str,
         seen: &mut BTreeSet<String>,
         out: &mut Vec<FileDescriptorProto>,

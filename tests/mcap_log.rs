@@ -273,7 +273,10 @@ fn structure_read_with_the_mcap_crate() {
                     .iter()
                     .map(|t| (t.parent_frame_id.clone(), t.child_frame_id.clone()))
                     .collect();
-                assert_eq!(pairs, urdf_pairs, "every (parent, child) a joint of the URDF");
+                assert_eq!(
+                    pairs, urdf_pairs,
+                    "every (parent, child) a joint of the URDF"
+                );
                 let poses = fk(&robot, &mut ws, &rec.q[..6]).unwrap();
                 for t in &tf.transforms {
                     assert_eq!(ts(t.timestamp), ns);
@@ -311,7 +314,10 @@ fn tf_follows_the_urdf_of_another_arm() {
     let data = std::fs::read(&path).unwrap();
     let c = counts(&data);
     assert_eq!(c["/joint_states"], 300);
-    assert_eq!(c["/joint_estimate"], 30, "zfd's channels at 1 kHz by default");
+    assert_eq!(
+        c["/joint_estimate"], 30,
+        "zfd's channels at 1 kHz by default"
+    );
     assert_eq!(c["/tf"], 3, "/tf at 100 Hz by default");
     let want = urdf_joints(&robot.to_urdf());
     assert!(want.len() > robot.dof(), "the UR10 has fixed joints too");
@@ -333,7 +339,10 @@ fn tf_follows_the_urdf_of_another_arm() {
     assert_eq!(back.records.len(), 300);
     assert_eq!(back.records[10].q, recs[10].q);
     assert_eq!(back.records[10].q_est, recs[10].q_est);
-    assert!(back.records[11].q_est[0].is_nan(), "not logged at tick 11: NaN");
+    assert!(
+        back.records[11].q_est[0].is_nan(),
+        "not logged at tick 11: NaN"
+    );
     assert_eq!(back.records[11].q, recs[11].q);
     assert_eq!(back.records[11].tick, 11);
 }
@@ -439,7 +448,11 @@ fn decimation_counts() {
     for r in &recs {
         log.log(r).unwrap();
     }
-    let (js, diag, tf) = (1000u64.div_ceil(7), 1000u64.div_ceil(14), 1000u64.div_ceil(70));
+    let (js, diag, tf) = (
+        1000u64.div_ceil(7),
+        1000u64.div_ceil(14),
+        1000u64.div_ceil(70),
+    );
     assert_eq!((js, diag, tf), (143, 72, 15));
     assert_eq!(log.ticks_logged(), js);
     assert_eq!(log.messages_written(), 1 + js + 4 * diag + tf);
@@ -472,7 +485,10 @@ fn decimation_counts() {
         ..Default::default()
     };
     let e = McapLogger::create(&dir.join("bad.mcap"), &robot, &info(), bad).unwrap_err();
-    assert!(matches!(e, LogError::BadDecimation { every: 100, .. }), "{e:?}");
+    assert!(
+        matches!(e, LogError::BadDecimation { every: 100, .. }),
+        "{e:?}"
+    );
     // /tf and zfd's channels can be left out.
     let none = LogOptions {
         diag_decimate: 0,
@@ -482,7 +498,10 @@ fn decimation_counts() {
     let p2 = dir.join("js-only.mcap");
     write(&p2, &robot, &recs[..50], none);
     let c = counts(&std::fs::read(&p2).unwrap());
-    assert_eq!(c.keys().collect::<Vec<_>>(), ["/joint_states", "/robot_description"]);
+    assert_eq!(
+        c.keys().collect::<Vec<_>>(),
+        ["/joint_states", "/robot_description"]
+    );
     let back = read_log(&p2).unwrap();
     assert_eq!(back.records[49].tick, 49);
     assert!((back.records[49].t - recs[49].t).abs() < 1e-9);

@@ -5,9 +5,7 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use zfd::{
-    run, McapLogger, RunInfo, SimConfig, SimOptions, Summary, TickRecord, TickSink,
-};
+use zfd::{run, McapLogger, RunInfo, SimConfig, SimOptions, Summary, TickRecord, TickSink};
 
 use crate::cli::{self, Error, RobotArgs};
 

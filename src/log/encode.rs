@@ -271,13 +271,7 @@ impl TickEncoder {
         }
     }
 
-    fn encode_json(
-        &mut self,
-        kind: Kind,
-        rec: &TickRecord,
-        ts: Timestamp,
-        poses: Option<&[Pose]>,
-    ) {
+    fn encode_json(&mut self, kind: Kind, rec: &TickRecord, ts: Timestamp, poses: Option<&[Pose]>) {
         let time = json!({"sec": ts.seconds, "nsec": ts.nanos});
         let n = rec.n;
         let v = match kind {

@@ -204,7 +204,11 @@ impl Rebuild {
     /// channels).
     fn finish(self, logged: u8) -> (Vec<TickRecord>, Vec<bool>) {
         let mut records = self.records;
-        let complete = self.had.iter().map(|&(h, _, _)| h & logged == logged).collect();
+        let complete = self
+            .had
+            .iter()
+            .map(|&(h, _, _)| h & logged == logged)
+            .collect();
         for (r, &(had, _, _)) in records.iter_mut().zip(&self.had) {
             let n = r.n;
             for (bit, m) in Message::ALL.into_iter().enumerate() {
@@ -288,10 +292,7 @@ fn read_protobuf(
         Kind::JointStates => {
             let m = fg::JointStates::decode(data).map_err(e)?;
             if m.joints.len() > MAX_JOINTS {
-                return Err(format!(
-                    "{} joints, at most {MAX_JOINTS}",
-                    m.joints.len()
-                ));
+                return Err(format!("{} joints, at most {MAX_JOINTS}", m.joints.len()));
             }
             r.n = m.joints.len();
             let nan = f64::NAN;

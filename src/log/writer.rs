@@ -61,56 +61,47 @@ struct Inner {
 /// Writes an MCAP log of [`TickRecord`]s, readable by Foxglove as it is.
 ///
 /// [`McapLogger`] turns the [`TickRecord`]s of the control loop into an
-/// [MCAP](https://mcap.dev) file of JSON messages, each channel with a JSON
-/// Schema (schema encoding `jsonschema`, message encoding `json`), zstd
-/// compressed chunks, the robot's URDF attached, and the run's description
-/// as metadata. [`read_log`](super::read_log) reads such a file back into [`TickRecord`]s.
+/// [MCAP](https://mcap.dev) file in Foxglove's own schemas, protobuf-encoded
+/// by default (each schema a `FileDescriptorSet`, as MCAP's protobuf profile
+/// asks; [`LogFormat::Json`] writes the same fields as JSON with JSON
+/// Schemas), lz4-compressed chunks by default, the robot's URDF attached,
+/// and the run's description as metadata. [`read_log`](super::read_log)
+/// reads such a file back into [`TickRecord`]s. The `.proto` files are in the
+/// repository's `proto/`; their Rust types are [`crate::proto`].
 ///
 /// # Topics
 ///
-/// | topic | schema | content (per joint unless stated) |
-/// | --- | --- | --- |
-/// | `/joint_states` | `zfd.JointStates` | `name`, true `position` \[rad\], `velocity` \[rad/s\], `effort` = `tau_joint` \[N*m\]; plus `tick` and `t` \[s\] |
-/// | `/joint_estimate` | `zfd.JointEstimate` | `position` = `q_est` \[rad\], `velocity` = `qd_est` \[rad/s\], `acceleration` = `qdd_est` \[rad/s^2\], `external_torque` = `tau_ext_est` (the momentum observer) \[N*m\] |
-/// | `/compensator` | `zfd.Compensator` | `gravity`, `coulomb`, `viscous`, `inertial`, `coriolis`, `rotor` \[N*m, joint side\], `tau_motor_cmd` \[N*m, motor side\], `safety` (bits) |
-/// | `/motors` | `zfd.Motors` | `i_d`, `i_q`, `i_d_ref`, `i_q_ref` \[A\], `u_d`, `u_q` \[V\] |
-/// | `/operator` | `zfd.Operator` | `tau_operator` \[N*m\], `force_operator` (3, base frame) \[N\] |
-/// | `/tf` | `foxglove.FrameTransform` | base link -> link frame pose (translation \[m\], unit quaternion `x y z w`) |
-/// | `/robot_description` | `zfd.RobotDescription` | `data`: the URDF text, one message at t = 0 |
+/// | topic | schema | rate | content (per joint unless stated) |
+/// | --- | --- | --- | --- |
+/// | `/joint_states` | `foxglove.JointStates` | `decimate` | `name`, true `position` \[rad\], `velocity` \[rad/s\], `effort` = `tau_joint` \[N*m\] (`acceleration` absent) |
+/// | `/joint_estimate` | `zfd.JointEstimate` | `diag_decimate` | `position` = `q_est`, `velocity` = `qd_est`, `acceleration` = `qdd_est`, `external_torque` = `tau_ext_est` |
+/// | `/compensator` | `zfd.Compensator` | `diag_decimate` | `t` \[s\], `gravity`, `coulomb`, `viscous`, `inertial`, `coriolis`, `rotor` \[N*m, joint side\], `tau_motor_cmd` \[N*m, motor side\], `safety` (bits) |
+/// | `/motors` | `zfd.Motors` | `diag_decimate` | `i_d`, `i_q`, `i_d_ref`, `i_q_ref` \[A\], `u_d`, `u_q` \[V\] |
+/// | `/operator` | `zfd.Operator` | `diag_decimate` | `tau_operator` \[N*m\], `force_operator` (3, base frame) \[N\] |
+/// | `/tf` | `foxglove.FrameTransforms` | `tf_decimate` | one transform per joint of the attached URDF (fixed joints included): parent link to child link ([`McapLogger::tf_pairs`]) |
+/// | `/robot_description` | `foxglove.RobotDescription` | once | `format: urdf`, `data`: the URDF |
 ///
-/// Every per-tick message carries `timestamp {sec, nsec}` (the simulated
-/// time) and `tick`. The message's log time and publish time are the
-/// simulated time in ns, `round(t * 1e9)`; its sequence number is the count
-/// of ticks logged before it (wrapping at `u32`).
+/// A channel logs the ticks with `tick % its decimation == 0`
+/// ([`LogOptions`]); a decimation of 0 leaves it out. zfd's own messages
+/// carry `timestamp` and `tick`.
 ///
-/// # Message counts
+/// # Time
 ///
-/// With `T` records given to [`McapLogger::log`] with ticks `0..T` and
-/// decimation `k`, each of the five per-tick channels holds `ceil(T / k)`
-/// messages, `/tf` holds `ceil(T / k) * L` where `L` is
-/// [`McapLogger::tf_frames`]`.len()` (every link frame that moves with a
-/// joint; 6 for [`zfd_core::Robot::paper_arm`]), and `/robot_description`
-/// holds 1.
+/// A message's log time, publish time and `timestamp` are the run's start
+/// ([`LogOptions::start_ns`], by default the wall clock at
+/// [`create`](Self::create)) plus the tick's simulated time in ns,
+/// `round(t * 1e9)`. Each channel numbers its messages from 0 (wrapping at
+/// `u32`). With a fixed start, the same records give the same bytes.
 ///
 /// # Other records
 ///
 /// * Attachment `robot.urdf` (media type `application/xml`): the URDF.
 /// * Metadata `zfd.run`: the [`RunInfo`] fields, `status` (`complete`, or
 ///   `incomplete` when the logger was dropped without [`McapLogger::finish`]),
-///   the robot, the decimation and the counts.
+///   the robot, the rates, the format and compression, `log_start_ns` and
+///   the counts.
 /// * Metadata `zfd.summary` (key `json`), when [`McapLogger::finish`] is given
 ///   a summary.
-///
-/// # Conventions
-///
-/// The messages are written by serde_json, whose floats are `zmij`'s
-/// (shortest text that parses back to the same `f64`, e.g. `0.1`, `-0.0`,
-/// `1e-7`, `1.5e+300`), so a finite value reads back exactly; NaN and
-/// infinities are written as JSON `null` and read back as NaN. The `/tf` poses are derived
-/// display data and are written in single precision (shortest `f32` text,
-/// about 1e-7 relative), which halves their size and formatting cost.
-/// Nothing in the file depends on the wall clock: the same records give the
-/// same bytes.
 ///
 /// The file is written to `<path>.partial` and renamed to `path` once it is
 /// complete; if the logger is dropped unfinished (an error or a panic
@@ -122,22 +113,14 @@ struct Inner {
 /// [`log`](Self::log) runs on the caller's thread (the control loop's): it
 /// copies the record into a lock-free queue of 2048 records (about 0.1 us)
 /// and returns. A writer thread, started by [`create`](Self::create), takes
-/// the records in order, computes the `/tf` poses, formats the JSON and
-/// hands the messages to the `mcap` writer; zstd (level 1) compresses the
-/// chunks on one more thread of its own. The output depends only on the
-/// records, never on the timing of the threads. If the writer falls behind,
-/// the queue fills and `log` waits: nothing is dropped.
-///
-/// A logged tick of the paper arm is 11 messages, about 4.4 kB of JSON
-/// (1.3 kB after zstd). Per logged tick, the writer thread executes about
-/// 100 000 instructions (60 % of them in the `mcap` crate: its per-message
-/// bookkeeping and the seven small writes per message into zstd's stream;
-/// 35 % formatting the 124 doubles and 42 singles, the FK and the queue) and
-/// zstd's thread about 110 000; the control loop's thread about 600. On the
-/// project's 2-core machine that is some 20 us of CPU per logged tick: the
-/// bench `log/record_all_channels/paper-arm` (from `create` to the end of
-/// `finish`) is bounded by the slower of the two threads when the cores are
-/// free, by their sum when they are busy. Use `decimate` for long runs.
+/// the records in order, computes the `/tf` poses when `/tf` is due, encodes
+/// the messages (prost) and hands them to the `mcap` writer, which
+/// compresses the chunks (lz4 on that thread; zstd on one more thread of its
+/// own). The output depends only on the records and the start, never on the
+/// timing of the threads. With every channel at every tick, the writer
+/// thread takes about 3.5 us of CPU per tick on the project's machine (the
+/// loop's tick is about 3 us): the benches `loop/tick_logging/paper-arm` and
+/// `log/record_all_channels/paper-arm`. See docs/logs.md for sizes.
 ///
 /// # Example
 ///
