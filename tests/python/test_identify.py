@@ -41,3 +41,25 @@ def test_bad_traces_raise(sweep):
         zfd.identify(sweep, state="sideways")
     with pytest.raises(ValueError):
         zfd.identify(sweep, params="everything")
+
+
+def test_a_cli_log_at_the_default_rates(tmp_path):
+    """A log whose zfd channels are decimated (the CLI's default: 1 kHz,
+    NaN between) identifies from the ticks that have every channel."""
+    import subprocess
+    from pathlib import Path
+
+    exe = Path(__file__).resolve().parents[2] / "target" / "release" / "zfd"
+    out = tmp_path / "sweep.mcap"
+    subprocess.run(
+        [str(exe), "simulate", "--scenario", "friction-sweep", "--ideal-sensors",
+         "--decimate", "2", "--out", str(out)],
+        check=True, capture_output=True, timeout=300,
+    )
+    log = zfd.read_mcap(out)
+    assert np.isnan(log.tau_operator[1]).all() and not np.isnan(log.tau_operator[5]).any()
+    arm = zfd.Robot.paper_arm()
+    got = zfd.Robot.from_json(zfd.identify(log, arm)["model_json"]).friction
+    for key in ("viscous", "coulomb"):
+        t, g = np.asarray(arm.friction[key]), np.asarray(got[key])
+        assert np.max(np.abs(g - t) / t) < 0.01, (key, g, t)

@@ -65,7 +65,18 @@ pub(super) fn identify(
             .parse()
             .map_err(|e: zfd_core::UnknownName| PyValueError::new_err(e.to_string()))?,
     };
-    let records = trace.records.clone();
+    // a log whose zfd channels are decimated identifies from the ticks that
+    // have every channel, as `zfd calibrate identify --from` does
+    let records: Vec<_> = if trace.complete.is_empty() {
+        trace.records.clone()
+    } else {
+        trace
+            .records
+            .iter()
+            .zip(&trace.complete)
+            .filter_map(|(r, &c)| c.then_some(*r))
+            .collect()
+    };
     let (id, file) = py
         .detach(|| -> Result<_, zfd::CalibError> {
             let id = zfd::identify(&records, &robot, &opts)?;

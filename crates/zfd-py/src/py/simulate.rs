@@ -186,6 +186,7 @@ pub(super) fn simulate(
     run.insert("duration_s".into(), info.duration_s.to_string());
     run.insert("options_json".into(), info.options_json.clone());
     Ok(PyRawTrace {
+        complete: Vec::new(),
         records: out.trace,
         joint_names: out.joint_names,
         summary_json: Some(summary_json),

@@ -27,6 +27,9 @@ pub struct PyRawTrace {
     pub(super) run: BTreeMap<String, String>,
     pub(super) robot: Option<Robot>,
     pub(super) info: RunInfo,
+    /// Per record, whether it has every channel (a log's zfd channels may be
+    /// decimated: NaN between); empty: all have.
+    pub(super) complete: Vec<bool>,
 }
 
 /// The per-joint channels of a trace outside `terms`, by name, in
@@ -191,6 +194,7 @@ pub(super) fn read_mcap(py: Python<'_>, path: PathBuf) -> PyResult<PyRawTrace> {
         options_json: get("options_json"),
     };
     Ok(PyRawTrace {
+        complete: l.complete,
         records: l.records,
         joint_names: l.joint_names,
         summary_json: l.summary_json,
