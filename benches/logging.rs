@@ -25,7 +25,7 @@ use std::time::{Duration, Instant};
 
 use criterion::measurement::WallTime;
 use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion};
-use zfd::{LogCompression, LogOptions, McapLogger, RunInfo, TickRecord};
+use zfd::{LogCompression, LogOptions, McapLogger, RunInfo, TickRecord, WhenFull};
 use zfd_core::Robot;
 
 const RING: usize = 10_000;
@@ -113,9 +113,11 @@ fn logging(c: &mut Criterion) {
     let mut g = c.benchmark_group("log");
     g.sample_size(10);
     let c = &mut g;
+    // every tick written (waiting for room): the logger's throughput
     let all = LogOptions {
         diag_decimate: 1,
         tf_decimate: 1,
+        when_full: WhenFull::Wait,
         ..Default::default()
     };
     bench_log(c, "record_all_channels/paper-arm", &robot, all);
@@ -128,7 +130,11 @@ fn logging(c: &mut Criterion) {
             ..all
         },
     );
-    bench_log(c, "record_default/paper-arm", &robot, LogOptions::default());
+    let default = LogOptions {
+        when_full: WhenFull::Wait,
+        ..Default::default()
+    };
+    bench_log(c, "record_default/paper-arm", &robot, default);
     g.finish();
 }
 

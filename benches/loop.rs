@@ -14,7 +14,9 @@
 use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use zfd::{run, LogOptions, McapLogger, RunInfo, ScenarioKind, SimConfig, TickRecord, TickSink};
+use zfd::{
+    run, LogOptions, McapLogger, RunInfo, ScenarioKind, SimConfig, TickRecord, TickSink, WhenFull,
+};
 
 struct Sink(McapLogger);
 
@@ -56,9 +58,12 @@ fn bench(c: &mut Criterion) {
             };
             let mut total = Duration::ZERO;
             let t0 = Instant::now();
+            // waiting for room rather than dropping: the figure is the
+            // sustained rate with every tick written, the writer included
             let every_tick = LogOptions {
                 diag_decimate: 1,
                 tf_decimate: 1,
+                when_full: WhenFull::Wait,
                 ..LogOptions::default()
             };
             let logger = McapLogger::create(&path, &cfg.robot, &info, every_tick).unwrap();

@@ -45,7 +45,7 @@ pub use hardware::{
 pub use log::proto;
 pub use log::{
     read_log, LogCompression, LogError, LogFormat, LogOptions, LogStats, LoggedRun, McapLogger,
-    RunInfo,
+    RunInfo, WhenFull,
 };
 pub use options::{load_tool, OptionsError, PerJoint, SimOptions};
 pub use plant_friction::{FrictionEffects, Thermal, ThermalSetting, MAX_STRIBECK_RATIO};

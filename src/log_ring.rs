@@ -5,9 +5,11 @@
 //! A push is a copy of the record into the ring and one load of the
 //! consumer's idle flag; a pop is the copy out. Waiting takes no lock: the
 //! consumer, when it finds the queue empty, parks with a timeout (the
-//! producer unparks it once a batch is waiting); the producer, when it
-//! finds the queue full, sleeps in short steps until the consumer has made
-//! room. Neither happens in the steady state of a logger that keeps up.
+//! producer unparks it once a batch is waiting). A producer that finds the
+//! queue full either drops the record ([`Producer::try_push`]: the control
+//! loop never waits) or sleeps in short steps until the consumer has made
+//! room ([`Producer::push`]). Neither happens in the steady state of a
+//! logger that keeps up.
 //! Closing is dropping the producer, failing is dropping the consumer: the
 //! other side sees it as `rtrb`'s `is_abandoned`.
 
@@ -30,6 +32,17 @@ pub(crate) struct Producer {
     tx: rtrb::Producer<TickRecord>,
     /// The consumer is parked, or about to park, on an empty queue.
     idle: Arc<AtomicBool>,
+}
+
+/// What [`Producer::try_push`] did with a record.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Pushed {
+    /// In the queue.
+    Queued,
+    /// Dropped: the queue was full.
+    Dropped,
+    /// Dropped: the consumer has failed.
+    Failed,
 }
 
 /// The writer thread's end of the queue.
@@ -76,6 +89,25 @@ impl Producer {
             consumer.unpark();
         }
         true
+    }
+
+    /// Appends `rec` if there is room, else drops it, never waiting:
+    /// [`Pushed::Dropped`] then. [`Pushed::Failed`] (and `rec` dropped) if
+    /// the consumer has failed.
+    pub(crate) fn try_push(&mut self, rec: &TickRecord, consumer: &Thread) -> Pushed {
+        if self.tx.is_abandoned() {
+            return Pushed::Failed;
+        }
+        if self.tx.push(*rec).is_err() {
+            consumer.unpark();
+            return Pushed::Dropped;
+        }
+        let cap = self.tx.buffer().capacity();
+        if self.idle.load(Ordering::Relaxed) && cap - self.tx.slots() >= WAKE_BATCH.min(cap) {
+            self.idle.store(false, Ordering::Relaxed);
+            consumer.unpark();
+        }
+        Pushed::Queued
     }
 
     /// Whether the consumer has failed (stopped taking records).
@@ -158,6 +190,19 @@ mod tests {
             assert_eq!(t, k as u64);
             assert_eq!(q, k as f64 * 0.5);
         }
+    }
+
+    #[test]
+    fn try_push_drops_when_full() {
+        let (mut tx, rx) = ring(4);
+        let me = std::thread::current();
+        let rec = TickRecord::default();
+        for _ in 0..4 {
+            assert_eq!(tx.try_push(&rec, &me), Pushed::Queued);
+        }
+        assert_eq!(tx.try_push(&rec, &me), Pushed::Dropped);
+        rx.fail();
+        assert_eq!(tx.try_push(&rec, &me), Pushed::Failed);
     }
 
     #[test]

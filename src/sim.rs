@@ -270,6 +270,11 @@ pub struct Summary {
     /// thermal runs only, [`crate::plant_friction`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub friction_factor: Option<Vec<f64>>,
+    /// Ticks the log dropped because its writer fell behind and its queue
+    /// was full ([`WhenFull::Drop`](crate::WhenFull::Drop)); present when
+    /// the run was logged (set by the caller that logged it: the CLI).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub log_dropped_ticks: Option<u64>,
 }
 
 /// The windows of [`Summary::effort_rms_first`] and

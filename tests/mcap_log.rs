@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use zfd::{
     read_log, LogCompression, LogError, LogFormat, LogOptions, McapLogger, RunInfo, TickRecord,
-    MAX_JOINTS,
+    WhenFull, MAX_JOINTS,
 };
 use zfd_core::{fk, Robot, Workspace};
 
@@ -112,12 +112,13 @@ fn counts(data: &[u8]) -> BTreeMap<String, u64> {
 /// 2026-01-01T00:00:00Z in ns since the Unix epoch: a fixed log start.
 const START: u64 = 1_767_225_600_000_000_000;
 
-/// Every channel at every tick, from a fixed start.
+/// Every channel at every tick, from a fixed start, none dropped.
 fn every_tick() -> LogOptions {
     LogOptions {
         diag_decimate: 1,
         tf_decimate: 1,
         start_ns: Some(START),
+        when_full: WhenFull::Wait,
         ..LogOptions::default()
     }
 }
@@ -726,4 +727,63 @@ fn legacy_json_logs_are_still_read() {
     }
     assert_eq!(run.run["status"], "complete");
     assert!(run.summary_json.unwrap().contains("drag-j2"));
+}
+
+/// By default a full queue drops ticks and counts them (the control loop
+/// never waits): fed far faster than the writer writes, the logger drops,
+/// says how many, and the file holds exactly the others.
+#[test]
+fn a_full_queue_drops_and_counts() {
+    let robot = Robot::paper_arm();
+    let dir = tmp_dir("drops");
+    let path = dir.join("run.mcap");
+    let recs = synth(&robot, 2000);
+    let opts = LogOptions {
+        diag_decimate: 1,
+        tf_decimate: 1,
+        format: LogFormat::Json,
+        ..LogOptions::default()
+    };
+    assert_eq!(opts.when_full, WhenFull::Drop);
+    let mut log = McapLogger::create(&path, &robot, &info(), opts).unwrap();
+    let total = 50_000u64;
+    for k in 0..total {
+        let mut r = recs[(k % 2000) as usize];
+        r.tick = k;
+        r.t = k as f64 * 1e-4;
+        log.log(&r).unwrap();
+    }
+    let dropped = log.dropped();
+    assert!(dropped > 0, "a JSON writer keeps up with a bare loop?");
+    assert_eq!(log.ticks_logged() + dropped, total);
+    let stats = log.finish(None).unwrap();
+    assert_eq!(stats.dropped, dropped);
+    let back = read_log(&path).unwrap();
+    assert_eq!(back.records.len() as u64, total - dropped);
+    assert_eq!(back.run["dropped_ticks"], dropped.to_string());
+    let ticks: Vec<u64> = back.records.iter().map(|r| r.tick).collect();
+    assert!(
+        ticks.windows(2).all(|w| w[0] < w[1]),
+        "in order, gaps where dropped"
+    );
+    for r in &back.records {
+        assert_eq!(r.q, recs[(r.tick % 2000) as usize].q, "tick {}", r.tick);
+    }
+    // the same with protobuf and zfd's channels decimated: /joint_states'
+    // ticks (which no message numbers) come from the log time and period
+    let p2 = dir.join("pb.mcap");
+    let mut log = McapLogger::create(&p2, &robot, &info(), LogOptions::default()).unwrap();
+    for k in 0..total {
+        let mut r = recs[(k % 2000) as usize];
+        r.tick = k;
+        r.t = k as f64 * 1e-4;
+        log.log(&r).unwrap();
+    }
+    let dropped = log.dropped();
+    log.finish(None).unwrap();
+    let back = read_log(&p2).unwrap();
+    assert_eq!(back.records.len() as u64, total - dropped);
+    for r in &back.records {
+        assert_eq!(r.q, recs[(r.tick % 2000) as usize].q, "tick {}", r.tick);
+    }
 }

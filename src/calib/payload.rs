@@ -469,6 +469,8 @@ impl WizardLog {
             decimate: LOG_DECIMATE as u32,
             diag_decimate: LOG_DECIMATE as u32,
             tf_decimate: LOG_DECIMATE as u32 * 10,
+            // a run off the wall clock: waiting for the writer costs only time
+            when_full: crate::log::WhenFull::Wait,
             ..LogOptions::default()
         };
         Ok(Self {

@@ -3,7 +3,7 @@
 //! time; and their translation into [`LogOptions`].
 
 use clap::Args;
-use zfd::{LogCompression, LogFormat, LogOptions};
+use zfd::{LogCompression, LogFormat, LogOptions, WhenFull};
 
 /// Default rate of zfd's own channels \[Hz\]: every channel at every tick
 /// is about 11 MB per simulated second, this keeps a default log near 3.
@@ -44,6 +44,18 @@ pub(crate) struct LogArgs {
     /// wall clock when the run starts.
     #[arg(long, value_name = "RFC3339", value_parser = parse_start)]
     log_start: Option<u64>,
+    /// When the log's writer falls behind and its queue (0.2 s of ticks) is
+    /// full: drop the ticks and count them (the loop never waits; the
+    /// summary's log_dropped_ticks says how many), or wait for room
+    /// (nothing lost, the run slows down). Default: drop with --realtime,
+    /// wait without (a run off the wall clock loses only time by waiting).
+    #[arg(long, value_name = "drop|wait", value_parser = parse_when_full)]
+    log_when_full: Option<WhenFull>,
+}
+
+fn parse_when_full(s: &str) -> Result<WhenFull, String> {
+    s.parse()
+        .map_err(|_| format!("{s:?}: expected drop or wait"))
 }
 
 fn parse_format(s: &str) -> Result<LogFormat, String> {
@@ -66,8 +78,14 @@ fn parse_start(s: &str) -> Result<u64, String> {
 
 impl LogArgs {
     /// The log options for a loop at `rate_hz` logging every `decimate`-th
-    /// tick; an error names the option and says what would do.
-    pub(crate) fn options(&self, rate_hz: f64, decimate: u32) -> Result<LogOptions, String> {
+    /// tick (`realtime`: paced to the wall clock); an error names the option
+    /// and says what would do.
+    pub(crate) fn options(
+        &self,
+        rate_hz: f64,
+        decimate: u32,
+        realtime: bool,
+    ) -> Result<LogOptions, String> {
         let logged = rate_hz / f64::from(decimate.max(1));
         let every = |name: &str, hz: f64| -> Result<u32, String> {
             if hz == 0.0 {
@@ -108,6 +126,11 @@ impl LogArgs {
             format: self.log_format,
             compression: self.compression,
             start_ns: self.log_start,
+            when_full: self.log_when_full.unwrap_or(if realtime {
+                WhenFull::Drop
+            } else {
+                WhenFull::Wait
+            }),
         })
     }
 }

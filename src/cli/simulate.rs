@@ -290,7 +290,7 @@ fn execute(a: &SimulateArgs) -> Result<(SimConfig, zfd::RunOutput), Error> {
             duration_s: cfg.duration,
             options_json: opts.options_json(&cfg, &a.robot.describe()),
         };
-        let opts = a.log.options(cfg.rate_hz, a.decimate)?;
+        let opts = a.log.options(cfg.rate_hz, a.decimate, a.realtime)?;
         logger.0 = Some(McapLogger::create(path, &cfg.robot, &info, opts)?);
     }
     let bar = progress_bar(&cfg);
@@ -308,7 +308,7 @@ fn execute(a: &SimulateArgs) -> Result<(SimConfig, zfd::RunOutput), Error> {
     if let Some(pb) = &bar {
         pb.finish_and_clear();
     }
-    let out = match result {
+    let mut out = match result {
         Ok(o) => o,
         Err(e) => {
             // the logger's drop completes the file with what was written
@@ -320,6 +320,7 @@ fn execute(a: &SimulateArgs) -> Result<(SimConfig, zfd::RunOutput), Error> {
         // the log's summary is the one printed (`--json`), wall-clock figures
         // included: the same seed gives the same messages, and the same
         // metadata but for the wall time, real-time factor and jitter
+        out.summary.log_dropped_ticks = Some(l.dropped());
         let js = serde_json::to_string(&out.summary)?;
         l.finish(Some(&js))?;
     }
@@ -558,6 +559,13 @@ fn print_summary(s: &Summary, names: &[String], prismatic: &[bool], out: Option<
         }
     }
     if let Some(p) = out {
-        println!("  log                   {}", p.display());
+        match s.log_dropped_ticks {
+            Some(n) if n > 0 => println!(
+                "  log                   {} ({n} ticks dropped: the writer fell behind; \
+                 --log-when-full wait, or lower --diag-rate / --tf-rate)",
+                p.display()
+            ),
+            _ => println!("  log                   {}", p.display()),
+        }
     }
 }

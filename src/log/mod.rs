@@ -155,6 +155,21 @@ pub enum LogCompression {
     None,
 }
 
+/// What [`McapLogger::log`] does when its writer thread has fallen behind
+/// and its queue (2048 ticks) is full.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, strum::EnumString, strum::IntoStaticStr)]
+#[strum(serialize_all = "kebab-case")]
+pub enum WhenFull {
+    /// Drop the tick and count it ([`McapLogger::dropped`]): the control
+    /// loop never waits for the writer. The default, and what a real-time
+    /// loop needs.
+    #[default]
+    Drop,
+    /// Wait for room: nothing is lost, the loop runs as slowly as the writer
+    /// (for runs off the wall clock, where waiting costs only time).
+    Wait,
+}
+
 /// Options of a log.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct LogOptions {
@@ -180,6 +195,8 @@ pub struct LogOptions {
     /// takes the wall clock when the log is created. Each message's log
     /// time (and its `timestamp`) is this plus the tick's simulated time.
     pub start_ns: Option<u64>,
+    /// What a full queue does to a tick.
+    pub when_full: WhenFull,
 }
 
 impl Default for LogOptions {
@@ -191,6 +208,7 @@ impl Default for LogOptions {
             format: LogFormat::Protobuf,
             compression: LogCompression::Lz4,
             start_ns: None,
+            when_full: WhenFull::Drop,
         }
     }
 }
@@ -217,6 +235,8 @@ pub struct LogStats {
     pub path: PathBuf,
     /// Ticks logged (after decimation).
     pub ticks_logged: u64,
+    /// Ticks dropped because the queue was full ([`WhenFull::Drop`]).
+    pub dropped: u64,
     /// Messages written on all channels, `/robot_description` included.
     pub messages: u64,
     /// Size of the file \[bytes\].

@@ -98,7 +98,17 @@ pub fn read_log(path: &Path) -> Result<LoggedRun, LogError> {
         .get("log_start_ns")
         .and_then(|d| d.parse().ok())
         .unwrap_or(0);
-    let mut rb = Rebuild::default();
+    let period: Option<f64> = out
+        .run
+        .get("tick_period_s")
+        .and_then(|d| d.parse().ok())
+        .filter(|p: &f64| p.is_finite() && *p > 0.0);
+    let mut rb = Rebuild {
+        decimate,
+        start_ns,
+        period,
+        ..Rebuild::default()
+    };
     for msg in mcap::MessageStream::new(&data).map_err(mcap_err)? {
         let msg = msg.map_err(mcap_err)?;
         let topic = msg.channel.topic.as_str();
@@ -119,7 +129,7 @@ pub fn read_log(path: &Path) -> Result<LoggedRun, LogError> {
             }
         };
         let tick = got.map_err(ctx)?;
-        rb.seen(slot, kind, tick, decimate, start_ns, msg.log_time);
+        rb.seen(slot, kind, tick, msg.log_time);
     }
     let logged = Message::ALL
         .iter()
@@ -147,6 +157,11 @@ struct Rebuild {
     /// its tick and `t` came from a message.
     had: Vec<(u8, bool, bool)>,
     joint_states: u64,
+    /// `/joint_states`' decimation, the log's start \[ns\] and the tick
+    /// period \[s\] (from `zfd.run`), for the ticks no message numbers.
+    decimate: u64,
+    start_ns: u64,
+    period: Option<f64>,
 }
 
 impl Rebuild {
@@ -160,15 +175,7 @@ impl Rebuild {
 
     /// Message `kind` of record `slot` was read; `tick`: the tick and `t`
     /// it carried, if any.
-    fn seen(
-        &mut self,
-        slot: usize,
-        kind: Kind,
-        tick: Carried,
-        decimate: u64,
-        start_ns: u64,
-        log_time: u64,
-    ) {
+    fn seen(&mut self, slot: usize, kind: Kind, tick: Carried, log_time: u64) {
         let m = match kind {
             Kind::JointStates => Message::JointStates,
             Kind::Zfd(m) => m,
@@ -187,12 +194,17 @@ impl Rebuild {
             *has_t = true;
         }
         if kind == Kind::JointStates {
+            let t = log_time.saturating_sub(self.start_ns) as f64 * 1e-9;
             if !*has_tick {
-                // /joint_states is logged at every `decimate`-th tick from 0
-                r.tick = self.joint_states * decimate;
+                r.tick = match self.period {
+                    Some(p) => (t / p).round() as u64,
+                    // /joint_states is logged at every `decimate`-th tick
+                    // from 0 (a log without the period: none dropped)
+                    None => self.joint_states * self.decimate,
+                };
             }
             if !*has_t {
-                r.t = log_time.saturating_sub(start_ns) as f64 * 1e-9;
+                r.t = t;
             }
             self.joint_states += 1;
         }

@@ -18,10 +18,10 @@ use super::encode::{robot_description, TickEncoder};
 use super::schema::{add_channels, ChannelSpec, Kind};
 use super::URDF_ATTACHMENT;
 use super::{
-    LogCompression, LogError, LogFormat, LogOptions, LogStats, RunInfo, RUN_METADATA,
+    LogCompression, LogError, LogFormat, LogOptions, LogStats, RunInfo, WhenFull, RUN_METADATA,
     SUMMARY_METADATA,
 };
-use crate::log_ring::{ring, Consumer, Producer};
+use crate::log_ring::{ring, Consumer, Producer, Pushed};
 use zfd_control::{TickRecord, MAX_JOINTS};
 
 /// Target uncompressed chunk size \[bytes\] (about 1800 ticks of the paper
@@ -53,6 +53,9 @@ struct Inner {
     enc: TickEncoder,
     /// Log time of simulated time 0 \[ns since the Unix epoch\].
     start_ns: u64,
+    /// The last record's tick and simulated time (the tick period, for
+    /// readers of ticks that carry no tick: `/joint_states`).
+    last: (u64, f64),
     ticks_logged: u64,
     messages: u64,
     run: BTreeMap<String, String>,
@@ -112,7 +115,9 @@ struct Inner {
 ///
 /// [`log`](Self::log) runs on the caller's thread (the control loop's): it
 /// copies the record into a lock-free queue of 2048 records (about 0.1 us)
-/// and returns. A writer thread, started by [`create`](Self::create), takes
+/// and returns; when the queue is full it drops the tick and counts it
+/// ([`McapLogger::dropped`], the metadata's `dropped_ticks`), or with
+/// [`WhenFull::Wait`] waits for room. A writer thread, started by [`create`](Self::create), takes
 /// the records in order, computes the `/tf` poses when `/tf` is due, encodes
 /// the messages (prost) and hands them to the `mcap` writer, which
 /// compresses the chunks (lz4 on that thread; zstd on one more thread of its
@@ -146,6 +151,9 @@ pub struct McapLogger {
     ticks: u64,
     /// Messages of those ticks, `/robot_description`'s included.
     messages: u64,
+    /// Ticks dropped on a full queue ([`WhenFull::Drop`]).
+    dropped: u64,
+    when_full: WhenFull,
     /// The (parent, child) frames of `/tf`.
     tf_pairs: Vec<(String, String)>,
 }
@@ -238,6 +246,7 @@ impl McapLogger {
             n,
             enc,
             start_ns,
+            last: (0, 0.0),
             ticks_logged: 0,
             messages: 1,
             run,
@@ -257,6 +266,8 @@ impl McapLogger {
             every,
             ticks: 0,
             messages: 1,
+            dropped: 0,
+            when_full: opts.when_full,
             tf_pairs,
         })
     }
@@ -289,7 +300,18 @@ impl McapLogger {
                 found: rec.n,
             });
         }
-        if ring.failed() || !ring.push(rec, writer.thread()) {
+        let queued = match self.when_full {
+            WhenFull::Drop => match ring.try_push(rec, writer.thread()) {
+                Pushed::Queued => true,
+                Pushed::Dropped => {
+                    self.dropped += 1;
+                    return Ok(());
+                }
+                Pushed::Failed => false,
+            },
+            WhenFull::Wait => !ring.failed() && ring.push(rec, writer.thread()),
+        };
+        if !queued {
             return Err(self.stop().err().unwrap_or(LogError::Finished));
         }
         self.ticks += 1;
@@ -308,6 +330,12 @@ impl McapLogger {
     /// too).
     pub fn messages_written(&self) -> u64 {
         self.messages
+    }
+
+    /// Ticks dropped so far because the writer thread's queue was full
+    /// ([`WhenFull::Drop`]; always 0 with [`WhenFull::Wait`]).
+    pub fn dropped(&self) -> u64 {
+        self.dropped
     }
 
     /// Ticks logged so far (after decimation; those still queued for the
@@ -360,7 +388,7 @@ impl McapLogger {
         }
         self.stop()?;
         match std::mem::replace(&mut self.state, State::Done) {
-            State::Stopped(inner) => inner.close("complete", summary_json),
+            State::Stopped(inner) => inner.close("complete", summary_json, self.dropped),
             _ => Err(LogError::Finished),
         }
     }
@@ -370,7 +398,7 @@ impl Drop for McapLogger {
     fn drop(&mut self) {
         let _ = self.stop();
         if let State::Stopped(inner) = std::mem::replace(&mut self.state, State::Done) {
-            let _ = inner.close("incomplete", None);
+            let _ = inner.close("incomplete", None, self.dropped);
         }
     }
 }
@@ -427,11 +455,23 @@ impl Inner {
         self.messages += messages;
         result.map_err(|e| self.mcap_err(e))?;
         self.ticks_logged += 1;
+        self.last = (rec.tick, rec.t);
         Ok(())
     }
 
-    fn close(mut self, status: &str, summary_json: Option<&str>) -> Result<LogStats, LogError> {
+    fn close(
+        mut self,
+        status: &str,
+        summary_json: Option<&str>,
+        dropped: u64,
+    ) -> Result<LogStats, LogError> {
         self.run.insert("status".into(), status.into());
+        self.run.insert("dropped_ticks".into(), dropped.to_string());
+        if let (tick @ 1.., t) = self.last {
+            // JSON number text: zmij's shortest
+            let period = serde_json::to_string(&(t / tick as f64)).unwrap_or_default();
+            self.run.insert("tick_period_s".into(), period);
+        }
         self.run
             .insert("ticks_logged".into(), self.ticks_logged.to_string());
         self.run
@@ -477,6 +517,7 @@ impl Inner {
         Ok(LogStats {
             path,
             ticks_logged,
+            dropped,
             messages,
             bytes,
         })

@@ -393,6 +393,7 @@ impl Metrics {
             realtime_factor: ticks as f64 * dt / end.wall.max(1e-12),
             replay_error_max: (replays && replay.n > 0).then_some(replay.max),
             replay_error_rms: (replays && replay.n > 0).then(|| replay.rms()),
+            log_dropped_ticks: None,
             realtime: end.realtime,
         }
     }

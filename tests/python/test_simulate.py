@@ -141,6 +141,8 @@ def test_read_cli_log(tmp_path):
     log = zfd.read_mcap(p)
     tr = zfd.simulate("hold", duration=0.1, decimate=4)
     compare_traces(tr, log)
+    # the log's summary adds what only a logged run has: the ticks it dropped
+    assert log.summary.pop("log_dropped_ticks") == 0
     same_summary(tr.summary, log.summary)
     # at the default rates zfd's own channels are logged every 3rd logged
     # tick (833 Hz): NaN in between, the joint states at every one

@@ -162,10 +162,11 @@ impl PyRawTrace {
         let records = &self.records;
         let info = &self.info;
         py.detach(|| -> Result<(), RsLogError> {
-            // the trace as it is: every channel of every record
+            // the trace as it is: every channel of every record, none dropped
             let opts = zfd::LogOptions {
                 diag_decimate: 1,
                 tf_decimate: 1,
+                when_full: zfd::WhenFull::Wait,
                 ..zfd::LogOptions::default()
             };
             let mut l = zfd::McapLogger::create(&path, robot, info, opts)?;
