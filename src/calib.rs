@@ -159,6 +159,9 @@ pub enum CalibError {
     /// A sweep over no gains.
     #[error("empty gain grid")]
     EmptyGrid,
+    /// The sweep engine failed (its thread pool, a cancelled sweep).
+    #[error("sweep: {0}")]
+    Sweep(String),
     /// Excitation design options out of range.
     #[error("excitation: harmonics >= 1, samples >= 10, base frequency and fade > 0")]
     ExcitationOptions,

@@ -3,7 +3,7 @@
 //! loading of the robot, the subcommands' error, the writing of an output
 //! file.
 
-use std::io::Write as _;
+use std::io::{IsTerminal as _, Write as _};
 use std::path::Path;
 
 use clap::Args;
@@ -15,6 +15,7 @@ pub(crate) mod feel;
 pub(crate) mod model;
 pub(crate) mod payload;
 pub(crate) mod simulate;
+pub(crate) mod sweep;
 
 // The doc comments of the CLI's types are its help texts (see main.rs): no
 // rustdoc escapes in them; tests/cli_help.rs checks every --help.
@@ -89,7 +90,7 @@ pub(crate) fn load(args: &RobotArgs) -> Result<Robot, zfd::LoadError> {
 /// [`zfd::load_robot_with_report`], printing what the loader accepted with
 /// a remark as `zfd: warning: ...` lines and what `--drives auto` chose, on
 /// stderr (stdout stays the command's output).
-fn load_spec(spec: &RobotSpec) -> Result<Robot, zfd::LoadError> {
+pub(crate) fn load_spec(spec: &RobotSpec) -> Result<Robot, zfd::LoadError> {
     let (robot, report) = zfd::load_robot_with_report(spec)?;
     for w in robot.warnings() {
         eprintln!("zfd: warning: {}: {w}", spec.model);
@@ -98,6 +99,19 @@ fn load_spec(spec: &RobotSpec) -> Result<Robot, zfd::LoadError> {
         print_auto(&r);
     }
     Ok(robot)
+}
+
+/// A progress bar of `total` `what` on stderr, on a terminal only (`None`
+/// elsewhere: a sweep piped or logged prints no bar).
+pub(crate) fn progress_bar(total: usize, template: &str) -> Option<indicatif::ProgressBar> {
+    std::io::stderr().is_terminal().then(|| {
+        let pb = indicatif::ProgressBar::new(total as u64);
+        pb.set_style(
+            indicatif::ProgressStyle::with_template(template)
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        pb
+    })
 }
 
 /// The `--drives auto` table, on stderr.

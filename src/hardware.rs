@@ -722,7 +722,7 @@ impl PlantTruth for VirtualHardware {
 
 /// Checks the plant's options and the start pose against the model; the
 /// number of joints.
-fn check_plant_options(
+pub(crate) fn check_plant_options(
     model: &Robot,
     q0: &[f64],
     opts: &PlantOptions,

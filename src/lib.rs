@@ -29,6 +29,7 @@ mod robot_spec;
 mod rt;
 mod scenario;
 mod sim;
+mod sweep;
 
 pub use calib::{
     compare_drag, excitation_condition, identification_json, identify, identify_log,
@@ -54,8 +55,12 @@ pub use scenario::{
     min_jerk, move_between, Hand, Scenario, ScenarioError, ScenarioKind, TeachPhase,
 };
 pub use sim::{
-    check_start, run, JitterStats, RunOutput, SimConfig, SimError, SinkError, Summary, TickSink,
-    WARM_WINDOW,
+    check_config, check_start, run, JitterStats, RunOutput, SimConfig, SimError, SinkError,
+    Summary, TickSink, WARM_WINDOW,
+};
+pub use sweep::{
+    csv_table, run_ordered, run_summaries, summary_row, Grid, GridError, GridRun, RunSpec,
+    SweepError, MAX_RUNS, OPTION_KEYS, WALL_CLOCK_KEYS,
 };
 pub use zfd_control::{
     check_has_mass, motor_params_for, DriveCommand, DriveMode, GuideHoldConfig, Guiding, Hardware,

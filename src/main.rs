@@ -39,6 +39,10 @@ enum Command {
         after_help = "Examples:\n  zfd feel\n  zfd feel --mode gravity-friction --startup-comp\n  zfd feel --robot ur10.urdf --drives ur10.drives.json --json"
     )]
     Feel(SimulateArgs),
+    /// Run many simulations: a grid, a list or random draws over any
+    /// simulate option (gains, payload, mismatch, seed, robot, mode), in
+    /// parallel; one CSV row per run with its options and summary.
+    Sweep(cli::sweep::SweepArgs),
     /// List the scenarios, one line each.
     Scenarios,
     /// Inspect or export the robot model.
@@ -110,6 +114,7 @@ fn main() -> ExitCode {
             Ok(false) => return ExitCode::from(3),
             Err(e) => Err(e),
         },
+        Command::Sweep(a) => cli::sweep::sweep(a),
         Command::Scenarios => {
             for k in ScenarioKind::ALL {
                 println!(

@@ -378,58 +378,95 @@ pub fn run(
     sink: Option<&mut dyn TickSink>,
     progress: Option<&mut dyn FnMut(f64)>,
 ) -> Result<RunOutput, SimError> {
-    if !(cfg.duration.is_finite() && cfg.duration > 0.0) {
-        return Err(SimError::InvalidSetting {
-            what: "duration [s]",
-            value: cfg.duration,
-            reason: "must be > 0",
-        });
-    }
-    if !(cfg.rate_hz.is_finite() && cfg.rate_hz >= 100.0 && cfg.rate_hz <= 1e6) {
-        return Err(SimError::InvalidSetting {
-            what: "control rate [Hz]",
-            value: cfg.rate_hz,
-            reason: "must be in [100, 1e6]",
-        });
-    }
-    let robot = &cfg.robot;
-    let n = robot.dof();
-    if n > MAX_JOINTS {
-        return Err(HardwareError::TooManyJoints {
-            found: n,
-            max: MAX_JOINTS,
+    let setup = Setup::new(cfg)?;
+    // the plant is the model without the controller's tool
+    let plant = setup.plant_robot.as_ref().unwrap_or(&cfg.robot);
+    let cfg = setup.cfg.as_ref().unwrap_or(cfg);
+    let mut hw = VirtualHardware::new(plant, &setup.scen.q0, setup.plant_opts)?;
+    run_on(cfg, setup.scen, &mut hw, sink, progress)
+}
+
+/// Checks everything [`run`] checks before its first tick, without
+/// running: the settings, the model, the scenario on the arm, the start
+/// pose's inertia, the plant's options (mismatch, Stribeck ratio, load and
+/// thermal terms). A sweep calls it for every configuration before it
+/// runs any (`zfd sweep`, `zfd.sweep`), so that a bad one is named at once.
+pub fn check_config(cfg: &SimConfig) -> Result<(), SimError> {
+    let setup = Setup::new(cfg)?;
+    let plant = setup.plant_robot.as_ref().unwrap_or(&cfg.robot);
+    crate::hardware::check_plant_options(plant, &setup.scen.q0, &setup.plant_opts)?;
+    Ok(())
+}
+
+/// What [`run`] builds before its first tick.
+struct Setup {
+    /// The configuration with the controller's tool in its model (`None`:
+    /// no tool, the configuration as given).
+    cfg: Option<SimConfig>,
+    /// The plant's model where its friction is not the model's.
+    plant_robot: Option<Robot>,
+    scen: Scenario,
+    plant_opts: PlantOptions,
+}
+
+impl Setup {
+    fn new(cfg: &SimConfig) -> Result<Self, SimError> {
+        if !(cfg.duration.is_finite() && cfg.duration > 0.0) {
+            return Err(SimError::InvalidSetting {
+                what: "duration [s]",
+                value: cfg.duration,
+                reason: "must be > 0",
+            });
         }
-        .into());
-    }
-    // the plant: the model without the controller's tool
-    let plant_robot = match &cfg.plant_friction {
-        Some(f) => Some(robot.with_friction(f).map_err(HardwareError::from)?),
-        None => None,
-    };
-    let with_tool;
-    let cfg = if cfg.tool.is_none() {
-        cfg
-    } else {
-        with_tool = SimConfig {
-            robot: robot.with_payload(&cfg.tool).map_err(HardwareError::from)?,
-            ..cfg.clone()
+        if !(cfg.rate_hz.is_finite() && cfg.rate_hz >= 100.0 && cfg.rate_hz <= 1e6) {
+            return Err(SimError::InvalidSetting {
+                what: "control rate [Hz]",
+                value: cfg.rate_hz,
+                reason: "must be in [100, 1e6]",
+            });
+        }
+        let robot = &cfg.robot;
+        let n = robot.dof();
+        if n > MAX_JOINTS {
+            return Err(HardwareError::TooManyJoints {
+                found: n,
+                max: MAX_JOINTS,
+            }
+            .into());
+        }
+        // the plant: the model without the controller's tool
+        let plant_robot = match &cfg.plant_friction {
+            Some(f) => Some(robot.with_friction(f).map_err(HardwareError::from)?),
+            None => None,
         };
-        &with_tool
-    };
-    let scen = start(cfg)?;
-    let plant_opts = PlantOptions {
-        period: 1.0 / cfg.rate_hz,
-        substeps: cfg.substeps,
-        noise: cfg.noise,
-        mismatch: cfg.mismatch,
-        seed: cfg.seed,
-        drive_loop_hz: cfg.drive_loop_hz,
-        stribeck_ratio: cfg.stribeck_ratio,
-        effects: cfg.friction_effects,
-        ..PlantOptions::default()
-    };
-    let mut hw = VirtualHardware::new(plant_robot.as_ref().unwrap_or(robot), &scen.q0, plant_opts)?;
-    run_on(cfg, scen, &mut hw, sink, progress)
+        let with_tool = if cfg.tool.is_none() {
+            None
+        } else {
+            Some(SimConfig {
+                robot: robot.with_payload(&cfg.tool).map_err(HardwareError::from)?,
+                ..cfg.clone()
+            })
+        };
+        let c = with_tool.as_ref().unwrap_or(cfg);
+        let scen = start(c)?;
+        let plant_opts = PlantOptions {
+            period: 1.0 / c.rate_hz,
+            substeps: c.substeps,
+            noise: c.noise,
+            mismatch: c.mismatch,
+            seed: c.seed,
+            drive_loop_hz: c.drive_loop_hz,
+            stribeck_ratio: c.stribeck_ratio,
+            effects: c.friction_effects,
+            ..PlantOptions::default()
+        };
+        Ok(Self {
+            cfg: with_tool,
+            plant_robot,
+            scen,
+            plant_opts,
+        })
+    }
 }
 
 /// The loop of [`run`] on any drives `hw` whose true plant the simulation

@@ -2,10 +2,15 @@
 //! and viscous compensation gains of one joint, run on `drag-j2` and
 //! `drag-release` in parallel and scored ([`SweepPoint`]), with the sweep's
 //! CSV and one-screen summary.
+//!
+//! A preset of the sweep engine ([`crate::run_ordered`], what `zfd sweep`
+//! runs on): its grid is the two gains of one joint (the controller's
+//! model friction of that joint scaled, the true arm's kept), its job a
+//! `drag-j2` and a `drag-release` run per cell with a probe that counts
+//! stick-slip reversals, and its scoring the paper's.
 
 use std::fmt::Write as _;
 
-use rayon::prelude::*;
 use serde::Serialize;
 use zfd_core::{Mode, Robot};
 
@@ -197,19 +202,19 @@ pub fn sweep(
         .iter()
         .flat_map(|&c| opts.viscous_gains.iter().map(move |&v| (c, v)))
         .collect();
-    let total = pairs.len();
-    let done = std::sync::atomic::AtomicUsize::new(0);
     let t0 = std::time::Instant::now();
-    let points: Result<Vec<SweepPoint>, CalibError> = pairs
-        .par_iter()
-        .map(|&(kc, kv)| {
-            let p = sweep_point(robot, opts, kc, kv);
-            let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-            if let Some(f) = progress {
-                f(d, total);
-            }
-            p
-        })
+    // the sweep engine (`zfd sweep`'s): a job per pair, results in the grid's order
+    let points = crate::run_ordered(
+        pairs.len(),
+        None,
+        |i| sweep_point(robot, opts, pairs[i].0, pairs[i].1),
+        progress,
+        None,
+    )
+    .map_err(|e| CalibError::Sweep(e.to_string()))?;
+    let points: Result<Vec<SweepPoint>, CalibError> = points
+        .into_iter()
+        .map(|p| p.unwrap_or_else(|| Err(CalibError::Sweep("cancelled".into()))))
         .collect();
     Ok(SweepResult {
         mode: opts.mode.name().into(),

@@ -4,7 +4,6 @@
 //! `zfd::optimise_excitation`, `zfd::compare_drag`), with the sweep's
 //! `A:B:STEP` ranges.
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
@@ -216,16 +215,10 @@ fn sweep(a: SweepArgs) -> Result<(), Error> {
         "viscous coefficient",
     )?;
     let total = opts.coulomb_gains.len() * opts.viscous_gains.len();
-    let bar = std::io::stderr().is_terminal().then(|| {
-        let pb = indicatif::ProgressBar::new(total as u64);
-        pb.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{spinner} sweep {pos}/{len} pairs [{bar:40}] eta {eta}",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        pb
-    });
+    let bar = cli::progress_bar(
+        total,
+        "{spinner} sweep {pos}/{len} pairs [{bar:40}] eta {eta}",
+    );
     let tick = |d: usize, _t: usize| {
         if let Some(pb) = &bar {
             pb.set_position(d as u64);
