@@ -10,6 +10,7 @@ mod payload;
 mod pmsm;
 mod robot;
 mod simulate;
+mod sweep;
 mod trace;
 
 use pyo3::prelude::*;
@@ -33,7 +34,11 @@ pub fn _zfd(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<compensator::PyCompensator>()?;
     m.add_class::<pmsm::PyPmsm>()?;
     m.add_class::<trace::PyRawTrace>()?;
-    m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
+    m.add_class::<simulate::PyPreparedRun>()?;
+    m.add_function(wrap_pyfunction!(simulate::prepare_run, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate::run_trace, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::run_summary, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::run_summaries, m)?)?;
     m.add_function(wrap_pyfunction!(trace::read_mcap, m)?)?;
     m.add_function(wrap_pyfunction!(identify::identify, m)?)?;
     m.add_function(wrap_pyfunction!(payload::identify_payload, m)?)?;

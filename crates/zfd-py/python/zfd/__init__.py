@@ -15,8 +15,10 @@ Every dynamics call takes one state (shape (dof,)) or a batch (N, dof).
 
 from __future__ import annotations
 
+import json
 import os
-from typing import Any, Dict, List, Optional, Union
+import sys
+from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Union
 
 import numpy as np
 
@@ -46,6 +48,9 @@ __all__ = [
     "Trace",
     "SimulatedTrace",
     "simulate",
+    "sweep",
+    "sweep_table",
+    "SweepResults",
     "read_mcap",
     "identify",
     "identify_payload",
@@ -221,6 +226,15 @@ def simulate(
     Returns a SimulatedTrace (a Trace); ``trace.summary`` is the CLI's
     ``--json``. Releases the GIL.
     """
+    raw = _zfd.run_trace(_prepare(scenario, mode, duration, seed, options))
+    return SimulatedTrace(raw)
+
+
+def _prepare(
+    scenario: str, mode: str, duration: Optional[float], seed: int, options: Dict[str, Any]
+) -> _zfd.PreparedRun:
+    """simulate's arguments as a checked, not yet run, configuration."""
+    options = dict(options)
     for key in ("robot", "plant"):
         r = options.get(key)
         if r is not None and not isinstance(r, Robot):
@@ -228,8 +242,228 @@ def simulate(
     d = options.get("drives")
     if d is not None and not isinstance(d, (str, dict)):
         options["drives"] = os.fspath(d)
-    raw = _zfd.simulate(scenario, mode, duration, seed, **options)
-    return SimulatedTrace(raw)
+    try:
+        return _zfd.prepare_run(scenario, mode, duration, seed, **options)
+    except TypeError as e:  # an unknown keyword: name the function the user called
+        if str(e).startswith("prepare_run()"):
+            raise TypeError("simulate()" + str(e)[len("prepare_run()") :]) from None
+        raise
+
+
+def _prepare_config(config: Mapping[str, Any]) -> _zfd.PreparedRun:
+    """A sweep's configuration (a dict of simulate's keyword arguments), checked."""
+    if not isinstance(config, Mapping):
+        raise TypeError(f"expected a dict of simulate's keyword arguments, got {type(config).__name__}")
+    options = dict(config)
+    scenario = options.pop("scenario", "drag-j2")
+    mode = options.pop("mode", "full")
+    duration = options.pop("duration", None)
+    seed = options.pop("seed", 0)
+    return _prepare(scenario, mode, duration, seed, options)
+
+
+def _sweep_one(config: Mapping[str, Any]) -> Dict[str, Any]:
+    """One configuration of a sweep, run where this is called (an
+    executor's worker): its summary, as ``zfd.sweep`` returns it. A
+    top-level function, so that executors pickle it by name."""
+    out: Dict[str, Any] = json.loads(_zfd.run_summary(_prepare_config(config)))
+    return out
+
+
+def _indexed(e: Exception, i: int) -> Exception:
+    """``e`` again, of its type, with ``configs[i]: `` before its message."""
+    try:
+        return type(e)(f"configs[{i}]: {e}")
+    except Exception:  # an exception type that takes other arguments
+        return e
+
+
+class _Progress:
+    """``zfd.sweep``'s progress on stderr: tqdm's bar when tqdm is
+    installed; else a counter redrawn in place on a terminal, and a line
+    per tenth of the runs where stderr is no terminal (a log, a notebook)."""
+
+    def __init__(self, total: int) -> None:
+        self.total = total
+        self.done = 0
+        self.bar: Any = None
+        try:
+            from tqdm.auto import tqdm  # optional
+
+            self.bar = tqdm(total=total, desc="zfd.sweep", unit="run")
+        except ImportError:
+            pass
+        err = sys.stderr
+        self.tty = bool(err is not None and hasattr(err, "isatty") and err.isatty())
+
+    def _write(self, text: str) -> None:
+        err = sys.stderr
+        if err is None:
+            return
+        try:
+            err.write(text)
+            err.flush()
+        except (OSError, ValueError):  # a closed or broken stderr
+            pass
+
+    def update(self, done: int, total: Optional[int] = None) -> None:
+        if done <= self.done:
+            return
+        before, self.done = self.done, done
+        if self.bar is not None:
+            self.bar.update(done - before)
+        elif self.tty:
+            self._write(f"\rzfd.sweep: {done}/{self.total} runs")
+        elif done == self.total or (10 * done) // self.total != (10 * before) // self.total:
+            self._write(f"zfd.sweep: {done}/{self.total} runs\n")
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+        elif self.tty and self.done:
+            self._write("\n")
+
+
+class SweepResults(List[Dict[str, Any]]):
+    """What ``zfd.sweep`` returns: a list of summary dicts, one per
+    configuration and in their order, with the configurations themselves
+    as ``configs``. ``table()`` joins both into columns
+    (``sweep_table``), ``to_pandas()`` into a DataFrame (pandas needed)."""
+
+    configs: List[Dict[str, Any]]
+
+    def __init__(self, results: Iterable[Dict[str, Any]], configs: Iterable[Mapping[str, Any]]) -> None:
+        super().__init__(results)
+        self.configs = [dict(c) for c in configs]
+
+    def table(self) -> Dict[str, List[Any]]:
+        """The columns of ``sweep_table(self.configs, self)``."""
+        return sweep_table(self.configs, self)
+
+    def to_pandas(self) -> Any:
+        """A pandas DataFrame, a row per run: its options, then its summary."""
+        try:
+            import pandas
+        except ImportError as e:
+            raise ImportError("SweepResults.to_pandas needs pandas (pip install pandas)") from e
+        return pandas.DataFrame(self.table())
+
+
+def sweep_table(
+    configs: Iterable[Mapping[str, Any]], results: Iterable[Mapping[str, Any]]
+) -> Dict[str, List[Any]]:
+    """A sweep as columns, a row per run: every option any configuration
+    sets (None where a configuration leaves it out, for its default), then
+    every key of the summaries that is no option (``scenario``, ``mode``
+    once). What ``zfd sweep``'s CSV holds, as a dict of lists."""
+    configs = [dict(c) for c in configs]
+    results = [dict(r) for r in results]
+    if len(configs) != len(results):
+        raise ValueError(f"{len(configs)} configurations for {len(results)} results")
+    keys: List[str] = []
+    for c in configs:
+        keys += [k for k in c if k not in keys]
+    summary_keys: List[str] = []
+    for r in results:
+        summary_keys += [k for k in r if k not in keys and k not in summary_keys]
+    table: Dict[str, List[Any]] = {}
+    for k in keys:
+        table[k] = [c.get(k) for c in configs]
+    for k in summary_keys:
+        table[k] = [r.get(k) for r in results]
+    return table
+
+
+def _run_on(executor: Any, configs: List[Dict[str, Any]], bar: Optional[_Progress]) -> List[Dict[str, Any]]:
+    """The configurations on an executor: ``submit`` (a
+    concurrent.futures.Executor, Dask's ``client.get_executor()``), else
+    ``imap`` or ``map`` (a multiprocessing-style Pool, Ray's
+    ``ray.util.multiprocessing.Pool``); results in order."""
+    n = len(configs)
+    out: List[Dict[str, Any]] = []
+    if hasattr(executor, "submit"):
+        futures = [executor.submit(_sweep_one, c) for c in configs]
+        for i, f in enumerate(futures):
+            try:
+                out.append(f.result())
+            except Exception as e:
+                for g in futures[i + 1 :]:
+                    g.cancel()
+                raise _indexed(e, i) from e
+            if bar is not None:
+                bar.update(i + 1, n)
+        return out
+    mapper = getattr(executor, "imap", None) or getattr(executor, "map", None)
+    if mapper is None:
+        raise TypeError(
+            "executor: expected an object with submit (a concurrent.futures.Executor, "
+            "client.get_executor()) or map (a Pool), got " + type(executor).__name__
+        )
+    try:
+        for r in mapper(_sweep_one, configs):
+            out.append(r)
+            if bar is not None:
+                bar.update(len(out), n)
+    except Exception as e:
+        raise _indexed(e, len(out)) from e
+    return out
+
+
+def sweep(
+    configs: Iterable[Mapping[str, Any]],
+    executor: Any = None,
+    progress: bool = True,
+) -> SweepResults:
+    """Runs many simulations and returns their summaries, in order.
+
+    configs: dicts of ``simulate``'s keyword arguments (``scenario``,
+    ``mode``, ``duration``, ``seed`` and every option), one per run.
+    executor: None (the default) runs them here, on every core (Rust
+    threads, the GIL released); or anything shaped like
+    ``concurrent.futures.Executor`` (``submit`` or ``map``): a
+    ``ProcessPoolExecutor``, a Dask client's ``client.get_executor()``,
+    Ray's ``ray.util.multiprocessing.Pool``. There each configuration is
+    pickled to a worker, which runs ``zfd._sweep_one`` (zfd must be
+    installed where the workers run).
+    progress: a progress count on stderr (tqdm's bar if tqdm is installed).
+
+    Every configuration is checked before any runs: a bad one raises what
+    ``simulate`` would (ValueError, TypeError, PayloadError, ModelError,
+    FileNotFoundError, ...) with ``configs[i]: `` before the message, and
+    nothing runs. A run that fails afterwards (a simulation that diverges)
+    raises the same way, for the first such configuration; no partial
+    results are returned.
+
+    Returns a SweepResults: a list of dicts, each the run's ``summary``
+    (``simulate(...).summary``) without the wall-clock figures
+    (``wall_time_s``, ``realtime_factor``), so that a sweep gives the same
+    dicts, bit for bit, whatever the executor; ``.configs``, ``.table()``,
+    ``.to_pandas()``. No trace is kept. ``realtime=True`` is refused.
+    """
+    configs = [c for c in configs]
+    prepared = []
+    for i, c in enumerate(configs):
+        try:
+            prepared.append(_prepare_config(c))
+        except Exception as e:
+            raise _indexed(e, i) from e
+    bar = _Progress(len(configs)) if progress and configs else None
+    try:
+        if executor is None:
+            rows = _zfd.run_summaries(prepared, bar.update if bar is not None else None)
+            results: List[Dict[str, Any]] = [json.loads(r) for r in rows]
+        else:
+            for i, p in enumerate(prepared):
+                if p.realtime:
+                    raise ValueError(
+                        f"configs[{i}]: realtime=True: a sweep does not pace its runs to the wall clock"
+                    )
+            del prepared
+            results = _run_on(executor, [dict(c) for c in configs], bar)
+    finally:
+        if bar is not None:
+            bar.close()
+    return SweepResults(results, configs)
 
 
 def read_mcap(path: Union[str, "os.PathLike[str]"]) -> Trace:

@@ -7,7 +7,7 @@ ValueError naming the shape expected and the shape given.
 """
 
 import os
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -250,7 +250,13 @@ class RawTrace:
     def __len__(self) -> int: ...
     def to_mcap(self, path: PathLike) -> None: ...
 
-def simulate(
+class PreparedRun:
+    """A run's configuration from simulate's arguments, checked, not yet run."""
+
+    @property
+    def realtime(self) -> bool: ...
+
+def prepare_run(
     scenario: str = "drag-j2",
     mode: str = "full",
     duration: Optional[float] = None,
@@ -282,7 +288,15 @@ def simulate(
     load_friction: Optional[float] = None,
     thermal: Optional[bool] = None,
     thermal_speedup: Optional[float] = None,
-) -> RawTrace: ...
+) -> PreparedRun: ...
+def run_trace(run: PreparedRun) -> RawTrace:
+    """Runs it; the trace (every decimate-th tick). Releases the GIL."""
+def run_summary(run: PreparedRun) -> str:
+    """Runs it, no trace kept; its summary without the wall-clock figures, as JSON."""
+def run_summaries(
+    runs: Sequence[PreparedRun], progress: Optional[Callable[[int, int], Any]] = None
+) -> List[str]:
+    """run_summary of each, in order, on all cores with the GIL released."""
 def read_mcap(path: PathLike) -> RawTrace: ...
 def scenarios() -> List[Tuple[str, float, str]]:
     """(name, default duration [s], description) of each scenario."""

@@ -386,6 +386,15 @@ robot_pymethods! {
         self.robot.to_model_file().to_json_string()
     }
 
+    /// Pickling: the robot as its JSON model file, which `from_json` reads
+    /// back bit for bit (a sweep's configurations go to other processes).
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (String,))> {
+        let from_json = slf.get_type().getattr("from_json")?;
+        Ok((from_json, (slf.get().robot.to_model_file().to_json_string(),)))
+    }
+
     /// The same robot with the named joints locked ({name: value}).
     fn with_locked_joints(&self, locked_joints: &Bound<'_, PyDict>) -> PyResult<Self> {
         let pairs = locked_pairs(locked_joints)?;

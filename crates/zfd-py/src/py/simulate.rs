@@ -70,13 +70,31 @@ pub(super) fn apply_lock(robot: Robot, lock: &[(String, f64)]) -> PyResult<Robot
     robot.with_locked_joints(&refs).map_err(input_err)
 }
 
-/// Runs a scenario on the virtual hardware at 10 kHz, as `zfd simulate`
-/// does with the same options (the CLI's flags in snake_case). Returns the
-/// raw trace (every `decimate`-th tick). Releases the GIL.
+/// A run's configuration, built from `zfd.simulate`'s arguments and
+/// checked (everything a run checks before its first tick), not yet run:
+/// `run_trace` runs it for `zfd.simulate`, `run_summary` and
+/// `run_summaries` (py/sweep.rs) for `zfd.sweep`.
+#[pyclass(name = "PreparedRun", module = "zfd._zfd", frozen)]
+pub struct PyPreparedRun {
+    pub(super) cfg: zfd::SimConfig,
+    pub(super) info: RunInfo,
+}
+
+#[pymethods]
+impl PyPreparedRun {
+    /// Whether the run is paced to the wall clock (`realtime=True`).
+    #[getter]
+    fn realtime(&self) -> bool {
+        self.cfg.realtime
+    }
+}
+
+/// Builds and checks a run of a scenario on the virtual hardware at 10
+/// kHz, as `zfd simulate` does with the same options (the CLI's flags in
+/// snake_case).
 #[pyfunction]
 #[pyo3(signature = (scenario = "drag-j2", mode = "full", duration = None, seed = 0, *, ideal_sensors = false, coulomb_gain = None, viscous_gain = None, gravity_gain = None, inertia_gain = None, mass_scale = 1.0, friction_scale = 1.0, friction_spread = 0.0, substeps = 1, robot = None, plant = None, decimate = 1, realtime = false, drives = None, lock = None, drive_mode = "voltage", drive_loop_rate = 20000.0, guiding = "always", payload = None, tool = None, startup_comp = false, estimator = "auto", stribeck_ratio = 1.2, load_friction = None, thermal = None, thermal_speedup = None))]
-pub(super) fn simulate(
-    py: Python<'_>,
+pub(super) fn prepare_run(
     scenario: &str,
     mode: &str,
     duration: Option<f64>,
@@ -107,7 +125,7 @@ pub(super) fn simulate(
     load_friction: Option<f64>,
     thermal: Option<bool>,
     thermal_speedup: Option<f64>,
-) -> PyResult<PyRawTrace> {
+) -> PyResult<PyPreparedRun> {
     let lock = match lock {
         Some(l) if !l.is_none() => lock_pairs_arg(l)?,
         _ => Vec::new(),
@@ -174,7 +192,16 @@ pub(super) fn simulate(
         duration_s: cfg.duration,
         options_json: opts.options_json(&cfg, &spec),
     };
-    let out = py.detach(|| zfd::run(&cfg, None, None)).map_err(sim_err)?;
+    zfd::check_config(&cfg).map_err(sim_err)?;
+    Ok(PyPreparedRun { cfg, info })
+}
+
+/// Runs a prepared run; the raw trace (every `decimate`-th tick). Releases
+/// the GIL.
+#[pyfunction]
+pub(super) fn run_trace(py: Python<'_>, run: &Bound<'_, PyPreparedRun>) -> PyResult<PyRawTrace> {
+    let PyPreparedRun { cfg, info } = run.get();
+    let out = py.detach(|| zfd::run(cfg, None, None)).map_err(sim_err)?;
     let to_json = |s: &zfd::Summary| {
         serde_json::to_string(s).map_err(|e| SimulationError::new_err(e.to_string()))
     };
@@ -182,7 +209,7 @@ pub(super) fn simulate(
     let mut run = BTreeMap::new();
     run.insert("scenario".into(), info.scenario.clone());
     run.insert("mode".into(), info.mode.clone());
-    run.insert("seed".into(), seed.to_string());
+    run.insert("seed".into(), info.seed.to_string());
     run.insert("duration_s".into(), info.duration_s.to_string());
     run.insert("options_json".into(), info.options_json.clone());
     Ok(PyRawTrace {
@@ -190,10 +217,11 @@ pub(super) fn simulate(
         joint_names: out.joint_names,
         summary_json: Some(summary_json),
         run,
-        robot: Some(cfg.robot),
-        info,
+        robot: Some(cfg.robot.clone()),
+        info: info.clone(),
     })
 }
+
 /// The scenarios: [(name, default duration [s], description)].
 #[pyfunction]
 pub(super) fn scenarios() -> Vec<(&'static str, f64, &'static str)> {
