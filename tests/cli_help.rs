@@ -56,6 +56,7 @@ fn no_help_text_has_a_backslash() {
     for cmd in [
         "",
         "simulate",
+        "sweep",
         "scenarios",
         "model",
         "model show",

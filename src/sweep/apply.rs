@@ -74,7 +74,7 @@ pub(super) fn kind(v: &Value) -> String {
     match v {
         Value::String(s) => format!("the string {s:?}"),
         Value::Integer(i) => format!("the integer {i}"),
-        Value::Float(f) => format!("the number {f}"),
+        Value::Float(f) => format!("the number {f:?}"),
         Value::Boolean(b) => format!("the boolean {b}"),
         Value::Datetime(d) => format!("the date {d}"),
         Value::Array(_) => format!("the array {}", describe_value(v)),
@@ -86,7 +86,7 @@ pub(super) fn kind(v: &Value) -> String {
 /// `{"mass":2.0}`), cut at 80 characters.
 pub(super) fn describe_value(v: &Value) -> String {
     let s = match v {
-        Value::Float(f) => format!("{f}"),
+        Value::Float(f) => format!("{f:?}"),
         other => serde_json::to_string(other).unwrap_or_else(|_| format!("{other:?}")),
     };
     if s.chars().count() > 80 {
