@@ -298,3 +298,20 @@ fn help_shows_a_grid_file() {
         assert!(h.contains(words), "{words} missing from zfd sweep --help");
     }
 }
+
+/// The GRID files of examples/grids are valid: every run's configuration
+/// checks (`--dry-run` runs nothing).
+#[test]
+fn the_example_grids_check() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/grids");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            let text = ok(&zfd(&["sweep", p.to_str().unwrap(), "--dry-run"]));
+            assert!(text.contains("every configuration checked"), "{text}");
+            n += 1;
+        }
+    }
+    assert!(n >= 4);
+}

@@ -46,3 +46,19 @@ def test_example_writes_into_the_current_directory_by_default(tmp_path):
     assert (tmp_path / "fig7.png").stat().st_size > 10_000
     assert p.stdout.strip() == "fig7.png"
     assert docs.read_bytes() == before
+
+
+def test_monte_carlo_on_a_small_local_cluster(tmp_path):
+    """examples/monte_carlo.py (1000 runs by default) with 6 runs on a Dask
+    LocalCluster of two worker processes: it runs and draws its figure."""
+    pytest.importorskip("distributed", reason="dask[distributed] is in tools/requirements-dev.txt")
+    p = subprocess.run(
+        [sys.executable, str(REPO / "examples" / "monte_carlo.py"), "--runs", "6", "--workers", "2", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert p.returncode == 0, p.stderr
+    assert "6 runs in" in p.stderr and "Dask LocalCluster, 2 workers" in p.stderr
+    out = tmp_path / "monte_carlo.png"
+    assert out.stat().st_size > 10_000 and out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
