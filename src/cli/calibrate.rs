@@ -16,7 +16,9 @@ use crate::cli::{self, Error, RobotArgs};
 pub(crate) enum CalibrateAction {
     /// The paper's section 4: sweep one joint's Coulomb and viscous
     /// compensation over a grid, run drag-j2 and drag-release for every pair
-    /// (in parallel), score effort, target, runaway and jamming.
+    /// (in parallel), score effort, target, runaway and jamming. A preset
+    /// of the engine `zfd sweep` runs on (docs/sweeps.md), which sweeps any
+    /// simulate option.
     Sweep(SweepArgs),
     /// Identify friction (and base inertial parameters, if the run excites
     /// them) from an MCAP log; write the identified model file.

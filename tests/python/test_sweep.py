@@ -147,6 +147,21 @@ def test_not_an_executor_and_the_empty_sweep():
     assert zfd.sweep([], progress=False) == []
 
 
+def test_an_exception_in_progress_cancels_the_runs_left():
+    """Ctrl-C, or an exception in the progress callback, stops an
+    in-process sweep: the runs not yet started are skipped, it raises."""
+    prepared = [zfd._prepare_config(dict(c, duration=1.0)) for c in CONFIGS * 8]
+    calls = []
+
+    def stop(done, total):
+        calls.append((done, total))
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        zfd._zfd.run_summaries(prepared, stop)
+    assert calls == [(0, len(prepared))]
+
+
 def test_progress_on_stderr_that_is_no_terminal(capsys):
     zfd.sweep(CONFIGS[:2], progress=True)
     err = capsys.readouterr().err
