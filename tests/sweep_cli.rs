@@ -315,3 +315,33 @@ fn the_example_grids_check() {
     }
     assert!(n >= 4);
 }
+
+/// Per-joint gains in a grid: each value a list of one gain per joint,
+/// the run `zfd simulate --coulomb-gain 1,1.5,1,1,1,1` makes.
+#[test]
+fn per_joint_gains_in_a_grid() {
+    let dir = tempfile::tempdir().unwrap();
+    let grid = write(
+        dir.path(),
+        "pj.toml",
+        "scenario = \"drag-release\"\nduration = 0.6\n[grid]\ncoulomb_gain = [[1, 0.5, 1, 1, 1, 1], [1, 1.5, 1, 1, 1, 1]]\n",
+    );
+    let r = rows(&ok(&zfd(&["sweep", &grid])));
+    assert_eq!(r[1]["coulomb_gain"], "[1,1.5,1,1,1,1]");
+    let sim = ok(&zfd(&[
+        "simulate",
+        "--scenario",
+        "drag-release",
+        "--duration",
+        "0.6",
+        "--coulomb-gain",
+        "1,1.5,1,1,1,1",
+        "--json",
+    ]));
+    let v: serde_json::Value = serde_json::from_str(&sim).unwrap();
+    assert_eq!(
+        r[1]["effort_rms"].parse::<f64>().unwrap(),
+        v["effort_rms"].as_f64().unwrap()
+    );
+    assert_ne!(r[0]["effort_rms"], r[1]["effort_rms"]);
+}
