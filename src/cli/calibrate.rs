@@ -4,7 +4,6 @@
 //! `zfd::optimise_excitation`, `zfd::compare_drag`), with the sweep's
 //! `A:B:STEP` ranges.
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
@@ -17,7 +16,9 @@ use crate::cli::{self, Error, RobotArgs};
 pub(crate) enum CalibrateAction {
     /// The paper's section 4: sweep one joint's Coulomb and viscous
     /// compensation over a grid, run drag-j2 and drag-release for every pair
-    /// (in parallel), score effort, target, runaway and jamming.
+    /// (in parallel), score effort, target, runaway and jamming. A preset
+    /// of the engine `zfd sweep` runs on (docs/sweeps.md), which sweeps any
+    /// simulate option.
     Sweep(SweepArgs),
     /// Identify friction (and base inertial parameters, if the run excites
     /// them) from an MCAP log; write the identified model file.
@@ -216,16 +217,10 @@ fn sweep(a: SweepArgs) -> Result<(), Error> {
         "viscous coefficient",
     )?;
     let total = opts.coulomb_gains.len() * opts.viscous_gains.len();
-    let bar = std::io::stderr().is_terminal().then(|| {
-        let pb = indicatif::ProgressBar::new(total as u64);
-        pb.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{spinner} sweep {pos}/{len} pairs [{bar:40}] eta {eta}",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        pb
-    });
+    let bar = cli::progress_bar(
+        total,
+        "{spinner} sweep {pos}/{len} pairs [{bar:40}] eta {eta}",
+    );
     let tick = |d: usize, _t: usize| {
         if let Some(pb) = &bar {
             pb.set_position(d as u64);
