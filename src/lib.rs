@@ -19,6 +19,7 @@ mod calib;
 mod drive_loops;
 pub mod fit;
 mod hardware;
+pub mod interrupt;
 mod log;
 mod log_ring;
 mod options;
@@ -42,6 +43,7 @@ pub use hardware::PlantTruth;
 pub use hardware::{
     stiff_substeps, Mismatch, PlantOptions, SensorNoise, VirtualHardware, STIFF_STEP_LIMIT,
 };
+pub use interrupt::StopFlag;
 pub use log::{read_log, LogError, LogOptions, LogStats, LoggedRun, McapLogger, RunInfo};
 pub use options::{load_tool, OptionsError, PerJoint, SimOptions};
 pub use plant_friction::{FrictionEffects, Thermal, ThermalSetting, MAX_STRIBECK_RATIO};

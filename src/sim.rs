@@ -101,6 +101,10 @@ pub struct SimConfig {
     /// The true friction's load-dependent and thermal terms
     /// ([`crate::plant_friction`]; default: the model's load term only).
     pub friction_effects: crate::FrictionEffects,
+    /// A request to stop the run early (`None`: it runs to the end). Read
+    /// once per tick; a stopped run returns its output so far, marked
+    /// [`Summary::interrupted`] ([`crate::interrupt`]).
+    pub stop: Option<crate::StopFlag>,
 }
 
 impl SimConfig {
@@ -132,6 +136,7 @@ impl SimConfig {
             estimator: None,
             stribeck_ratio: PlantOptions::default().stribeck_ratio,
             friction_effects: crate::FrictionEffects::default(),
+            stop: None,
         }
     }
 
@@ -270,6 +275,12 @@ pub struct Summary {
     /// thermal runs only, [`crate::plant_friction`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub friction_factor: Option<Vec<f64>>,
+    /// Whether the run was stopped early by its [`SimConfig::stop`] flag
+    /// (Ctrl-C): the metrics cover the `ticks` run, `reached_target` is
+    /// false and `stopped_by` says `interrupted` (unless a safety reaction
+    /// came first). Written only when true.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub interrupted: bool,
 }
 
 /// The windows of [`Summary::effort_rms_first`] and
@@ -481,8 +492,14 @@ fn run_on<H: Hardware + PlantTruth>(
         r: Reference::default(),
     };
     let mut rt = cfg.realtime.then(Realtime::start);
+    let stop = cfg.stop.as_ref();
+    let mut ran = ticks;
     let wall0 = Instant::now();
     for k in 0..ticks {
+        if stop.is_some_and(crate::StopFlag::is_requested) {
+            ran = k;
+            break;
+        }
         if let Some(rt) = rt.as_mut() {
             rt.wait(k, dt);
         }
@@ -498,7 +515,15 @@ fn run_on<H: Hardware + PlantTruth>(
         }
     }
     let wall = wall0.elapsed().as_secs_f64();
-    lp.finish(cfg, ticks, wall, rt)
+    let mut out = lp.finish(cfg, ran, wall, rt)?;
+    if ran < ticks {
+        let s = &mut out.summary;
+        s.interrupted = true;
+        s.reached_target = false;
+        s.stopped_by
+            .get_or_insert_with(|| crate::interrupt::STOPPED_BY_INTERRUPT.into());
+    }
+    Ok(out)
 }
 
 /// The state of a run between ticks.

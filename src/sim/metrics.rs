@@ -394,6 +394,7 @@ impl Metrics {
             replay_error_max: (replays && replay.n > 0).then_some(replay.max),
             replay_error_rms: (replays && replay.n > 0).then(|| replay.rms()),
             realtime: end.realtime,
+            interrupted: false,
         }
     }
 }
