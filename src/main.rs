@@ -101,13 +101,11 @@ fn main() -> ExitCode {
     };
     let r = match cli.command {
         Command::Simulate(a) => match cli::simulate::simulate(a) {
-            Ok(true) => Ok(()),
-            Ok(false) => return ExitCode::from(3),
+            Ok(outcome) => return outcome.exit_code(),
             Err(e) => Err(e),
         },
         Command::Feel(a) => match cli::simulate::feel(a) {
-            Ok(true) => Ok(()),
-            Ok(false) => return ExitCode::from(3),
+            Ok(outcome) => return outcome.exit_code(),
             Err(e) => Err(e),
         },
         Command::Scenarios => {

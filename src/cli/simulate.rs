@@ -9,6 +9,7 @@ use zfd::{
     run, LogOptions, McapLogger, RunInfo, SimConfig, SimOptions, Summary, TickRecord, TickSink,
 };
 
+use crate::cli::interrupt::{self, Outcome, Signals};
 use crate::cli::{self, Error, RobotArgs};
 
 #[derive(Args, Debug)]
@@ -180,9 +181,10 @@ impl TickSink for Logger {
 /// (with a progress bar on a terminal for long runs, the MCAP log if asked),
 /// prints the metrics.
 ///
-/// `Ok(false)`: the run completed but `--strict` refuses its result (a
-/// safety event or an unreached target); the binary exits 3.
-pub(crate) fn simulate(a: SimulateArgs) -> Result<bool, Error> {
+/// [`Outcome::Refused`]: the run completed but `--strict` refuses its
+/// result (a safety event or an unreached target); the binary exits 3.
+/// [`Outcome::Interrupted`]: SIGINT or SIGTERM stopped it (exit 130).
+pub(crate) fn simulate(a: SimulateArgs) -> Result<Outcome, Error> {
     let (cfg, out) = execute(&a)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&out.summary)?);
@@ -200,13 +202,13 @@ pub(crate) fn simulate(a: SimulateArgs) -> Result<bool, Error> {
         println!("  drives                {}", drives_line(&cfg));
         print_summary(&out.summary, &out.joint_names, &prismatic, a.out.as_deref());
     }
-    Ok(strict_ok(&a, &out.summary))
+    Ok(outcome(&a, &out.summary))
 }
 
 /// `zfd feel`: the run of `zfd simulate` with the same options, its feel
 /// as a table (or `--json`): start-up, RMS and peak effort, and the
 /// apparent inertia and damping per joint the hand drives.
-pub(crate) fn feel(a: SimulateArgs) -> Result<bool, Error> {
+pub(crate) fn feel(a: SimulateArgs) -> Result<Outcome, Error> {
     let (cfg, out) = execute(&a)?;
     let s = &out.summary;
     if a.json {
@@ -228,7 +230,18 @@ pub(crate) fn feel(a: SimulateArgs) -> Result<bool, Error> {
     } else {
         print!("{}", super::feel::table(&cfg, &out));
     }
-    Ok(strict_ok(&a, s))
+    Ok(outcome(&a, s))
+}
+
+/// How the run ends for the exit code: interrupted, refused by `--strict`, done.
+fn outcome(a: &SimulateArgs, s: &Summary) -> Outcome {
+    if s.interrupted {
+        Outcome::Interrupted
+    } else if strict_ok(a, s) {
+        Outcome::Done
+    } else {
+        Outcome::Refused
+    }
 }
 
 /// Whether the run passes `--strict` (always without it); says why not.
@@ -281,6 +294,9 @@ fn execute(a: &SimulateArgs) -> Result<(SimConfig, zfd::RunOutput), Error> {
     cfg.trace_decimate = 0;
     cfg.plant_friction = plant;
     zfd::check_start(&cfg)?;
+    // Ctrl-C from here on stops the run and finishes its log
+    let signals = Signals::install()?;
+    cfg.stop = Some(signals.stop.clone());
     let mut logger = Logger(None);
     if let Some(path) = &a.out {
         let info = RunInfo {
@@ -324,7 +340,17 @@ fn execute(a: &SimulateArgs) -> Result<(SimConfig, zfd::RunOutput), Error> {
         // included: the same seed gives the same messages, and the same
         // metadata but for the wall time, real-time factor and jitter
         let js = serde_json::to_string(&out.summary)?;
-        l.finish(Some(&js))?;
+        if out.summary.interrupted {
+            l.finish_interrupted(Some(&js))?;
+        } else {
+            l.finish(Some(&js))?;
+        }
+    }
+    if out.summary.interrupted {
+        eprintln!(
+            "{}",
+            interrupt::message(&signals, &out.summary, a.out.as_deref())
+        );
     }
     Ok((cfg, out))
 }

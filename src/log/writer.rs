@@ -90,7 +90,8 @@ struct Inner {
 /// # Other records
 ///
 /// * Attachment `robot.urdf` (media type `application/xml`): the URDF.
-/// * Metadata `zfd.run`: the [`RunInfo`] fields, `status` (`complete`, or
+/// * Metadata `zfd.run`: the [`RunInfo`] fields, `status` (`complete`,
+///   `interrupted` from [`McapLogger::finish_interrupted`], or
 ///   `incomplete` when the logger was dropped without [`McapLogger::finish`]),
 ///   the robot, the decimation and the counts.
 /// * Metadata `zfd.summary` (key `json`), when [`McapLogger::finish`] is given
@@ -344,13 +345,23 @@ impl McapLogger {
     /// On error the `.partial` file is left in place (closed as far as it
     /// goes, status `incomplete`, if the error was the writer thread's) and
     /// `path` is not created.
-    pub fn finish(mut self, summary_json: Option<&str>) -> Result<LogStats, LogError> {
+    pub fn finish(self, summary_json: Option<&str>) -> Result<LogStats, LogError> {
+        self.finish_as("complete", summary_json)
+    }
+
+    /// [`finish`](Self::finish) for a run stopped early (Ctrl-C): the
+    /// same, with `zfd.run`'s status `interrupted`.
+    pub fn finish_interrupted(self, summary_json: Option<&str>) -> Result<LogStats, LogError> {
+        self.finish_as("interrupted", summary_json)
+    }
+
+    fn finish_as(mut self, status: &str, summary_json: Option<&str>) -> Result<LogStats, LogError> {
         if matches!(self.state, State::Done) {
             return Err(LogError::Finished);
         }
         self.stop()?;
         match std::mem::replace(&mut self.state, State::Done) {
-            State::Stopped(inner) => inner.close("complete", summary_json),
+            State::Stopped(inner) => inner.close(status, summary_json),
             _ => Err(LogError::Finished),
         }
     }
