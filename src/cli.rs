@@ -13,6 +13,7 @@ use zfd_core::{AutoDriveReport, Robot};
 pub(crate) mod calibrate;
 pub(crate) mod feel;
 pub(crate) mod interrupt;
+pub(crate) mod log;
 pub(crate) mod model;
 pub(crate) mod payload;
 pub(crate) mod simulate;

@@ -45,6 +45,7 @@ pub use hardware::{
 };
 pub use interrupt::StopFlag;
 pub use log::{read_log, LogError, LogOptions, LogStats, LoggedRun, McapLogger, RunInfo};
+pub use log::{recover_log, RecoverStats, RECOVERED_METADATA};
 pub use options::{load_tool, OptionsError, PerJoint, SimOptions};
 pub use plant_friction::{FrictionEffects, Thermal, ThermalSetting, MAX_STRIBECK_RATIO};
 pub use preflight::{check_inertia_at, PIVOT_TOLERANCE};

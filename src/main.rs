@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand};
 
 mod cli;
 use cli::calibrate::CalibrateAction;
+use cli::log::LogAction;
 use cli::model::ModelAction;
 use cli::simulate::SimulateArgs;
 use zfd::ScenarioKind;
@@ -51,6 +52,11 @@ enum Command {
     Calibrate {
         #[command(subcommand)]
         action: CalibrateAction,
+    },
+    /// Work on MCAP logs: recover one cut short (FILE.mcap.partial).
+    Log {
+        #[command(subcommand)]
+        action: LogAction,
     },
 }
 
@@ -121,6 +127,7 @@ fn main() -> ExitCode {
         }
         Command::Model { action } => cli::model::model(action),
         Command::Calibrate { action } => cli::calibrate::calibrate(action),
+        Command::Log { action } => cli::log::log(action),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

@@ -7,14 +7,18 @@
 //!   encoding of a tick's record into its messages (the one place a change
 //!   of message encoding touches on the writing side).
 //! * `reader`: [`read_log`], the records rebuilt from the messages.
+//! * `recover`: [`recover_log`], a file cut short (`.partial`) made valid
+//!   again (MCAP records only: any message encoding).
 
 mod reader;
+mod recover;
 mod schema;
 mod writer;
 
 use std::path::PathBuf;
 
 pub use reader::{read_log, LoggedRun};
+pub use recover::{recover_log, RecoverStats, RECOVERED_METADATA};
 pub use writer::McapLogger;
 
 /// Topic of the true joint states.
@@ -111,6 +115,15 @@ pub enum LogError {
     WriterPanicked {
         /// The `.partial` file.
         path: PathBuf,
+    },
+    /// [`recover_log`] found nothing to recover: not an MCAP file, empty,
+    /// cut inside its header, or the output is the input.
+    #[error("{path}: {reason}")]
+    NotRecoverable {
+        /// The input file.
+        path: PathBuf,
+        /// Why.
+        reason: String,
     },
 }
 
