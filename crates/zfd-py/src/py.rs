@@ -5,6 +5,7 @@ mod compensator;
 mod convert;
 mod errors;
 mod identify;
+mod interrupt;
 mod load;
 mod payload;
 mod pmsm;

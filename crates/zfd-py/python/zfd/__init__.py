@@ -145,7 +145,9 @@ class Trace:
         )
 
     def to_mcap(self, path: Union[str, "os.PathLike[str]"]) -> None:
-        """Writes the trace as an MCAP log (Foxglove opens it; ``read_mcap`` reads it back)."""
+        """Writes the trace as an MCAP log (Foxglove opens it; ``read_mcap`` reads it back).
+        Ctrl-C raises KeyboardInterrupt and leaves the file finished with the
+        ticks written so far (its ``run["status"]`` is ``"interrupted"``)."""
         self._raw.to_mcap(os.fspath(path))
 
 
@@ -219,7 +221,8 @@ def simulate(
     model K times faster; implies thermal). Out-of-range values raise ValueError.
 
     Returns a SimulatedTrace (a Trace); ``trace.summary`` is the CLI's
-    ``--json``. Releases the GIL.
+    ``--json``. Releases the GIL. Ctrl-C (SIGINT) stops the run and raises
+    KeyboardInterrupt within 0.1 s.
     """
     for key in ("robot", "plant"):
         r = options.get(key)

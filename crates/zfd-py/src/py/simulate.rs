@@ -11,6 +11,7 @@ use zfd_core::Robot;
 
 use super::convert::per_joint;
 use super::errors::{input_err, sim_err, ModelError, SimulationError};
+use super::interrupt::interruptible;
 use super::load::{load_robot_spec, locked_pairs, text_or_path, with_drives};
 use super::payload::payload_arg;
 use super::robot::PyRobot;
@@ -72,7 +73,8 @@ pub(super) fn apply_lock(robot: Robot, lock: &[(String, f64)]) -> PyResult<Robot
 
 /// Runs a scenario on the virtual hardware at 10 kHz, as `zfd simulate`
 /// does with the same options (the CLI's flags in snake_case). Returns the
-/// raw trace (every `decimate`-th tick). Releases the GIL.
+/// raw trace (every `decimate`-th tick). Releases the GIL; Ctrl-C stops the
+/// run and raises KeyboardInterrupt.
 #[pyfunction]
 #[pyo3(signature = (scenario = "drag-j2", mode = "full", duration = None, seed = 0, *, ideal_sensors = false, coulomb_gain = None, viscous_gain = None, gravity_gain = None, inertia_gain = None, mass_scale = 1.0, friction_scale = 1.0, friction_spread = 0.0, substeps = 1, robot = None, plant = None, decimate = 1, realtime = false, drives = None, lock = None, drive_mode = "voltage", drive_loop_rate = 20000.0, guiding = "always", payload = None, tool = None, startup_comp = false, estimator = "auto", stribeck_ratio = 1.2, load_friction = None, thermal = None, thermal_speedup = None))]
 pub(super) fn simulate(
@@ -174,7 +176,10 @@ pub(super) fn simulate(
         duration_s: cfg.duration,
         options_json: opts.options_json(&cfg, &spec),
     };
-    let out = py.detach(|| zfd::run(&cfg, None, None)).map_err(sim_err)?;
+    // Ctrl-C stops the run and raises KeyboardInterrupt (within 0.1 s)
+    let stop = zfd::StopFlag::new();
+    cfg.stop = Some(stop.clone());
+    let out = interruptible(py, &stop, || zfd::run(&cfg, None, None))?.map_err(sim_err)?;
     let to_json = |s: &zfd::Summary| {
         serde_json::to_string(s).map_err(|e| SimulationError::new_err(e.to_string()))
     };

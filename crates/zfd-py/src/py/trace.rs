@@ -13,6 +13,7 @@ use zfd_core::Robot;
 
 use super::convert::emit;
 use super::errors::{log_err, require_file, LogError};
+use super::interrupt::interruptible;
 use super::robot::PyRobot;
 
 /// The raw result of a run or a log: the ticks and what describes them.
@@ -150,6 +151,8 @@ impl PyRawTrace {
     /// Writes the ticks as an MCAP log (Foxglove opens it; `zfd.read_mcap`
     /// reads it back), with the robot's URDF, the run's description and its
     /// summary (as measured, wall-clock figures included, as the CLI's logs).
+    /// Ctrl-C raises KeyboardInterrupt and leaves the file finished with
+    /// the ticks written so far (its `zfd.run` status `interrupted`).
     fn to_mcap(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
         let robot = self
             .robot
@@ -158,15 +161,22 @@ impl PyRawTrace {
         let summary = self.summary_json.clone();
         let records = &self.records;
         let info = &self.info;
-        py.detach(|| -> Result<(), RsLogError> {
+        // Ctrl-C stops the writing: the file is finished as far as it got
+        // (status `interrupted`) and KeyboardInterrupt raised
+        let stop = zfd::StopFlag::new();
+        let write = || -> Result<(), RsLogError> {
             let mut l = zfd::McapLogger::create(&path, robot, info, zfd::LogOptions::default())?;
             for r in records {
+                if stop.is_requested() {
+                    l.finish_interrupted(summary.as_deref())?;
+                    return Ok(());
+                }
                 l.log(r)?;
             }
             l.finish(summary.as_deref())?;
             Ok(())
-        })
-        .map_err(log_err)
+        };
+        interruptible(py, &stop, write)?.map_err(log_err)
     }
 }
 /// Reads an MCAP log written by `zfd simulate --out` or `Trace.to_mcap`.
