@@ -195,4 +195,11 @@ pub enum CalibError {
         /// The OS error.
         message: String,
     },
+    /// The run was stopped by its stop flag (Ctrl-C) before it could
+    /// identify anything.
+    #[error("interrupted at t = {t:.3} s: nothing identified")]
+    Interrupted {
+        /// Simulated time at the stop \[s\].
+        t: f64,
+    },
 }

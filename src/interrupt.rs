@@ -22,6 +22,13 @@ pub const STOPPED_BY_INTERRUPT: &str = "interrupted";
 #[derive(Clone, Debug, Default)]
 pub struct StopFlag(Arc<AtomicBool>);
 
+/// Two flags are equal when they are one flag (clones of each other).
+impl PartialEq for StopFlag {
+    fn eq(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.0, &other.0)
+    }
+}
+
 impl StopFlag {
     /// A flag not raised.
     pub fn new() -> Self {

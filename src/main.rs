@@ -131,6 +131,6 @@ fn main() -> ExitCode {
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => fail(e),
+        Err(e) => cli::interrupt::exit_for(&e).unwrap_or_else(|| fail(e)),
     }
 }

@@ -176,3 +176,38 @@ fn a_completed_run_is_not_marked() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(v.get("interrupted").is_none(), "{v}");
 }
+
+/// `zfd calibrate payload --log`: Ctrl-C stops the wizard, finishes its
+/// log (status `interrupted`), writes no `--out`, exits 130.
+#[test]
+fn sigint_stops_the_payload_wizard_and_finishes_its_log() {
+    let dir = tmp_dir("payload");
+    let log = dir.join("wizard.mcap");
+    let partial = dir.join("wizard.mcap.partial");
+    let tool = dir.join("tool.json");
+    let child = start(&[
+        "calibrate",
+        "payload",
+        "--payload",
+        "2.0@0,0,0.05",
+        "--log",
+        log.to_str().unwrap(),
+        "--out",
+        tool.to_str().unwrap(),
+    ]);
+    wait_for(|| partial.exists());
+    let (out, took) = interrupt(child, libc::SIGINT);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{stderr}");
+    assert!(
+        took < Duration::from_secs(1),
+        "exit {took:?} after the signal"
+    );
+    assert!(
+        stderr.starts_with("zfd: interrupted by SIGINT at t = "),
+        "{stderr}"
+    );
+    assert!(!tool.exists() && !partial.exists());
+    let l = zfd::read_log(&log).expect("a finished log");
+    assert_eq!(l.run["status"], "interrupted");
+}

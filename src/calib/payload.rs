@@ -65,6 +65,10 @@ pub struct PayloadOptions {
     /// Also identify the inertia (default `false`): after the static
     /// poses the wrist follows an exciting trajectory (`payload_inertia`).
     pub inertia: bool,
+    /// A request to stop the wizard early (Ctrl-C; `None`: it runs to the
+    /// end), read once per tick: it then ends with
+    /// [`CalibError::Interrupted`], its log finished (status `interrupted`).
+    pub stop: Option<crate::StopFlag>,
 }
 
 impl Default for PayloadOptions {
@@ -79,6 +83,7 @@ impl Default for PayloadOptions {
             speed: 0.12,
             log: None,
             inertia: false,
+            stop: None,
         }
     }
 }
@@ -246,6 +251,16 @@ pub fn identify_payload(
     let mut r = Reference::default();
     for k in 0..ticks {
         let t = k as f64 * dt;
+        if opts
+            .stop
+            .as_ref()
+            .is_some_and(crate::StopFlag::is_requested)
+        {
+            if let Some(log) = logger {
+                log.logger.finish_interrupted(None)?;
+            }
+            return Err(CalibError::Interrupted { t });
+        }
         let (pass, exciting) = match &excite {
             Some(f) if t >= end => {
                 let (q, qd, qdd) = f.reference(&q_end, t - end);

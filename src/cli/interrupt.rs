@@ -38,6 +38,27 @@ impl Outcome {
     }
 }
 
+/// A subcommand's end by a signal, as its error: `main` prints its line
+/// (`zfd: interrupted by ...`) as it is and exits with [`EXIT_INTERRUPTED`].
+#[derive(Debug)]
+pub(crate) struct Interrupted(pub(crate) String);
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
+/// The exit of a subcommand's error: 130 with its line for
+/// [`Interrupted`], else `fail`'s.
+pub(crate) fn exit_for(e: &crate::cli::Error) -> Option<ExitCode> {
+    let i = e.downcast_ref::<Interrupted>()?;
+    eprintln!("{i}");
+    Some(ExitCode::from(EXIT_INTERRUPTED))
+}
+
 /// The handlers of SIGINT and SIGTERM, installed for a run.
 pub(crate) struct Signals {
     /// Raised by the first signal.

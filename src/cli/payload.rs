@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use clap::Args;
 use zfd::{PayloadIdentification, PayloadOptions};
 
+use crate::cli::interrupt::{Interrupted, Signals};
 use crate::cli::{self, Error, RobotArgs};
 
 #[derive(Args, Debug)]
@@ -102,6 +103,7 @@ fn wizard(a: &PayloadArgs) -> Result<PayloadIdentification, Error> {
     }
     let robot = cli::load(&a.robot)?;
     zfd::check_model(&robot)?;
+    let signals = Signals::install()?;
     let prior = match &a.tool {
         Some(p) => zfd::load_tool(p)?,
         None => zfd_core::Payload::default(),
@@ -114,9 +116,24 @@ fn wizard(a: &PayloadArgs) -> Result<PayloadIdentification, Error> {
         seed: a.seed,
         log: a.log.clone(),
         inertia: a.inertia,
+        // Ctrl-C stops the wizard and finishes its log
+        stop: Some(signals.stop.clone()),
         ..PayloadOptions::default()
     };
-    Ok(zfd::identify_payload(&robot, &opts)?)
+    match zfd::identify_payload(&robot, &opts) {
+        Err(zfd::CalibError::Interrupted { t }) => {
+            let what = match &a.log {
+                Some(p) => format!("the log {} holds the run so far", p.display()),
+                None => "nothing identified".into(),
+            };
+            Err(Interrupted(format!(
+                "zfd: interrupted by {} at t = {t:.3} s; {what}",
+                signals.name()
+            ))
+            .into())
+        }
+        r => Ok(r?),
+    }
 }
 
 fn print_summary(id: &PayloadIdentification, out: Option<&std::path::Path>) {

@@ -32,11 +32,13 @@ CHILD = r"""
 import sys, time, zfd
 print("ready", flush=True)
 try:
-    zfd.simulate("hold", duration=600, decimate=1000)
+    CALL
     print("completed", time.monotonic(), flush=True)
 except KeyboardInterrupt:
     print("interrupt", time.monotonic(), flush=True)
 """
+SIMULATE = 'zfd.simulate("hold", duration=600, decimate=1000)'
+
 
 
 def zfd_bin() -> Path:
@@ -44,10 +46,10 @@ def zfd_bin() -> Path:
     return Path(b) if b else REPO / "target" / "release" / "zfd"
 
 
-def one_interrupt() -> float:
-    """Seconds from SIGINT to the child's KeyboardInterrupt."""
+def one_interrupt(call: str = SIMULATE) -> float:
+    """Seconds from SIGINT to the child's KeyboardInterrupt in `call`."""
     p = subprocess.Popen(
-        [sys.executable, "-c", CHILD], stdout=subprocess.PIPE, text=True
+        [sys.executable, "-c", CHILD.replace("CALL", call)], stdout=subprocess.PIPE, text=True
     )
     try:
         assert p.stdout.readline().strip() == "ready"
@@ -67,6 +69,13 @@ def test_simulate_raises_keyboard_interrupt_within_a_tenth_of_a_second():
     tries = [one_interrupt() for _ in range(3)]
     assert all(0.0 < t < 1.0 for t in tries), tries
     assert min(tries) < 0.1, tries
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="SIGINT to a child process")
+def test_identify_payload_raises_keyboard_interrupt():
+    # the wizard runs about 3 s; the signal comes 0.5 s in
+    t = one_interrupt("zfd.identify_payload(payload=(2.0, (0, 0, 0.05)))")
+    assert 0.0 < t < 1.0, t
 
 
 def test_a_completed_simulate_is_not_marked():

@@ -9,6 +9,7 @@ use zfd::PayloadOptions;
 use zfd_core::{Payload, ToolFile};
 
 use super::errors::{calib_err, payload_err, require_file};
+use super::interrupt::interruptible;
 use super::load::{text_or_path, with_drives};
 use super::simulate::{apply_lock, lock_pairs_arg, robot_arg};
 
@@ -78,7 +79,7 @@ pub(super) fn payload_arg(
 /// returns the identification as JSON (`mass`, `com`, `mass_std`,
 /// `com_std`, `inertia` and `inertia_std`: six floats with `inertia`, else
 /// null, `identification`).
-/// Releases the GIL.
+/// Releases the GIL; Ctrl-C stops the wizard and raises KeyboardInterrupt.
 #[pyfunction]
 #[pyo3(signature = (robot = None, payload = None, seed = 0, *, tool = None, poses = 8, ideal_sensors = false, drives = None, lock = None, inertia = false))]
 #[allow(clippy::too_many_arguments)]
@@ -105,6 +106,7 @@ pub(super) fn identify_payload(
     let robot = apply_lock(robot, &lock)?;
     let robot = with_drives(robot, drives, None, &lock)?;
     zfd::check_model(&robot).map_err(|e| super::errors::ModelError::new_err(e.to_string()))?;
+    let stop = zfd::StopFlag::new();
     let opts = PayloadOptions {
         payload: payload_arg("payload", payload, false)?.unwrap_or_default(),
         prior: payload_arg("tool", tool, true)?.unwrap_or_default(),
@@ -112,10 +114,11 @@ pub(super) fn identify_payload(
         noise: (!ideal_sensors).then(zfd::SensorNoise::default),
         seed,
         inertia,
+        // Ctrl-C stops the wizard and raises KeyboardInterrupt
+        stop: Some(stop.clone()),
         ..PayloadOptions::default()
     };
-    let id = py
-        .detach(|| zfd::identify_payload(&robot, &opts))
-        .map_err(calib_err)?;
+    let id =
+        interruptible(py, &stop, || zfd::identify_payload(&robot, &opts))?.map_err(calib_err)?;
     serde_json::to_string(&id).map_err(|e| PyTypeError::new_err(e.to_string()))
 }
