@@ -3,8 +3,9 @@
 //! on Ctrl-C) raises and the run's loop reads.
 //!
 //! A run given a flag ([`SimConfig::stop`](crate::SimConfig::stop)) reads it
-//! once per tick (one relaxed atomic load); once it is raised, the run stops
-//! before its next tick and returns what it has so far, its summary marked
+//! every 16th tick (one relaxed atomic load: 1.6 ms of a real-time run);
+//! once it is raised, the run stops there and returns what it has so far,
+//! its summary marked
 //! [`interrupted`](crate::Summary::interrupted) (and never
 //! [`reached_target`](crate::Summary::reached_target)).
 

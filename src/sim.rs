@@ -102,7 +102,7 @@ pub struct SimConfig {
     /// ([`crate::plant_friction`]; default: the model's load term only).
     pub friction_effects: crate::FrictionEffects,
     /// A request to stop the run early (`None`: it runs to the end). Read
-    /// once per tick; a stopped run returns its output so far, marked
+    /// every 16th tick; a stopped run returns its output so far, marked
     /// [`Summary::interrupted`] ([`crate::interrupt`]).
     pub stop: Option<crate::StopFlag>,
 }
@@ -496,10 +496,6 @@ fn run_on<H: Hardware + PlantTruth>(
     let mut ran = ticks;
     let wall0 = Instant::now();
     for k in 0..ticks {
-        if stop.is_some_and(crate::StopFlag::is_requested) {
-            ran = k;
-            break;
-        }
         if let Some(rt) = rt.as_mut() {
             rt.wait(k, dt);
         }
@@ -512,6 +508,12 @@ fn run_on<H: Hardware + PlantTruth>(
             if let Some(p) = progress.as_mut() {
                 p(k as f64 / ticks as f64);
             }
+        }
+        // every 16th tick (1.6 ms of a real-time run): out of the way of
+        // the tick's own work
+        if k % 16 == 15 && stop.is_some_and(crate::StopFlag::is_requested) {
+            ran = k + 1;
+            break;
         }
     }
     let wall = wall0.elapsed().as_secs_f64();
