@@ -65,6 +65,8 @@ fn no_help_text_has_a_backslash() {
         "calibrate identify",
         "calibrate excitation",
         "calibrate check",
+        "log",
+        "log recover",
     ] {
         assert!(
             seen.iter().any(|s| s == cmd),
