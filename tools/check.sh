@@ -44,7 +44,7 @@ step "generated closed-form model is up to date"
 step "Python package and tests (zfd built by maturin into .venv; pytest: bindings against the reference data and the CLI, examples, the CLI's MCAP logs read by an independent reader)"
 cargo build --release --bin zfd
 .venv/bin/python -m pip install --quiet --disable-pip-version-check --no-build-isolation .
-ZFD_BIN="$PWD/target/release/zfd" .venv/bin/python -m pytest -q tests/python
+ZFD_BIN="${CARGO_TARGET_DIR:-$PWD/target}/release/zfd" .venv/bin/python -m pytest -q tests/python
 
 echo
 echo "all checks passed"
