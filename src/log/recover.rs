@@ -15,12 +15,14 @@
 //! renamed when complete: an error leaves nothing.
 
 use std::collections::BTreeMap;
-use std::io::{BufWriter, Write};
+use std::fs::File;
+use std::io::{BufReader, BufWriter, Read, Seek, Write};
 use std::path::{Path, PathBuf};
 
 use mcap::read::{parse_record, ChunkReader};
-use mcap::records::{op, Metadata, Record};
+use mcap::records::{op, ChunkHeader, Header, Metadata, Record};
 use mcap::{Attachment, Compression, McapError, WriteOptions, Writer};
+use tempfile::NamedTempFile;
 
 use super::LogError;
 
@@ -59,21 +61,11 @@ pub struct RecoverStats {
     pub bytes: u64,
 }
 
-/// One record of the input: its offset, opcode and body.
-struct Framed<'a> {
-    offset: usize,
-    opcode: u8,
-    body: &'a [u8],
-}
-
-/// The input's records as framed, and how it ends.
-struct Framing<'a> {
-    records: Vec<Framed<'a>>,
-    /// Offset just past the last whole record.
-    end: usize,
-    /// The opcode of the record the file ends inside, if it does.
-    cut_opcode: Option<u8>,
-    finished: bool,
+/// The recovered file while it is written: its records wait for the
+/// input's first chunk, whose compression and size the new chunks take.
+enum Out {
+    Waiting(Vec<Record<'static>>),
+    Writing(Writer<BufWriter<NamedTempFile>>),
 }
 
 /// Reads the MCAP file `input`, cut short or not, and writes what it holds
@@ -83,7 +75,9 @@ struct Framing<'a> {
 /// that does not decompress or fails its CRC. Records are kept byte for
 /// byte (schema and channel ids, message data, log and publish times,
 /// sequences); a metadata record `zfd.recovered` notes the recovery. The
-/// new chunks have the compression of the input's first chunk.
+/// new chunks have the compression of the input's first chunk. The input
+/// is read one record at a time (a chunk, about 3 MB of a zfd log, is the
+/// most held in memory).
 ///
 /// `output` is written atomically (a temporary file beside it, renamed when
 /// complete); an existing `output` is replaced only with `overwrite`.
@@ -95,69 +89,73 @@ struct Framing<'a> {
 /// [`LogError::Mcap`] if writing fails or the input's schemas or channels
 /// contradict each other.
 pub fn recover_log(input: &Path, output: &Path, overwrite: bool) -> Result<RecoverStats, LogError> {
-    let not_recoverable = |reason: String| LogError::NotRecoverable {
+    let not_recoverable = |reason: &str| LogError::NotRecoverable {
         path: input.to_path_buf(),
-        reason,
+        reason: reason.into(),
     };
     if same_file(input, output) {
-        return Err(not_recoverable(format!(
+        return Err(not_recoverable(&format!(
             "the output {} is the input itself",
             output.display()
         )));
     }
-    let data = std::fs::read(input).map_err(|source| LogError::Io {
+    let io_in = |source| LogError::Io {
         path: input.to_path_buf(),
         source,
-    })?;
-    let framing = frame(&data).map_err(not_recoverable)?;
-    let Some(Record::Header(header)) = framing
-        .records
-        .first()
-        .and_then(|r| parse_record(r.opcode, r.body).ok())
-    else {
-        return Err(not_recoverable(
-            "the file is cut inside its MCAP header: nothing to recover".into(),
-        ));
     };
+    let mut reader = Input::open(input).map_err(io_in)?;
+    let header = reader.header().map_err(|e| match e {
+        InputError::Io(e) => io_in(e),
+        InputError::NotMcap(why) => not_recoverable(why),
+    })?;
     let io_out = |source| LogError::Io {
         path: output.to_path_buf(),
         source,
     };
-    let dir = match output.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let mut builder = tempfile::Builder::new();
-    builder.prefix(".zfd-recover-").suffix(".partial");
-    #[cfg(unix)]
-    {
-        // the mode File::create gives (0666 less the umask), not tempfile's 0600
-        use std::os::unix::fs::PermissionsExt as _;
-        builder.permissions(std::fs::Permissions::from_mode(0o666));
-    }
-    let tmp = builder.tempfile_in(dir).map_err(io_out)?;
     let mcap_out = |source| LogError::Mcap {
         path: output.to_path_buf(),
         source,
     };
+    let tmp = temporary_beside(output).map_err(io_out)?;
     let options = WriteOptions::new()
         .profile(header.profile.clone())
         .library(format!(
             "{}; recovered by zfd {} (mcap-rs)",
             header.library,
             env!("CARGO_PKG_VERSION")
-        ))
-        .compression(chunk_compression(&framing))
-        .chunk_size(Some(chunk_size(&framing)));
-    let mut w = options
-        .create(BufWriter::with_capacity(1 << 16, tmp))
-        .map_err(mcap_out)?;
-    let mut stats = copy_records(&framing, &mut w).map_err(mcap_out)?;
-    stats.was_finished = framing.finished;
+        ));
+    let mut stats = RecoverStats::default();
+    let mut out = Out::Waiting(Vec::new());
+    let mut tmp = Some(tmp);
+    while let Some((opcode, body)) = reader.next_record().map_err(io_in)? {
+        let Ok(rec) = parse_record(opcode, body) else {
+            // a record whose body does not parse: dropped (a chunk counted)
+            stats.chunks_dropped += u64::from(opcode == op::CHUNK);
+            continue;
+        };
+        match rec {
+            Record::Chunk { header, data } => {
+                start(&mut out, Some(&header), &mut tmp, &options, &mut stats).map_err(mcap_out)?;
+                let Out::Writing(w) = &mut out else {
+                    unreachable!("started above")
+                };
+                copy_chunk(header, &data, w, &mut stats).map_err(mcap_out)?;
+            }
+            rec => match &mut out {
+                Out::Waiting(v) => v.push(rec.into_owned()),
+                Out::Writing(w) => copy_record(rec, w, &mut stats).map_err(mcap_out)?,
+            },
+        }
+    }
+    start(&mut out, None, &mut tmp, &options, &mut stats).map_err(mcap_out)?;
+    let Out::Writing(mut w) = out else {
+        unreachable!("started above")
+    };
+    stats.was_finished = reader.finished;
     // the chunk the file ends inside (its messages are lost)
-    stats.chunks_dropped += u64::from(framing.cut_opcode == Some(op::CHUNK));
-    stats.bytes_dropped = (data.len() - framing.end) as u64;
-    stats.end = describe_end(&framing, data.len());
+    stats.chunks_dropped += u64::from(reader.cut == Some(op::CHUNK));
+    stats.bytes_dropped = reader.size - reader.end;
+    stats.end = reader.describe_end();
     w.write_metadata(&recovered_metadata(input, &stats))
         .map_err(mcap_out)?;
     w.finish().map_err(mcap_out)?;
@@ -177,6 +175,37 @@ pub fn recover_log(input: &Path, output: &Path, overwrite: bool) -> Result<Recov
     Ok(stats)
 }
 
+/// Starts the recovered file at the input's first chunk (`None`: at the
+/// end of a file without one), its chunks of that chunk's compression and
+/// size, and writes the records that waited for it.
+fn start(
+    out: &mut Out,
+    chunk: Option<&ChunkHeader>,
+    tmp: &mut Option<NamedTempFile>,
+    options: &WriteOptions,
+    stats: &mut RecoverStats,
+) -> Result<(), McapError> {
+    let (Out::Waiting(waiting), Some(file)) = (&mut *out, tmp.take()) else {
+        return Ok(());
+    };
+    let compression = chunk.and_then(|c| match c.compression.as_str() {
+        "zstd" => Some(Compression::Zstd),
+        "lz4" => Some(Compression::Lz4),
+        _ => None,
+    });
+    let size = chunk.map_or(0, |c| c.uncompressed_size).max(64 << 10);
+    let mut w = options
+        .clone()
+        .compression(compression)
+        .chunk_size(Some(size))
+        .create(BufWriter::with_capacity(1 << 16, file))?;
+    for rec in std::mem::take(waiting) {
+        copy_record(rec, &mut w, stats)?;
+    }
+    *out = Out::Writing(w);
+    Ok(())
+}
+
 /// Whether `a` and `b` name one existing file.
 fn same_file(a: &Path, b: &Path) -> bool {
     match (a.canonicalize(), b.canonicalize()) {
@@ -185,121 +214,157 @@ fn same_file(a: &Path, b: &Path) -> bool {
     }
 }
 
-/// The records of `data` from its magic on, up to its data end or the
-/// first record it does not hold whole.
-fn frame(data: &[u8]) -> Result<Framing<'_>, String> {
-    let magic = mcap::MAGIC;
-    if data.is_empty() {
-        return Err("the file is empty: not an MCAP file".into());
-    }
-    if data.len() < magic.len() && magic.starts_with(data) {
-        return Err("the file is cut inside its MCAP magic: nothing to recover".into());
-    }
-    if !data.starts_with(magic) {
-        return Err("not an MCAP file (it does not start with the MCAP magic)".into());
-    }
-    let mut f = Framing {
-        records: Vec::new(),
-        end: magic.len(),
-        cut_opcode: None,
-        finished: false,
+/// A temporary file in `path`'s directory, with the mode
+/// [`File::create`] gives (0666 less the umask), not tempfile's 0600.
+fn temporary_beside(path: &Path) -> std::io::Result<NamedTempFile> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
     };
-    let mut pos = magic.len();
-    while pos < data.len() {
-        let rest = &data[pos..];
-        let Some(len) = rest
-            .get(1..9)
-            .map(|b| u64::from_le_bytes(b.try_into().unwrap_or([0; 8])))
-        else {
-            f.cut_opcode = Some(rest[0]);
-            break;
-        };
-        let opcode = rest[0];
-        let body_len = usize::try_from(len).unwrap_or(usize::MAX);
-        if body_len > rest.len() - 9 {
-            f.cut_opcode = Some(opcode);
-            break;
-        }
-        f.records.push(Framed {
-            offset: pos,
-            opcode,
-            body: &rest[9..9 + body_len],
-        });
-        pos += 9 + body_len;
-        f.end = pos;
-        if opcode == op::DATA_END {
-            f.finished = true;
-            break;
-        }
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".zfd-recover-").suffix(".partial");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt as _;
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
     }
-    Ok(f)
+    builder.tempfile_in(dir)
 }
 
-/// The compression of the input's first chunk (none without chunks, or
-/// for a compression the `mcap` crate does not write).
-fn chunk_compression(f: &Framing<'_>) -> Option<Compression> {
-    let first = f.records.iter().find(|r| r.opcode == op::CHUNK)?;
-    match parse_record(first.opcode, first.body) {
-        Ok(Record::Chunk { header, .. }) => match header.compression.as_str() {
-            "zstd" => Some(Compression::Zstd),
-            "lz4" => Some(Compression::Lz4),
-            _ => None,
-        },
-        _ => None,
-    }
+/// Why the input is not MCAP, or an I/O error reading it.
+enum InputError {
+    Io(std::io::Error),
+    NotMcap(&'static str),
 }
 
-/// The input's largest chunk (uncompressed), at least 64 kB: the new
-/// chunks' size.
-fn chunk_size(f: &Framing<'_>) -> u64 {
-    f.records
-        .iter()
-        .filter(|r| r.opcode == op::CHUNK)
-        .filter_map(|r| match parse_record(r.opcode, r.body) {
-            Ok(Record::Chunk { header, .. }) => Some(header.uncompressed_size),
-            _ => None,
+/// The input, framed record by record (opcode, u64 length, body) from its
+/// magic on, up to its data end or the first record it does not hold whole.
+struct Input {
+    file: BufReader<File>,
+    size: u64,
+    /// Offset just past the last whole record.
+    end: u64,
+    /// The opcode of the record the file ends inside, if it does.
+    cut: Option<u8>,
+    /// Whether the data end record was reached.
+    finished: bool,
+    /// The current record's body.
+    body: Vec<u8>,
+}
+
+impl Input {
+    fn open(path: &Path) -> std::io::Result<Self> {
+        let file = File::open(path)?;
+        let meta = file.metadata()?;
+        if meta.is_dir() {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::IsADirectory,
+                "is a directory, not a file",
+            ));
+        }
+        Ok(Self {
+            file: BufReader::with_capacity(1 << 16, file),
+            size: meta.len(),
+            end: 0,
+            cut: None,
+            finished: false,
+            body: Vec::new(),
         })
-        .max()
-        .unwrap_or(0)
-        .max(64 << 10)
-}
+    }
 
-/// Writes the records of `f` to `w` (the header excepted: `w` wrote its
-/// own); counts what it kept and dropped.
-fn copy_records<W: Write + std::io::Seek>(
-    f: &Framing<'_>,
-    w: &mut Writer<W>,
-) -> Result<RecoverStats, McapError> {
-    let mut stats = RecoverStats::default();
-    for r in &f.records[1..] {
-        let Ok(rec) = parse_record(r.opcode, r.body) else {
-            // a record whose body does not parse: dropped (a chunk counted)
-            stats.chunks_dropped += u64::from(r.opcode == op::CHUNK);
-            continue;
-        };
-        match rec {
-            Record::Chunk { header, data } => {
-                let inner: Result<Vec<Record<'_>>, McapError> =
-                    ChunkReader::new(header, &data).and_then(|c| c.collect());
-                match inner {
-                    Ok(records) => {
-                        stats.chunks_kept += 1;
-                        for rec in records {
-                            copy_record(rec, w, &mut stats)?;
-                        }
-                    }
-                    Err(_) => stats.chunks_dropped += 1,
-                }
-            }
-            rec => copy_record(rec, w, &mut stats)?,
+    /// Reads the magic and the header record.
+    fn header(&mut self) -> Result<Header, InputError> {
+        let magic = mcap::MAGIC;
+        if self.size == 0 {
+            return Err(InputError::NotMcap("the file is empty: not an MCAP file"));
+        }
+        let mut head = vec![0; magic.len().min(self.size as usize)];
+        self.file.read_exact(&mut head).map_err(InputError::Io)?;
+        if !magic.starts_with(&head) {
+            return Err(InputError::NotMcap(
+                "not an MCAP file (it does not start with the MCAP magic)",
+            ));
+        }
+        if head.len() < magic.len() {
+            return Err(InputError::NotMcap(
+                "the file is cut inside its MCAP magic: nothing to recover",
+            ));
+        }
+        self.end = magic.len() as u64;
+        let cut = "the file is cut inside its MCAP header: nothing to recover";
+        match self.next_record().map_err(InputError::Io)? {
+            Some((opcode, body)) => match parse_record(opcode, body) {
+                Ok(Record::Header(h)) => Ok(h),
+                _ => Err(InputError::NotMcap(
+                    "not an MCAP file (its first record is not a valid header)",
+                )),
+            },
+            None => Err(InputError::NotMcap(cut)),
         }
     }
-    Ok(stats)
+
+    /// The next whole record, or `None` at the data end or where the file
+    /// is cut.
+    fn next_record(&mut self) -> std::io::Result<Option<(u8, &[u8])>> {
+        if self.finished || self.cut.is_some() || self.end == self.size {
+            return Ok(None);
+        }
+        let left = self.size - self.end;
+        let mut head = [0u8; 9];
+        let n = left.min(9) as usize;
+        self.file.read_exact(&mut head[..n])?;
+        let opcode = head[0];
+        let len = u64::from_le_bytes(head[1..].try_into().expect("8 bytes"));
+        if left < 9 || len > left - 9 {
+            self.cut = Some(opcode);
+            return Ok(None);
+        }
+        self.body.resize(len as usize, 0);
+        self.file.read_exact(&mut self.body)?;
+        self.end += 9 + len;
+        self.finished = opcode == op::DATA_END;
+        Ok(Some((opcode, &self.body)))
+    }
+
+    /// How the input ends, in words.
+    fn describe_end(&self) -> String {
+        match self.cut {
+            _ if self.finished => format!("a finished file (data end before byte {})", self.end),
+            Some(op::CHUNK) => format!("cut inside a chunk at byte {}", self.end),
+            Some(opcode) => format!(
+                "cut inside a record (opcode 0x{opcode:02x}) at byte {}",
+                self.end
+            ),
+            None => format!("ends after a whole record at byte {}", self.size),
+        }
+    }
+}
+
+/// The records of a complete chunk written again; a chunk that does not
+/// decompress or fails its CRC is dropped whole.
+fn copy_chunk<W: Write + Seek>(
+    header: ChunkHeader,
+    data: &[u8],
+    w: &mut Writer<W>,
+    stats: &mut RecoverStats,
+) -> Result<(), McapError> {
+    let inner: Result<Vec<Record<'_>>, McapError> =
+        ChunkReader::new(header, data).and_then(|c| c.collect());
+    match inner {
+        Ok(records) => {
+            stats.chunks_kept += 1;
+            for rec in records {
+                copy_record(rec, w, stats)?;
+            }
+        }
+        Err(_) => stats.chunks_dropped += 1,
+    }
+    Ok(())
 }
 
 /// Writes one record (of a chunk or outside one) as it was; the indexes,
 /// statistics and summary records are left to the writer.
-fn copy_record<W: Write + std::io::Seek>(
+fn copy_record<W: Write + Seek>(
     rec: Record<'_>,
     w: &mut Writer<W>,
     stats: &mut RecoverStats,
@@ -342,20 +407,6 @@ fn copy_record<W: Write + std::io::Seek>(
         _ => {}
     }
     Ok(())
-}
-
-/// How the input ended, in words.
-fn describe_end(f: &Framing<'_>, len: usize) -> String {
-    let at = f.records.last().map_or(f.end, |r| r.offset);
-    match f.cut_opcode {
-        _ if f.finished => format!("a finished file (data end at byte {at})"),
-        Some(op::CHUNK) => format!("cut inside a chunk at byte {}", f.end),
-        Some(opcode) => format!(
-            "cut inside a record (opcode 0x{opcode:02x}) at byte {}",
-            f.end
-        ),
-        None => format!("ends after a whole record at byte {len}"),
-    }
 }
 
 /// The `zfd.recovered` metadata: where from, what was kept and dropped.
