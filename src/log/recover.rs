@@ -62,7 +62,7 @@ pub struct RecoverStats {
 }
 
 /// The recovered file while it is written: its records wait for the
-/// input's first chunk, whose compression and size the new chunks take.
+/// input's first chunk, whose compression the new chunks take.
 enum Out {
     Waiting(Vec<Record<'static>>),
     Writing(Writer<BufWriter<NamedTempFile>>),
@@ -175,9 +175,14 @@ pub fn recover_log(input: &Path, output: &Path, overwrite: bool) -> Result<Recov
     Ok(stats)
 }
 
+/// Target uncompressed size of the recovered file's chunks \[bytes\]: the
+/// logger's (a zfd log's first chunk, which holds only its schemas and
+/// channels, says nothing of the others).
+const CHUNK_SIZE: u64 = 8 << 20;
+
 /// Starts the recovered file at the input's first chunk (`None`: at the
-/// end of a file without one), its chunks of that chunk's compression and
-/// size, and writes the records that waited for it.
+/// end of a file without one), its chunks of that chunk's compression, and
+/// writes the records that waited for it.
 fn start(
     out: &mut Out,
     chunk: Option<&ChunkHeader>,
@@ -193,11 +198,10 @@ fn start(
         "lz4" => Some(Compression::Lz4),
         _ => None,
     });
-    let size = chunk.map_or(0, |c| c.uncompressed_size).max(64 << 10);
     let mut w = options
         .clone()
         .compression(compression)
-        .chunk_size(Some(size))
+        .chunk_size(Some(CHUNK_SIZE))
         .create(BufWriter::with_capacity(1 << 16, file))?;
     for rec in std::mem::take(waiting) {
         copy_record(rec, &mut w, stats)?;
