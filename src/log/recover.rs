@@ -65,7 +65,7 @@ pub struct RecoverStats {
 /// input's first chunk, whose compression the new chunks take.
 enum Out {
     Waiting(Vec<Record<'static>>),
-    Writing(Writer<BufWriter<NamedTempFile>>),
+    Writing(Box<Writer<BufWriter<NamedTempFile>>>),
 }
 
 /// Reads the MCAP file `input`, cut short or not, and writes what it holds
@@ -206,7 +206,7 @@ fn start(
     for rec in std::mem::take(waiting) {
         copy_record(rec, &mut w, stats)?;
     }
-    *out = Out::Writing(w);
+    *out = Out::Writing(Box::new(w));
     Ok(())
 }
 
