@@ -10,9 +10,11 @@ use crate::cli::Error;
 
 #[derive(Subcommand, Debug)]
 pub(crate) enum LogAction {
-    /// Make a log cut short (FILE.mcap.partial, left by a crash, a kill or a
-    /// full disk) a valid MCAP file that Foxglove and zfd read: every
-    /// complete chunk kept, the chunk it was cut inside dropped.
+    /// Make a log cut short (FILE.mcap.partial) a valid MCAP file again.
+    ///
+    /// A log left by a crash, a kill or a full disk becomes a file that
+    /// Foxglove and zfd read: every complete chunk kept, the chunk it was
+    /// cut inside dropped.
     #[command(
         after_help = "Examples:\n  zfd log recover run.mcap.partial                 # writes run.mcap\n  zfd log recover run.mcap.partial --out fixed.mcap\n\nA run that zfd simulate stops itself (the end, an error, Ctrl-C) finishes its log; only a\nprocess killed outright (a second Ctrl-C, SIGKILL, a crash, a power cut) leaves FILE.mcap.partial.\nThe header, schemas, channels, attachments, metadata and every complete chunk are kept as\nthey were (ids, message bytes, log times, sequence numbers); the summary section and the\nindexes are written anew, and a metadata record zfd.recovered says what was kept and dropped.\nThe output is written to a temporary file and renamed when complete: an error writes nothing."
     )]
