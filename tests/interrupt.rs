@@ -211,3 +211,31 @@ fn sigint_stops_the_payload_wizard_and_finishes_its_log() {
     let l = zfd::read_log(&log).expect("a finished log");
     assert_eq!(l.run["status"], "interrupted");
 }
+
+/// The library's side: a run whose flag is raised stops at its first check
+/// (tick 16) and returns its output so far, marked; a flag never raised
+/// changes nothing.
+#[test]
+fn a_raised_stop_flag_stops_a_run_and_marks_its_summary() {
+    let mut cfg = zfd::SimConfig::new(zfd::ScenarioKind::Hold);
+    cfg.duration = 0.5;
+    cfg.trace_decimate = 1;
+    let plain = zfd::run(&cfg, None, None).unwrap().summary;
+    let flag = zfd::StopFlag::new();
+    cfg.stop = Some(flag.clone());
+    let mut unraised = zfd::run(&cfg, None, None).unwrap().summary;
+    unraised.wall_time_s = plain.wall_time_s;
+    unraised.realtime_factor = plain.realtime_factor;
+    assert_eq!(unraised, plain);
+    assert!(plain.reached_target && !plain.interrupted);
+    flag.request();
+    let out = zfd::run(&cfg, None, None).unwrap();
+    let s = &out.summary;
+    assert!(s.interrupted && !s.reached_target);
+    assert_eq!(
+        s.stopped_by.as_deref(),
+        Some(zfd::interrupt::STOPPED_BY_INTERRUPT)
+    );
+    assert_eq!((s.ticks, out.trace.len()), (16, 16));
+    assert!((s.duration_s - 16e-4).abs() < 1e-12, "{}", s.duration_s);
+}
