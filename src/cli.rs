@@ -14,6 +14,7 @@ pub(crate) mod calibrate;
 pub(crate) mod feel;
 pub(crate) mod interrupt;
 pub(crate) mod log;
+pub(crate) mod log_options;
 pub(crate) mod model;
 pub(crate) mod payload;
 pub(crate) mod simulate;

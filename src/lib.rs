@@ -44,7 +44,11 @@ pub use hardware::{
     stiff_substeps, Mismatch, PlantOptions, SensorNoise, VirtualHardware, STIFF_STEP_LIMIT,
 };
 pub use interrupt::StopFlag;
-pub use log::{read_log, LogError, LogOptions, LogStats, LoggedRun, McapLogger, RunInfo};
+pub use log::proto;
+pub use log::{
+    read_log, LogCompression, LogError, LogFormat, LogOptions, LogStats, LoggedRun, McapLogger,
+    RunInfo, WhenFull,
+};
 pub use log::{recover_log, RecoverStats, RECOVERED_METADATA};
 pub use options::{load_tool, OptionsError, PerJoint, SimOptions};
 pub use plant_friction::{FrictionEffects, Thermal, ThermalSetting, MAX_STRIBECK_RATIO};

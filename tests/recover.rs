@@ -83,10 +83,13 @@ fn cut_inside_chunk(data: &[u8], k: usize) -> (Vec<u8>, usize) {
 fn a_log_cut_inside_a_chunk_is_recovered() {
     let dir = tmp_dir("zfd-log");
     let full = dir.join("full.mcap");
+    // every channel at every tick: 8 MB chunks fill every 0.7 s or so
     let out = zfd(&[
         "simulate",
         "--duration",
-        "1.5",
+        "2.5",
+        "--diag-rate",
+        "all",
         "--out",
         full.to_str().unwrap(),
     ]);
@@ -97,6 +100,7 @@ fn a_log_cut_inside_a_chunk_is_recovered() {
     );
     let data = std::fs::read(&full).unwrap();
     let k = chunks(&data).len() / 2;
+    assert!(k >= 2, "{} chunks", chunks(&data).len());
     let (cut, kept) = cut_inside_chunk(&data, k);
     let partial = dir.join("run.mcap.partial");
     std::fs::write(&partial, &cut).unwrap();

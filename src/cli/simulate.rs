@@ -5,9 +5,7 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use zfd::{
-    run, LogOptions, McapLogger, RunInfo, SimConfig, SimOptions, Summary, TickRecord, TickSink,
-};
+use zfd::{run, McapLogger, RunInfo, SimConfig, SimOptions, Summary, TickRecord, TickSink};
 
 use crate::cli::interrupt::{self, Outcome, Signals};
 use crate::cli::{self, Error, RobotArgs};
@@ -34,6 +32,8 @@ pub(crate) struct SimulateArgs {
     /// Log every K-th tick.
     #[arg(long, default_value_t = 1, value_name = "K")]
     decimate: u32,
+    #[command(flatten)]
+    log: super::log_options::LogArgs,
     /// Pace the loop to the wall clock (10 kHz) and report jitter.
     #[arg(long)]
     realtime: bool,
@@ -306,10 +306,7 @@ fn execute(a: &SimulateArgs) -> Result<(SimConfig, zfd::RunOutput), Error> {
             duration_s: cfg.duration,
             options_json: opts.options_json(&cfg, &a.robot.describe()),
         };
-        let opts = LogOptions {
-            decimate: a.decimate,
-            ..LogOptions::default()
-        };
+        let opts = a.log.options(cfg.rate_hz, a.decimate, a.realtime)?;
         logger.0 = Some(McapLogger::create(path, &cfg.robot, &info, opts)?);
     }
     let bar = progress_bar(&cfg);
@@ -327,7 +324,7 @@ fn execute(a: &SimulateArgs) -> Result<(SimConfig, zfd::RunOutput), Error> {
     if let Some(pb) = &bar {
         pb.finish_and_clear();
     }
-    let out = match result {
+    let mut out = match result {
         Ok(o) => o,
         Err(e) => {
             // the logger's drop completes the file with what was written
@@ -339,6 +336,7 @@ fn execute(a: &SimulateArgs) -> Result<(SimConfig, zfd::RunOutput), Error> {
         // the log's summary is the one printed (`--json`), wall-clock figures
         // included: the same seed gives the same messages, and the same
         // metadata but for the wall time, real-time factor and jitter
+        out.summary.log_dropped_ticks = Some(l.dropped());
         let js = serde_json::to_string(&out.summary)?;
         if out.summary.interrupted {
             l.finish_interrupted(Some(&js))?;
@@ -587,6 +585,13 @@ fn print_summary(s: &Summary, names: &[String], prismatic: &[bool], out: Option<
         }
     }
     if let Some(p) = out {
-        println!("  log                   {}", p.display());
+        match s.log_dropped_ticks {
+            Some(n) if n > 0 => println!(
+                "  log                   {} ({n} ticks dropped: the writer fell behind; \
+                 --log-when-full wait, or lower --diag-rate / --tf-rate)",
+                p.display()
+            ),
+            _ => println!("  log                   {}", p.display()),
+        }
     }
 }

@@ -14,10 +14,14 @@ use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Compression, McapError, WriteOptions, Writer};
 use zfd_core::{fk, Robot, Workspace};
 
-use super::schema::{encode_robot_description, Channels, TickEncoder};
+use super::encode::{robot_description, TickEncoder};
+use super::schema::{add_channels, ChannelSpec, Kind};
 use super::URDF_ATTACHMENT;
-use super::{LogError, LogOptions, LogStats, RunInfo, RUN_METADATA, SUMMARY_METADATA};
-use crate::log_ring::{ring, Consumer, Producer};
+use super::{
+    LogCompression, LogError, LogFormat, LogOptions, LogStats, RunInfo, WhenFull, RUN_METADATA,
+    SUMMARY_METADATA,
+};
+use crate::log_ring::{ring, Consumer, Producer, Pushed};
 use zfd_control::{TickRecord, MAX_JOINTS};
 
 /// Target uncompressed chunk size \[bytes\] (about 1800 ticks of the paper
@@ -47,7 +51,11 @@ struct Inner {
     ws: Workspace,
     n: usize,
     enc: TickEncoder,
-    seq: u32,
+    /// Log time of simulated time 0 \[ns since the Unix epoch\].
+    start_ns: u64,
+    /// The last record's tick and simulated time (the tick period, for
+    /// readers of ticks that carry no tick: `/joint_states`).
+    last: (u64, f64),
     ticks_logged: u64,
     messages: u64,
     run: BTreeMap<String, String>,
@@ -56,36 +64,37 @@ struct Inner {
 /// Writes an MCAP log of [`TickRecord`]s, readable by Foxglove as it is.
 ///
 /// [`McapLogger`] turns the [`TickRecord`]s of the control loop into an
-/// [MCAP](https://mcap.dev) file of JSON messages, each channel with a JSON
-/// Schema (schema encoding `jsonschema`, message encoding `json`), zstd
-/// compressed chunks, the robot's URDF attached, and the run's description
-/// as metadata. [`read_log`](super::read_log) reads such a file back into [`TickRecord`]s.
+/// [MCAP](https://mcap.dev) file in Foxglove's own schemas, protobuf-encoded
+/// by default (each schema a `FileDescriptorSet`, as MCAP's protobuf profile
+/// asks; [`LogFormat::Json`] writes the same fields as JSON with JSON
+/// Schemas), lz4-compressed chunks by default, the robot's URDF attached,
+/// and the run's description as metadata. [`read_log`](super::read_log)
+/// reads such a file back into [`TickRecord`]s. The `.proto` files are in the
+/// repository's `proto/`; their Rust types are [`crate::proto`].
 ///
 /// # Topics
 ///
-/// | topic | schema | content (per joint unless stated) |
-/// | --- | --- | --- |
-/// | `/joint_states` | `zfd.JointStates` | `name`, true `position` \[rad\], `velocity` \[rad/s\], `effort` = `tau_joint` \[N*m\]; plus `tick` and `t` \[s\] |
-/// | `/joint_estimate` | `zfd.JointEstimate` | `position` = `q_est` \[rad\], `velocity` = `qd_est` \[rad/s\], `acceleration` = `qdd_est` \[rad/s^2\], `external_torque` = `tau_ext_est` (the momentum observer) \[N*m\] |
-/// | `/compensator` | `zfd.Compensator` | `gravity`, `coulomb`, `viscous`, `inertial`, `coriolis`, `rotor` \[N*m, joint side\], `tau_motor_cmd` \[N*m, motor side\], `safety` (bits) |
-/// | `/motors` | `zfd.Motors` | `i_d`, `i_q`, `i_d_ref`, `i_q_ref` \[A\], `u_d`, `u_q` \[V\] |
-/// | `/operator` | `zfd.Operator` | `tau_operator` \[N*m\], `force_operator` (3, base frame) \[N\] |
-/// | `/tf` | `foxglove.FrameTransform` | base link -> link frame pose (translation \[m\], unit quaternion `x y z w`) |
-/// | `/robot_description` | `zfd.RobotDescription` | `data`: the URDF text, one message at t = 0 |
+/// | topic | schema | rate | content (per joint unless stated) |
+/// | --- | --- | --- | --- |
+/// | `/joint_states` | `foxglove.JointStates` | `decimate` | `name`, true `position` \[rad\], `velocity` \[rad/s\], `effort` = `tau_joint` \[N*m\] (`acceleration` absent) |
+/// | `/joint_estimate` | `zfd.JointEstimate` | `diag_decimate` | `position` = `q_est`, `velocity` = `qd_est`, `acceleration` = `qdd_est`, `external_torque` = `tau_ext_est` |
+/// | `/compensator` | `zfd.Compensator` | `diag_decimate` | `t` \[s\], `gravity`, `coulomb`, `viscous`, `inertial`, `coriolis`, `rotor` \[N*m, joint side\], `tau_motor_cmd` \[N*m, motor side\], `safety` (bits) |
+/// | `/motors` | `zfd.Motors` | `diag_decimate` | `i_d`, `i_q`, `i_d_ref`, `i_q_ref` \[A\], `u_d`, `u_q` \[V\] |
+/// | `/operator` | `zfd.Operator` | `diag_decimate` | `tau_operator` \[N*m\], `force_operator` (3, base frame) \[N\] |
+/// | `/tf` | `foxglove.FrameTransforms` | `tf_decimate` | one transform per joint of the attached URDF (fixed joints included): parent link to child link ([`McapLogger::tf_pairs`]) |
+/// | `/robot_description` | `foxglove.RobotDescription` | once | `format: urdf`, `data`: the URDF |
 ///
-/// Every per-tick message carries `timestamp {sec, nsec}` (the simulated
-/// time) and `tick`. The message's log time and publish time are the
-/// simulated time in ns, `round(t * 1e9)`; its sequence number is the count
-/// of ticks logged before it (wrapping at `u32`).
+/// A channel logs the ticks with `tick % its decimation == 0`
+/// ([`LogOptions`]); a decimation of 0 leaves it out. zfd's own messages
+/// carry `timestamp` and `tick`.
 ///
-/// # Message counts
+/// # Time
 ///
-/// With `T` records given to [`McapLogger::log`] with ticks `0..T` and
-/// decimation `k`, each of the five per-tick channels holds `ceil(T / k)`
-/// messages, `/tf` holds `ceil(T / k) * L` where `L` is
-/// [`McapLogger::tf_frames`]`.len()` (every link frame that moves with a
-/// joint; 6 for [`zfd_core::Robot::paper_arm`]), and `/robot_description`
-/// holds 1.
+/// A message's log time, publish time and `timestamp` are the run's start
+/// ([`LogOptions::start_ns`], by default the wall clock at
+/// [`create`](Self::create)) plus the tick's simulated time in ns,
+/// `round(t * 1e9)`. Each channel numbers its messages from 0 (wrapping at
+/// `u32`). With a fixed start, the same records give the same bytes.
 ///
 /// # Other records
 ///
@@ -93,20 +102,10 @@ struct Inner {
 /// * Metadata `zfd.run`: the [`RunInfo`] fields, `status` (`complete`,
 ///   `interrupted` from [`McapLogger::finish_interrupted`], or
 ///   `incomplete` when the logger was dropped without [`McapLogger::finish`]),
-///   the robot, the decimation and the counts.
+///   the robot, the rates, the format and compression, `log_start_ns` and
+///   the counts.
 /// * Metadata `zfd.summary` (key `json`), when [`McapLogger::finish`] is given
 ///   a summary.
-///
-/// # Conventions
-///
-/// The messages are written by serde_json, whose floats are `zmij`'s
-/// (shortest text that parses back to the same `f64`, e.g. `0.1`, `-0.0`,
-/// `1e-7`, `1.5e+300`), so a finite value reads back exactly; NaN and
-/// infinities are written as JSON `null` and read back as NaN. The `/tf` poses are derived
-/// display data and are written in single precision (shortest `f32` text,
-/// about 1e-7 relative), which halves their size and formatting cost.
-/// Nothing in the file depends on the wall clock: the same records give the
-/// same bytes.
 ///
 /// The file is written to `<path>.partial` and renamed to `path` once it is
 /// complete; if the logger is dropped unfinished (an error or a panic
@@ -117,23 +116,17 @@ struct Inner {
 ///
 /// [`log`](Self::log) runs on the caller's thread (the control loop's): it
 /// copies the record into a lock-free queue of 2048 records (about 0.1 us)
-/// and returns. A writer thread, started by [`create`](Self::create), takes
-/// the records in order, computes the `/tf` poses, formats the JSON and
-/// hands the messages to the `mcap` writer; zstd (level 1) compresses the
-/// chunks on one more thread of its own. The output depends only on the
-/// records, never on the timing of the threads. If the writer falls behind,
-/// the queue fills and `log` waits: nothing is dropped.
-///
-/// A logged tick of the paper arm is 11 messages, about 4.4 kB of JSON
-/// (1.3 kB after zstd). Per logged tick, the writer thread executes about
-/// 100 000 instructions (60 % of them in the `mcap` crate: its per-message
-/// bookkeeping and the seven small writes per message into zstd's stream;
-/// 35 % formatting the 124 doubles and 42 singles, the FK and the queue) and
-/// zstd's thread about 110 000; the control loop's thread about 600. On the
-/// project's 2-core machine that is some 20 us of CPU per logged tick: the
-/// bench `log/record_all_channels/paper-arm` (from `create` to the end of
-/// `finish`) is bounded by the slower of the two threads when the cores are
-/// free, by their sum when they are busy. Use `decimate` for long runs.
+/// and returns; when the queue is full it drops the tick and counts it
+/// ([`McapLogger::dropped`], the metadata's `dropped_ticks`), or with
+/// [`WhenFull::Wait`] waits for room. A writer thread, started by [`create`](Self::create), takes
+/// the records in order, computes the `/tf` poses when `/tf` is due, encodes
+/// the messages (prost) and hands them to the `mcap` writer, which
+/// compresses the chunks (lz4 on that thread; zstd on one more thread of its
+/// own). The output depends only on the records and the start, never on the
+/// timing of the threads. With every channel at every tick, the writer
+/// thread takes about 3.5 us of CPU per tick on the project's machine (the
+/// loop's tick is about 3 us): the benches `loop/tick_logging/paper-arm` and
+/// `log/record_all_channels/paper-arm`. See docs/logs.md for sizes.
 ///
 /// # Example
 ///
@@ -153,11 +146,17 @@ pub struct McapLogger {
     /// The `.partial` file being written.
     partial: PathBuf,
     n: usize,
-    decimate: u64,
+    /// Each per-tick channel's decimation (`/robot_description` left out).
+    every: Vec<u64>,
     /// Ticks handed to the writer thread.
     ticks: u64,
-    /// Names of the `/tf` child frames.
-    tf_names: Vec<String>,
+    /// Messages of those ticks, `/robot_description`'s included.
+    messages: u64,
+    /// Ticks dropped on a full queue ([`WhenFull::Drop`]).
+    dropped: u64,
+    when_full: WhenFull,
+    /// The (parent, child) frames of `/tf`.
+    tf_pairs: Vec<(String, String)>,
 }
 
 /// Where the logger's file is.
@@ -223,11 +222,22 @@ impl McapLogger {
             source,
         };
         let mut writer = open_mcap(file, opts).map_err(mcap_err)?;
-        let (ch, desc) = Channels::add(&mut writer).map_err(mcap_err)?;
-        write_robot(&mut writer, robot, desc).map_err(mcap_err)?;
-        let enc = TickEncoder::new(ch, robot);
-        let run = run_metadata(info, robot, opts, enc.base());
-        let tf_names = enc.tf_names();
+        let channels = add_channels(&mut writer, opts.format, |k| channel_decimate(opts, k))
+            .map_err(mcap_err)?;
+        let desc = channels
+            .iter()
+            .find(|c| c.kind == Kind::RobotDescription)
+            .map_or(0, |c| c.id);
+        let start_ns = opts.start_ns.unwrap_or_else(wall_clock_ns);
+        write_robot(&mut writer, robot, desc, opts.format, start_ns).map_err(mcap_err)?;
+        let every: Vec<u64> = channels
+            .iter()
+            .filter(|c| c.kind != Kind::RobotDescription)
+            .map(|c| c.decimate)
+            .collect();
+        let enc = TickEncoder::new(channels, robot, opts.format);
+        let run = run_metadata(info, robot, opts, start_ns, enc.channels());
+        let tf_pairs = enc.tf_pairs();
         let inner = Inner {
             writer,
             partial,
@@ -236,7 +246,8 @@ impl McapLogger {
             ws: Workspace::new(robot),
             n,
             enc,
-            seq: 0,
+            start_ns,
+            last: (0, 0.0),
             ticks_logged: 0,
             messages: 1,
             run,
@@ -253,9 +264,12 @@ impl McapLogger {
             state: State::Running { ring, writer },
             partial: partial_path(path),
             n,
-            decimate: u64::from(opts.decimate),
+            every,
             ticks: 0,
-            tf_names,
+            messages: 1,
+            dropped: 0,
+            when_full: opts.when_full,
+            tf_pairs,
         })
     }
 
@@ -272,7 +286,12 @@ impl McapLogger {
         let State::Running { ring, writer } = &mut self.state else {
             return Err(LogError::Finished);
         };
-        if !rec.tick.is_multiple_of(self.decimate) {
+        let due = self
+            .every
+            .iter()
+            .filter(|&&k| rec.tick.is_multiple_of(k))
+            .count();
+        if due == 0 {
             return Ok(());
         }
         if rec.n != self.n {
@@ -282,24 +301,42 @@ impl McapLogger {
                 found: rec.n,
             });
         }
-        if ring.failed() || !ring.push(rec, writer.thread()) {
+        let queued = match self.when_full {
+            WhenFull::Drop => match ring.try_push(rec, writer.thread()) {
+                Pushed::Queued => true,
+                Pushed::Dropped => {
+                    self.dropped += 1;
+                    return Ok(());
+                }
+                Pushed::Failed => false,
+            },
+            WhenFull::Wait => !ring.failed() && ring.push(rec, writer.thread()),
+        };
+        if !queued {
             return Err(self.stop().err().unwrap_or(LogError::Finished));
         }
         self.ticks += 1;
+        self.messages += due as u64;
         Ok(())
     }
 
     /// Whether [`McapLogger::log`] would keep tick `tick` (decimation), so
     /// a caller can skip assembling the records it would drop.
     pub fn wants(&self, tick: u64) -> bool {
-        tick.is_multiple_of(self.decimate)
+        self.every.iter().any(|&k| tick.is_multiple_of(k))
     }
 
     /// Messages logged so far on all channels (the `/robot_description`
     /// message included; those of ticks still queued for the writer thread
     /// too).
     pub fn messages_written(&self) -> u64 {
-        1 + self.ticks * (5 + self.tf_names.len() as u64)
+        self.messages
+    }
+
+    /// Ticks dropped so far because the writer thread's queue was full
+    /// ([`WhenFull::Drop`]; always 0 with [`WhenFull::Wait`]).
+    pub fn dropped(&self) -> u64 {
+        self.dropped
     }
 
     /// Ticks logged so far (after decimation; those still queued for the
@@ -308,10 +345,11 @@ impl McapLogger {
         self.ticks
     }
 
-    /// Names of the link frames published on `/tf` each logged tick (child
-    /// frames; the parent is the base link).
-    pub fn tf_frames(&self) -> Vec<&str> {
-        self.tf_names.iter().map(String::as_str).collect()
+    /// The (parent, child) frames of the transforms of each `/tf` message:
+    /// one per joint of the attached URDF, fixed joints included, in its
+    /// order.
+    pub fn tf_pairs(&self) -> &[(String, String)] {
+        &self.tf_pairs
     }
 
     /// Lets the writer thread write everything queued and stop; the file
@@ -361,7 +399,7 @@ impl McapLogger {
         }
         self.stop()?;
         match std::mem::replace(&mut self.state, State::Done) {
-            State::Stopped(inner) => inner.close(status, summary_json),
+            State::Stopped(inner) => inner.close(status, summary_json, self.dropped),
             _ => Err(LogError::Finished),
         }
     }
@@ -371,7 +409,7 @@ impl Drop for McapLogger {
     fn drop(&mut self) {
         let _ = self.stop();
         if let State::Stopped(inner) = std::mem::replace(&mut self.state, State::Done) {
-            let _ = inner.close("incomplete", None);
+            let _ = inner.close("incomplete", None, self.dropped);
         }
     }
 }
@@ -406,29 +444,45 @@ impl Inner {
                 found: rec.n,
             });
         }
-        let ns = time_ns(rec.t);
-        let sequence = self.seq;
+        let ns = self.start_ns.saturating_add(time_ns(rec.t));
         let w = &mut self.writer;
-        let emit = |channel_id, msg: &[u8]| {
+        let mut messages = 0;
+        let emit = |_: usize, channel_id, sequence, msg: &[u8]| {
             let header = MessageHeader {
                 channel_id,
                 sequence,
                 log_time: ns,
                 publish_time: ns,
             };
+            messages += 1;
             w.write_to_known_channel(&header, msg)
         };
-        let poses = fk(&self.robot, &mut self.ws, &rec.q[..n]).ok();
+        let poses = if self.enc.wants_tf(rec.tick) {
+            fk(&self.robot, &mut self.ws, &rec.q[..n]).ok()
+        } else {
+            None
+        };
         let result = self.enc.encode(rec, ns, poses, emit);
+        self.messages += messages;
         result.map_err(|e| self.mcap_err(e))?;
-        self.messages += self.enc.messages_per_tick();
-        self.seq = self.seq.wrapping_add(1);
         self.ticks_logged += 1;
+        self.last = (rec.tick, rec.t);
         Ok(())
     }
 
-    fn close(mut self, status: &str, summary_json: Option<&str>) -> Result<LogStats, LogError> {
+    fn close(
+        mut self,
+        status: &str,
+        summary_json: Option<&str>,
+        dropped: u64,
+    ) -> Result<LogStats, LogError> {
         self.run.insert("status".into(), status.into());
+        self.run.insert("dropped_ticks".into(), dropped.to_string());
+        if let (tick @ 1.., t) = self.last {
+            // JSON number text: zmij's shortest
+            let period = serde_json::to_string(&(t / tick as f64)).unwrap_or_default();
+            self.run.insert("tick_period_s".into(), period);
+        }
         self.run
             .insert("ticks_logged".into(), self.ticks_logged.to_string());
         self.run
@@ -474,16 +528,30 @@ impl Inner {
         Ok(LogStats {
             path,
             ticks_logged,
+            dropped,
             messages,
             bytes,
         })
     }
 }
 
-/// `decimate >= 1`, and a robot the records can hold.
+/// `decimate >= 1`, the other channels' decimations multiples of it, and a
+/// robot the records can hold.
 fn check_options(robot: &Robot, opts: LogOptions) -> Result<(), LogError> {
     if opts.decimate == 0 {
         return Err(LogError::ZeroDecimate);
+    }
+    for (what, every) in [
+        ("zfd's channels", opts.diag_decimate),
+        ("/tf", opts.tf_decimate),
+    ] {
+        if !every.is_multiple_of(opts.decimate) {
+            return Err(LogError::BadDecimation {
+                what,
+                every,
+                decimate: opts.decimate,
+            });
+        }
     }
     let n = robot.dof();
     if n > MAX_JOINTS {
@@ -495,10 +563,33 @@ fn check_options(robot: &Robot, opts: LogOptions) -> Result<(), LogError> {
     Ok(())
 }
 
+/// The decimation of a channel (0: not logged; `/robot_description`: 1, it
+/// is always there).
+fn channel_decimate(opts: LogOptions, kind: Kind) -> u64 {
+    u64::from(match kind {
+        Kind::JointStates => opts.decimate,
+        Kind::Zfd(_) => opts.diag_decimate,
+        Kind::Tf => opts.tf_decimate,
+        Kind::RobotDescription => 1,
+    })
+}
+
+/// The wall clock \[ns since the Unix epoch\] (0 before 1970).
+fn wall_clock_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
+}
+
 /// The MCAP writer on `file`: header written, chunks as set above.
 fn open_mcap(file: File, opts: LogOptions) -> Result<Writer<BufWriter<File>>, McapError> {
+    let compression = match opts.compression {
+        LogCompression::Lz4 => Some(Compression::Lz4),
+        LogCompression::Zstd => Some(Compression::Zstd),
+        LogCompression::None => None,
+    };
     WriteOptions::new()
-        .compression(opts.compression.then_some(Compression::Zstd))
+        .compression(compression)
         .chunk_size(Some(CHUNK_SIZE))
         .compression_level(ZSTD_LEVEL)
         .compression_threads(ZSTD_WORKERS)
@@ -507,28 +598,29 @@ fn open_mcap(file: File, opts: LogOptions) -> Result<Writer<BufWriter<File>>, Mc
 }
 
 /// The URDF: attachment `robot.urdf`, and the one message of
-/// `/robot_description` (channel `desc`) at t = 0.
+/// `/robot_description` (channel `desc`) at the run's start.
 fn write_robot(
     writer: &mut Writer<BufWriter<File>>,
     robot: &Robot,
     desc: u16,
+    format: LogFormat,
+    start_ns: u64,
 ) -> Result<(), McapError> {
     let urdf = robot.to_urdf();
     writer.attach(&Attachment {
-        log_time: 0,
-        create_time: 0,
+        log_time: start_ns,
+        create_time: start_ns,
         name: URDF_ATTACHMENT.into(),
         media_type: "application/xml".into(),
         data: Cow::Borrowed(urdf.as_bytes()),
     })?;
-    let mut buf = Vec::with_capacity(urdf.len() + 64);
-    encode_robot_description(&mut buf, &urdf)?;
+    let buf = robot_description(&urdf, format);
     writer.write_to_known_channel(
         &MessageHeader {
             channel_id: desc,
             sequence: 0,
-            log_time: 0,
-            publish_time: 0,
+            log_time: start_ns,
+            publish_time: start_ns,
         },
         &buf,
     )
@@ -540,7 +632,8 @@ fn run_metadata(
     info: &RunInfo,
     robot: &Robot,
     opts: LogOptions,
-    base: &str,
+    start_ns: u64,
+    channels: &[ChannelSpec],
 ) -> BTreeMap<String, String> {
     let mut run = BTreeMap::new();
     run.insert("scenario".into(), info.scenario.clone());
@@ -552,11 +645,24 @@ fn run_metadata(
     run.insert("options_json".into(), info.options_json.clone());
     run.insert("robot".into(), robot.name().to_string());
     run.insert("dof".into(), robot.dof().to_string());
-    run.insert("base_frame".into(), base.to_string());
+    run.insert("base_frame".into(), robot.base_link().to_string());
     run.insert("decimate".into(), opts.decimate.to_string());
-    run.insert("compression".into(), opts.compression.to_string());
+    for c in channels {
+        if c.kind != Kind::RobotDescription {
+            let topic = c.kind.topic().0;
+            run.insert(format!("decimate{topic}"), c.decimate.to_string());
+        }
+    }
+    let format: &str = opts.format.into();
+    run.insert("format".into(), format.into());
+    let compression: &str = opts.compression.into();
+    run.insert("compression".into(), compression.into());
     run.insert("zfd_version".into(), env!("CARGO_PKG_VERSION").into());
-    run.insert("time_unit".into(), "ns of simulated time".into());
+    run.insert("log_start_ns".into(), start_ns.to_string());
+    run.insert(
+        "time_unit".into(),
+        "log time: ns since the Unix epoch, log_start_ns + simulated time".into(),
+    );
     run
 }
 

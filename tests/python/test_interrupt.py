@@ -91,7 +91,7 @@ def test_a_log_cut_inside_a_chunk_is_recovered_and_read(tmp_path):
         pytest.fail(f"{exe} not found: build it first (cargo build --release)")
     full = tmp_path / "full.mcap"
     subprocess.run(
-        [str(exe), "simulate", "--duration", "1", "--out", str(full)],
+        [str(exe), "simulate", "--duration", "2.5", "--diag-rate", "all", "--out", str(full)],
         check=True,
         timeout=300,
         capture_output=True,

@@ -28,6 +28,9 @@ pub struct PyRawTrace {
     pub(super) run: BTreeMap<String, String>,
     pub(super) robot: Option<Robot>,
     pub(super) info: RunInfo,
+    /// Per record, whether it has every channel (a log's zfd channels may be
+    /// decimated: NaN between); empty: all have.
+    pub(super) complete: Vec<bool>,
 }
 
 /// The per-joint channels of a trace outside `terms`, by name, in
@@ -165,7 +168,14 @@ impl PyRawTrace {
         // (status `interrupted`) and KeyboardInterrupt raised
         let stop = zfd::StopFlag::new();
         let write = || -> Result<(), RsLogError> {
-            let mut l = zfd::McapLogger::create(&path, robot, info, zfd::LogOptions::default())?;
+            // the trace as it is: every channel of every record, none dropped
+            let opts = zfd::LogOptions {
+                diag_decimate: 1,
+                tf_decimate: 1,
+                when_full: zfd::WhenFull::Wait,
+                ..zfd::LogOptions::default()
+            };
+            let mut l = zfd::McapLogger::create(&path, robot, info, opts)?;
             for r in records {
                 if stop.is_requested() {
                     l.finish_interrupted(summary.as_deref())?;
@@ -195,6 +205,7 @@ pub(super) fn read_mcap(py: Python<'_>, path: PathBuf) -> PyResult<PyRawTrace> {
         options_json: get("options_json"),
     };
     Ok(PyRawTrace {
+        complete: l.complete,
         records: l.records,
         joint_names: l.joint_names,
         summary_json: l.summary_json,
