@@ -144,7 +144,13 @@ fn a_log_cut_inside_a_chunk_is_recovered() {
     }
     let log = zfd::read_log(&recovered).expect("read_log reads it");
     assert!(log.urdf.is_some());
-    assert!(!log.records.is_empty());
+    // the run's description written at the start is kept: the times read
+    // back as the run's
+    assert_eq!(log.run["status"], "running");
+    assert_eq!(log.run["scenario"], "drag-j2");
+    let last = log.records.last().expect("records");
+    assert!(last.t > 0.1 && last.t < 2.5, "{}", last.t);
+    assert_eq!(log.records[0].t, 0.0);
     let meta = mcap::read::LinearReader::new(&rdata)
         .unwrap()
         .filter_map(|r| match r.unwrap() {

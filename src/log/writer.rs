@@ -99,7 +99,8 @@ struct Inner {
 /// # Other records
 ///
 /// * Attachment `robot.urdf` (media type `application/xml`): the URDF.
-/// * Metadata `zfd.run`: the [`RunInfo`] fields, `status` (`complete`,
+/// * Metadata `zfd.run`, written at the start with status `running` and
+///   again at the end (readers take the last): the [`RunInfo`] fields, `status` (`complete`,
 ///   `interrupted` from [`McapLogger::finish_interrupted`], or
 ///   `incomplete` when the logger was dropped without [`McapLogger::finish`]),
 ///   the robot, the rates, the format and compression, `log_start_ns` and
@@ -237,6 +238,16 @@ impl McapLogger {
             .collect();
         let enc = TickEncoder::new(channels, robot, opts.format);
         let run = run_metadata(info, robot, opts, start_ns, enc.channels());
+        // the run's description up front too (status `running`; the one
+        // written at the end has the final status and counts), so that a
+        // file cut short by a crash still has it after `zfd log recover`
+        let mut running = run.clone();
+        running.insert("status".into(), "running".into());
+        let early = Metadata {
+            name: RUN_METADATA.into(),
+            metadata: running,
+        };
+        writer.write_metadata(&early).map_err(mcap_err)?;
         let tf_pairs = enc.tf_pairs();
         let inner = Inner {
             writer,
