@@ -46,10 +46,12 @@ def test_bad_traces_raise(sweep):
 def test_a_cli_log_at_the_default_rates(tmp_path):
     """A log whose zfd channels are decimated (the CLI's default: 1 kHz,
     NaN between) identifies from the ticks that have every channel."""
+    import os
     import subprocess
     from pathlib import Path
 
-    exe = Path(__file__).resolve().parents[2] / "target" / "release" / "zfd"
+    # $ZFD_BIN if set (tools/check.sh sets it), else <repo>/target/release/zfd
+    exe = Path(os.environ.get("ZFD_BIN") or Path(__file__).resolve().parents[2] / "target" / "release" / "zfd")
     out = tmp_path / "sweep.mcap"
     subprocess.run(
         [str(exe), "simulate", "--scenario", "friction-sweep", "--ideal-sensors",
