@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand};
 
 mod cli;
 use cli::calibrate::CalibrateAction;
+use cli::log::LogAction;
 use cli::model::ModelAction;
 use cli::simulate::SimulateArgs;
 use zfd::ScenarioKind;
@@ -55,6 +56,11 @@ enum Command {
     Calibrate {
         #[command(subcommand)]
         action: CalibrateAction,
+    },
+    /// Work on MCAP logs: recover one cut short (FILE.mcap.partial).
+    Log {
+        #[command(subcommand)]
+        action: LogAction,
     },
 }
 
@@ -105,13 +111,11 @@ fn main() -> ExitCode {
     };
     let r = match cli.command {
         Command::Simulate(a) => match cli::simulate::simulate(a) {
-            Ok(true) => Ok(()),
-            Ok(false) => return ExitCode::from(3),
+            Ok(outcome) => return outcome.exit_code(),
             Err(e) => Err(e),
         },
         Command::Feel(a) => match cli::simulate::feel(a) {
-            Ok(true) => Ok(()),
-            Ok(false) => return ExitCode::from(3),
+            Ok(outcome) => return outcome.exit_code(),
             Err(e) => Err(e),
         },
         Command::Sweep(a) => cli::sweep::sweep(a),
@@ -128,9 +132,10 @@ fn main() -> ExitCode {
         }
         Command::Model { action } => cli::model::model(action),
         Command::Calibrate { action } => cli::calibrate::calibrate(action),
+        Command::Log { action } => cli::log::log(action),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => fail(e),
+        Err(e) => cli::interrupt::exit_for(&e).unwrap_or_else(|| fail(e)),
     }
 }

@@ -101,6 +101,10 @@ pub struct SimConfig {
     /// The true friction's load-dependent and thermal terms
     /// ([`crate::plant_friction`]; default: the model's load term only).
     pub friction_effects: crate::FrictionEffects,
+    /// A request to stop the run early (`None`: it runs to the end). Read
+    /// every 16th tick; a stopped run returns its output so far, marked
+    /// [`Summary::interrupted`] ([`crate::interrupt`]).
+    pub stop: Option<crate::StopFlag>,
 }
 
 impl SimConfig {
@@ -132,6 +136,7 @@ impl SimConfig {
             estimator: None,
             stribeck_ratio: PlantOptions::default().stribeck_ratio,
             friction_effects: crate::FrictionEffects::default(),
+            stop: None,
         }
     }
 
@@ -275,6 +280,12 @@ pub struct Summary {
     /// the run was logged (set by the caller that logged it: the CLI).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub log_dropped_ticks: Option<u64>,
+    /// Whether the run was stopped early by its [`SimConfig::stop`] flag
+    /// (Ctrl-C): the metrics cover the `ticks` run, `reached_target` is
+    /// false and `stopped_by` says `interrupted` (unless a safety reaction
+    /// came first). Written only when true.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub interrupted: bool,
 }
 
 /// The windows of [`Summary::effort_rms_first`] and
@@ -523,6 +534,8 @@ fn run_on<H: Hardware + PlantTruth>(
         r: Reference::default(),
     };
     let mut rt = cfg.realtime.then(Realtime::start);
+    let stop = cfg.stop.as_ref();
+    let mut ran = ticks;
     let wall0 = Instant::now();
     for k in 0..ticks {
         if let Some(rt) = rt.as_mut() {
@@ -538,9 +551,23 @@ fn run_on<H: Hardware + PlantTruth>(
                 p(k as f64 / ticks as f64);
             }
         }
+        // every 16th tick (1.6 ms of a real-time run): out of the way of
+        // the tick's own work
+        if k % 16 == 15 && stop.is_some_and(crate::StopFlag::is_requested) {
+            ran = k + 1;
+            break;
+        }
     }
     let wall = wall0.elapsed().as_secs_f64();
-    lp.finish(cfg, ticks, wall, rt)
+    let mut out = lp.finish(cfg, ran, wall, rt)?;
+    if ran < ticks {
+        let s = &mut out.summary;
+        s.interrupted = true;
+        s.reached_target = false;
+        s.stopped_by
+            .get_or_insert_with(|| crate::interrupt::STOPPED_BY_INTERRUPT.into());
+    }
+    Ok(out)
 }
 
 /// The state of a run between ticks.

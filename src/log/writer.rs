@@ -99,7 +99,9 @@ struct Inner {
 /// # Other records
 ///
 /// * Attachment `robot.urdf` (media type `application/xml`): the URDF.
-/// * Metadata `zfd.run`: the [`RunInfo`] fields, `status` (`complete`, or
+/// * Metadata `zfd.run`, written at the start with status `running` and
+///   again at the end (readers take the last): the [`RunInfo`] fields, `status` (`complete`,
+///   `interrupted` from [`McapLogger::finish_interrupted`], or
 ///   `incomplete` when the logger was dropped without [`McapLogger::finish`]),
 ///   the robot, the rates, the format and compression, `log_start_ns` and
 ///   the counts.
@@ -236,6 +238,16 @@ impl McapLogger {
             .collect();
         let enc = TickEncoder::new(channels, robot, opts.format);
         let run = run_metadata(info, robot, opts, start_ns, enc.channels());
+        // the run's description up front too (status `running`; the one
+        // written at the end has the final status and counts), so that a
+        // file cut short by a crash still has it after `zfd log recover`
+        let mut running = run.clone();
+        running.insert("status".into(), "running".into());
+        let early = Metadata {
+            name: RUN_METADATA.into(),
+            metadata: running,
+        };
+        writer.write_metadata(&early).map_err(mcap_err)?;
         let tf_pairs = enc.tf_pairs();
         let inner = Inner {
             writer,
@@ -382,13 +394,23 @@ impl McapLogger {
     /// On error the `.partial` file is left in place (closed as far as it
     /// goes, status `incomplete`, if the error was the writer thread's) and
     /// `path` is not created.
-    pub fn finish(mut self, summary_json: Option<&str>) -> Result<LogStats, LogError> {
+    pub fn finish(self, summary_json: Option<&str>) -> Result<LogStats, LogError> {
+        self.finish_as("complete", summary_json)
+    }
+
+    /// [`finish`](Self::finish) for a run stopped early (Ctrl-C): the
+    /// same, with `zfd.run`'s status `interrupted`.
+    pub fn finish_interrupted(self, summary_json: Option<&str>) -> Result<LogStats, LogError> {
+        self.finish_as("interrupted", summary_json)
+    }
+
+    fn finish_as(mut self, status: &str, summary_json: Option<&str>) -> Result<LogStats, LogError> {
         if matches!(self.state, State::Done) {
             return Err(LogError::Finished);
         }
         self.stop()?;
         match std::mem::replace(&mut self.state, State::Done) {
-            State::Stopped(inner) => inner.close("complete", summary_json, self.dropped),
+            State::Stopped(inner) => inner.close(status, summary_json, self.dropped),
             _ => Err(LogError::Finished),
         }
     }

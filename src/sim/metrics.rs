@@ -395,6 +395,7 @@ impl Metrics {
             replay_error_rms: (replays && replay.n > 0).then(|| replay.rms()),
             log_dropped_ticks: None,
             realtime: end.realtime,
+            interrupted: false,
         }
     }
 }

@@ -11,6 +11,7 @@ use zfd_core::Robot;
 
 use super::convert::per_joint;
 use super::errors::{input_err, sim_err, ModelError, SimulationError};
+use super::interrupt::interruptible;
 use super::load::{load_robot_spec, locked_pairs, text_or_path, with_drives};
 use super::payload::payload_arg;
 use super::robot::PyRobot;
@@ -197,11 +198,14 @@ pub(super) fn prepare_run(
 }
 
 /// Runs a prepared run; the raw trace (every `decimate`-th tick). Releases
-/// the GIL.
+/// the GIL; Ctrl-C stops the run and raises KeyboardInterrupt (within 0.1 s).
 #[pyfunction]
 pub(super) fn run_trace(py: Python<'_>, run: &Bound<'_, PyPreparedRun>) -> PyResult<PyRawTrace> {
     let PyPreparedRun { cfg, info } = run.get();
-    let out = py.detach(|| zfd::run(cfg, None, None)).map_err(sim_err)?;
+    let stop = zfd::StopFlag::new();
+    let mut cfg = cfg.clone();
+    cfg.stop = Some(stop.clone());
+    let out = interruptible(py, &stop, || zfd::run(&cfg, None, None))?.map_err(sim_err)?;
     let to_json = |s: &zfd::Summary| {
         serde_json::to_string(s).map_err(|e| SimulationError::new_err(e.to_string()))
     };
