@@ -45,6 +45,7 @@ pub use hardware::{
     stiff_substeps, Mismatch, PlantOptions, SensorNoise, VirtualHardware, STIFF_STEP_LIMIT,
 };
 pub use interrupt::StopFlag;
+pub use log::live;
 pub use log::proto;
 pub use log::{
     read_log, LogCompression, LogError, LogFormat, LogOptions, LogStats, LoggedRun, McapLogger,

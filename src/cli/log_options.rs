@@ -1,9 +1,15 @@
 //! The log options of `zfd simulate` besides `--out` and `--decimate`:
 //! encoding, compression, the rates of the other channels, the log's start
-//! time; and their translation into [`LogOptions`].
+//! time, the live view; their translation into [`LogOptions`], and the
+//! opening of the run's logger.
+
+use std::path::Path;
 
 use clap::Args;
-use zfd::{LogCompression, LogFormat, LogOptions, WhenFull};
+use zfd::{LogCompression, LogFormat, LogOptions, McapLogger, RunInfo, WhenFull};
+use zfd_core::Robot;
+
+use super::Error;
 
 /// Default rate of zfd's own channels \[Hz\]: every channel at every tick
 /// is about 11 MB per simulated second, this keeps a default log near 3.
@@ -51,6 +57,19 @@ pub(crate) struct LogArgs {
     /// wait without (a run off the wall clock loses only time by waiting).
     #[arg(long, value_name = "drop|wait", value_parser = parse_when_full)]
     log_when_full: Option<WhenFull>,
+    /// Serve the run live, as it goes, to Foxglove (Open connection,
+    /// Foxglove WebSocket, ws://ADDR) on ADDR (default 127.0.0.1:8765; port
+    /// 0 picks a free one): the channels of the log, with or without --out.
+    /// Best with --realtime (a faster run streams what a viewer can take:
+    /// the rest is dropped and counted). docs/logs.md, Live view.
+    #[cfg(feature = "live")]
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:8765")]
+    live: Option<String>,
+    /// With --live: wait up to SECONDS for a first client (e.g. Foxglove)
+    /// to connect before the run starts (the run starts anyway then).
+    #[cfg(feature = "live")]
+    #[arg(long, value_name = "SECONDS")]
+    live_wait: Option<f64>,
 }
 
 fn parse_when_full(s: &str) -> Result<WhenFull, String> {
@@ -77,6 +96,53 @@ fn parse_start(s: &str) -> Result<u64, String> {
 }
 
 impl LogArgs {
+    /// The run's logger: the MCAP file `out`, the live view of `--live`,
+    /// both, or none. The live view starts first (a bad address or a port
+    /// in use leaves no file), says where it is on stderr, and waits for a
+    /// first client if `--live-wait` asks.
+    pub(crate) fn open(
+        &self,
+        out: Option<&Path>,
+        robot: &Robot,
+        info: &RunInfo,
+        opts: LogOptions,
+    ) -> Result<Option<McapLogger>, Error> {
+        #[cfg(feature = "live")]
+        if self.live.is_none() && self.live_wait.is_some() {
+            return Err("--live-wait waits for a client of the live view: it needs --live".into());
+        }
+        #[cfg(feature = "live")]
+        if let Some(addr) = &self.live {
+            let wait =
+                match self.live_wait {
+                    Some(w) => Some(std::time::Duration::try_from_secs_f64(w).map_err(|_| {
+                        format!("--live-wait {w}: expected a number of seconds >= 0")
+                    })?),
+                    None => None,
+                };
+            let l = McapLogger::create_live(out, addr, robot, info, opts)?;
+            if let Some(server) = l.live() {
+                eprintln!(
+                    "zfd: live view on ws://{} (Foxglove: Open connection)",
+                    server.local_addr()
+                );
+                if let Some(w) = wait {
+                    if !server.wait_for_client(w) {
+                        eprintln!(
+                            "zfd: live view: no client after {} s, running",
+                            w.as_secs_f64()
+                        );
+                    }
+                }
+            }
+            return Ok(Some(l));
+        }
+        match out {
+            Some(path) => Ok(Some(McapLogger::create(path, robot, info, opts)?)),
+            None => Ok(None),
+        }
+    }
+
     /// The log options for a loop at `rate_hz` logging every `decimate`-th
     /// tick (`realtime`: paced to the wall clock); an error names the option
     /// and says what would do.

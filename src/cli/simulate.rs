@@ -185,9 +185,15 @@ impl TickSink for Logger {
 /// result (a safety event or an unreached target); the binary exits 3.
 /// [`Outcome::Interrupted`]: SIGINT or SIGTERM stopped it (exit 130).
 pub(crate) fn simulate(a: SimulateArgs) -> Result<Outcome, Error> {
-    let (cfg, out) = execute(&a)?;
+    let (cfg, out, live) = execute(&a)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&out.summary)?);
+        if let Some(l) = live.filter(|l| l.dropped > 0) {
+            eprintln!(
+                "zfd: live view: {} messages lost by slow clients",
+                l.dropped
+            );
+        }
     } else {
         let prismatic: Vec<bool> = cfg
             .robot
@@ -201,6 +207,12 @@ pub(crate) fn simulate(a: SimulateArgs) -> Result<Outcome, Error> {
         );
         println!("  drives                {}", drives_line(&cfg));
         print_summary(&out.summary, &out.joint_names, &prismatic, a.out.as_deref());
+        if let Some(l) = live {
+            println!(
+                "  live view             {} clients, {} messages sent, {} lost (slow clients)",
+                l.clients, l.sent, l.dropped
+            );
+        }
     }
     Ok(outcome(&a, &out.summary))
 }
@@ -209,7 +221,7 @@ pub(crate) fn simulate(a: SimulateArgs) -> Result<Outcome, Error> {
 /// as a table (or `--json`): start-up, RMS and peak effort, and the
 /// apparent inertia and damping per joint the hand drives.
 pub(crate) fn feel(a: SimulateArgs) -> Result<Outcome, Error> {
-    let (cfg, out) = execute(&a)?;
+    let (cfg, out, _) = execute(&a)?;
     let s = &out.summary;
     if a.json {
         let js = serde_json::json!({
@@ -264,7 +276,10 @@ fn strict_ok(a: &SimulateArgs, s: &Summary) -> bool {
 }
 
 /// The run of `a`: its config and output (its log written, if asked for).
-fn execute(a: &SimulateArgs) -> Result<(SimConfig, zfd::RunOutput), Error> {
+/// What the live view did (`--live`), if the run had one.
+type LiveStats = Option<zfd::live::LiveStats>;
+
+fn execute(a: &SimulateArgs) -> Result<(SimConfig, zfd::RunOutput, LiveStats), Error> {
     let mut opts = sim_options(a);
     if let Some(path) = &a.tool {
         opts.tool = Some(zfd::load_tool(path)?);
@@ -297,18 +312,15 @@ fn execute(a: &SimulateArgs) -> Result<(SimConfig, zfd::RunOutput), Error> {
     // Ctrl-C from here on stops the run and finishes its log
     let signals = Signals::install()?;
     cfg.stop = Some(signals.stop.clone());
-    let mut logger = Logger(None);
-    if let Some(path) = &a.out {
-        let info = RunInfo {
-            scenario: cfg.scenario.name().into(),
-            mode: cfg.mode.name().into(),
-            seed: a.seed,
-            duration_s: cfg.duration,
-            options_json: opts.options_json(&cfg, &a.robot.describe()),
-        };
-        let opts = a.log.options(cfg.rate_hz, a.decimate, a.realtime)?;
-        logger.0 = Some(McapLogger::create(path, &cfg.robot, &info, opts)?);
-    }
+    let info = RunInfo {
+        scenario: cfg.scenario.name().into(),
+        mode: cfg.mode.name().into(),
+        seed: a.seed,
+        duration_s: cfg.duration,
+        options_json: opts.options_json(&cfg, &a.robot.describe()),
+    };
+    let log_opts = a.log.options(cfg.rate_hz, a.decimate, a.realtime)?;
+    let mut logger = Logger(a.log.open(a.out.as_deref(), &cfg.robot, &info, log_opts)?);
     let bar = progress_bar(&cfg);
     let mut progress = |f: f64| {
         if let Some(pb) = &bar {
@@ -324,6 +336,7 @@ fn execute(a: &SimulateArgs) -> Result<(SimConfig, zfd::RunOutput), Error> {
     if let Some(pb) = &bar {
         pb.finish_and_clear();
     }
+    let mut live = None;
     let mut out = match result {
         Ok(o) => o,
         Err(e) => {
@@ -338,11 +351,12 @@ fn execute(a: &SimulateArgs) -> Result<(SimConfig, zfd::RunOutput), Error> {
         // metadata but for the wall time, real-time factor and jitter
         out.summary.log_dropped_ticks = Some(l.dropped());
         let js = serde_json::to_string(&out.summary)?;
-        if out.summary.interrupted {
-            l.finish_interrupted(Some(&js))?;
+        let stats = if out.summary.interrupted {
+            l.finish_interrupted(Some(&js))?
         } else {
-            l.finish(Some(&js))?;
-        }
+            l.finish(Some(&js))?
+        };
+        live = stats.live;
     }
     if out.summary.interrupted {
         eprintln!(
@@ -350,7 +364,7 @@ fn execute(a: &SimulateArgs) -> Result<(SimConfig, zfd::RunOutput), Error> {
             interrupt::message(&signals, &out.summary, a.out.as_deref())
         );
     }
-    Ok((cfg, out))
+    Ok((cfg, out, live))
 }
 
 /// The options of the run as the library takes them (the mapping shared

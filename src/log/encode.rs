@@ -124,7 +124,7 @@ pub(crate) struct TickEncoder {
 
 impl TickEncoder {
     /// The encoder of `robot`'s ticks onto `channels` (as
-    /// [`add_channels`](super::schema::add_channels) registered them).
+    /// [`channel_specs`](super::schema::channel_specs) lists them).
     /// `/tf` carries one transform per joint of the description whose
     /// parent and child links are frames of the model.
     pub(crate) fn new(channels: Vec<ChannelSpec>, robot: &Robot, format: LogFormat) -> Self {
@@ -172,11 +172,6 @@ impl TickEncoder {
         }
     }
 
-    /// The channels, as registered.
-    pub(crate) fn channels(&self) -> &[ChannelSpec] {
-        &self.channels
-    }
-
     /// The (parent, child) frame names of `/tf`'s transforms, in message
     /// order.
     pub(crate) fn tf_pairs(&self) -> Vec<(String, String)> {
@@ -196,22 +191,22 @@ impl TickEncoder {
     }
 
     /// Encodes the messages of one tick at log time `ns` and hands each to
-    /// `emit(channel index, channel id, sequence, bytes)`: every channel
-    /// that logs this tick, in the file's order; `/tf` from `poses` (the
-    /// poses of [`Robot::frames`]; `None` if they could not be computed:
-    /// NaN). Stops at the first error.
+    /// `emit(channel index, sequence, bytes)`: every channel that logs this
+    /// tick, in the file's order; `/tf` from `poses` (the poses of
+    /// [`Robot::frames`]; `None` if they could not be computed: NaN). Stops
+    /// at the first error.
     pub(crate) fn encode<E>(
         &mut self,
         rec: &TickRecord,
         ns: u64,
         poses: Option<&[Pose]>,
-        mut emit: impl FnMut(usize, u16, u32, &[u8]) -> Result<(), E>,
+        mut emit: impl FnMut(usize, u32, &[u8]) -> Result<(), E>,
     ) -> Result<(), E> {
         let ts = timestamp(ns);
         for k in 0..self.channels.len() {
-            let (kind, every, id) = {
+            let (kind, every) = {
                 let c = &self.channels[k];
-                (c.kind, c.decimate, c.id)
+                (c.kind, c.decimate)
             };
             if every == 0 || !rec.tick.is_multiple_of(every) {
                 continue;
@@ -222,7 +217,7 @@ impl TickEncoder {
             }
             let seq = self.seq[k];
             self.seq[k] = seq.wrapping_add(1);
-            emit(k, id, seq, &self.buf)?;
+            emit(k, seq, &self.buf)?;
         }
         Ok(())
     }

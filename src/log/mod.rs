@@ -11,6 +11,8 @@
 //!   again (MCAP records only: any message encoding).
 
 mod encode;
+mod file;
+pub mod live;
 pub mod proto;
 mod reader;
 mod recover;
@@ -121,6 +123,10 @@ pub enum LogError {
     /// that found it).
     #[error("the logger is finished or has failed")]
     Finished,
+    /// The live view could not start (a bad address, a port in use).
+    #[cfg(feature = "live")]
+    #[error(transparent)]
+    Live(#[from] live::LiveError),
     /// The writer thread panicked (a bug): the file is left as far as it was
     /// written, under its `.partial` name.
     #[error("{path}: the log writer thread panicked; the file is left as written")]
@@ -244,14 +250,16 @@ pub struct RunInfo {
 /// What [`McapLogger::finish`] reports.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct LogStats {
-    /// The finished file.
-    pub path: PathBuf,
+    /// The finished file (`None` for a logger of the live view only).
+    pub path: Option<PathBuf>,
     /// Ticks logged (after decimation).
     pub ticks_logged: u64,
     /// Ticks dropped because the queue was full ([`WhenFull::Drop`]).
     pub dropped: u64,
     /// Messages written on all channels, `/robot_description` included.
     pub messages: u64,
-    /// Size of the file \[bytes\].
+    /// Size of the file \[bytes\] (0 without one).
     pub bytes: u64,
+    /// What the live view did, if the logger had one.
+    pub live: Option<live::LiveStats>,
 }

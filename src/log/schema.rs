@@ -5,10 +5,6 @@
 //! The encoding of a tick into messages is `encode`'s; reading them back is
 //! `reader`'s.
 
-use std::collections::BTreeMap;
-use std::io::{Seek, Write};
-
-use mcap::{McapError, Writer};
 use prost::Message as _;
 use prost_types::field_descriptor_proto::{Label, Type};
 use prost_types::{DescriptorProto, FileDescriptorSet};
@@ -68,18 +64,18 @@ impl Kind {
     }
 }
 
-/// A channel as the file has it.
+/// A channel of the log: what it carries, how often, and its schema, as
+/// the file registers it and the live view advertises it. The logger and
+/// its encoder name a channel by its index in the list
+/// [`channel_specs`] gives.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub(crate) struct ChannelSpec {
     /// What it carries.
     pub kind: Kind,
-    /// Its MCAP channel id.
-    pub id: u16,
     /// Ticks between its messages (`tick % decimate == 0` is logged); 0 for
     /// `/robot_description` (one message).
     pub decimate: u64,
-    /// Its schema's name, encoding and data, and its message encoding, as
-    /// registered (also what a live view advertises).
+    /// Its schema's full name.
     pub schema_name: &'static str,
     /// `protobuf` or `jsonschema`.
     pub schema_encoding: &'static str,
@@ -87,6 +83,13 @@ pub(crate) struct ChannelSpec {
     pub schema: Vec<u8>,
     /// `protobuf` or `json`.
     pub message_encoding: &'static str,
+}
+
+impl ChannelSpec {
+    /// Its topic.
+    pub(crate) fn topic(&self) -> &'static str {
+        self.kind.topic().0
+    }
 }
 
 /// The schema of `kind` in `format`: its encoding, data and the message
@@ -100,40 +103,30 @@ pub(crate) fn schema_of(kind: Kind, format: LogFormat) -> (&'static str, Vec<u8>
     }
 }
 
-/// Adds the schemas and channels to `w` in [`Kind::ALL`]'s order;
-/// `decimate(kind)` gives each per-tick channel's rate in ticks (0: the
-/// channel is left out). Returns them with their ids.
-pub(crate) fn add_channels<W: Write + Seek>(
-    w: &mut Writer<W>,
-    format: LogFormat,
-    decimate: impl Fn(Kind) -> u64,
-) -> Result<Vec<ChannelSpec>, McapError> {
-    let no_meta = BTreeMap::new();
+/// The log's channels in [`Kind::ALL`]'s order; `decimate(kind)` gives each
+/// per-tick channel's rate in ticks (0: the channel is left out).
+pub(crate) fn channel_specs(format: LogFormat, decimate: impl Fn(Kind) -> u64) -> Vec<ChannelSpec> {
     let mut out = Vec::new();
     for kind in Kind::ALL {
         let every = decimate(kind);
         if every == 0 && kind != Kind::RobotDescription {
             continue;
         }
-        let (topic, schema_name) = kind.topic();
         let (schema_encoding, schema, message_encoding) = schema_of(kind, format);
-        let sid = w.add_schema(schema_name, schema_encoding, &schema)?;
-        let id = w.add_channel(sid, topic, message_encoding, &no_meta)?;
         out.push(ChannelSpec {
             kind,
-            id,
             decimate: if kind == Kind::RobotDescription {
                 0
             } else {
                 every
             },
-            schema_name,
+            schema_name: kind.topic().1,
             schema_encoding,
             schema,
             message_encoding,
         });
     }
-    Ok(out)
+    out
 }
 
 // ---------------------------------------------------------------------------

@@ -1,52 +1,32 @@
-//! The logger: [`McapLogger`] and its writer thread, from the `.partial`
-//! file's creation (header, channels, URDF) to its metadata, end and
-//! rename. What the messages hold is `schema`'s.
+//! The logger: [`McapLogger`] and its writer thread, which encodes each
+//! queued tick and hands the messages to the log's file (`file`) and to the
+//! live view (`live`). What the messages hold is `encode`'s.
 
-use std::borrow::Cow;
 use std::collections::BTreeMap;
-use std::ffi::OsString;
-use std::fs::File;
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::thread::JoinHandle;
 
-use mcap::records::{MessageHeader, Metadata};
-use mcap::{Attachment, Compression, McapError, WriteOptions, Writer};
+#[cfg(feature = "live")]
+use std::sync::Arc;
+
 use zfd_core::{fk, Robot, Workspace};
 
 use super::encode::{robot_description, TickEncoder};
-use super::schema::{add_channels, ChannelSpec, Kind};
-use super::URDF_ATTACHMENT;
-use super::{
-    LogCompression, LogError, LogFormat, LogOptions, LogStats, RunInfo, WhenFull, RUN_METADATA,
-    SUMMARY_METADATA,
-};
+use super::file::{partial_path, FileOut};
+#[cfg(feature = "live")]
+use super::live::{LiveChannel, LiveServer};
+use super::schema::{channel_specs, ChannelSpec, Kind};
+use super::{LogError, LogOptions, LogStats, RunInfo, WhenFull};
 use crate::log_ring::{ring, Consumer, Producer, Pushed};
 use zfd_control::{TickRecord, MAX_JOINTS};
 
-/// Target uncompressed chunk size \[bytes\] (about 1800 ticks of the paper
-/// arm at decimation 1): large against zstd's multi-threaded job size, so
-/// that little of the compression waits at a chunk's end.
-const CHUNK_SIZE: u64 = 8 << 20;
-
-/// zstd level: 1, the fastest non-negative level (the library default, 3,
-/// is about 4x slower on these logs for a 15 % smaller file). The negative
-/// ("fast") levels drop zstd's entropy coding of literals, which is what
-/// compresses the digits: level -3 saves a third of zstd's instructions
-/// (callgrind) but makes the file 1.7 times larger.
-const ZSTD_LEVEL: u32 = 1;
-
-/// zstd worker threads: 1 moves the compression off the writer thread, so
-/// that formatting and compression run side by side (zstd's multi-threaded
-/// output does not depend on timing, so files stay deterministic).
-const ZSTD_WORKERS: u32 = 1;
-
-/// The writer thread's side of the logger: the MCAP writer and what it
-/// needs to turn records into messages.
+/// The writer thread's side of the logger: where the messages go (the
+/// file, the live view, or both) and what it needs to turn records into
+/// messages.
 struct Inner {
-    writer: Writer<BufWriter<File>>,
-    partial: PathBuf,
-    path: PathBuf,
+    file: Option<FileOut>,
+    #[cfg(feature = "live")]
+    live: Option<Arc<LiveServer>>,
     robot: Robot,
     ws: Workspace,
     n: usize,
@@ -66,7 +46,7 @@ struct Inner {
 /// [`McapLogger`] turns the [`TickRecord`]s of the control loop into an
 /// [MCAP](https://mcap.dev) file in Foxglove's own schemas, protobuf-encoded
 /// by default (each schema a `FileDescriptorSet`, as MCAP's protobuf profile
-/// asks; [`LogFormat::Json`] writes the same fields as JSON with JSON
+/// asks; [`LogFormat::Json`](super::LogFormat::Json) writes the same fields as JSON with JSON
 /// Schemas), lz4-compressed chunks by default, the robot's URDF attached,
 /// and the run's description as metadata. [`read_log`](super::read_log)
 /// reads such a file back into [`TickRecord`]s. The `.proto` files are in the
@@ -144,8 +124,11 @@ struct Inner {
 /// ```
 pub struct McapLogger {
     state: State,
-    /// The `.partial` file being written.
+    /// The `.partial` file being written (empty without a file).
     partial: PathBuf,
+    /// The live view, if any (the writer thread sends to it).
+    #[cfg(feature = "live")]
+    live: Option<Arc<LiveServer>>,
     n: usize,
     /// Each per-tick channel's decimation (`/robot_description` left out).
     every: Vec<u64>,
@@ -187,12 +170,6 @@ impl std::fmt::Debug for McapLogger {
     }
 }
 
-fn partial_path(path: &Path) -> PathBuf {
-    let mut s: OsString = path.as_os_str().to_owned();
-    s.push(".partial");
-    PathBuf::from(s)
-}
-
 impl McapLogger {
     /// Creates `<path>.partial`, writes the schemas, channels, the URDF
     /// (attachment and `/robot_description` message at t = 0), ready for
@@ -209,50 +186,83 @@ impl McapLogger {
         info: &RunInfo,
         opts: LogOptions,
     ) -> Result<Self, LogError> {
+        Self::open(Some(path), None, robot, info, opts)
+    }
+
+    /// Like [`create`](Self::create), and serves the messages live as well
+    /// (the live view, [`live`](Self::live)): a Foxglove WebSocket server
+    /// on `live` (`HOST:PORT`, port 0 for a free one) with the log's
+    /// channels, started before the file is created, so that a bad address
+    /// or a port in use ([`LogError::Live`]) leaves no file. Without `path`
+    /// no file is written: the writer thread encodes the messages for the
+    /// live view only (and [`LogStats::path`] is `None`).
+    #[cfg(feature = "live")]
+    pub fn create_live(
+        path: Option<&Path>,
+        live: &str,
+        robot: &Robot,
+        info: &RunInfo,
+        opts: LogOptions,
+    ) -> Result<Self, LogError> {
+        Self::open(path, Some(live), robot, info, opts)
+    }
+
+    /// The live view of a logger from [`create_live`](Self::create_live).
+    #[cfg(feature = "live")]
+    pub fn live(&self) -> Option<&LiveServer> {
+        self.live.as_deref()
+    }
+
+    /// [`create`](Self::create) and [`create_live`](Self::create_live).
+    fn open(
+        path: Option<&Path>,
+        #[cfg_attr(not(feature = "live"), allow(unused_variables))] live: Option<&str>,
+        robot: &Robot,
+        info: &RunInfo,
+        opts: LogOptions,
+    ) -> Result<Self, LogError> {
         check_options(robot, opts)?;
         let n = robot.dof();
-        let partial = partial_path(path);
-        // reported under the caller's path: `<path>.partial` is our detail,
-        // and what fails (a missing directory, no permission) is the same
-        let file = File::create(&partial).map_err(|source| LogError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        let mcap_err = |source| LogError::Mcap {
-            path: partial.clone(),
-            source,
-        };
-        let mut writer = open_mcap(file, opts).map_err(mcap_err)?;
-        let channels = add_channels(&mut writer, opts.format, |k| channel_decimate(opts, k))
-            .map_err(mcap_err)?;
-        let desc = channels
-            .iter()
-            .find(|c| c.kind == Kind::RobotDescription)
-            .map_or(0, |c| c.id);
+        let specs = channel_specs(opts.format, |k| channel_decimate(opts, k));
+        let urdf = robot.to_urdf();
+        let description = robot_description(&urdf, opts.format);
         let start_ns = opts.start_ns.unwrap_or_else(wall_clock_ns);
-        write_robot(&mut writer, robot, desc, opts.format, start_ns).map_err(mcap_err)?;
-        let every: Vec<u64> = channels
-            .iter()
-            .filter(|c| c.kind != Kind::RobotDescription)
-            .map(|c| c.decimate)
-            .collect();
-        let enc = TickEncoder::new(channels, robot, opts.format);
-        let run = run_metadata(info, robot, opts, start_ns, enc.channels());
+        // the live view first: its errors leave no file behind
+        #[cfg(feature = "live")]
+        let live = match live {
+            Some(addr) => Some(Arc::new(start_live(addr, &specs, &description, start_ns)?)),
+            None => None,
+        };
+        let run = run_metadata(info, robot, opts, start_ns, &specs);
         // the run's description up front too (status `running`; the one
         // written at the end has the final status and counts), so that a
         // file cut short by a crash still has it after `zfd log recover`
         let mut running = run.clone();
         running.insert("status".into(), "running".into());
-        let early = Metadata {
-            name: RUN_METADATA.into(),
-            metadata: running,
+        let file = match path {
+            Some(p) => Some(FileOut::create(
+                p,
+                opts,
+                &specs,
+                &urdf,
+                &description,
+                start_ns,
+                running,
+            )?),
+            None => None,
         };
-        writer.write_metadata(&early).map_err(mcap_err)?;
+        let partial = path.map(partial_path).unwrap_or_default();
+        let every: Vec<u64> = specs
+            .iter()
+            .filter(|c| c.kind != Kind::RobotDescription)
+            .map(|c| c.decimate)
+            .collect();
+        let enc = TickEncoder::new(specs, robot, opts.format);
         let tf_pairs = enc.tf_pairs();
         let inner = Inner {
-            writer,
-            partial,
-            path: path.to_path_buf(),
+            file,
+            #[cfg(feature = "live")]
+            live: live.clone(),
             robot: robot.clone(),
             ws: Workspace::new(robot),
             n,
@@ -268,12 +278,14 @@ impl McapLogger {
             .name("zfd-mcap-writer".into())
             .spawn(move || writer_thread(inner, queue));
         let writer = spawned.map_err(|source| LogError::Io {
-            path: partial_path(path),
+            path: partial.clone(),
             source,
         })?;
         Ok(Self {
             state: State::Running { ring, writer },
-            partial: partial_path(path),
+            partial,
+            #[cfg(feature = "live")]
+            live,
             n,
             every,
             ticks: 0,
@@ -441,7 +453,11 @@ fn writer_thread(mut inner: Inner, mut ring: Consumer) -> (Inner, Result<(), Log
 impl Inner {
     fn mcap_err(&self, source: mcap::McapError) -> LogError {
         LogError::Mcap {
-            path: self.partial.clone(),
+            path: self
+                .file
+                .as_ref()
+                .map(|f| f.partial().to_path_buf())
+                .unwrap_or_default(),
             source,
         }
     }
@@ -456,17 +472,20 @@ impl Inner {
             });
         }
         let ns = self.start_ns.saturating_add(time_ns(rec.t));
-        let w = &mut self.writer;
+        let mut file = self.file.as_mut();
+        #[cfg(feature = "live")]
+        let live = self.live.as_deref();
         let mut messages = 0;
-        let emit = |_: usize, channel_id, sequence, msg: &[u8]| {
-            let header = MessageHeader {
-                channel_id,
-                sequence,
-                log_time: ns,
-                publish_time: ns,
-            };
+        let emit = |k: usize, sequence, msg: &[u8]| {
             messages += 1;
-            w.write_to_known_channel(&header, msg)
+            if let Some(f) = file.as_mut() {
+                f.write(k, sequence, ns, msg)?;
+            }
+            #[cfg(feature = "live")]
+            if let Some(l) = live {
+                l.send(k, ns, msg);
+            }
+            Ok(())
         };
         let poses = if self.enc.wants_tf(rec.tick) {
             fk(&self.robot, &mut self.ws, &rec.q[..n]).ok()
@@ -481,6 +500,8 @@ impl Inner {
         Ok(())
     }
 
+    /// Finishes the file (metadata with `status`, the summary, the end, the
+    /// rename) and closes the live view.
     fn close(
         mut self,
         status: &str,
@@ -498,52 +519,52 @@ impl Inner {
             .insert("ticks_logged".into(), self.ticks_logged.to_string());
         self.run
             .insert("messages".into(), self.messages.to_string());
-        let run = Metadata {
-            name: RUN_METADATA.into(),
-            metadata: std::mem::take(&mut self.run),
+        #[cfg(feature = "live")]
+        let live = self.live.take().map(|l| l.close());
+        #[cfg(not(feature = "live"))]
+        let live = None;
+        let (path, bytes) = match self.file.take() {
+            Some(f) => {
+                let (path, bytes) = f.close(std::mem::take(&mut self.run), summary_json)?;
+                (Some(path), bytes)
+            }
+            None => (None, 0),
         };
-        self.writer
-            .write_metadata(&run)
-            .map_err(|e| self.mcap_err(e))?;
-        if let Some(json) = summary_json {
-            let mut metadata = BTreeMap::new();
-            metadata.insert("json".to_string(), json.to_string());
-            self.writer
-                .write_metadata(&Metadata {
-                    name: SUMMARY_METADATA.into(),
-                    metadata,
-                })
-                .map_err(|e| self.mcap_err(e))?;
-        }
-        self.writer.finish().map_err(|e| self.mcap_err(e))?;
-        let Inner {
-            writer,
-            partial,
-            path,
-            ticks_logged,
-            messages,
-            ..
-        } = self;
-        let io_err = |p: &Path| {
-            let p = p.to_path_buf();
-            move |source| LogError::Io { path: p, source }
-        };
-        let file = writer
-            .into_inner()
-            .into_inner()
-            .map_err(|e| e.into_error())
-            .map_err(io_err(&partial))?;
-        let bytes = file.metadata().map_err(io_err(&partial))?.len();
-        drop(file);
-        std::fs::rename(&partial, &path).map_err(io_err(&path))?;
         Ok(LogStats {
             path,
-            ticks_logged,
+            ticks_logged: self.ticks_logged,
             dropped,
-            messages,
+            messages: self.messages,
             bytes,
+            live,
         })
     }
+}
+
+/// The live view on `addr`, advertising `specs`, with the one
+/// `/robot_description` message (`description`) latched for every client.
+#[cfg(feature = "live")]
+fn start_live(
+    addr: &str,
+    specs: &[ChannelSpec],
+    description: &[u8],
+    start_ns: u64,
+) -> Result<LiveServer, LogError> {
+    let channels: Vec<LiveChannel> = specs
+        .iter()
+        .map(|c| LiveChannel {
+            topic: c.topic().into(),
+            message_encoding: c.message_encoding.into(),
+            schema_name: c.schema_name.into(),
+            schema_encoding: c.schema_encoding.into(),
+            schema: c.schema.clone(),
+        })
+        .collect();
+    let server = LiveServer::start(addr, &channels)?;
+    if let Some(k) = specs.iter().position(|c| c.kind == Kind::RobotDescription) {
+        server.latch(k, start_ns, description);
+    }
+    Ok(server)
 }
 
 /// `decimate >= 1`, the other channels' decimations multiples of it, and a
@@ -590,51 +611,6 @@ fn wall_clock_ns() -> u64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
-}
-
-/// The MCAP writer on `file`: header written, chunks as set above.
-fn open_mcap(file: File, opts: LogOptions) -> Result<Writer<BufWriter<File>>, McapError> {
-    let compression = match opts.compression {
-        LogCompression::Lz4 => Some(Compression::Lz4),
-        LogCompression::Zstd => Some(Compression::Zstd),
-        LogCompression::None => None,
-    };
-    WriteOptions::new()
-        .compression(compression)
-        .chunk_size(Some(CHUNK_SIZE))
-        .compression_level(ZSTD_LEVEL)
-        .compression_threads(ZSTD_WORKERS)
-        .library(concat!("zfd ", env!("CARGO_PKG_VERSION"), " (mcap-rs)"))
-        .create(BufWriter::with_capacity(1 << 16, file))
-}
-
-/// The URDF: attachment `robot.urdf`, and the one message of
-/// `/robot_description` (channel `desc`) at the run's start.
-fn write_robot(
-    writer: &mut Writer<BufWriter<File>>,
-    robot: &Robot,
-    desc: u16,
-    format: LogFormat,
-    start_ns: u64,
-) -> Result<(), McapError> {
-    let urdf = robot.to_urdf();
-    writer.attach(&Attachment {
-        log_time: start_ns,
-        create_time: start_ns,
-        name: URDF_ATTACHMENT.into(),
-        media_type: "application/xml".into(),
-        data: Cow::Borrowed(urdf.as_bytes()),
-    })?;
-    let buf = robot_description(&urdf, format);
-    writer.write_to_known_channel(
-        &MessageHeader {
-            channel_id: desc,
-            sequence: 0,
-            log_time: start_ns,
-            publish_time: start_ns,
-        },
-        &buf,
-    )
 }
 
 /// The `zfd.run` metadata known at creation (the counts and `status` are
