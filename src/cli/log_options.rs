@@ -161,10 +161,11 @@ impl LogArgs {
             let ok = hz.is_finite() && hz > 0.0 && k >= 1.0 && (k - k.round()).abs() < 1e-9;
             if !ok {
                 return Err(format!(
-                    "--{name} {hz}: must divide the logged rate {logged} Hz (10 kHz / --decimate) \
-                     and be at most it, e.g. {} or {}",
-                    logged / 100.0,
-                    logged / 10.0
+                    "--{name} {hz}: must divide the logged rate {} Hz (the control rate / \
+                     --decimate) and be at most it, e.g. {} or {}",
+                    short(logged),
+                    short(logged / 100.0),
+                    short(logged / 10.0)
                 ));
             }
             Ok(k.round() as u32 * decimate.max(1))
@@ -199,4 +200,10 @@ impl LogArgs {
             }),
         })
     }
+}
+
+/// A rate for a message: at most three decimals, no trailing zeros.
+fn short(hz: f64) -> String {
+    let s = format!("{hz:.3}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
 }

@@ -105,9 +105,10 @@ struct Inner {
 /// compresses the chunks (lz4 on that thread; zstd on one more thread of its
 /// own). The output depends only on the records and the start, never on the
 /// timing of the threads. With every channel at every tick, the writer
-/// thread takes about 3.5 us of CPU per tick on the project's machine (the
-/// loop's tick is about 3 us): the benches `loop/tick_logging/paper-arm` and
-/// `log/record_all_channels/paper-arm`. See docs/logs.md for sizes.
+/// thread takes about 5.8 us per tick on the project's machine, 2.6 us of
+/// them in lz4 (`log/record_all_channels/paper-arm`; 3.2 us uncompressed),
+/// against the loop's 2.7 us tick: `loop/tick_logging/paper-arm` is about
+/// 6.3 us, writer-bound. See docs/logs.md for sizes and why.
 ///
 /// # Example
 ///
