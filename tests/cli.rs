@@ -494,6 +494,7 @@ fn feel_prints_the_efforts_and_the_apparent_inertia_and_damping() {
     assert!(m[0].is_null() && m[2].is_null(), "{v}");
     assert!(v["startup_effort"].as_f64().unwrap() > 0.0);
     assert_eq!(v["startup_comp"], false);
+    assert_eq!(v["interrupted"], false);
     let out = zfd(&["feel", "--scenario", "hold"]);
     assert!(String::from_utf8_lossy(&out.stdout).contains("no hand touches the arm"));
     let out = zfd(&["feel", "--mode", "bogus"]);

@@ -237,6 +237,7 @@ pub(crate) fn feel(a: SimulateArgs) -> Result<Outcome, Error> {
             "apparent_damping": s.apparent_damping,
             "reached_target": s.reached_target,
             "stopped_by": s.stopped_by,
+            "interrupted": s.interrupted,
         });
         println!("{}", serde_json::to_string_pretty(&js)?);
     } else {
