@@ -83,3 +83,24 @@ def test_kinematics_only_urdf_is_refused(tmp_path):
     assert p.stdout == ""
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("zfd: error: ") and "mass" in lines[0], p.stderr
+
+
+def test_a_urdf_path_with_mimic_fingers_locked():
+    """robot= a Panda URDF's path with its mimic fingers locked, as the CLI's
+    --robot panda.urdf --lock ...: the lock goes on while the URDF is read
+    (it was refused, the mimic joint met before the lock); the same run as
+    with a Robot loaded with the same lock, and as the CLI."""
+    urdf = REPO / "tests" / "data" / "panda.urdf"
+    lock = {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}
+    by_path = zfd.simulate("hold", duration=0.1, robot=str(urdf), drives="auto", lock=lock).summary
+    robot = zfd.Robot.from_urdf(str(urdf), locked_joints=lock)
+    by_robot = zfd.simulate("hold", duration=0.1, robot=robot, drives="auto").summary
+    assert quiet(by_path) == quiet(by_robot)
+    cli = subprocess.run(
+        [str(zfd_bin()), "simulate", "--scenario", "hold", "--duration", "0.1", "--robot", str(urdf),
+         "--drives", "auto", "--lock", "panda_finger_joint1=0,panda_finger_joint2=0", "--json"],
+        capture_output=True, text=True, check=True,
+    )
+    assert quiet(json.loads(cli.stdout)) == quiet(by_path)
+    with pytest.raises(ValueError, match="nope"):
+        zfd.simulate("hold", duration=0.1, robot=str(urdf), lock={"nope": 0.0})

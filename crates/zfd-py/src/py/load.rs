@@ -109,10 +109,20 @@ pub(super) fn text_or_path(obj: &Bound<'_, PyAny>) -> PyResult<(Option<String>, 
 }
 
 /// Loads a robot as the CLI's `--robot` does: `paper-arm`, a `.json` model
-/// file or a `.urdf` / `.xml` file.
-pub(super) fn load_robot_spec(spec: &str) -> PyResult<Robot> {
+/// file or a `.urdf` / `.xml` file, with the joints of `lock` locked: a
+/// URDF's on its raw tree while it is read (as the CLI's `--lock` does, so
+/// that a `<mimic>` joint locked with its master loads), other models after.
+pub(super) fn load_robot_spec_locked(spec: &str, lock: &[(String, f64)]) -> PyResult<Robot> {
+    let refs: Vec<(&str, f64)> = lock.iter().map(|(n, v)| (n.as_str(), *v)).collect();
+    let locked = |r: Robot| -> PyResult<Robot> {
+        if refs.is_empty() {
+            Ok(r)
+        } else {
+            r.with_locked_joints(&refs).map_err(input_err)
+        }
+    };
     if spec == "paper-arm" {
-        return Ok(Robot::paper_arm());
+        return locked(Robot::paper_arm());
     }
     let path = Path::new(spec);
     let ext = path
@@ -123,11 +133,11 @@ pub(super) fn load_robot_spec(spec: &str) -> PyResult<Robot> {
     match ext.as_str() {
         "json" => {
             require_file(path)?;
-            Robot::from_json_file(path).map_err(model_err)
+            locked(Robot::from_json_file(path).map_err(model_err)?)
         }
         "urdf" | "xml" => {
             require_file(path)?;
-            Robot::from_urdf_file(path).map_err(model_err)
+            Robot::from_urdf_file_locked(path, &refs).map_err(input_err)
         }
         _ => Err(PyValueError::new_err(format!(
             "robot {spec:?}: expected a Robot, \"paper-arm\", a .json model file or a .urdf"

@@ -101,7 +101,7 @@ pub(super) fn identify_payload(
     };
     let robot = match robot {
         None => zfd_core::Robot::paper_arm(),
-        Some(r) => robot_arg("robot", r)?.0,
+        Some(r) => robot_arg("robot", r, &[])?.0,
     };
     let robot = apply_lock(robot, &lock)?;
     let robot = with_drives(robot, drives, None, &lock)?;

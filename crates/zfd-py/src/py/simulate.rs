@@ -12,22 +12,29 @@ use zfd_core::Robot;
 use super::convert::per_joint;
 use super::errors::{input_err, sim_err, ModelError, SimulationError};
 use super::interrupt::interruptible;
-use super::load::{load_robot_spec, locked_pairs, text_or_path, with_drives};
+use super::load::{load_robot_spec_locked, locked_pairs, text_or_path, with_drives};
 use super::payload::payload_arg;
 use super::robot::PyRobot;
 use super::trace::PyRawTrace;
 
-/// A robot argument: a `Robot`, `"paper-arm"` or a model file path (with the spec string).
-pub(super) fn robot_arg(what: &str, r: &Bound<'_, PyAny>) -> PyResult<(Robot, String)> {
+/// A robot argument: a `Robot`, `"paper-arm"` or a model file path (with
+/// the spec string), the joints of `lock` locked (a URDF's while it is
+/// read, as the CLI's `--lock`: a Panda's mimic fingers lock).
+pub(super) fn robot_arg(
+    what: &str,
+    r: &Bound<'_, PyAny>,
+    lock: &[(String, f64)],
+) -> PyResult<(Robot, String)> {
     if let Ok(r) = r.cast::<PyRobot>() {
         let r = r.get();
-        return Ok((r.robot.clone(), r.robot.name().to_string()));
+        let robot = apply_lock(r.robot.clone(), lock)?;
+        return Ok((robot, r.robot.name().to_string()));
     }
     let (_, p) = text_or_path(r).map_err(|_| {
         PyTypeError::new_err(format!("{what}: expected a Robot, \"paper-arm\" or a path"))
     })?;
     let spec = p.to_string_lossy().into_owned();
-    Ok((load_robot_spec(&spec)?, spec))
+    Ok((load_robot_spec_locked(&spec, lock)?, spec))
 }
 
 /// `simulate(lock=...)`: a dict `{name: value}` or a sequence of
@@ -132,17 +139,18 @@ pub(super) fn prepare_run(
         _ => Vec::new(),
     };
     let (robot, spec) = match robot {
-        None => (Robot::paper_arm(), "paper-arm".to_string()),
-        Some(r) => robot_arg("robot", r)?,
+        None => (
+            apply_lock(Robot::paper_arm(), &lock)?,
+            "paper-arm".to_string(),
+        ),
+        Some(r) => robot_arg("robot", r, &lock)?,
     };
-    let robot = apply_lock(robot, &lock)?;
     // a drives file's entries for the locked joints go with them
     let robot = with_drives(robot, drives, None, &lock)?;
     let plant_friction = match plant {
         None => None,
         Some(p) => {
-            let (plant, spec) = robot_arg("plant", p)?;
-            let plant = apply_lock(plant, &lock)?;
+            let (plant, spec) = robot_arg("plant", p, &lock)?;
             if plant.dof() != robot.dof() {
                 return Err(PyValueError::new_err(format!(
                     "plant {spec} has {} joints, robot has {}",
