@@ -84,11 +84,17 @@ impl Producer {
         if self.tx.push(*rec).is_err() || self.tx.is_abandoned() {
             return false;
         }
+        self.wake_if_idle(consumer);
+        true
+    }
+
+    /// Wakes an idle consumer once a batch is waiting.
+    fn wake_if_idle(&mut self, consumer: &Thread) {
+        let cap = self.tx.buffer().capacity();
         if self.idle.load(Ordering::Relaxed) && cap - self.tx.slots() >= WAKE_BATCH.min(cap) {
             self.idle.store(false, Ordering::Relaxed);
             consumer.unpark();
         }
-        true
     }
 
     /// Appends `rec` if there is room, else drops it, never waiting:
@@ -102,11 +108,7 @@ impl Producer {
             consumer.unpark();
             return Pushed::Dropped;
         }
-        let cap = self.tx.buffer().capacity();
-        if self.idle.load(Ordering::Relaxed) && cap - self.tx.slots() >= WAKE_BATCH.min(cap) {
-            self.idle.store(false, Ordering::Relaxed);
-            consumer.unpark();
-        }
+        self.wake_if_idle(consumer);
         Pushed::Queued
     }
 

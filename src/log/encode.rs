@@ -63,7 +63,6 @@ impl ZfdMessages {
             (Message::Motors, "u_d") => &mut mo.u_d,
             (Message::Motors, "u_q") => &mut mo.u_q,
             (Message::Operator, "tau_operator") => &mut o.tau_operator,
-            (Message::Operator, "force_operator") => &mut o.force_operator,
             _ => return None,
         })
     }

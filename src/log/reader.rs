@@ -134,14 +134,7 @@ pub fn read_log(path: &Path) -> Result<LoggedRun, LogError> {
     let logged = Message::ALL
         .iter()
         .enumerate()
-        .filter(|(_, &m)| {
-            let kind = if m == Message::JointStates {
-                Kind::JointStates
-            } else {
-                Kind::Zfd(m)
-            };
-            schemas.contains_key(kind.topic().0)
-        })
+        .filter(|(_, &m)| schemas.contains_key(Kind::of_message(m).topic().0))
         .fold(0u8, |bits, (i, _)| bits | 1 << i);
     (out.records, out.complete) = rb.finish(logged);
     Ok(out)
@@ -176,10 +169,8 @@ impl Rebuild {
     /// Message `kind` of record `slot` was read; `tick`: the tick and `t`
     /// it carried, if any.
     fn seen(&mut self, slot: usize, kind: Kind, tick: Carried, log_time: u64) {
-        let m = match kind {
-            Kind::JointStates => Message::JointStates,
-            Kind::Zfd(m) => m,
-            _ => return,
+        let Some(m) = kind.message() else {
+            return;
         };
         let bit = Message::ALL.iter().position(|&x| x == m).unwrap_or(0);
         let (had, has_tick, has_t) = &mut self.had[slot];
@@ -409,9 +400,10 @@ fn read_json(
             }
             return Ok(Carried { tick, t });
         }
-        Kind::JointStates => Message::JointStates,
-        Kind::Zfd(m) => m,
-        _ => return Ok(Carried::default()),
+        k => match k.message() {
+            Some(m) => m,
+            None => return Ok(Carried::default()),
+        },
     };
     if tick.is_none() {
         return Err("no integer \"tick\"".into());

@@ -62,6 +62,24 @@ impl Kind {
     pub(crate) fn of_topic(topic: &str) -> Option<Kind> {
         Kind::ALL.into_iter().find(|k| k.topic().0 == topic)
     }
+
+    /// The channel of a per-tick message.
+    pub(crate) fn of_message(m: Message) -> Kind {
+        match m {
+            Message::JointStates => Kind::JointStates,
+            m => Kind::Zfd(m),
+        }
+    }
+
+    /// The per-tick message the channel carries (`None`: `/tf`,
+    /// `/robot_description`).
+    pub(crate) fn message(self) -> Option<Message> {
+        match self {
+            Kind::JointStates => Some(Message::JointStates),
+            Kind::Zfd(m) => Some(m),
+            Kind::Tf | Kind::RobotDescription => None,
+        }
+    }
 }
 
 /// A channel of the log: what it carries, how often, and its schema, as
@@ -204,7 +222,7 @@ mod tests {
         for c in &JOINT_CHANNELS {
             let (msg, field) = match c.message {
                 Message::JointStates => ("foxglove.JointState", c.field),
-                m => (Kind::Zfd(m).topic().1, c.field),
+                m => (Kind::of_message(m).topic().1, c.field),
             };
             let top = match c.message {
                 Message::JointStates => "foxglove.JointStates",
