@@ -81,6 +81,22 @@ fn default_sigpipe() {
     }
 }
 
+/// A clap error in one line: its first paragraph (the message and, for a
+/// missing argument, the indented names under it), without "error: ".
+fn clap_line(e: &clap::Error) -> String {
+    let text = e.render().to_string();
+    let line = text
+        .lines()
+        .take_while(|l| !l.trim().is_empty())
+        .map(str::trim)
+        .collect::<Vec<_>>()
+        .join(" ");
+    match line.trim_start_matches("error: ") {
+        "" => "invalid arguments".to_string(),
+        l => l.to_string(),
+    }
+}
+
 fn main() -> ExitCode {
     default_sigpipe();
     let cli = match Cli::try_parse() {
@@ -100,13 +116,7 @@ fn main() -> ExitCode {
                     ExitCode::SUCCESS
                 };
             }
-            let text = e.render().to_string();
-            let line = text
-                .lines()
-                .next()
-                .unwrap_or("invalid arguments")
-                .trim_start_matches("error: ");
-            return fail(format!("{line} (see zfd --help)"));
+            return fail(format!("{} (see zfd --help)", clap_line(&e)));
         }
     };
     let r = match cli.command {

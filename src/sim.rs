@@ -165,7 +165,8 @@ pub struct Summary {
     /// Simulated duration \[s\].
     pub duration_s: f64,
     /// Whether the run's goal was reached (target within 1 deg / 1 cm at
-    /// the end, or held / replayed / tracked within tolerance) with no
+    /// the end and, in the drags, the joints the hand does not drive
+    /// within 1 deg / 1 cm of where they were throughout; or held / replayed / tracked within tolerance) with no
     /// safety reaction on the way and the drives saturated on at most 1 %
     /// of the ticks (see `stopped_by`).
     pub reached_target: bool,
@@ -173,6 +174,12 @@ pub struct Summary {
     /// a sensor fault, a virtual wall, or drive saturation on more than
     /// 1 % of the ticks (`null` when nothing did).
     pub stopped_by: Option<String>,
+    /// Why the goal was missed when no reaction stopped the run (`null`
+    /// when it was reached, or `stopped_by` says why): in the drags, the
+    /// dragged joint short of its target, or a joint the hand does not
+    /// drive moved more than 1 deg (1 cm) from where it was (the arm fell
+    /// or slid under the hand).
+    pub missed_because: Option<String>,
     /// RMS of the operator's effort while the hand touches the arm (N*m, or
     /// N for Cartesian scenarios); `null` where no hand touches it.
     pub effort_rms: Option<f64>,

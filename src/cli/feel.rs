@@ -22,7 +22,10 @@ pub(crate) fn table(cfg: &SimConfig, out: &RunOutput) -> String {
             let _ = writeln!(t, "  (the run did not count: {why})");
         }
         None if !s.reached_target => {
-            let _ = writeln!(t, "  (the run did not reach its target)");
+            let _ = match &s.missed_because {
+                Some(why) => writeln!(t, "  (the run did not reach its target: {why})"),
+                None => writeln!(t, "  (the run did not reach its target)"),
+            };
         }
         None => {}
     }

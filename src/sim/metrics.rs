@@ -60,6 +60,8 @@ pub(super) struct Metrics {
     terr_n: u64,
     terr_max: f64,
     hold_err: f64,
+    /// Each held joint's largest deviation from its start \[rad or m\].
+    hold_err_j: [f64; MAX_JOINTS],
     release_q: Option<JointArray>,
     drift_speed: f64,
     drift_disp: f64,
@@ -158,6 +160,7 @@ impl Metrics {
             terr_n: 0,
             terr_max: 0.0,
             hold_err: 0.0,
+            hold_err_j: [0.0; MAX_JOINTS],
             release_q: None,
             drift_speed: 0.0,
             drift_disp: 0.0,
@@ -255,7 +258,9 @@ impl Metrics {
             .observe(qd, &hand.tau, hand.effort.is_some() && reference.is_none());
         for j in 0..n {
             if self.holds[j] {
-                self.hold_err = self.hold_err.max((q[j] - self.q0[j]).abs());
+                let e = (q[j] - self.q0[j]).abs();
+                self.hold_err = self.hold_err.max(e);
+                self.hold_err_j[j] = self.hold_err_j[j].max(e);
             }
         }
         if let Some(rel) = self.release_time {
@@ -316,14 +321,15 @@ impl Metrics {
         };
         let final_q = end.final_q;
         let replay = end.replay;
+        let mut missed_because = None;
         let reached = match cfg.scenario {
             ScenarioKind::DragJ2 | ScenarioKind::DragRelease => {
                 let j = scen.drag_joint;
-                let tol = match cfg.robot.joint_types()[j] {
-                    zfd_core::JointType::Revolute => 1f64.to_radians(),
-                    zfd_core::JointType::Prismatic => 0.01,
-                };
-                ((final_q[j] - scen.q0[j]) - scen.drag_move).abs() <= tol
+                let types = cfg.robot.joint_types();
+                let names = cfg.robot.joint_names();
+                missed_because =
+                    drag_missed(j, scen, &final_q, &self.hold_err_j[..self.n], &types, names);
+                missed_because.is_none()
             }
             ScenarioKind::Hold => self.hold_err <= 1e-3,
             ScenarioKind::CartesianDrag => end
@@ -349,6 +355,7 @@ impl Metrics {
             guiding: cfg.guiding.name().into(),
             duration_s: ticks as f64 * dt,
             reached_target: reached && stopped_by.is_none(),
+            missed_because: missed_because.filter(|_| stopped_by.is_none()),
             stopped_by,
             effort_rms: rms(self.effort_sq, self.effort_n),
             effort_rms_first: rms(self.window_first.0, self.window_first.1),
@@ -399,6 +406,58 @@ impl Metrics {
         }
     }
 }
+
+/// Why a drag missed its goal, if it did: the dragged joint `j` more than
+/// [`DRAG_TOLERANCE`] from its target at the end, or a joint the hand does
+/// not drive more than that from where it was at any time (the arm fell
+/// or slid while the hand dragged another joint). Joints numbered from 1.
+fn drag_missed(
+    j: usize,
+    scen: &Scenario,
+    final_q: &[f64],
+    hold_err: &[f64],
+    types: &[zfd_core::JointType],
+    names: &[String],
+) -> Option<String> {
+    let tol = |k: usize| match types[k] {
+        zfd_core::JointType::Revolute => DRAG_TOLERANCE.0,
+        zfd_core::JointType::Prismatic => DRAG_TOLERANCE.1,
+    };
+    let unit = |k: usize| match types[k] {
+        zfd_core::JointType::Revolute => ("rad", "1 deg"),
+        zfd_core::JointType::Prismatic => ("m", "1 cm"),
+    };
+    let name = |k: usize| match names.get(k) {
+        Some(n) => format!("joint {} ({n})", k + 1),
+        None => format!("joint {}", k + 1),
+    };
+    let off = (final_q[j] - scen.q0[j]) - scen.drag_move;
+    if off.abs() > tol(j) {
+        let (u, t) = unit(j);
+        return Some(format!(
+            "{} ended {:.3} {u} from its target (more than {t})",
+            name(j),
+            off.abs()
+        ));
+    }
+    // the free joint that moved most against its tolerance
+    let worst = (0..hold_err.len())
+        .filter(|&k| hold_err[k] > tol(k))
+        .max_by(|&a, &b| (hold_err[a] / tol(a)).total_cmp(&(hold_err[b] / tol(b))))?;
+    let (u, t) = unit(worst);
+    Some(format!(
+        "{}, which the hand does not drive, moved {:.3} {u} from where it was (more than {t})",
+        name(worst),
+        hold_err[worst]
+    ))
+}
+
+/// A drag's tolerance (revolute \[rad\], prismatic \[m\]): the dragged
+/// joint's target, and how far a joint the hand does not drive may move
+/// (1 deg or 1 cm; in the built-in drags of the paper arm, the UR10 and
+/// the Panda those move at most 6e-4 rad with the right model, and a
+/// fall or slide moves them tenths of a radian).
+const DRAG_TOLERANCE: (f64, f64) = (0.017_453_292_519_943_295, 0.01);
 
 /// The safety reaction `e` in words, joints numbered from 1 with their
 /// names: "runaway on joint 2 (joint2)", "fall: unmodelled load of about
