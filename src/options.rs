@@ -55,6 +55,11 @@ pub struct SimOptions {
     /// `--startup-comp`: the start-up (breakaway) compensation of joints
     /// at rest (off by default).
     pub startup_comp: bool,
+    /// `--startup-amplitude`: the start-up dither's amplitude as a
+    /// multiple of the model's Coulomb level (default 1; 0 ..= 3): what it
+    /// cuts from the start-up effort it also cuts from each joint's hold
+    /// margin (docs/scenarios.md, Start-up compensation).
+    pub startup_amplitude: f64,
     /// `--estimator`: `model` (the model's acceleration for the measured
     /// torques, corrected from the encoders), `kinematic` (from the
     /// encoders alone) or `auto` (the mode's: `model` in `full`).
@@ -101,6 +106,7 @@ impl Default for SimOptions {
             payload: None,
             tool: None,
             startup_comp: false,
+            startup_amplitude: zfd_control::StartupConfig::on().amplitude,
             estimator: "auto".into(),
             stribeck_ratio: crate::PlantOptions::default().stribeck_ratio,
             load_friction: None,
@@ -334,8 +340,19 @@ impl SimOptions {
         cfg.tool = self.tool.unwrap_or_default();
         cfg.tool.validate()?;
         cfg.trace_decimate = self.decimate;
+        let a = self.startup_amplitude;
+        if !(a.is_finite() && (0.0..=3.0).contains(&a)) {
+            return Err(out_of_range(
+                "startup_amplitude",
+                a,
+                "in [0, 3] (a multiple of the model's Coulomb level)",
+            ));
+        }
         cfg.startup = if self.startup_comp {
-            zfd_control::StartupConfig::on()
+            zfd_control::StartupConfig {
+                amplitude: a,
+                ..zfd_control::StartupConfig::on()
+            }
         } else {
             zfd_control::StartupConfig::off()
         };
@@ -443,6 +460,9 @@ impl SimOptions {
         if let Some(o) = js.as_object_mut() {
             if self.stribeck_ratio != crate::PlantOptions::default().stribeck_ratio {
                 o.insert("stribeck_ratio".into(), self.stribeck_ratio.into());
+            }
+            if self.startup_amplitude != Self::default().startup_amplitude {
+                o.insert("startup_amplitude".into(), self.startup_amplitude.into());
             }
             if let Some(mu) = self.load_friction {
                 o.insert("load_friction".into(), mu.into());

@@ -33,6 +33,8 @@ fn simulate_json_has_the_documented_keys() {
         "mode",
         "duration_s",
         "reached_target",
+        "stopped_by",
+        "missed_because",
         "effort_rms",
         "effort_peak",
         "final_q",
@@ -90,6 +92,8 @@ fn bad_input_gives_one_line_and_exit_2() {
         ],
         vec!["model", "show", "--robot", "arm.txt"],
         vec!["frobnicate"],
+        vec!["simulate", "--startup-amplitude", "0.5"],
+        vec!["simulate", "--startup-comp", "--startup-amplitude", "4"],
     ] {
         let out = zfd(&args);
         let err = String::from_utf8_lossy(&out.stderr);
@@ -99,6 +103,13 @@ fn bad_input_gives_one_line_and_exit_2() {
         assert!(!err.contains("panicked"));
     }
     assert!(!std::path::Path::new("/nonexistent/dir/x.mcap").exists());
+    // a missing argument is named on that one line (clap puts it on the next)
+    let out = zfd(&["simulate", "--startup-amplitude", "0.5"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("not provided: --startup-comp (see zfd --help)"),
+        "{err}"
+    );
 }
 
 /// The records of a log that a seed decides, as text: every record but the

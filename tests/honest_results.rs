@@ -148,3 +148,63 @@ fn strict_exits_3_on_an_unreached_target_and_0_otherwise() {
         "{text}"
     );
 }
+
+/// A drag whose free joints slid has not reached its target, whatever the
+/// dragged joint did, and the summary says which joint moved how far:
+/// start-up compensation with a model 20 % (paper arm) or 5 % (UR10) too
+/// light lets a joint the hand does not drive slide by radians, which
+/// nothing stops (docs/scenarios.md, Start-up compensation). With the
+/// right model the same drags are reached, their free joints within
+/// 6e-4 rad.
+#[test]
+fn a_drag_whose_free_joints_slid_has_not_reached_its_target() {
+    for (label, robot, mass, joint) in [
+        ("paper arm", Robot::paper_arm(), 1.2, "joint 3 (joint3)"),
+        ("UR10", ur10(), 1.05, "joint 3 (elbow_joint)"),
+    ] {
+        for scenario in [ScenarioKind::DragJ2, ScenarioKind::DragRelease] {
+            let slid = sim(robot.clone(), scenario, |c| {
+                c.startup = zfd::StartupConfig::on();
+                c.mismatch.mass_scale = mass;
+            });
+            let why = slid.missed_because.clone().unwrap_or_default();
+            assert!(
+                !slid.reached_target && slid.stopped_by.is_none(),
+                "{label}: {slid:?}"
+            );
+            if scenario == ScenarioKind::DragJ2 {
+                assert!(
+                    why.contains(joint) && why.contains("does not drive"),
+                    "{label}: {why}"
+                );
+            }
+            assert!(slid.max_hold_error.unwrap() > 0.1, "{label}: {slid:?}");
+            let right = sim(robot.clone(), scenario, |c| {
+                c.startup = zfd::StartupConfig::on();
+            });
+            assert!(right.reached_target, "{label}: {right:?}");
+            assert_eq!(right.missed_because, None);
+            assert!(right.max_hold_error.unwrap() < 1e-3, "{label}: {right:?}");
+        }
+    }
+    // and the CLI says so in its result line and under --strict
+    let out = zfd(&[
+        "simulate",
+        "--scenario",
+        "drag-j2",
+        "--startup-comp",
+        "--mass-scale",
+        "1.2",
+        "--strict",
+    ]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{text}{err}");
+    assert!(
+        text.contains(
+            "reached target        NO (joint 3 (joint3), which the hand does not drive, moved"
+        ),
+        "{text}"
+    );
+    assert!(err.contains("the target was not reached: joint 3"), "{err}");
+}

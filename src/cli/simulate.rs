@@ -61,9 +61,25 @@ pub(crate) struct SimulateArgs {
     /// joints at rest, latched to the direction a joint slips in, so that
     /// the operator need not pull the whole static friction (modes that
     /// compensate friction; off by default: it cuts each joint's hold
-    /// margin, see docs/scenarios.md, Start-up compensation).
-    #[arg(long)]
+    /// margin: a model error the arm at rest would have held by friction
+    /// can move it, see docs/scenarios.md, Start-up compensation).
+    #[arg(long, overrides_with = "no_startup_comp")]
     startup_comp: bool,
+    /// No start-up compensation (the default; the last of --startup-comp
+    /// and --no-startup-comp counts).
+    #[arg(long, overrides_with = "startup_comp")]
+    no_startup_comp: bool,
+    /// The start-up dither's amplitude, a multiple of the model's Coulomb
+    /// level (0 to 3): the share of the static friction the operator no
+    /// longer pulls, and the share of each joint's hold margin the arm
+    /// loses (with --startup-comp).
+    #[arg(
+        long,
+        default_value_t = 1.0,
+        value_name = "X",
+        requires = "startup_comp"
+    )]
+    startup_amplitude: f64,
     /// Coulomb compensation gain (1 = the model's friction): one value for
     /// every joint, or a comma list with one per joint (1,1.5,1,1,1,1).
     #[arg(long, value_name = "X|X1,X2,...")]
@@ -237,6 +253,7 @@ pub(crate) fn feel(a: SimulateArgs) -> Result<Outcome, Error> {
             "apparent_damping": s.apparent_damping,
             "reached_target": s.reached_target,
             "stopped_by": s.stopped_by,
+            "missed_because": s.missed_because,
             "interrupted": s.interrupted,
         });
         println!("{}", serde_json::to_string_pretty(&js)?);
@@ -267,7 +284,10 @@ fn strict_ok(a: &SimulateArgs, s: &Summary) -> bool {
             "zfd: --strict: {}",
             match &s.stopped_by {
                 Some(why) => format!("stopped: {why}"),
-                None if !s.reached_target => "the target was not reached".to_string(),
+                None if !s.reached_target => match &s.missed_because {
+                    Some(why) => format!("the target was not reached: {why}"),
+                    None => "the target was not reached".to_string(),
+                },
                 None => format!("{} safety events", s.safety_events - expected),
             }
         );
@@ -393,6 +413,7 @@ fn sim_options(a: &SimulateArgs) -> SimOptions {
         payload: a.payload.as_deref().copied(),
         tool: None,
         startup_comp: a.startup_comp,
+        startup_amplitude: a.startup_amplitude,
         estimator: a.estimator.clone(),
         stribeck_ratio: a.stribeck_ratio,
         load_friction: a.load_friction,
@@ -470,7 +491,10 @@ fn print_summary(s: &Summary, names: &[String], prismatic: &[bool], out: Option<
     match (&s.stopped_by, s.reached_target) {
         (_, true) => println!("  reached target        yes"),
         (Some(why), false) => println!("  reached target        NO (stopped: {why})"),
-        (None, false) => println!("  reached target        NO"),
+        (None, false) => match &s.missed_because {
+            Some(why) => println!("  reached target        NO ({why})"),
+            None => println!("  reached target        NO"),
+        },
     }
     let e = |x: Option<f64>| x.map_or("n/a".to_string(), |v| format!("{v:.3}"));
     let g = |x: Option<f64>| x.map_or("n/a".to_string(), |v| format!("{v:.2e}"));

@@ -37,6 +37,7 @@ pub const OPTION_KEYS: &[&str] = &[
     "thermal",
     "thermal_speedup",
     "startup_comp",
+    "startup_amplitude",
     "estimator",
     "substeps",
     "drive_mode",
@@ -249,6 +250,7 @@ impl RunSpec {
             "thermal" => o.thermal = Some(boolean(at, v)?),
             "thermal_speedup" => o.thermal_speedup = Some(number(at, v)?),
             "startup_comp" => o.startup_comp = boolean(at, v)?,
+            "startup_amplitude" => o.startup_amplitude = number(at, v)?,
             "estimator" => {
                 let e = text(at, v)?;
                 if !["auto", "model", "kinematic"].contains(&e) {

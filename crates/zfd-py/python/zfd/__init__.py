@@ -214,7 +214,11 @@ def simulate(
     "model" or "kinematic"; as ``--estimator``). A bad payload or tool
     raises PayloadError. startup_comp (default False; True as
     ``--startup-comp``: the start-up compensation of joints at rest, a
-    dither of the Coulomb level latched to the direction a joint slips in).
+    dither of the Coulomb level latched to the direction a joint slips in;
+    off by default because it cuts each joint's hold margin: a model error
+    the arm would have held by friction can then move it) and
+    startup_amplitude (the dither as a multiple of the Coulomb level, 0 to
+    3, default 1; as ``--startup-amplitude``).
     The true arm's friction (docs/calibration.md, "Friction as real joints
     have it"): stribeck_ratio (breakaway over Coulomb friction where the
     model has no Stribeck term, 1 to 3, default 1.2), load_friction (the

@@ -283,6 +283,7 @@ def prepare_run(
     payload: PayloadArg = None,
     tool: Union[PayloadArg, PathLike] = None,
     startup_comp: bool = False,
+    startup_amplitude: float = 1.0,
     estimator: str = "auto",
     stribeck_ratio: float = 1.2,
     load_friction: Optional[float] = None,

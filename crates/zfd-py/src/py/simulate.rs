@@ -101,7 +101,7 @@ impl PyPreparedRun {
 /// kHz, as `zfd simulate` does with the same options (the CLI's flags in
 /// snake_case).
 #[pyfunction]
-#[pyo3(signature = (scenario = "drag-j2", mode = "full", duration = None, seed = 0, *, ideal_sensors = false, coulomb_gain = None, viscous_gain = None, gravity_gain = None, inertia_gain = None, mass_scale = 1.0, friction_scale = 1.0, friction_spread = 0.0, substeps = 1, robot = None, plant = None, decimate = 1, realtime = false, drives = None, lock = None, drive_mode = "voltage", drive_loop_rate = 20000.0, guiding = "always", payload = None, tool = None, startup_comp = false, estimator = "auto", stribeck_ratio = 1.2, load_friction = None, thermal = None, thermal_speedup = None))]
+#[pyo3(signature = (scenario = "drag-j2", mode = "full", duration = None, seed = 0, *, ideal_sensors = false, coulomb_gain = None, viscous_gain = None, gravity_gain = None, inertia_gain = None, mass_scale = 1.0, friction_scale = 1.0, friction_spread = 0.0, substeps = 1, robot = None, plant = None, decimate = 1, realtime = false, drives = None, lock = None, drive_mode = "voltage", drive_loop_rate = 20000.0, guiding = "always", payload = None, tool = None, startup_comp = false, startup_amplitude = 1.0, estimator = "auto", stribeck_ratio = 1.2, load_friction = None, thermal = None, thermal_speedup = None))]
 pub(super) fn prepare_run(
     scenario: &str,
     mode: &str,
@@ -128,6 +128,7 @@ pub(super) fn prepare_run(
     payload: Option<&Bound<'_, PyAny>>,
     tool: Option<&Bound<'_, PyAny>>,
     startup_comp: bool,
+    startup_amplitude: f64,
     estimator: &str,
     stribeck_ratio: f64,
     load_friction: Option<f64>,
@@ -184,6 +185,7 @@ pub(super) fn prepare_run(
         payload: payload_arg("payload", payload, false)?,
         tool: payload_arg("tool", tool, true)?,
         startup_comp,
+        startup_amplitude,
         estimator: estimator.into(),
         stribeck_ratio,
         load_friction,
