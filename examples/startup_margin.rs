@@ -20,6 +20,9 @@
 //! * `MOVED`: nothing stopped it and the goal was missed (the arm slid or
 //!   fell by the figure in parentheses) — the case that must not happen.
 //!
+//! The figure is the larger of the free joints' largest excursion and the
+//! drift after release \[rad\].
+//!
 //! The order of badness is held < caught < MOVED.
 
 use std::path::Path;
@@ -75,7 +78,10 @@ fn sim(robot: &Robot, scen: ScenarioKind, amp: f64, mass: f64, seed: u64) -> Sum
 
 /// The outcome's rank (0 held, 1 caught, 2 moved) and the arm's motion.
 fn outcome(s: &Summary) -> (u8, f64) {
-    let moved = s.max_hold_error.unwrap_or(0.0);
+    let moved = s
+        .max_hold_error
+        .unwrap_or(0.0)
+        .max(s.drift_displacement.unwrap_or(0.0));
     if s.reached_target {
         (0, moved)
     } else if s.stopped_by.is_some() {

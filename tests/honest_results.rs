@@ -22,6 +22,15 @@ fn sim(robot: Robot, scenario: ScenarioKind, edit: impl FnOnce(&mut SimConfig)) 
     run(&cfg, None, None).unwrap().summary
 }
 
+fn panda() -> Robot {
+    let lock = [("panda_finger_joint1", 0.0), ("panda_finger_joint2", 0.0)];
+    Robot::from_urdf_file_locked(data("panda.urdf"), &lock)
+        .unwrap()
+        .with_auto_drives()
+        .unwrap()
+        .0
+}
+
 fn ur10() -> Robot {
     let r = Robot::from_urdf_file(data("ur10_robot.urdf")).unwrap();
     r.with_drives_file(&DrivesFile::from_file(data("ur10.drives.json")).unwrap())
@@ -150,61 +159,91 @@ fn strict_exits_3_on_an_unreached_target_and_0_otherwise() {
 }
 
 /// A drag whose free joints slid has not reached its target, whatever the
-/// dragged joint did, and the summary says which joint moved how far:
-/// start-up compensation with a model 20 % (paper arm) or 5 % (UR10) too
-/// light lets a joint the hand does not drive slide by radians, which
-/// nothing stops (docs/scenarios.md, Start-up compensation). With the
-/// right model the same drags are reached, their free joints within
-/// 6e-4 rad.
+/// dragged joint did, and the summary says which joint moved how far.
+/// Start-up compensation with a wrong model can do that, and nothing stops
+/// it (docs/scenarios.md, Start-up compensation): the paper arm 20 % heavier
+/// with the dither at its level at once (no probe), the Panda 10 % lighter
+/// (seed 1, its wrist), the UR10 10 % heavier (drag-release: the shoulder
+/// ends off target after the elbow slid). With the right model the same
+/// drags are reached, their free joints within 1e-3 rad.
 #[test]
 fn a_drag_whose_free_joints_slid_has_not_reached_its_target() {
-    for (label, robot, mass, joint) in [
-        ("paper arm", Robot::paper_arm(), 1.2, "joint 3 (joint3)"),
-        ("UR10", ur10(), 1.05, "joint 3 (elbow_joint)"),
-    ] {
-        for scenario in [ScenarioKind::DragJ2, ScenarioKind::DragRelease] {
-            let slid = sim(robot.clone(), scenario, |c| {
-                c.startup = zfd::StartupConfig::on();
-                c.mismatch.mass_scale = mass;
-            });
-            let why = slid.missed_because.clone().unwrap_or_default();
-            assert!(
-                !slid.reached_target && slid.stopped_by.is_none(),
-                "{label}: {slid:?}"
-            );
-            if scenario == ScenarioKind::DragJ2 {
-                assert!(
-                    why.contains(joint) && why.contains("does not drive"),
-                    "{label}: {why}"
-                );
-            }
-            assert!(slid.max_hold_error.unwrap() > 0.1, "{label}: {slid:?}");
-            let right = sim(robot.clone(), scenario, |c| {
-                c.startup = zfd::StartupConfig::on();
-            });
-            assert!(right.reached_target, "{label}: {right:?}");
-            assert_eq!(right.missed_because, None);
-            assert!(right.max_hold_error.unwrap() < 1e-3, "{label}: {right:?}");
-        }
+    let no_probe = zfd::StartupConfig {
+        probe_time: 0.0,
+        ..zfd::StartupConfig::on()
+    };
+    let cases = [
+        (
+            "paper arm",
+            Robot::paper_arm(),
+            ScenarioKind::DragJ2,
+            1.2,
+            0,
+            no_probe,
+            "joint 3 (joint3), which the hand does not drive",
+        ),
+        (
+            "Panda",
+            panda(),
+            ScenarioKind::DragJ2,
+            0.9,
+            1,
+            zfd::StartupConfig::on(),
+            "joint 6 (panda_joint6), which the hand does not drive",
+        ),
+        (
+            "UR10",
+            ur10(),
+            ScenarioKind::DragRelease,
+            1.1,
+            0,
+            zfd::StartupConfig::on(),
+            "joint 2 (shoulder_lift_joint) ended",
+        ),
+    ];
+    for (label, robot, scenario, mass, seed, startup, why) in cases {
+        let slid = sim(robot.clone(), scenario, |c| {
+            c.startup = startup;
+            c.seed = seed;
+            c.mismatch.mass_scale = mass;
+        });
+        let said = slid.missed_because.clone().unwrap_or_default();
+        assert!(
+            !slid.reached_target && slid.stopped_by.is_none(),
+            "{label}: {slid:?}"
+        );
+        assert!(said.starts_with(why), "{label}: {said}");
+        assert!(slid.max_hold_error.unwrap() > 0.1, "{label}: {slid:?}");
+        let right = sim(robot, scenario, |c| {
+            c.startup = startup;
+            c.seed = seed;
+        });
+        assert!(right.reached_target, "{label}: {right:?}");
+        assert_eq!(right.missed_because, None);
+        assert!(right.max_hold_error.unwrap() < 1e-3, "{label}: {right:?}");
     }
     // and the CLI says so in its result line and under --strict
     let out = zfd(&[
         "simulate",
-        "--scenario",
-        "drag-j2",
+        "--robot",
+        "tests/data/panda.urdf",
+        "--lock",
+        "panda_finger_joint1=0,panda_finger_joint2=0",
+        "--drives",
+        "auto",
         "--startup-comp",
         "--mass-scale",
-        "1.2",
+        "0.9",
+        "--seed",
+        "1",
         "--strict",
     ]);
     let text = String::from_utf8_lossy(&out.stdout);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(3), "{text}{err}");
     assert!(
-        text.contains(
-            "reached target        NO (joint 3 (joint3), which the hand does not drive, moved"
-        ),
+        text.contains("reached target        NO (joint 6 (panda_joint6), which the hand does not drive, moved"),
         "{text}"
     );
-    assert!(err.contains("the target was not reached: joint 3"), "{err}");
+    assert!(err.contains("the target was not reached: joint 6"), "{err}");
 }

@@ -113,23 +113,14 @@ fn a_wrong_model_is_still_caught() {
         assert!(s.fall_detected, "{label}: {s:?}");
         assert!(s.max_hold_error.unwrap() < 0.05, "{label}: {s:?}");
         // true friction 15 % below the model's: the level is above the true
-        // breakaway on no joint but barely; it backs off and the paper arm
-        // and the UR10 hold. The Panda's drag-release does not: a joint the
-        // hand does not drive slides into a virtual wall (below)
+        // breakaway on no joint but barely; it backs off (and the probe
+        // caps it) and the arm holds
         for scenario in [ScenarioKind::Hold, ScenarioKind::DragRelease] {
             let mut cfg = SimConfig::new(scenario);
             cfg.robot = robot.clone();
             cfg.startup = StartupConfig::on();
             cfg.mismatch.friction_scale = 0.85;
             let s = run(&cfg, None, None).unwrap().summary;
-            if label == "Panda" && scenario == ScenarioKind::DragRelease {
-                assert_eq!(
-                    s.stopped_by.as_deref(),
-                    Some("virtual wall (a joint limit)"),
-                    "{s:?}"
-                );
-                continue;
-            }
             assert!(s.reached_target, "{label} {}: {s:?}", scenario.name());
         }
         // true friction 30 % below the model's: the dither's level is above
@@ -153,33 +144,44 @@ fn a_wrong_model_is_still_caught() {
 /// Why it is off by default: it cuts each joint's hold margin from its
 /// breakaway friction `Fs` to `Fs - A`, and a gravity error between the
 /// two (the paper arm's elbow, 20 % heavier than its model, while a hand
-/// holds the shoulder) then slides without the fall detector seeing it; the
-/// same run without it is caught. The run says it did not reach its target.
+/// holds the shoulder) then slides without the fall detector seeing it;
+/// the same run without it is caught. That is the dither at its level at
+/// once; the probe (the dither grown over 0.3 s at each rest, capped below
+/// a slip) keeps the margin here and the fall is caught as without it.
 #[test]
 fn the_hold_margin_it_costs_is_measured() {
     let mut cfg = SimConfig::new(ScenarioKind::DragRelease);
     cfg.mismatch.mass_scale = 1.2;
     let off = run(&cfg, None, None).unwrap().summary;
+    cfg.startup = StartupConfig {
+        probe_time: 0.0,
+        ..StartupConfig::on()
+    };
+    let unprobed = run(&cfg, None, None).unwrap().summary;
     cfg.startup = StartupConfig::on();
     let on = run(&cfg, None, None).unwrap().summary;
-    println!(
-        "drag-release x1.2: off {:?} (hold error {:.2e} rad), on {:?} (hold error {:.2e} rad)",
-        off.stopped_by,
-        off.max_hold_error.unwrap(),
-        on.stopped_by,
-        on.max_hold_error.unwrap()
-    );
+    for (what, s) in [("off", &off), ("no probe", &unprobed), ("on", &on)] {
+        println!(
+            "drag-release x1.2, {what}: {:?} {:?} (hold error {:.2e} rad)",
+            s.stopped_by,
+            s.missed_because,
+            s.max_hold_error.unwrap()
+        );
+    }
+    for s in [&off, &on] {
+        assert!(s.fall_detected && s.max_hold_error.unwrap() < 0.05, "{s:?}");
+    }
     assert!(
-        off.fall_detected && off.max_hold_error.unwrap() < 0.05,
-        "{off:?}"
+        !unprobed.reached_target && unprobed.stopped_by.is_none(),
+        "{unprobed:?}"
     );
-    assert!(!on.reached_target && on.stopped_by.is_none(), "{on:?}");
     // the elbow slid, and the shoulder with it after release
-    let why = on.missed_because.unwrap();
+    let why = unprobed.missed_because.clone().unwrap();
     assert!(
         why.contains("from its target") || why.contains("does not drive"),
         "{why}"
     );
+    assert!(unprobed.max_hold_error.unwrap() > 1.0, "{unprobed:?}");
 }
 
 /// The dither's amplitude trades start-up effort for hold margin: on the

@@ -31,6 +31,18 @@
 //!   breakaway (a model whose friction is too high) makes the joint slip
 //!   both ways in turn: it never latches, and each such pair of slips
 //!   cuts that joint's level by 20 % (to no less than 20 % of it);
+//! * the probe: each time a joint comes to rest (at the start, when a
+//!   latch is released, when a joint that moved faster than 10 mrad/s has
+//!   stayed below it for `rest_time`), the dither grows from nothing to
+//!   its level over `probe_time`. A joint that slips while it grows holds
+//!   a torque it cannot at that share of the level: a model error (a
+//!   gravity or friction error, present from the moment the joint came to
+//!   rest), or a hand already pushing. Its level is then capped at 80 % of
+//!   that share for this rest, and nothing latches: the margin against the
+//!   torque is kept, at the cost, with a hand, of its help until the next
+//!   rest. A joint whose gravity load grows by a quarter at rest (the
+//!   other joints moved it: a gravity error grows with it) is probed
+//!   again;
 //! * the weight `1 - |s(qd)|` hands over to the usual `kc Fc s(qd)` as the
 //!   joint speeds up (their sum is `A` to within `1 - amplitude` at every
 //!   speed in the latched direction);
@@ -56,7 +68,11 @@
 //! Limits (docs/scenarios.md, Start-up compensation): the hold margin of
 //! a joint at rest against a torque error falls from `Fs` to `Fs - A`; a
 //! gravity error above that moves the arm as a hand would (the fall
-//! detector sees a large one). If the true breakaway friction is below
+//! detector sees a large one). The probe keeps the margin against an error
+//! that is there when the joint comes to rest, but a joint whose error
+//! exceeds its sliding friction falls once it slips, probe or not, and the
+//! slide that starts from the growing dither is not always one the fall
+//! detector sees. If the true breakaway friction is below
 //! `A`, the dither moves the joint and the latch can carry it away: the
 //! runaway detector then brakes it (over-compensation).
 
@@ -84,13 +100,18 @@ pub struct StartupConfig {
     /// How long a latched joint stays below the latch speed before the
     /// dither resumes \[s\].
     pub rest_time: f64,
+    /// How long the dither takes to grow from nothing to its level each
+    /// time a joint comes to rest \[s\] (0: at once). A joint that slips
+    /// while it grows has its level capped below the slip's (the probe:
+    /// see the module's doc).
+    pub probe_time: f64,
 }
 
 impl Default for StartupConfig {
     /// Off (opt-in: see the module's limits), with the settings
     /// [`StartupConfig::on`] turns on: amplitude 1 (the model's Coulomb
     /// level), 25 Hz, latch at 2 mrad/s for 5 ms, released after 50 ms
-    /// under it.
+    /// under it, the dither grown over 0.3 s at each rest.
     fn default() -> Self {
         Self {
             enabled: false,
@@ -99,6 +120,7 @@ impl Default for StartupConfig {
             latch_speed: 2e-3,
             latch_time: 5e-3,
             rest_time: 0.05,
+            probe_time: 0.3,
         }
     }
 }
@@ -119,7 +141,7 @@ impl StartupConfig {
 
     /// The first setting that is out of range, as (name, value, reason).
     pub(crate) fn invalid(&self) -> Option<(&'static str, f64, &'static str)> {
-        let checks: [(&'static str, f64, bool, &'static str); 5] = [
+        let checks: [(&'static str, f64, bool, &'static str); 6] = [
             (
                 "start-up amplitude",
                 self.amplitude,
@@ -148,6 +170,12 @@ impl StartupConfig {
                 "start-up rest time",
                 self.rest_time,
                 self.rest_time >= 0.0 && self.rest_time.is_finite(),
+                "must be >= 0",
+            ),
+            (
+                "start-up probe time",
+                self.probe_time,
+                self.probe_time >= 0.0 && self.probe_time.is_finite(),
                 "must be >= 0",
             ),
         ];
@@ -188,6 +216,23 @@ pub(crate) struct Startup {
     /// The level's scale, cut by [`BACK_OFF`] each time the joint slips
     /// both ways in turn.
     scale: [f64; MAX_JOINTS],
+    /// The dither's share of the level this tick, `[0, 1]`: it grows over
+    /// the probe time at each rest, up to `cap`.
+    factor: [f64; MAX_JOINTS],
+    /// Whether the dither is growing (the probe).
+    probing: [bool; MAX_JOINTS],
+    /// The share the probe found the joint holds at: 1, or
+    /// [`PROBE_CUT`] times the share at which it slipped.
+    cap: [f64; MAX_JOINTS],
+    /// Whether the joint moved (faster than [`MOVING`] times the latch
+    /// speed) since its last rest ...
+    moving: [bool; MAX_JOINTS],
+    /// ... and how long it has been below that speed \[s\].
+    still: [f64; MAX_JOINTS],
+    /// `|G_j|` when the probe ended: the joint is probed again once its
+    /// gravity load grows by [`REPROBE_GROWTH`] of it (a gravity error
+    /// grows with it).
+    g_probed: [f64; MAX_JOINTS],
 }
 
 /// What a joint's level is cut by when it slips both ways in turn under
@@ -196,6 +241,19 @@ const BACK_OFF: f64 = 0.8;
 
 /// The least the level is cut to.
 const MIN_SCALE: f64 = 0.2;
+
+/// What the probe leaves of the share at which a joint slipped while the
+/// dither grew: the margin against the torque that slipped it.
+const PROBE_CUT: f64 = 0.8;
+
+/// A joint moves, as opposed to creeping under the dither, above this
+/// many latch speeds (10 mrad/s at the default 2 mrad/s, the start-up
+/// effort's own threshold).
+const MOVING: f64 = 5.0;
+
+/// The growth of a resting joint's gravity load, as a share of its value
+/// at the probe's end, that has it probed again.
+const REPROBE_GROWTH: f64 = 0.25;
 
 impl Startup {
     /// The compensation of joints with `friction` and `gains` (their
@@ -229,6 +287,60 @@ impl Startup {
             since: [0.0; MAX_JOINTS],
             armed: [true; MAX_JOINTS],
             scale: [1.0; MAX_JOINTS],
+            factor: [0.0; MAX_JOINTS],
+            probing: [true; MAX_JOINTS],
+            cap: [1.0; MAX_JOINTS],
+            moving: [false; MAX_JOINTS],
+            still: [0.0; MAX_JOINTS],
+            g_probed: [0.0; MAX_JOINTS],
+        }
+    }
+
+    /// Joint `j` has come to rest (or the run starts, or its gravity load
+    /// grew): the dither grows again from nothing, the slips so far
+    /// forgotten.
+    fn begin_probe(&mut self, j: usize) {
+        self.probing[j] = true;
+        self.factor[j] = 0.0;
+        self.cap[j] = 1.0;
+        self.timer[j] = 0.0;
+        self.last_slip[j] = 0.0;
+        self.since[j] = 0.0;
+        self.armed[j] = true;
+    }
+
+    /// The probe's tick of joint `j` at speed `v`: whether it came to rest
+    /// (a new probe), the dither's growth, and a new probe once its gravity
+    /// load has grown.
+    #[inline]
+    fn probe(&mut self, j: usize, v: f64, dt: f64) {
+        let c = self.cfg;
+        if v.abs() > MOVING * c.latch_speed {
+            self.moving[j] = true;
+            self.still[j] = 0.0;
+        } else if self.moving[j] && self.dir[j] == 0.0 {
+            self.still[j] += dt;
+            if self.still[j] >= c.rest_time {
+                self.moving[j] = false;
+                self.begin_probe(j);
+            }
+        }
+        if self.probing[j] && !self.moving[j] {
+            self.factor[j] = if c.probe_time > 0.0 {
+                (self.factor[j] + dt / c.probe_time).min(self.cap[j])
+            } else {
+                self.cap[j]
+            };
+            if self.factor[j] >= self.cap[j] {
+                self.probing[j] = false;
+                self.g_probed[j] = self.gravity[j];
+            }
+        } else if self.dir[j] == 0.0
+            && !self.moving[j]
+            && self.gravity[j] > (1.0 + REPROBE_GROWTH) * self.g_probed[j]
+            && self.gravity[j] - self.g_probed[j] > 0.1 * self.level[j].0.min(self.level[j].1)
+        {
+            self.begin_probe(j);
         }
     }
 
@@ -256,6 +368,10 @@ impl Startup {
     #[inline]
     fn watch(&mut self, j: usize, v: f64, dt: f64, window: f64) {
         let c = self.cfg;
+        if self.moving[j] {
+            // not yet back at rest since it moved: nothing to watch
+            return;
+        }
         let s = if v > c.latch_speed {
             1.0
         } else if v < -c.latch_speed {
@@ -279,6 +395,17 @@ impl Startup {
         // a slip
         self.armed[j] = false;
         self.timer[j] = 0.0;
+        if self.probing[j] {
+            // while the dither grows: a torque the joint did not hold at
+            // this share (an error of the model's, or a hand already
+            // pushing); hold it with a margin, latch nothing
+            self.cap[j] = PROBE_CUT * self.factor[j];
+            self.factor[j] = self.cap[j];
+            self.probing[j] = false;
+            self.g_probed[j] = self.gravity[j];
+            self.since[j] = 0.0;
+            return;
+        }
         let recent = self.since[j] <= window;
         if recent && self.last_slip[j] == s {
             self.dir[j] = s;
@@ -320,17 +447,26 @@ impl Startup {
         let window = 1.5 / c.frequency;
         for j in 0..self.n {
             let v = qd[j];
+            self.probe(j, v, dt);
             if self.dir[j] == 0.0 {
                 self.watch(j, v, dt, window);
             } else if v * self.dir[j] < -c.latch_speed {
                 // it turned: back to the dither
                 self.dir[j] = 0.0;
                 self.timer[j] = 0.0;
+            } else if self.moving[j] && v.abs() < MOVING * c.latch_speed {
+                // it moved and now slows down: the hand stops or has let
+                // go; the latch has carried it through the start, and static
+                // friction is to stop it now (the dither grows again once it
+                // is at rest)
+                self.dir[j] = 0.0;
+                self.begin_probe(j);
             } else if v.abs() < c.latch_speed {
                 self.timer[j] += dt;
                 if self.timer[j] >= c.rest_time {
                     self.dir[j] = 0.0;
-                    self.timer[j] = 0.0;
+                    self.moving[j] = false;
+                    self.begin_probe(j);
                 }
             } else {
                 self.timer[j] = 0.0;
@@ -341,7 +477,7 @@ impl Startup {
             } else {
                 dither
             };
-            let a = self.scale[j] * if d >= 0.0 { pos } else { neg };
+            let a = self.scale[j] * self.factor[j] * if d >= 0.0 { pos } else { neg };
             if a > 0.0 {
                 tau[j] = (1.0 - sign.eval(v).abs()) * (a * d - unbalanced[j]);
             }
@@ -385,9 +521,83 @@ mod tests {
     use super::*;
     use zfd_core::Mode;
 
+    /// Joint 0 with Coulomb level 2, the dither at its level at once (no
+    /// probe: the latch's and the dither's mechanics alone).
     fn startup() -> Startup {
         let f = [JointFriction::new(0.0, 2.0)];
+        let cfg = StartupConfig {
+            probe_time: 0.0,
+            ..StartupConfig::on()
+        };
+        Startup::new(cfg, &f, &[Gains::for_mode(Mode::Full)])
+    }
+
+    /// The same with the default probe.
+    fn probed() -> Startup {
+        let f = [JointFriction::new(0.0, 2.0)];
         Startup::new(StartupConfig::on(), &f, &[Gains::for_mode(Mode::Full)])
+    }
+
+    /// The largest |start-up torque| of joint 0 over `ticks` at speed `v`.
+    fn peak(s: &mut Startup, v: f64, ticks: usize) -> f64 {
+        let mut qd = [0.0; MAX_JOINTS];
+        qd[0] = v;
+        let mut tau = [0.0; MAX_JOINTS];
+        let mut p = 0.0f64;
+        for _ in 0..ticks {
+            s.step(&qd, &ZERO, &SIGN, 1e-4, &mut tau);
+            p = p.max(tau[0].abs());
+        }
+        p
+    }
+
+    #[test]
+    fn the_dither_grows_over_the_probe_time_at_each_rest() {
+        let mut s = probed();
+        // the last crest of the first 0.1 s (at 0.09 s) is at 0.3 of the
+        // level; from 0.3 s on, the whole level
+        assert!((peak(&mut s, 0.0, 1000) - 0.6).abs() < 0.01);
+        peak(&mut s, 0.0, 2000);
+        assert!((peak(&mut s, 0.0, 400) - 2.0).abs() < 1e-6);
+        // moving, then 50 ms at rest: it starts again from nothing
+        peak(&mut s, 0.05, 100);
+        peak(&mut s, 0.0, 500);
+        assert!(peak(&mut s, 0.0, 200) < 0.2);
+    }
+
+    #[test]
+    fn a_slip_while_it_grows_caps_the_level_and_latches_nothing() {
+        let mut s = probed();
+        peak(&mut s, 0.0, 1500);
+        // a slip at half the level (seen after 5 ms one way): capped at 0.8
+        // of the share it had then
+        peak(&mut s, 3e-3, 60);
+        assert_eq!(s.dir[0], 0.0);
+        assert!(
+            (s.cap[0] - 0.8 * 1550.0 / 3000.0).abs() < 1e-3,
+            "{}",
+            s.cap[0]
+        );
+        let p = peak(&mut s, 0.0, 4000);
+        assert!((p - 2.0 * s.cap[0]).abs() < 1e-6, "{p}");
+    }
+
+    #[test]
+    fn a_grown_gravity_load_starts_a_new_probe() {
+        let mut s = probed();
+        let mut g = [0.0; MAX_JOINTS];
+        g[0] = 10.0;
+        s.set_gravity(&g);
+        peak(&mut s, 0.0, 3500);
+        assert!(!s.probing[0]);
+        g[0] = 12.0; // 20 %: not yet
+        s.set_gravity(&g);
+        peak(&mut s, 0.0, 10);
+        assert!(!s.probing[0]);
+        g[0] = 13.0; // 30 %
+        s.set_gravity(&g);
+        peak(&mut s, 0.0, 10);
+        assert!(s.probing[0] && s.factor[0] < 0.01);
     }
 
     const SIGN: SignModel = SignModel::Tanh {
