@@ -365,6 +365,20 @@ pub enum SimError {
         /// The largest diagonal entry it is compared with.
         scale: f64,
     },
+    /// The trace asked for would not fit in memory.
+    #[error("a trace of {ticks} ticks at decimate={decimate} would take {gb:.1} GB (at most {limit_gb:.0} GB are kept in memory): pass decimate={suggest} or more, or a shorter duration, or log the run to a file (zfd simulate --out)")]
+    TraceTooLarge {
+        /// Ticks of the run.
+        ticks: u64,
+        /// Every how many ticks the trace keeps.
+        decimate: u32,
+        /// What it would take \[GB\].
+        gb: f64,
+        /// The limit, [`TRACE_LIMIT_BYTES`] \[GB\].
+        limit_gb: f64,
+        /// The smallest decimation that fits.
+        suggest: u64,
+    },
     /// The simulated state became NaN or infinite.
     #[error("the simulation diverged at t = {t:.4} s: joint {joint}'s position or velocity is not finite (q = {q}, qd = {qd}); the run is stopped")]
     NonFinite {
@@ -387,7 +401,34 @@ pub fn check_start(cfg: &SimConfig) -> Result<(), SimError> {
     start(cfg).map(|_| ())
 }
 
+/// The most memory a run's trace may take \[bytes\]: 2 GB, a 150 s run
+/// with every tick kept. Above it a run refuses to start
+/// ([`SimError::TraceTooLarge`]) rather than reserve the memory (or grow
+/// into it) and fail late.
+pub const TRACE_LIMIT_BYTES: u64 = 2_000_000_000;
+
+fn check_trace_size(cfg: &SimConfig) -> Result<(), SimError> {
+    if cfg.trace_decimate == 0 || !(cfg.duration * cfg.rate_hz).is_finite() {
+        return Ok(());
+    }
+    let ticks = (cfg.duration * cfg.rate_hz).round().max(0.0) as u64;
+    let per = std::mem::size_of::<TickRecord>() as u64;
+    let bytes = (ticks / u64::from(cfg.trace_decimate) + 1).saturating_mul(per);
+    if bytes <= TRACE_LIMIT_BYTES {
+        return Ok(());
+    }
+    let fit = (TRACE_LIMIT_BYTES / per).saturating_sub(1).max(1);
+    Err(SimError::TraceTooLarge {
+        ticks,
+        decimate: cfg.trace_decimate,
+        gb: bytes as f64 / 1e9,
+        limit_gb: TRACE_LIMIT_BYTES as f64 / 1e9,
+        suggest: ticks.div_ceil(fit).max(u64::from(cfg.trace_decimate) + 1),
+    })
+}
+
 fn start(cfg: &SimConfig) -> Result<Scenario, SimError> {
+    check_trace_size(cfg)?;
     check_has_mass(&cfg.robot)?;
     let scen = Scenario::for_robot(cfg.scenario, &cfg.robot)?;
     check_inertia_at(&cfg.robot, &scen.q0)?;

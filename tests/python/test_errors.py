@@ -162,3 +162,16 @@ def test_bad_options():
         m.simulate([0.0, 1e-5], 0.0, 1.0, substeps=0)
     with pytest.raises(ValueError, match="initial_state"):
         m.simulate([0.0, 1e-5], 0.0, 1.0, initial_state={"x": 1.0})
+
+
+def test_a_trace_too_large_for_memory_is_refused_up_front():
+    # 600 s at every tick would be 16 GB of trace: refused before the run,
+    # with the decimation that fits; a decimated one of the same run starts
+    import time
+
+    t0 = time.perf_counter()
+    with pytest.raises(zfd.SimulationError, match=r"decimate=1 would take .* GB .* pass decimate=\d+ or more"):
+        zfd.simulate(duration=600)
+    assert time.perf_counter() - t0 < 1.0
+    tr = zfd.simulate("hold", duration=0.01, decimate=1)
+    assert len(tr) == 100
