@@ -143,6 +143,15 @@ pub enum OptionsError {
         /// What it must be.
         reason: &'static str,
     },
+    /// An option that only means something with another one, given
+    /// without it.
+    #[error("{what} needs {needs}")]
+    Needs {
+        /// The option given.
+        what: &'static str,
+        /// The option it needs.
+        needs: &'static str,
+    },
     /// A payload or tool refused (bad number, impossible inertia).
     #[error(transparent)]
     Payload(#[from] PayloadError),
@@ -341,6 +350,13 @@ impl SimOptions {
         cfg.tool.validate()?;
         cfg.trace_decimate = self.decimate;
         let a = self.startup_amplitude;
+        if !self.startup_comp && a != Self::default().startup_amplitude {
+            // an amplitude without the compensation would be ignored
+            return Err(OptionsError::Needs {
+                what: "startup_amplitude",
+                needs: "startup_comp (the start-up compensation is off)",
+            });
+        }
         if !(a.is_finite() && (0.0..=3.0).contains(&a)) {
             return Err(out_of_range(
                 "startup_amplitude",

@@ -147,6 +147,10 @@ def test_bad_options():
         zfd.simulate("hold", duration=0.01, substeps=0)
     with pytest.raises(ValueError, match="coulomb_gain must be >= 0"):
         zfd.simulate("hold", duration=0.01, coulomb_gain=-1)
+    with pytest.raises(ValueError, match="startup_amplitude needs startup_comp"):
+        zfd.simulate("hold", duration=0.01, startup_amplitude=0.5)
+    with pytest.raises(ValueError, match="startup_amplitude must be in"):
+        zfd.simulate("hold", duration=0.01, startup_comp=True, startup_amplitude=4)
     with pytest.raises(TypeError):
         zfd.simulate("hold", duration=0.01, no_such_option=1)
     with pytest.raises(OverflowError):
