@@ -64,7 +64,7 @@ pub use scenario::{
 };
 pub use sim::{
     check_config, check_start, run, JitterStats, RunOutput, SimConfig, SimError, SinkError,
-    Summary, TickSink, WARM_WINDOW,
+    Summary, TickSink, TRACE_LIMIT_BYTES, WARM_WINDOW,
 };
 pub use sweep::{
     csv_table, run_ordered, run_summaries, summary_row, Grid, GridError, GridRun, RunSpec,
