@@ -3,37 +3,27 @@
 //! What goes in the messages is `encode`'s; when they are written is the
 //! writer thread's (`writer`).
 
-use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::ffi::OsString;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-use mcap::records::{MessageHeader, Metadata};
-use mcap::{Attachment, Compression, McapError, WriteOptions, Writer};
+use mcap::McapError;
 
+use super::mcap_out::McapOut;
 use super::schema::{ChannelSpec, Kind};
 use super::URDF_ATTACHMENT;
-use super::{LogCompression, LogError, LogOptions, RUN_METADATA, SUMMARY_METADATA};
+use super::{LogError, LogOptions, RUN_METADATA, SUMMARY_METADATA};
 
 /// Target uncompressed chunk size \[bytes\] (about 1800 ticks of the paper
 /// arm with every channel at every tick): large against zstd's
 /// multi-threaded job size, so that little of the compression waits at a
 /// chunk's end.
-const CHUNK_SIZE: u64 = 8 << 20;
+const CHUNK_SIZE: usize = 8 << 20;
 
-/// zstd level: 1, the fastest non-negative level (the library default, 3,
-/// is about 4x slower on these logs for a 15 % smaller file). The negative
-/// ("fast") levels drop zstd's entropy coding of literals, which is what
-/// compresses the digits: level -3 saves a third of zstd's instructions
-/// (callgrind) but makes the file 1.7 times larger.
-const ZSTD_LEVEL: u32 = 1;
-
-/// zstd worker threads: 1 moves the compression off the writer thread, so
-/// that encoding and compression run side by side (zstd's multi-threaded
-/// output does not depend on timing, so files stay deterministic).
-const ZSTD_WORKERS: u32 = 1;
+/// The header's `library`.
+const LIBRARY: &str = concat!("zfd ", env!("CARGO_PKG_VERSION"));
 
 /// `<path>.partial`.
 pub(super) fn partial_path(path: &Path) -> PathBuf {
@@ -44,7 +34,7 @@ pub(super) fn partial_path(path: &Path) -> PathBuf {
 
 /// The log's file being written.
 pub(super) struct FileOut {
-    writer: Writer<BufWriter<File>>,
+    out: McapOut<BufWriter<File>>,
     partial: PathBuf,
     path: PathBuf,
     /// The MCAP channel id of each channel (by the logger's channel index).
@@ -55,7 +45,8 @@ impl FileOut {
     /// Creates `<path>.partial` and writes the header, the schemas and
     /// channels of `specs`, the URDF (attachment, and the message
     /// `description` on `/robot_description`) and the early `zfd.run`
-    /// record `run`, all at log time `start_ns`.
+    /// record `run`, all at log time `start_ns`, and flushes them (so that
+    /// a file that cannot be written fails here).
     pub(super) fn create(
         path: &Path,
         opts: LogOptions,
@@ -74,32 +65,36 @@ impl FileOut {
         })?;
         let mcap_err = |source| LogError::Mcap {
             path: partial.clone(),
-            source,
+            source: McapError::Io(source),
         };
-        let mut writer = open_mcap(file, opts).map_err(mcap_err)?;
-        let no_meta = BTreeMap::new();
+        let w = BufWriter::with_capacity(1 << 16, file);
+        let mut out = McapOut::new(w, LIBRARY, opts.compression, CHUNK_SIZE).map_err(mcap_err)?;
         let mut ids = Vec::with_capacity(specs.len());
         for c in specs {
-            let sid = writer
+            let sid = out
                 .add_schema(c.schema_name, c.schema_encoding, &c.schema)
                 .map_err(mcap_err)?;
-            let id = writer
-                .add_channel(sid, c.topic(), c.message_encoding, &no_meta)
+            let id = out
+                .add_channel(sid, c.topic(), c.message_encoding)
                 .map_err(mcap_err)?;
             ids.push(id);
         }
-        let desc = specs
-            .iter()
-            .position(|c| c.kind == Kind::RobotDescription)
-            .map_or(0, |k| ids[k]);
-        write_robot(&mut writer, urdf, desc, description, start_ns).map_err(mcap_err)?;
-        let early = Metadata {
-            name: RUN_METADATA.into(),
-            metadata: run,
-        };
-        writer.write_metadata(&early).map_err(mcap_err)?;
+        out.attachment(
+            start_ns,
+            start_ns,
+            URDF_ATTACHMENT,
+            "application/xml",
+            urdf.as_bytes(),
+        )
+        .map_err(mcap_err)?;
+        if let Some(k) = specs.iter().position(|c| c.kind == Kind::RobotDescription) {
+            out.message(ids[k], 0, start_ns, start_ns, description)
+                .map_err(mcap_err)?;
+        }
+        out.metadata(RUN_METADATA, &run).map_err(mcap_err)?;
+        out.flush().map_err(mcap_err)?;
         Ok(Self {
-            writer,
+            out,
             partial,
             path: path.to_path_buf(),
             ids,
@@ -119,13 +114,9 @@ impl FileOut {
         ns: u64,
         msg: &[u8],
     ) -> Result<(), McapError> {
-        let header = MessageHeader {
-            channel_id: self.ids[k],
-            sequence,
-            log_time: ns,
-            publish_time: ns,
-        };
-        self.writer.write_to_known_channel(&header, msg)
+        self.out
+            .message(self.ids[k], sequence, ns, ns, msg)
+            .map_err(McapError::Io)
     }
 
     /// Writes the metadata `zfd.run` (`run`) and `zfd.summary`, ends the
@@ -138,86 +129,28 @@ impl FileOut {
         let partial = self.partial.clone();
         let mcap_err = |source| LogError::Mcap {
             path: partial.clone(),
-            source,
+            source: McapError::Io(source),
         };
-        let run = Metadata {
-            name: RUN_METADATA.into(),
-            metadata: run,
-        };
-        self.writer.write_metadata(&run).map_err(mcap_err)?;
+        self.out.metadata(RUN_METADATA, &run).map_err(mcap_err)?;
         if let Some(json) = summary_json {
             let mut metadata = BTreeMap::new();
             metadata.insert("json".to_string(), json.to_string());
-            self.writer
-                .write_metadata(&Metadata {
-                    name: SUMMARY_METADATA.into(),
-                    metadata,
-                })
+            self.out
+                .metadata(SUMMARY_METADATA, &metadata)
                 .map_err(mcap_err)?;
         }
-        self.writer.finish().map_err(mcap_err)?;
-        let FileOut {
-            writer,
-            partial,
-            path,
-            ..
-        } = self;
+        let FileOut { out, path, .. } = self;
+        let (w, bytes) = out.finish().map_err(mcap_err)?;
         let io_err = |p: &Path| {
             let p = p.to_path_buf();
             move |source| LogError::Io { path: p, source }
         };
-        let file = writer
-            .into_inner()
+        let file = w
             .into_inner()
             .map_err(|e| e.into_error())
             .map_err(io_err(&partial))?;
-        let bytes = file.metadata().map_err(io_err(&partial))?.len();
         drop(file);
         std::fs::rename(&partial, &path).map_err(io_err(&path))?;
         Ok((path, bytes))
     }
-}
-
-/// The MCAP writer on `file`: header written, chunks as set above.
-fn open_mcap(file: File, opts: LogOptions) -> Result<Writer<BufWriter<File>>, McapError> {
-    let compression = match opts.compression {
-        LogCompression::Lz4 => Some(Compression::Lz4),
-        LogCompression::Zstd => Some(Compression::Zstd),
-        LogCompression::None => None,
-    };
-    WriteOptions::new()
-        .compression(compression)
-        .chunk_size(Some(CHUNK_SIZE))
-        .compression_level(ZSTD_LEVEL)
-        .compression_threads(ZSTD_WORKERS)
-        .library(concat!("zfd ", env!("CARGO_PKG_VERSION"), " (mcap-rs)"))
-        .create(BufWriter::with_capacity(1 << 16, file))
-}
-
-/// The URDF: attachment `robot.urdf`, and the one message of
-/// `/robot_description` (channel `desc`, encoded in `description`) at the
-/// run's start.
-fn write_robot(
-    writer: &mut Writer<BufWriter<File>>,
-    urdf: &str,
-    desc: u16,
-    description: &[u8],
-    start_ns: u64,
-) -> Result<(), McapError> {
-    writer.attach(&Attachment {
-        log_time: start_ns,
-        create_time: start_ns,
-        name: URDF_ATTACHMENT.into(),
-        media_type: "application/xml".into(),
-        data: Cow::Borrowed(urdf.as_bytes()),
-    })?;
-    writer.write_to_known_channel(
-        &MessageHeader {
-            channel_id: desc,
-            sequence: 0,
-            log_time: start_ns,
-            publish_time: start_ns,
-        },
-        description,
-    )
 }

@@ -3,6 +3,9 @@
 //!
 //! * `writer`: the logger, its writer thread and the file's life
 //!   (`.partial`, metadata, rename).
+//! * `file` and `mcap_out`: the file's records, and the MCAP writer that
+//!   lays them out in chunks (zfd's own, faster than the `mcap` crate's on
+//!   the writer thread's hot path).
 //! * `schema`: what the messages are: each channel's schema and the
 //!   encoding of a tick's record into its messages (the one place a change
 //!   of message encoding touches on the writing side).
@@ -13,6 +16,7 @@
 mod encode;
 mod file;
 pub mod live;
+mod mcap_out;
 pub mod proto;
 mod reader;
 mod recover;
