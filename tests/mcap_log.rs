@@ -670,9 +670,7 @@ fn logger_moves_between_threads_and_loses_nothing() {
 
 /// A disk that refuses the first writes (`/dev/full` behind the `.partial`
 /// name) gives a typed error naming the file, no panic, and no log file.
-/// (A failure later, on the writer thread, is returned the same way by the
-/// next `log` or by `finish`; the MCAP writer seeks, so a pipe cannot stand
-/// in for a disk that fills up half-way.)
+/// (A failure later, on the writer thread: the next test.)
 #[cfg(target_os = "linux")]
 #[test]
 fn a_full_disk_is_a_typed_error() {
@@ -687,6 +685,152 @@ fn a_full_disk_is_a_typed_error() {
     );
     assert!(e.to_string().contains("full.mcap"), "{e}");
     assert!(!path.exists());
+}
+
+/// A file whose writes start failing half-way, on the writer thread (a
+/// pipe behind the `.partial` name, its reader gone after 1 MB: the writer
+/// only writes forwards, so a pipe can stand in for a disk that fills up):
+/// `log` returns the typed error naming the `.partial` file, then every
+/// call fails; no panic, and no file at the final name.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_write_failing_half_way_is_a_typed_error() {
+    use std::io::Read as _;
+    let dir = tmp_dir("pipe");
+    let path = dir.join("pipe.mcap");
+    let partial = dir.join("pipe.mcap.partial");
+    let made = std::process::Command::new("mkfifo").arg(&partial).status();
+    assert!(made.unwrap().success());
+    let reader = std::thread::spawn({
+        let partial = partial.clone();
+        move || {
+            let mut f = std::fs::File::open(partial).unwrap();
+            let mut buf = vec![0; 1 << 20];
+            let mut got = 0;
+            while got < buf.len() {
+                match f.read(&mut buf[got..]).unwrap() {
+                    0 => break,
+                    n => got += n,
+                }
+            }
+            got
+        }
+    });
+    let robot = Robot::paper_arm();
+    let mut log = McapLogger::create(&path, &robot, &info(), every_tick()).unwrap();
+    let recs = synth(&robot, 100);
+    // every tick: a chunk (about 2 MB of lz4) every 1800 ticks or so
+    let e = (0..20_000u64)
+        .find_map(|k| {
+            let mut r = recs[(k % 100) as usize];
+            r.tick = k;
+            log.log(&r).err()
+        })
+        .expect("the writes fail once the reader is gone");
+    assert_eq!(reader.join().unwrap(), 1 << 20);
+    match &e {
+        LogError::Mcap { path: p, source } => {
+            assert_eq!(p, &partial);
+            let io = std::error::Error::source(source)
+                .and_then(|s| s.downcast_ref::<std::io::Error>())
+                .expect("an I/O error");
+            assert_eq!(io.kind(), std::io::ErrorKind::BrokenPipe, "{io}");
+        }
+        other => panic!("expected LogError::Mcap, got {other:?}"),
+    }
+    assert!(e.to_string().contains("pipe.mcap.partial"), "{e}");
+    assert!(matches!(log.log(&recs[0]), Err(LogError::Finished)));
+    assert!(log.finish(None).is_err());
+    assert!(!path.exists());
+}
+
+/// Every compression through the logger, 10 000 ticks in several 8 MiB chunks: the `mcap`
+/// crate's strictest reading (every CRC), its summary (counts, the chunk
+/// indexes against the chunks in the file, the layout: the schemas' chunk,
+/// the description's, then the ticks'), every message in order, and
+/// `read_log` back to the records.
+#[test]
+fn every_compression_reads_back_with_the_mcap_crate() {
+    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let robot = Robot::paper_arm();
+    let dir = tmp_dir("compressions");
+    let recs = synth(&robot, 10_000);
+    for (compression, name) in [
+        (LogCompression::Lz4, "lz4"),
+        (LogCompression::Zstd, "zstd"),
+        (LogCompression::None, ""),
+    ] {
+        let path = dir.join(format!("{compression:?}.mcap"));
+        let opts = LogOptions {
+            compression,
+            ..every_tick()
+        };
+        let stats = write(&path, &robot, &recs, opts);
+        let data = std::fs::read(&path).unwrap();
+        assert_eq!(stats.bytes, data.len() as u64, "{name}");
+
+        let mut reader = LinearReader::new_with_options(
+            LinearReaderOptions::default()
+                .with_prevalidate_chunk_crcs(true)
+                .with_validate_data_section_crc(true)
+                .with_validate_summary_section_crc(true)
+                .with_check_finishes_after_end_magic(true),
+        );
+        let mut rest = &data[..];
+        let mut messages = 0;
+        while let Some(event) = reader.next_event() {
+            match event.unwrap() {
+                LinearReadEvent::ReadRequest(need) => {
+                    let n = need.min(rest.len());
+                    reader.insert(n).copy_from_slice(&rest[..n]);
+                    reader.notify_read(n);
+                    rest = &rest[n..];
+                }
+                LinearReadEvent::Record { opcode, .. } => {
+                    messages += u64::from(opcode == mcap::records::op::MESSAGE);
+                }
+            }
+        }
+
+        assert_eq!(messages, stats.messages, "{name}");
+        let chunks = mcap::read::LinearReader::new(&data)
+            .unwrap()
+            .filter(|r| matches!(r, Ok(mcap::records::Record::Chunk { .. })))
+            .count();
+        let summary = mcap::Summary::read(&data).unwrap().expect("summary");
+        let s = summary.stats.as_ref().unwrap();
+        assert_eq!(s.message_count, stats.messages, "{name}");
+        assert_eq!((s.schema_count, s.channel_count), (7, 7), "{name}");
+        assert_eq!((s.attachment_count, s.metadata_count), (1, 3), "{name}");
+        // the schemas' chunk, the description's, 10 000 ticks in 8 MiB chunks
+        assert!(s.chunk_count >= 4, "{name}: {} chunks", s.chunk_count);
+        assert_eq!(s.chunk_count as usize, chunks, "{name}");
+        let mut starts: Vec<u64> = summary
+            .chunk_indexes
+            .iter()
+            .map(|c| c.chunk_start_offset)
+            .collect();
+        starts.sort();
+        assert_eq!(starts.len(), chunks, "{name}");
+        for c in &summary.chunk_indexes {
+            assert_eq!(c.compression, name);
+            assert!(c.uncompressed_size <= (8 << 20) + 4096, "{name}");
+        }
+        let by_start = |k: usize| {
+            let start = starts[k];
+            let c = summary
+                .chunk_indexes
+                .iter()
+                .find(|c| c.chunk_start_offset == start);
+            c.unwrap().clone()
+        };
+        assert!(by_start(0).message_index_offsets.is_empty(), "{name}");
+        assert_eq!(by_start(1).message_index_offsets.len(), 1, "{name}");
+        assert_eq!(by_start(2).message_index_offsets.len(), 6, "{name}");
+        let streamed = mcap::MessageStream::new(&data).unwrap();
+        assert_eq!(streamed.map(Result::unwrap).count() as u64, stats.messages);
+        assert_eq!(read_log(&path).unwrap().records, recs, "{name}");
+    }
 }
 
 /// A log that cannot be created (here: its directory is missing) is reported

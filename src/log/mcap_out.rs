@@ -438,8 +438,8 @@ impl<W: Write> McapOut<W> {
         let mut crc = crc32fast::Hasher::new();
         crc.update(records);
         let uncompressed_crc = crc.clone().finalize();
+        // empty but for zstd's output so far
         let compressed = &mut self.compressed;
-        compressed.clear();
         let uncompressed = matches!(self.compressor, Compressor::None);
         let (compression, data): (&str, &[u8]) = match &mut self.compressor {
             Compressor::None => ("", records),
@@ -519,6 +519,7 @@ impl<W: Write> McapOut<W> {
         })?;
         self.chunks += 1;
         self.records.clear();
+        self.compressed.clear();
         Ok(())
     }
 

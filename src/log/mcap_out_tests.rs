@@ -70,19 +70,19 @@ fn write<W: Write>(
 }
 
 /// Every record of `data` through the `mcap` crate's strictest linear
-/// reader (chunk, data section and summary CRCs, nothing after the end
-/// magic): the opcodes in file order and the chunks' compressions.
+/// reader (every chunk decompressed and its CRC checked, the data section's
+/// and the summary's CRCs, nothing after the end magic), the chunks' inner
+/// records included: their opcodes in file order; and the chunks'
+/// compressions.
 fn strict_records(data: &[u8]) -> (Vec<u8>, Vec<String>) {
     let mut reader = LinearReader::new_with_options(
         LinearReaderOptions::default()
-            .with_emit_chunks(true)
-            .with_validate_chunk_crcs(true)
             .with_prevalidate_chunk_crcs(true)
             .with_validate_data_section_crc(true)
             .with_validate_summary_section_crc(true)
             .with_check_finishes_after_end_magic(true),
     );
-    let (mut opcodes, mut compressions) = (Vec::new(), Vec::new());
+    let mut opcodes = Vec::new();
     let mut rest = data;
     while let Some(event) = reader.next_event() {
         match event.unwrap() {
@@ -92,16 +92,16 @@ fn strict_records(data: &[u8]) -> (Vec<u8>, Vec<String>) {
                 reader.notify_read(n);
                 rest = &rest[n..];
             }
-            LinearReadEvent::Record { data, opcode } => {
-                if let mcap::records::Record::Chunk { header, .. } =
-                    mcap::parse_record(opcode, data).unwrap()
-                {
-                    compressions.push(header.compression);
-                }
-                opcodes.push(opcode);
-            }
+            LinearReadEvent::Record { opcode, .. } => opcodes.push(opcode),
         }
     }
+    let compressions = mcap::read::LinearReader::new(data)
+        .unwrap()
+        .filter_map(|r| match r.unwrap() {
+            mcap::records::Record::Chunk { header, .. } => Some(header.compression),
+            _ => None,
+        })
+        .collect();
     (opcodes, compressions)
 }
 
@@ -118,6 +118,10 @@ fn every_compression_reads_back_with_the_mcap_crate() {
         assert!(compressions.iter().all(|c| c == name), "{name}");
         assert_eq!(opcodes.first(), Some(&0x01), "{name}: the header first");
         assert_eq!(opcodes.last(), Some(&0x02), "{name}: the footer last");
+        let count = |op| opcodes.iter().filter(|&&o| o == op).count();
+        // every message, and the schemas and channels in the first chunk and
+        // again in the summary
+        assert_eq!((count(0x05), count(0x03), count(0x04)), (msgs.len(), 4, 6));
 
         let summary = mcap::Summary::read(&data).unwrap().expect("a summary");
         let stats = summary.stats.as_ref().expect("statistics");
@@ -182,6 +186,23 @@ fn every_compression_reads_back_with_the_mcap_crate() {
         assert_eq!(meta.len(), 2);
         let last = mcap::read::metadata(&data, &meta[1]).unwrap();
         assert_eq!(last.metadata["status"], "complete");
+    }
+}
+
+/// Chunks larger than zstd's feed: what zstd compressed while the chunk
+/// filled is kept (every compression, for the same messages).
+#[test]
+fn chunks_larger_than_a_feed_read_back() {
+    let msgs = messages(60_000);
+    for (compression, name) in COMPRESSIONS {
+        let (data, _) = write(Vec::new(), compression, 3 << 20, &msgs).unwrap();
+        let (opcodes, compressions) = strict_records(&data);
+        assert!(compressions.len() >= 4, "{name}: {compressions:?}");
+        let messages = opcodes.iter().filter(|&&o| o == 0x05).count();
+        assert_eq!(messages, msgs.len(), "{name}");
+        let read = mcap::MessageStream::new(&data).unwrap();
+        let same = read.zip(&msgs).all(|(m, w)| m.unwrap().data[..] == w.4[..]);
+        assert!(same, "{name}");
     }
 }
 
