@@ -15,6 +15,8 @@ from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
+from mcap.records import Chunk, Message
+from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap_protobuf.decoder import DecoderFactory
 
 REPO = Path(__file__).resolve().parents[2]
@@ -232,6 +234,35 @@ def test_json_format(tmp_path):
             v = json.loads(m.data)
             if channel.topic == "/joint_states":
                 assert {"name", "position", "velocity", "effort"} <= set(v["joints"][0])
+
+
+@pytest.mark.parametrize("compression", ["lz4", "zstd", "none"])
+def test_several_chunks_with_every_crc(tmp_path, compression):
+    """Every channel at every tick for 2 s (several 8 MiB chunks), each
+    compression: the stream reader checks every chunk's CRC and the data
+    section's; the summary's counts and chunk indexes match what the file
+    holds; the seeking reader (chunk CRCs too) yields every message."""
+    out = tmp_path / "run.mcap"
+    simulate(
+        out, "--duration", "2", "--diag-rate", "all", "--tf-rate", "10000",
+        "--compression", compression, "--log-start", "2026-01-01T00:00:00Z",
+    )
+    chunks, messages = [], 0
+    for r in StreamReader(str(out), validate_crcs=True, emit_chunks=True).records:
+        if isinstance(r, Chunk):
+            chunks.append(r)
+            messages += sum(isinstance(c, Message) for c in breakup_chunk(r, validate_crc=True))
+    assert len(chunks) >= 4, "the schemas' chunk, the description's, 20 000 ticks"
+    assert {c.compression for c in chunks} == {"" if compression == "none" else compression}
+    with open(out, "rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        summary = reader.get_summary()
+        assert summary.statistics.message_count == messages == 1 + 6 * 20_000
+        assert summary.statistics.chunk_count == len(summary.chunk_indexes) == len(chunks)
+        starts = sorted(i.chunk_start_offset for i in summary.chunk_indexes)
+        assert all(i.compression == chunks[0].compression for i in summary.chunk_indexes)
+        assert len(set(starts)) == len(chunks)
+        assert sum(1 for _ in reader.iter_messages()) == messages
 
 
 def test_default_size_of_a_10_s_run(tmp_path):
