@@ -87,14 +87,21 @@ const ZSTD_WORKERS: u32 = 1;
 /// chunk, so that zstd's worker has its jobs early.
 const ZSTD_FEED: usize = 1 << 20;
 
-/// lz4 frame: blocks of 4 MB (a chunk of 8 MiB is compressed in three
-/// `LZ4F_compressUpdate` calls), linked (as the `mcap` crate's), no block
-/// checksum (the chunk's CRC covers the data; some MCAP readers mishandle
-/// it), the frame's content checksum kept (measured: it costs nothing once
-/// it is one call per block).
+/// lz4 frame blocks: 4 MB, linked (as the `mcap` crate's), so that a chunk
+/// of 8 MiB is compressed in three `LZ4F_compressUpdate` calls. Measured
+/// with every channel at every tick (`log/record_all_channels/paper-arm`,
+/// no content checksum): 64 kB blocks, LZ4F's default, took 6.7-7.0 us a
+/// tick against 5.2-6.1 us (each block saves its 64 kB dictionary).
 const LZ4_BLOCK: BlockSize = BlockSize::Max4MB;
-/// The lz4 frame's content checksum (see [`LZ4_BLOCK`]).
-const LZ4_CONTENT_CHECKSUM: ContentChecksum = ContentChecksum::ChecksumEnabled;
+
+/// No lz4 content checksum (XXH32 over every uncompressed byte), nor block
+/// checksums: the chunk's CRC covers the same bytes (`zfd log recover` and
+/// the readers that validate check it), and the content checksum cost 1.5-2.4
+/// us of the writer's tick even as one call per block (7.6 us with it, 5.2-6.1
+/// without, in the bench above: XXH32 was 16 % of the profile). The frame
+/// format makes both optional; MCAP's readers (the `mcap` crate, Python's
+/// `lz4.frame`, Foxglove's) read either.
+const LZ4_CONTENT_CHECKSUM: ContentChecksum = ContentChecksum::NoChecksum;
 
 /// A schema as written (its id is its index + 1).
 struct Schema {
