@@ -103,6 +103,13 @@ const LZ4_BLOCK: BlockSize = BlockSize::Max4MB;
 /// `lz4.frame`, Foxglove's) read either.
 const LZ4_CONTENT_CHECKSUM: ContentChecksum = ContentChecksum::NoChecksum;
 
+/// The largest write to the file \[bytes\] (the `mcap` crate's writes were
+/// no larger, through the same 64 kB buffer). A whole chunk in one write
+/// (8 MiB uncompressed) made the kernel's page-cache allocation cost
+/// 0.1-0.6 s more system time per 10 s run with every channel at every tick
+/// on the project's (virtual) machine, in 3 runs of 5; in pieces, none.
+const WRITE_PIECE: usize = 1 << 16;
+
 /// A schema as written (its id is its index + 1).
 struct Schema {
     name: String,
@@ -605,7 +612,7 @@ impl<W: Write> McapOut<W> {
 impl<W: Write> Counted<W> {
     /// Writes `bytes`, counted and in the CRC.
     fn put(&mut self, bytes: &[u8]) -> io::Result<()> {
-        self.w.write_all(bytes)?;
+        write_pieces(&mut self.w, bytes)?;
         self.crc.update(bytes);
         self.pos += bytes.len() as u64;
         Ok(())
@@ -613,11 +620,18 @@ impl<W: Write> Counted<W> {
 
     /// Writes `bytes`, whose CRC `hashed` has computed already.
     fn put_hashed(&mut self, bytes: &[u8], hashed: &crc32fast::Hasher) -> io::Result<()> {
-        self.w.write_all(bytes)?;
+        write_pieces(&mut self.w, bytes)?;
         self.crc.combine(hashed);
         self.pos += bytes.len() as u64;
         Ok(())
     }
+}
+
+/// `bytes` written to `w` in pieces of [`WRITE_PIECE`] bytes at most.
+fn write_pieces(w: &mut impl Write, bytes: &[u8]) -> io::Result<()> {
+    bytes
+        .chunks(WRITE_PIECE)
+        .try_for_each(|piece| w.write_all(piece))
 }
 
 impl Zstd {
