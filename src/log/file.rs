@@ -16,10 +16,10 @@ use super::schema::{ChannelSpec, Kind};
 use super::URDF_ATTACHMENT;
 use super::{LogError, LogOptions, RUN_METADATA, SUMMARY_METADATA};
 
-/// Target uncompressed chunk size \[bytes\] (about 1800 ticks of the paper
-/// arm with every channel at every tick): large against zstd's
-/// multi-threaded job size, so that little of the compression waits at a
-/// chunk's end.
+/// Target uncompressed chunk size \[bytes\] (about 4400 ticks of the paper
+/// arm with every channel at every tick, 1.9 kB a tick): large against
+/// zstd's multi-threaded job size, so that little of the compression waits
+/// at a chunk's end.
 const CHUNK_SIZE: usize = 8 << 20;
 
 /// The header's `library`.

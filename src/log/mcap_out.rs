@@ -1,17 +1,25 @@
 //! The log's MCAP writer: [`McapOut`], hand-written for zfd's logs instead
 //! of the `mcap` crate's `Writer` because it is measurably faster on the
-//! writer thread's hot path.
+//! writer thread's hot path. With every channel at every tick (six messages
+//! a tick, lz4), on the project's 2-core machine (2026-12-24; the median of
+//! 12 to 14 criterion runs of each writer, the two alternating):
 //!
-//! With every channel at every tick (six messages a tick, lz4), the `mcap`
-//! crate (0.26) took 5.8-6.9 us per tick of the writer thread
-//! (`log/record_all_channels/paper-arm`), 2.6 us of them in lz4: it hands
-//! each message record to lz4's frame encoder in seven small writes, so 42
-//! `LZ4F_compressUpdate` calls a tick, each with its bound computation and
-//! content-checksum update, and `loop/tick_logging/paper-arm` was 2.33x
-//! `loop/tick/paper-arm`. Here a chunk's records are laid out in one
-//! reused buffer, the message index entries kept as they go, and the chunk
-//! is compressed at its end in one call; docs/logs.md has the figures
-//! after (the writer thread's tick, the loop's ratio, the file sizes).
+//! | | `mcap` 0.26 `Writer` | `McapOut` |
+//! | --- | ---: | ---: |
+//! | `log/record_all_channels/paper-arm` (the writer thread's tick) | 7.9 us | 5.6 us (0.66 of the other's, run for run) |
+//! | `log/record_all_channels_uncompressed/paper-arm` | 4.3 us | 3.9 us |
+//! | `loop/tick_logging/paper-arm` over `loop/tick/paper-arm` in one run (the goal: at most 2) | 2.3 | 1.8 (at most 2 in 12 runs of 14) |
+//!
+//! The crate hands each message record to lz4's frame encoder in seven
+//! small writes (42 `LZ4F_compressUpdate` calls a tick) and keeps the
+//! frame's content checksum (XXH32 over every byte); no public API of it
+//! buffers the writes or takes a chunk built elsewhere. Here a chunk's
+//! records are laid out in one reused buffer, the message index entries
+//! kept as they go, and the chunk's CRC and compression are one call each
+//! at its end, without the content checksum, which the chunk's CRC makes
+//! redundant and which was most of the gain ([`LZ4_CONTENT_CHECKSUM`]).
+//! docs/logs.md has the rest (file sizes, the CLI's run times, what was
+//! tried).
 //!
 //! What it writes (<https://mcap.dev/spec>): the magic and the header; the
 //! schemas, channels and messages in chunks (lz4 frame, zstd or none) of

@@ -101,14 +101,16 @@ struct Inner {
 /// ([`McapLogger::dropped`], the metadata's `dropped_ticks`), or with
 /// [`WhenFull::Wait`] waits for room. A writer thread, started by [`create`](Self::create), takes
 /// the records in order, computes the `/tf` poses when `/tf` is due, encodes
-/// the messages (prost) and hands them to the `mcap` writer, which
-/// compresses the chunks (lz4 on that thread; zstd on one more thread of its
-/// own). The output depends only on the records and the start, never on the
-/// timing of the threads. With every channel at every tick, the writer
-/// thread takes about 5.8 us per tick on the project's machine, 2.6 us of
-/// them in lz4 (`log/record_all_channels/paper-arm`; 3.2 us uncompressed),
-/// against the loop's 2.7 us tick: `loop/tick_logging/paper-arm` is about
-/// 6.3 us, writer-bound. See docs/logs.md for sizes and why.
+/// the messages (prost) and hands them to the file's MCAP writer (zfd's
+/// own, faster than the `mcap` crate's here), which lays each chunk out in
+/// one buffer and compresses it at its end in one call (lz4 on that thread;
+/// zstd on one more thread of its own). The output depends only on the
+/// records and the start, never on the timing of the threads. With every
+/// channel at every tick, the writer thread takes about 5.6 us per tick on
+/// the project's machine (`log/record_all_channels/paper-arm`; 3.9 us
+/// uncompressed), against the loop's 3-4 us tick:
+/// `loop/tick_logging/paper-arm` is about 1.8 times `loop/tick/paper-arm`,
+/// writer-bound. See docs/logs.md for sizes and why.
 ///
 /// # Example
 ///
