@@ -106,16 +106,17 @@ const LZ4_BLOCK: BlockSize = BlockSize::Max4MB;
 /// checksums: the chunk's CRC covers the same bytes (`zfd log recover` and
 /// the readers that validate check it), and the content checksum cost 1.5-2.4
 /// us of the writer's tick even as one call per block (7.6 us with it, 5.2-6.1
-/// without, in the bench above: XXH32 was 16 % of the profile). The frame
-/// format makes both optional; MCAP's readers (the `mcap` crate, Python's
-/// `lz4.frame`, Foxglove's) read either.
+/// without, in the bench above: XXH32 was 16 % of the profile). The LZ4
+/// frame format makes both optional (the frame's header says which are
+/// there), so any frame decoder reads the frames; the tests read them with
+/// the `mcap` crate and with Python's `mcap` (`lz4.frame`).
 const LZ4_CONTENT_CHECKSUM: ContentChecksum = ContentChecksum::NoChecksum;
 
 /// The largest write to the file \[bytes\] (the `mcap` crate's writes were
 /// no larger, through the same 64 kB buffer). A whole chunk in one write
 /// (8 MiB uncompressed) made the kernel's page-cache allocation cost
 /// 0.1-0.6 s more system time per 10 s run with every channel at every tick
-/// on the project's (virtual) machine, in 3 runs of 5; in pieces, none.
+/// on the project's (virtual) machine, in 3 runs of 5; in pieces, in none.
 const WRITE_PIECE: usize = 1 << 16;
 
 /// A schema as written (its id is its index + 1).
