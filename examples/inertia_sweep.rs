@@ -21,33 +21,11 @@
 //! verdict: `stable` when the free joints stay within 0.05 rad (about
 //! 3 deg), the release drifts at most 0.05 rad and nothing stops the run.
 
-use std::path::Path;
-
 use zfd::{run, EstimatorKind, ScenarioKind, SimConfig};
-use zfd_core::{DrivesFile, Mode, Robot};
+use zfd_core::Mode;
 
-fn robot(name: &str) -> Robot {
-    let data = |f: &str| {
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("tests/data")
-            .join(f)
-    };
-    match name {
-        "ur10" => Robot::from_urdf_file(data("ur10_robot.urdf"))
-            .unwrap()
-            .with_drives_file(&DrivesFile::from_file(data("ur10.drives.json")).unwrap())
-            .unwrap(),
-        "panda" => {
-            let lock = [("panda_finger_joint1", 0.0), ("panda_finger_joint2", 0.0)];
-            Robot::from_urdf_file_locked(data("panda.urdf"), &lock)
-                .unwrap()
-                .with_auto_drives()
-                .unwrap()
-                .0
-        }
-        _ => Robot::paper_arm(),
-    }
-}
+mod common;
+use common::robot;
 
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();

@@ -16,33 +16,11 @@
 //! `on` is `--startup-comp` (the default here), `off` without it,
 //! `no-probe` with the dither at its level at once (`probe_time` 0).
 
-use std::path::Path;
-
 use zfd::{run, ScenarioKind, SimConfig, StartupConfig};
-use zfd_core::{DrivesFile, Mode, Robot};
+use zfd_core::Mode;
 
-fn robot(name: &str) -> Robot {
-    let data = |f: &str| {
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("tests/data")
-            .join(f)
-    };
-    match name {
-        "UR10" => Robot::from_urdf_file(data("ur10_robot.urdf"))
-            .unwrap()
-            .with_drives_file(&DrivesFile::from_file(data("ur10.drives.json")).unwrap())
-            .unwrap(),
-        "Panda" => {
-            let lock = [("panda_finger_joint1", 0.0), ("panda_finger_joint2", 0.0)];
-            Robot::from_urdf_file_locked(data("panda.urdf"), &lock)
-                .unwrap()
-                .with_auto_drives()
-                .unwrap()
-                .0
-        }
-        _ => Robot::paper_arm(),
-    }
-}
+mod common;
+use common::robot;
 
 /// A wrong model: masses scaled, or (below 0.9) the true friction.
 #[derive(Clone, Copy)]
