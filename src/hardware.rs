@@ -42,6 +42,10 @@ pub trait PlantTruth {
     /// Whether the operator holds the guiding button from the next
     /// [`Hardware::read`] on.
     fn set_guide_button(&mut self, pressed: bool);
+    /// Whether the operator's hand holds the arm from the next
+    /// [`Hardware::write`] on: while it does, the joints it drives carry
+    /// the inertia of the operator's arm ([`PlantOptions::hand_inertia`]).
+    fn set_hand_held(&mut self, held: bool);
     /// The true friction's thermal factor per joint (1: cold), when the
     /// plant has a thermal model (default: `None`).
     fn friction_factors(&self) -> Option<Vec<f64>> {
@@ -134,6 +138,11 @@ pub struct PlantOptions {
     /// torque set-points ([`DriveMode::Torque`]) \[Hz\]: a whole multiple
     /// of the control rate (default 20 kHz, two drive periods per 100 us).
     pub drive_loop_hz: f64,
+    /// The inertia of the operator's own arm about each joint its hand
+    /// drives, carried by that joint while the hand holds it
+    /// ([`PlantTruth::set_hand_held`]) \[kg*m^2\]; zeros (the default): a
+    /// massless hand.
+    pub hand_inertia: JointArray,
 }
 
 impl Default for PlantOptions {
@@ -151,6 +160,7 @@ impl Default for PlantOptions {
             effects: FrictionEffects::default(),
             seed: 0,
             drive_loop_hz: DEFAULT_DRIVE_LOOP_HZ,
+            hand_inertia: [0.0; MAX_JOINTS],
         }
     }
 }
@@ -168,6 +178,10 @@ impl Default for PlantOptions {
 #[derive(Clone, Debug)]
 pub struct VirtualHardware {
     robot: Robot,
+    /// The true arm with the operator's arm's inertia on the joints the
+    /// hand drives (`None`: a massless hand), the plant while `hand_held`.
+    held_robot: Option<Robot>,
+    hand_held: bool,
     ws: Workspace,
     motors: Vec<Pmsm>,
     /// The true friction, cold, its temperatures and load term.
@@ -300,6 +314,7 @@ impl VirtualHardware {
         if !opts.mismatch.payload.is_none() {
             robot = robot.with_payload(&opts.mismatch.payload)?;
         }
+        let held_robot = with_hand_inertia(&robot, &opts.hand_inertia)?;
         let friction = true_friction(model, &opts, &mut rng);
         let mut motors = Vec::with_capacity(n);
         for j in 0..n {
@@ -346,6 +361,8 @@ impl VirtualHardware {
         Ok(Self {
             ws,
             robot,
+            held_robot,
+            hand_held: false,
             motors,
             friction,
             friction_eval,
@@ -490,7 +507,11 @@ impl VirtualHardware {
             }
             tau[j] = t;
         }
-        match forward_dynamics_armature(&self.robot, &mut self.ws, &q[..n], &qd[..n], &tau[..n]) {
+        let robot = match &self.held_robot {
+            Some(held) if self.hand_held => held,
+            _ => &self.robot,
+        };
+        match forward_dynamics_armature(robot, &mut self.ws, &q[..n], &qd[..n], &tau[..n]) {
             Ok(qdd) => {
                 for j in 0..n {
                     out[0][j] = qd[j];
@@ -708,6 +729,11 @@ impl PlantTruth for VirtualHardware {
         self.guide_button = pressed;
     }
 
+    #[inline]
+    fn set_hand_held(&mut self, held: bool) {
+        self.hand_held = held;
+    }
+
     fn friction_factors(&self) -> Option<Vec<f64>> {
         self.friction
             .thermal()
@@ -718,6 +744,21 @@ impl PlantTruth for VirtualHardware {
     fn drive_loop(&self, j: usize) -> Option<(Dq, Dq)> {
         (self.mode == DriveMode::Torque).then(|| (self.drives.i_ref[j], self.drives.u[j]))
     }
+}
+
+/// `robot` with `inertia[j]` added to joint `j`'s reflected rotor inertia
+/// (the operator's arm riding on the joint: inertia without weight, the
+/// operator carries that); `None` where every entry is 0.
+fn with_hand_inertia(robot: &Robot, inertia: &JointArray) -> Result<Option<Robot>, HardwareError> {
+    let n = robot.dof();
+    if inertia[..n].iter().all(|&m| m == 0.0) {
+        return Ok(None);
+    }
+    let mut drive = robot.drive().to_vec();
+    for (d, &m) in drive.iter_mut().zip(&inertia[..n]) {
+        d.rotor_inertia += m / (d.gear_ratio * d.gear_ratio);
+    }
+    Ok(Some(robot.with_drive(&drive)?))
 }
 
 /// Checks the plant's options and the start pose against the model; the
@@ -791,6 +832,14 @@ pub(crate) fn check_plant_options(
         opts.stribeck_velocity > 0.0,
         "must be > 0",
     )?;
+    for &m in &opts.hand_inertia {
+        check_setting(
+            "hand inertia [kg*m^2]",
+            m,
+            m >= 0.0,
+            "must be >= 0 (the inertia of the operator's arm about a joint the hand drives)",
+        )?;
+    }
     check_setting(
         "coulomb velocity scale",
         opts.coulomb_velocity_scale,

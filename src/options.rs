@@ -67,6 +67,10 @@ pub struct SimOptions {
     /// `--stribeck-ratio`: the true arm's static over Coulomb friction where
     /// the model has no Stribeck term (1 ..= 3, default 1.2).
     pub stribeck_ratio: f64,
+    /// `--hand-inertia`: the inertia of the operator's own arm about each
+    /// joint a hand on joints drives \[kg*m^2\] (0 ..= 100; default 0, a
+    /// massless hand; [`SimConfig::hand_inertia`]).
+    pub hand_inertia: f64,
     /// `--load-friction`: the true arm's load coefficient `mu` of every
     /// joint, Coulomb levels `Fc + mu |G_j(q)|` (0 ..= 1; `None`: the
     /// model's `friction.load`, none on the built-in arms).
@@ -109,6 +113,7 @@ impl Default for SimOptions {
             startup_amplitude: zfd_control::StartupConfig::on().amplitude,
             estimator: "auto".into(),
             stribeck_ratio: crate::PlantOptions::default().stribeck_ratio,
+            hand_inertia: 0.0,
             load_friction: None,
             thermal: None,
             thermal_speedup: None,
@@ -349,6 +354,15 @@ impl SimOptions {
         cfg.tool = self.tool.unwrap_or_default();
         cfg.tool.validate()?;
         cfg.trace_decimate = self.decimate;
+        let m = self.hand_inertia;
+        if !(m.is_finite() && (0.0..=100.0).contains(&m)) {
+            return Err(out_of_range(
+                "hand_inertia",
+                m,
+                "in [0, 100] kg*m^2 (the inertia of the operator's arm about a joint the hand drives; about 0.3 for a forearm and hand of 1.5 kg at 0.45 m, 2 at 1.15 m)",
+            ));
+        }
+        cfg.hand_inertia = m;
         let a = self.startup_amplitude;
         if !self.startup_comp && a != Self::default().startup_amplitude {
             // an amplitude without the compensation would be ignored
@@ -465,7 +479,7 @@ impl SimOptions {
             "guiding": cfg.guiding.name(),
             "estimator": cfg
                 .estimator
-                .unwrap_or_else(|| zfd_control::Estimator::for_mode(cfg.mode))
+                .unwrap_or_else(|| cfg.auto_estimator())
                 .kind
                 .name(),
             "decimate": self.decimate,
@@ -476,6 +490,9 @@ impl SimOptions {
         if let Some(o) = js.as_object_mut() {
             if self.stribeck_ratio != crate::PlantOptions::default().stribeck_ratio {
                 o.insert("stribeck_ratio".into(), self.stribeck_ratio.into());
+            }
+            if self.hand_inertia != 0.0 {
+                o.insert("hand_inertia".into(), self.hand_inertia.into());
             }
             if self.startup_amplitude != Self::default().startup_amplitude {
                 o.insert("startup_amplitude".into(), self.startup_amplitude.into());

@@ -22,7 +22,7 @@ use zfd_core::{Gains, JointFriction, Mode, Payload, Robot};
 
 use crate::hardware::{Mismatch, PlantOptions, PlantTruth, SensorNoise, VirtualHardware};
 use crate::preflight::{check_inertia_at, first_non_finite};
-use crate::scenario::{FourierTrajectory, Scenario, ScenarioError, ScenarioKind};
+use crate::scenario::{FourierTrajectory, Hand, Scenario, ScenarioError, ScenarioKind};
 use zfd_control::{check_has_mass, DriveMode, Guiding, Hardware, HardwareError, Sensors};
 use zfd_control::{Controller, ControllerConfig, Reference, SafetyConfig, StartupConfig};
 use zfd_control::{JointArray, TickRecord, MAX_JOINTS};
@@ -101,6 +101,13 @@ pub struct SimConfig {
     /// The true friction's load-dependent and thermal terms
     /// ([`crate::plant_friction`]; default: the model's load term only).
     pub friction_effects: crate::FrictionEffects,
+    /// The inertia of the operator's own arm about each joint a hand on
+    /// joints drives \[kg*m^2\] (default 0: a massless spring-damper). The
+    /// true arm carries it while the hand holds it; the controller does not
+    /// know of it. The efforts are then the torque at the handle, the
+    /// hand's spring-damper torque less what accelerates the operator's arm
+    /// (docs/architecture.md, "The operator's inertia").
+    pub hand_inertia: f64,
     /// A request to stop the run early (`None`: it runs to the end). Read
     /// every 16th tick; a stopped run returns its output so far, marked
     /// [`Summary::interrupted`] ([`crate::interrupt`]).
@@ -136,7 +143,25 @@ impl SimConfig {
             estimator: None,
             stribeck_ratio: PlantOptions::default().stribeck_ratio,
             friction_effects: crate::FrictionEffects::default(),
+            hand_inertia: 0.0,
             stop: None,
+        }
+    }
+
+    /// The estimator the loop runs where none is given
+    /// ([`SimConfig::estimator`] `None`, the CLI's `--estimator auto`): the
+    /// mode's, but the kinematic one when an inertia gain is above
+    /// [`zfd_control::MODEL_ESTIMATOR_MAX_GAIN`]
+    /// ([`zfd_control::Estimator::for_gain`]).
+    pub fn auto_estimator(&self) -> zfd_control::Estimator {
+        zfd_control::Estimator::for_gain(self.mode, self.max_inertia_gain())
+    }
+
+    /// The largest inertia gain of any joint.
+    pub fn max_inertia_gain(&self) -> f64 {
+        match &self.joint_gains {
+            Some(each) => each.iter().map(|g| g.inertia).fold(0.0, f64::max),
+            None => self.gains.inertia,
         }
     }
 
@@ -513,6 +538,7 @@ impl Setup {
         };
         let c = with_tool.as_ref().unwrap_or(cfg);
         let scen = start(c)?;
+        let hand_inertia = hand_inertia_per_joint(cfg.hand_inertia, &scen)?;
         let plant_opts = PlantOptions {
             period: 1.0 / c.rate_hz,
             substeps: c.substeps,
@@ -522,6 +548,7 @@ impl Setup {
             drive_loop_hz: c.drive_loop_hz,
             stribeck_ratio: c.stribeck_ratio,
             effects: c.friction_effects,
+            hand_inertia,
             ..PlantOptions::default()
         };
         Ok(Self {
@@ -530,6 +557,36 @@ impl Setup {
             scen,
             plant_opts,
         })
+    }
+}
+
+/// The operator's arm's inertia `m` on each joint `scen`'s hand drives;
+/// refused unless 0 where the hand is not on joints.
+fn hand_inertia_per_joint(m: f64, scen: &Scenario) -> Result<JointArray, SimError> {
+    let mut out = [0.0; MAX_JOINTS];
+    if m == 0.0 {
+        return Ok(out);
+    }
+    if !(m.is_finite() && m > 0.0) {
+        return Err(SimError::InvalidSetting {
+            what: "hand inertia [kg*m^2]",
+            value: m,
+            reason:
+                "must be >= 0 (the inertia of the operator's arm about a joint the hand drives)",
+        });
+    }
+    match &scen.hand {
+        Hand::Joint { joints, .. } => {
+            for &j in joints {
+                out[j] = m;
+            }
+            Ok(out)
+        }
+        _ => Err(SimError::InvalidSetting {
+            what: "hand inertia [kg*m^2]",
+            value: m,
+            reason: "applies to a hand on joints (drag-j2, drag-release, teach-replay, drag-cycle); this scenario's hand is at the flange, or it has none",
+        }),
     }
 }
 
@@ -558,14 +615,12 @@ fn run_on<H: Hardware + PlantTruth>(
     ccfg.drive_mode = cfg.drive_mode;
     ccfg.guiding = cfg.guiding;
     ccfg.startup = cfg.startup;
-    if let Some(e) = cfg.estimator {
-        ccfg.estimator = e;
-    }
+    ccfg.estimator = cfg.estimator.unwrap_or_else(|| cfg.auto_estimator());
     if let Some(s) = cfg.safety {
         ccfg.safety = s;
     }
     let ctrl = Controller::new(robot, hw.encoder_counts_per_rev(), ccfg)?;
-    let hand = Operator::new(robot, &mut scen)?;
+    let hand = Operator::new(robot, &mut scen, cfg.hand_inertia, dt)?;
     let task = Task::new(cfg, &scen)?;
     let metrics = Metrics::new(cfg, &scen, &task, dt);
     let mut lp = Loop {
@@ -664,11 +719,12 @@ impl<H: Hardware + PlantTruth> Loop<'_, '_, H> {
         self.task.observe(t, tel, &q);
         self.recorder
             .record(k, t, (&q, &qd), tel, &hand, &*self.hw)?;
-        let mut external = hand.tau;
+        let mut external = hand.drive;
         for (e, w) in external.iter_mut().zip(&hand.tau_env) {
             *e += w;
         }
         self.hw.set_external_torque(&external);
+        self.hw.set_hand_held(hand.held);
         // the hand holds the guiding button while it guides
         self.hw.set_guide_button(hand.touching);
         self.hw.write(&cmd);

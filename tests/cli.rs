@@ -94,6 +94,16 @@ fn bad_input_gives_one_line_and_exit_2() {
         vec!["frobnicate"],
         vec!["simulate", "--startup-amplitude", "0.5"],
         vec!["simulate", "--startup-comp", "--startup-amplitude", "4"],
+        vec!["simulate", "--hand-inertia", "-0.3"],
+        vec!["simulate", "--hand-inertia", "nan"],
+        vec!["simulate", "--scenario", "hold", "--hand-inertia", "0.3"],
+        vec![
+            "simulate",
+            "--scenario",
+            "cartesian-drag",
+            "--hand-inertia",
+            "0.3",
+        ],
     ] {
         let out = zfd(&args);
         let err = String::from_utf8_lossy(&out.stderr);

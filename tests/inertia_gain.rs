@@ -120,9 +120,11 @@ fn effort_against_gravity_only() {
 /// The margin: with the model's estimate `ki` = 0.9 is still stable and
 /// its effort lower than at 0.6; with the kinematic one the effort grows
 /// from 0.6 on, and at `ki` = 1 drag-j2's free joints wander (0.19 rad).
-/// `ki` = 1 is stable with neither (the apparent inertia is zero: the
-/// hand's damping excites the loop's lag, docs/architecture.md): with the
-/// model's estimate the drag oscillates until a detector stops it.
+/// `ki` = 1 is stable with neither against the simulator's massless hand
+/// (the apparent inertia is zero: the hand's damping excites the loop's
+/// lag, docs/architecture.md): with the model's estimate the drag
+/// oscillates until a detector stops it. (With the operator's own inertia
+/// the kinematic loop is stable at 1: tests/operator_inertia.rs.)
 #[test]
 fn margin_in_the_inertia_gain() {
     let robot = Robot::paper_arm();

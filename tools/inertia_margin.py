@@ -2,7 +2,11 @@
 """The inertia term's stability margin on a linearised single joint.
 
 One joint of apparent inertia M (the dragged joint's H_jj + Jm r^2), the
-operator's hand a spring-damper (k, c) toward a fixed target, no friction,
+operator's hand a spring-damper (k, c) toward a fixed target with, as a
+third argument, the inertia of the operator's own arm about the joint
+(m_h, kg*m^2: it rides on the joint, the controller does not know of it,
+and the momentum observer sees it as external torque; the simulator's hand
+has none), no friction,
 the 10 kHz loop: the motors deliver last tick's command, the estimator
 (kinematic, or the model's: zfd_control's estimator.rs, same equations) and
 the momentum observer (gain K) run on the exact angle and the delivered
@@ -18,10 +22,11 @@ the phase margin (|arg T| where |T| = 1; none if |T| < 1 everywhere).
 Then the closed loop's answer to a 1 mrad step of the target for a few ki:
 what is left of the oscillation after 2 s.
 
-    python3 tools/inertia_margin.py [M] [ki]
+    python3 tools/inertia_margin.py [M] [ki] [m_h]
 
 Defaults: the paper arm's joint 2 (M = 1.11 kg*m^2; drag-j2's hand
-k = 300 N*m/rad, c = 20 N*m*s/rad), ki = 0.6. Pure Python, about 20 s.
+k = 300 N*m/rad, c = 20 N*m*s/rad), ki = 0.6, m_h = 0 (the simulator's
+massless hand). Pure Python, a few seconds.
 """
 
 import cmath
@@ -57,7 +62,7 @@ class Estimator:
         return a0 + self.ar
 
 
-def return_ratio(model, f_hz, m, k, c, w_in, cycles=12):
+def return_ratio(model, f_hz, m, k, c, w_in, mh=0.0, cycles=12):
     """T1(j w_in) = (u_out / ki) / u_in, from the steady state."""
     est = Estimator(model, 60.0 if model else 40.0)
     q = qd = 0.0
@@ -88,14 +93,14 @@ def return_ratio(model, f_hz, m, k, c, w_in, cycles=12):
         # plant: the command is the injected one (the loop is open)
         tau_prev = u_in
         hand = -k * q - c * qd
-        qd += DT * (u_in + hand) / m
+        qd += DT * (u_in + hand) / (m + mh)
         q += DT * qd
     return acc_out / acc_in
 
 
-def margins(model, m, k, c, ki):
+def margins(model, m, k, c, ki, mh=0.0):
     freqs = [0.5 * 1.25 ** i for i in range(40)]  # 0.5 Hz .. 3.6 kHz
-    t1 = [(f, return_ratio(model, f, m, k, c, 2 * math.pi * f)) for f in freqs]
+    t1 = [(f, return_ratio(model, f, m, k, c, 2 * math.pi * f, mh)) for f in freqs]
     ki_crit = math.inf
     for (f0, a), (f1, b) in zip(t1, t1[1:]):
         # a crossing of the positive real axis between two frequencies
@@ -111,7 +116,7 @@ def margins(model, m, k, c, ki):
     return ki_crit, pm, t1
 
 
-def step_response(model, ki, m, k, c, t_end=3.0):
+def step_response(model, ki, m, k, c, mh=0.0, t_end=3.0):
     """The closed loop's answer to a 1 mrad step of the hand's target: the
     largest |qd| over its last third [rad/s] (what is left of the
     oscillation; grows without bound past ki_crit)."""
@@ -133,7 +138,7 @@ def step_response(model, ki, m, k, c, t_end=3.0):
         est.ar = r / m
         tau_prev = ki * m * qdd_hat
         hand = k * (1e-3 - q) - c * qd
-        qd += DT * (tau_prev + hand) / m
+        qd += DT * (tau_prev + hand) / (m + mh)
         q += DT * qd
         if not math.isfinite(qd):
             return math.inf
@@ -145,14 +150,18 @@ def step_response(model, ki, m, k, c, t_end=3.0):
 def main():
     m = float(sys.argv[1]) if len(sys.argv) > 1 else 1.1107
     ki = float(sys.argv[2]) if len(sys.argv) > 2 else 0.6
+    mh = float(sys.argv[3]) if len(sys.argv) > 3 else 0.0
+    if not (m > 0 and ki >= 0 and mh >= 0 and math.isfinite(m + ki + mh)):
+        sys.exit("inertia_margin: M must be > 0, ki and m_h >= 0")
     k, c = 300.0, 20.0
-    print(f"M = {m} kg*m^2, hand k = {k} N*m/rad, c = {c} N*m*s/rad, ki = {ki}")
+    print(f"M = {m} kg*m^2, hand k = {k} N*m/rad, c = {c} N*m*s/rad, "
+          f"hand inertia m_h = {mh} kg*m^2, ki = {ki}")
     for model in (False, True):
-        ki_crit, pm, _ = margins(model, m, k, c, ki)
+        ki_crit, pm, _ = margins(model, m, k, c, ki, mh)
         name = "model" if model else "kinematic"
         pm_s = "none (|T| < 1)" if pm is None else f"{pm:.1f} deg"
         print(f"{name:>9}: critical ki {ki_crit:.3f}, phase margin at ki = {ki}: {pm_s}")
-        left = [(g, step_response(model, g, m, k, c)) for g in (0.6, 0.8, 0.9, 0.95, 1.0)]
+        left = [(g, step_response(model, g, m, k, c, mh)) for g in (0.6, 0.8, 0.9, 0.95, 1.0)]
         print("           1 mrad step, largest |qd| in 2-3 s [rad/s]: "
               + ", ".join(f"ki {g}: {v:.1e}" for g, v in left))
 

@@ -108,6 +108,15 @@ pub(crate) struct SimulateArgs {
     /// (real actuators: 2-4). More substeps are taken as it grows.
     #[arg(long, default_value_t = 1.2, value_name = "X")]
     stribeck_ratio: f64,
+    /// The inertia of the operator's own arm about each joint the hand
+    /// drives, carried by the true arm while the hand holds it (kg*m^2; 0,
+    /// the default: a massless hand). About 0.1-0.5 for a forearm and hand
+    /// 0.3-0.5 m from the joint. Efforts are then the torque at the handle.
+    /// Hands on joints only (drag-j2, drag-release, teach-replay,
+    /// drag-cycle). With it, full mode is stable up to --inertia-gain 1
+    /// while the hand holds (docs/architecture.md, The operator's inertia).
+    #[arg(long, default_value_t = 0.0, value_name = "KG_M2")]
+    hand_inertia: f64,
     /// Mismatch: the true arm's Coulomb friction grows with the joint's
     /// gravity load, Fc + MU |G_j(q)| (MU in 0..=1, about 0.1 on some
     /// strain-wave joints), whatever the model says (default: the model's
@@ -274,6 +283,25 @@ fn outcome(a: &SimulateArgs, s: &Summary) -> Outcome {
     }
 }
 
+/// What an inertia gain above full mode's costs, on stderr
+/// (docs/architecture.md, "The inertia term").
+fn inertia_gain_note(cfg: &SimConfig) {
+    let ki = cfg.max_inertia_gain();
+    if ki <= zfd::FULL_MODE_INERTIA_GAIN {
+        return;
+    }
+    eprintln!(
+        "zfd: note: at an inertia gain of {ki} (full mode's is {}) the fall detector no longer \
+         catches a 20 % mass error{} (docs/architecture.md, The inertia term)",
+        zfd::FULL_MODE_INERTIA_GAIN,
+        if ki > 0.93 && cfg.hand_inertia == 0.0 {
+            ", and with a massless hand (no --hand-inertia) the drag is not stable above about 0.93"
+        } else {
+            ""
+        }
+    );
+}
+
 /// Whether the run passes `--strict` (always without it); says why not.
 fn strict_ok(a: &SimulateArgs, s: &Summary) -> bool {
     // the collision scenario's collision is its goal, not an event to report
@@ -330,6 +358,7 @@ fn execute(a: &SimulateArgs) -> Result<(SimConfig, zfd::RunOutput, LiveStats), E
     cfg.trace_decimate = 0;
     cfg.plant_friction = plant;
     zfd::check_start(&cfg)?;
+    inertia_gain_note(&cfg);
     // Ctrl-C from here on stops the run and finishes its log
     let signals = Signals::install()?;
     cfg.stop = Some(signals.stop.clone());
@@ -416,6 +445,7 @@ fn sim_options(a: &SimulateArgs) -> SimOptions {
         startup_amplitude: a.startup_amplitude,
         estimator: a.estimator.clone(),
         stribeck_ratio: a.stribeck_ratio,
+        hand_inertia: a.hand_inertia,
         load_friction: a.load_friction,
         thermal: match (a.thermal, a.no_thermal) {
             (true, _) => Some(true),

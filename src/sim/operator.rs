@@ -16,8 +16,13 @@ use zfd_control::{Reference, Telemetry};
 /// What the hand did in one tick.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct HandAction {
-    /// Joint torque the hand applies \[N*m or N\].
+    /// Joint torque the hand applies at the handle \[N*m or N\]: what the
+    /// arm feels, and what the efforts measure.
     pub(super) tau: JointArray,
+    /// Joint torque that drives the hand and the arm it holds, the hand's
+    /// spring-damper \[N*m or N\]: `tau` plus what accelerates the
+    /// operator's own arm (equal to `tau` for a massless hand).
+    pub(super) drive: JointArray,
     /// Force at the flange (Cartesian hand) \[N\].
     pub(super) force: [f64; 3],
     /// The hand's effort and its target error, while it touches the arm.
@@ -29,6 +34,10 @@ pub(super) struct HandAction {
     pub(super) contact: bool,
     /// Whether the hand is on the arm (and holds the guiding button).
     pub(super) touching: bool,
+    /// Whether the operator's arm's inertia rides on the joints the hand
+    /// drives ([`super::SimConfig::hand_inertia`]): while it touches, from
+    /// [`HAND_TAKES_HOLD`] on.
+    pub(super) held: bool,
     /// The speed of the motion the hand drives, while it touches: the
     /// fastest of its joints \[rad/s or m/s\], or the flange's \[m/s\].
     pub(super) speed: f64,
@@ -45,7 +54,21 @@ pub(super) struct Operator<'a> {
     jac: DMatrix<f64>,
     /// When the flange first touched the scenario's wall.
     contact_at: Option<f64>,
+    /// The inertia of the operator's arm about each joint the hand drives
+    /// \[kg*m^2\] ([`super::SimConfig::hand_inertia`]).
+    hand_inertia: f64,
+    /// The period \[s\] and the true velocities at the last tick, for the
+    /// acceleration of the operator's arm.
+    dt: f64,
+    qd_last: Option<JointArray>,
 }
+
+/// When the operator's arm's inertia starts to ride on the joints \[s\]:
+/// 5 ms in, once the drives hold the arm. Before, the virtual drives'
+/// currents rise from zero and the arm sags for about 2 ms (11 rad/s^2 at
+/// the first tick on the paper arm's joint 2, under 0.2 rad/s^2 from 2 ms
+/// on), a start no real arm has: its brakes hold until its drives do.
+pub(super) const HAND_TAKES_HOLD: f64 = 0.005;
 
 /// How long the operator's hand keeps pulling after the flange hits the
 /// collision scenario's wall before it lets go \[s\] (a human's reaction).
@@ -54,13 +77,21 @@ pub(super) const LET_GO_AFTER_CONTACT: f64 = 0.3;
 impl<'a> Operator<'a> {
     /// The hand on `robot`; a Cartesian hand takes the flange's start
     /// position into `scen.x0`.
-    pub(super) fn new(robot: &'a Robot, scen: &mut Scenario) -> Result<Self, SimError> {
+    pub(super) fn new(
+        robot: &'a Robot,
+        scen: &mut Scenario,
+        hand_inertia: f64,
+        dt: f64,
+    ) -> Result<Self, SimError> {
         let mut op = Self {
             robot,
             ws: Workspace::new(robot),
             flange: robot.dof() - 1,
             jac: DMatrix::zeros(6, robot.dof()),
             contact_at: None,
+            hand_inertia,
+            dt,
+            qd_last: None,
         };
         if matches!(scen.hand, Hand::Cartesian { .. }) {
             scen.x0 = op.flange_position(&scen.q0)?;
@@ -86,15 +117,28 @@ impl<'a> Operator<'a> {
     ) -> Result<HandAction, SimError> {
         // after hitting the wall the operator lets go
         let active = active && self.contact_at.is_none_or(|c| t < c + LET_GO_AFTER_CONTACT);
+        // the joints' mean acceleration over the last tick: the operator's
+        // arm's, while the hand holds them (the torque it takes is known a
+        // tick late, 0.1 ms: for the efforts only, the plant's is exact)
+        let mut acc = [0.0; MAX_JOINTS];
+        if let Some(last) = &self.qd_last {
+            for (a, (v, v0)) in acc.iter_mut().zip(qd.iter().zip(last)) {
+                *a = (v - v0) / self.dt;
+            }
+        }
+        self.qd_last = Some(*qd);
         let mut out = HandAction {
             tau: [0.0; MAX_JOINTS],
+            drive: [0.0; MAX_JOINTS],
             force: [0.0; 3],
             effort: None,
             tau_env: [0.0; MAX_JOINTS],
             contact: false,
             touching: active,
+            held: active && self.hand_inertia > 0.0 && t >= HAND_TAKES_HOLD,
             speed: 0.0,
         };
+        let inertia = if out.held { self.hand_inertia } else { 0.0 };
         let tau_op = &mut out.tau;
         match &scen.hand {
             Hand::Joint {
@@ -108,7 +152,9 @@ impl<'a> Operator<'a> {
                 let mut f2 = 0.0;
                 for &j in joints {
                     let e = qt[j] - q[j];
-                    tau_op[j] = stiffness * e + damping * (qdt[j] - qd[j]);
+                    let drive = stiffness * e + damping * (qdt[j] - qd[j]);
+                    out.drive[j] = drive;
+                    tau_op[j] = drive - inertia * acc[j];
                     e2 += e * e;
                     f2 += tau_op[j] * tau_op[j];
                     out.speed = out.speed.max(qd[j].abs());
@@ -123,6 +169,7 @@ impl<'a> Operator<'a> {
                 out.force = [f.x, f.y, f.z];
                 out.effort = Some((f.norm(), (xt - x).norm()));
                 out.speed = xd.norm();
+                out.drive = out.tau;
             }
             _ => {}
         }

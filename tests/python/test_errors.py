@@ -151,6 +151,10 @@ def test_bad_options():
         zfd.simulate("hold", duration=0.01, startup_amplitude=0.5)
     with pytest.raises(ValueError, match="startup_amplitude must be in"):
         zfd.simulate("hold", duration=0.01, startup_comp=True, startup_amplitude=4)
+    with pytest.raises(ValueError, match="hand_inertia must be in"):
+        zfd.simulate("drag-j2", duration=0.01, hand_inertia=-0.3)
+    with pytest.raises(ValueError, match="applies to a hand on joints"):
+        zfd.simulate("cartesian-drag", duration=0.01, hand_inertia=0.3)
     with pytest.raises(TypeError):
         zfd.simulate("hold", duration=0.01, no_such_option=1)
     with pytest.raises(OverflowError):

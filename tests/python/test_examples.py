@@ -62,3 +62,16 @@ def test_monte_carlo_on_a_small_local_cluster(tmp_path):
     assert "6 runs in" in p.stderr and "Dask LocalCluster, 2 workers" in p.stderr
     out = tmp_path / "monte_carlo.png"
     assert out.stat().st_size > 10_000 and out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_feel_with_the_operators_inertia(tmp_path):
+    """feel.py's fourth group: full mode at the paper's inertia gain, which
+    needs the operator's own inertia to be stable."""
+    p = subprocess.run(
+        [sys.executable, str(REPO / "examples" / "feel.py"), "--hand-inertia", "0.3", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "feel.png").stat().st_size > 10_000

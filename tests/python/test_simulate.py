@@ -58,6 +58,7 @@ RUNS = [
     dict(scenario="drag-j2", duration=0.3, plant=str(DATA / "paper-arm.urdf")),
     dict(scenario="drag-j2", duration=0.3, drive_mode="torque"),
     dict(scenario="hold", duration=0.2, drive_mode="torque", drive_loop_rate=40000.0, mass_scale=1.2),
+    dict(scenario="drag-j2", duration=1.0, inertia_gain=1.0, hand_inertia=0.3),
 ]
 
 
@@ -215,6 +216,20 @@ def test_per_joint_gains():
         zfd.simulate("hold", duration=0.01, coulomb_gain=[1.0, 2.0])
     with pytest.raises(TypeError, match="coulomb_gain"):
         zfd.simulate("hold", duration=0.01, coulomb_gain="much")
+
+
+def test_the_papers_inertia_gain_with_the_operators_inertia():
+    # ki = 1 is stable once the operator's arm has inertia (0.3 kg*m^2 about
+    # joint 2, a forearm and hand of 1.5 kg at 0.45 m): the hand feels a
+    # fifth of the inertia it feels at full mode's ki = 0.6
+    # (docs/architecture.md, The operator's inertia)
+    one = zfd.simulate("drag-j2", inertia_gain=1.0, hand_inertia=0.3).summary
+    default = zfd.simulate("drag-j2", hand_inertia=0.3).summary
+    assert one["reached_target"] and one["stopped_by"] is None
+    assert one["apparent_inertia"][1] < default["apparent_inertia"][1] / 3
+    # a massless hand cannot hold that gain
+    massless = zfd.simulate("drag-j2", inertia_gain=1.0).summary
+    assert not massless["reached_target"]
 
 
 def test_guiding_button_holds_after_release():

@@ -171,9 +171,12 @@ impl ControllerConfig {
 /// Inertia gain of the loop's `full` mode.
 ///
 /// The paper's model has `ki = 1`: the arm's apparent inertia `M (1 - ki)`
-/// is then zero, and no loop with a lag is stable at it (the hand's
-/// damping `c` against an apparent inertia under about `c` times the
-/// loop's lag excites it; docs/architecture.md, "The inertia term"). With
+/// is then zero, and against a massless hand no loop with a lag is stable
+/// at it (the hand's damping `c` against an apparent inertia under about
+/// `c` times the loop's lag excites it; docs/architecture.md, "The inertia
+/// term"). A real operator's arm brings its own inertia, and with it the
+/// kinematic estimator's loop is stable at `ki = 1` (0.3 kg*m^2 on the
+/// paper arm's joint 2; "The operator's inertia" there). With
 /// the kinematic estimator (12 ms of lag) the effort grows again above
 /// `ki = 0.6` and at 1 drag-j2's free joints wander by 0.2 rad; with the
 /// model's ([`crate::EstimatorKind::Model`], the default in `full`) it

@@ -174,7 +174,29 @@ impl Estimator {
             _ => Self::kinematic(),
         }
     }
+
+    /// The loop's estimator for a mode whose largest inertia gain is
+    /// `ki`: [`Estimator::for_mode`]'s, but the kinematic one above
+    /// [`MODEL_ESTIMATOR_MAX_GAIN`]. The model's estimate holds the loop's
+    /// own torque, one tick late: at `ki` near 1 the inertia command feeds
+    /// back on itself, and its loop oscillates from about 0.93 whatever
+    /// holds the arm. The kinematic loop's margin past that is the
+    /// inertia of the operator's arm (docs/architecture.md, "The
+    /// operator's inertia").
+    pub fn for_gain(mode: Mode, ki: f64) -> Self {
+        if ki > MODEL_ESTIMATOR_MAX_GAIN {
+            Self::kinematic()
+        } else {
+            Self::for_mode(mode)
+        }
+    }
 }
+
+/// The largest inertia gain [`Estimator::for_gain`] runs the model's
+/// estimator at: 0.9, inside its measured limit (stable at 0.92,
+/// oscillating at 0.94 on the paper arm and the UR10; 0.924 linearised,
+/// `tools/inertia_margin.py`).
+pub const MODEL_ESTIMATOR_MAX_GAIN: f64 = 0.9;
 
 /// The estimator's state.
 #[derive(Clone, Debug)]

@@ -54,7 +54,7 @@ pub use controller::{
     check_model, loop_gains, Controller, ControllerConfig, Estimator, Reference, SafetyConfig,
     SafetyEvent, Telemetry, FULL_MODE_INERTIA_GAIN,
 };
-pub use estimator::EstimatorKind;
+pub use estimator::{EstimatorKind, MODEL_ESTIMATOR_MAX_GAIN};
 pub use fall::{FallCause, FallConfig};
 pub use guiding::{GuideHoldConfig, Guiding};
 pub use hardware::{

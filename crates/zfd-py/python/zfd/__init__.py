@@ -227,7 +227,11 @@ def simulate(
     friction falls as the joints warm, about -20 % after the 10 min
     ``drag-cycle``; False: it stays cold; None, the default: as the model
     file's ``friction.thermal`` says), thermal_speedup (run the thermal
-    model K times faster; implies thermal). Out-of-range values raise ValueError.
+    model K times faster; implies thermal). hand_inertia (kg*m^2, default
+    0: a massless hand; as ``--hand-inertia``): the inertia of the
+    operator's own arm about each joint a hand on joints drives, carried by
+    the true arm while the hand holds it; the efforts are then the torque
+    at the handle. Out-of-range values raise ValueError.
 
     Returns a SimulatedTrace (a Trace); ``trace.summary`` is the CLI's
     ``--json``. Releases the GIL. Ctrl-C (SIGINT) stops the run and raises

@@ -286,6 +286,7 @@ def prepare_run(
     startup_amplitude: float = 1.0,
     estimator: str = "auto",
     stribeck_ratio: float = 1.2,
+    hand_inertia: float = 0.0,
     load_friction: Optional[float] = None,
     thermal: Optional[bool] = None,
     thermal_speedup: Optional[float] = None,

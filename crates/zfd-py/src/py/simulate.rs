@@ -101,7 +101,7 @@ impl PyPreparedRun {
 /// kHz, as `zfd simulate` does with the same options (the CLI's flags in
 /// snake_case).
 #[pyfunction]
-#[pyo3(signature = (scenario = "drag-j2", mode = "full", duration = None, seed = 0, *, ideal_sensors = false, coulomb_gain = None, viscous_gain = None, gravity_gain = None, inertia_gain = None, mass_scale = 1.0, friction_scale = 1.0, friction_spread = 0.0, substeps = 1, robot = None, plant = None, decimate = 1, realtime = false, drives = None, lock = None, drive_mode = "voltage", drive_loop_rate = 20000.0, guiding = "always", payload = None, tool = None, startup_comp = false, startup_amplitude = 1.0, estimator = "auto", stribeck_ratio = 1.2, load_friction = None, thermal = None, thermal_speedup = None))]
+#[pyo3(signature = (scenario = "drag-j2", mode = "full", duration = None, seed = 0, *, ideal_sensors = false, coulomb_gain = None, viscous_gain = None, gravity_gain = None, inertia_gain = None, mass_scale = 1.0, friction_scale = 1.0, friction_spread = 0.0, substeps = 1, robot = None, plant = None, decimate = 1, realtime = false, drives = None, lock = None, drive_mode = "voltage", drive_loop_rate = 20000.0, guiding = "always", payload = None, tool = None, startup_comp = false, startup_amplitude = 1.0, estimator = "auto", stribeck_ratio = 1.2, hand_inertia = 0.0, load_friction = None, thermal = None, thermal_speedup = None))]
 pub(super) fn prepare_run(
     scenario: &str,
     mode: &str,
@@ -131,6 +131,7 @@ pub(super) fn prepare_run(
     startup_amplitude: f64,
     estimator: &str,
     stribeck_ratio: f64,
+    hand_inertia: f64,
     load_friction: Option<f64>,
     thermal: Option<bool>,
     thermal_speedup: Option<f64>,
@@ -188,6 +189,7 @@ pub(super) fn prepare_run(
         startup_amplitude,
         estimator: estimator.into(),
         stribeck_ratio,
+        hand_inertia,
         load_friction,
         thermal,
         thermal_speedup,
