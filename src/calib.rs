@@ -3,17 +3,17 @@
 //!
 //! # The sweep
 //!
-//! [`sweep`] runs `drag-j2` and `drag-release` for every pair of Coulomb and
+//! [`sweep()`] runs `drag-j2` and `drag-release` for every pair of Coulomb and
 //! viscous compensation gains of one joint, in parallel, and scores each pair
 //! by the operator's effort, whether the drag reached its target, runaway and
 //! jamming ([`SweepPoint`]). Only that joint's compensation changes: the
 //! controller's model gets the joint's friction scaled by the gains
-//! ([`JointFriction::scaled`]) while the plant keeps the true friction
-//! ([`SimConfig::plant_friction`]); the other joints keep gain 1.
+//! ([`zfd_core::JointFriction::scaled`]) while the plant keeps the true friction
+//! ([`crate::SimConfig::plant_friction`]); the other joints keep gain 1.
 //!
 //! # Identification
 //!
-//! [`identify`] fits, by linear least squares,
+//! [`identify()`] fits, by linear least squares,
 //!
 //! ```text
 //! tau_joint + tau_hand - Jm r^2 qdd - r^2 b qd
@@ -25,7 +25,7 @@
 //! known rotor terms (inertia `Jm r^2` and the motor's viscous loss `b`,
 //! from the model's drive and motor data) moved to the left, `Y_base` the
 //! columns of the regressor ([`zfd_core::regressor`]) that are independent
-//! over all states ([`BaseParameters`]), and per joint viscous, Coulomb in
+//! over all states ([`zfd_core::BaseParameters`]), and per joint viscous, Coulomb in
 //! both directions and optionally a Stribeck excess with a given Stribeck
 //! velocity. Samples of a joint slower than [`IdentifyOptions::min_speed`] are
 //! left out of that joint's equation: at rest the friction is anywhere in the

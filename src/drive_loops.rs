@@ -1,5 +1,5 @@
 //! The drives' own current loops of the virtual hardware, for
-//! [`DriveMode::Torque`]: what a CiA 402 drive in cyclic synchronous torque
+//! [`zfd_control::DriveMode::Torque`]: what a CiA 402 drive in cyclic synchronous torque
 //! mode does with its set-point between two controller periods.
 //!
 //! Per motor and per drive period `1 / rate` (default 20 kHz: two per

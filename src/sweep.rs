@@ -4,7 +4,7 @@
 //! * [`run_ordered`] is the engine: a job per index on rayon's threads (or
 //!   a pool of `threads`), results in index order, progress counted as
 //!   jobs finish. `zfd sweep`, `zfd.sweep` and the paper's calibration sweep
-//!   ([`crate::sweep`], `zfd calibrate sweep`, a preset: its grid of two
+//!   ([`crate::sweep()`], `zfd calibrate sweep`, a preset: its grid of two
 //!   gains, two runs a cell and its scoring) run on it.
 //! * [`run_summaries`] runs configurations and gives their summaries; a
 //!   run that fails fails the sweep with its index ([`SweepError::Run`]).

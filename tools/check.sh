@@ -26,8 +26,9 @@ fi
 step "cargo test (release: the simulations are too slow in debug)"
 cargo test --workspace --release
 
-step "cargo doc (warnings denied)"
+step "cargo doc (warnings denied; the public API, then with the private items a contributor reads)"
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --document-private-items
 
 step "benches build"
 cargo bench --workspace --no-run

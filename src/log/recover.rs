@@ -76,7 +76,7 @@ enum Out {
 /// byte (schema and channel ids, message data, log and publish times,
 /// sequences); a metadata record `zfd.recovered` notes the recovery. The
 /// new chunks have the compression of the input's first chunk. The input
-/// is read one record at a time (a chunk, about 3 MB of a zfd log, is the
+/// is read one record at a time (a chunk, about 4.5-5 MB of a zfd log, is the
 /// most held in memory).
 ///
 /// `output` is written atomically (a temporary file beside it, renamed when

@@ -46,7 +46,7 @@
 //! * `<transmission>` (see the `transmission` submodule): ROS 1 and
 //!   ros2_control simple transmissions and Drake's `drake:gear_ratio` /
 //!   `drake:rotor_inertia` give the joint's drive
-//!   ([`DriveSource::Urdf`](crate::DriveSource::Urdf)); joints without keep
+//!   ([`crate::DriveSource::Urdf`]); joints without keep
 //!   the placeholder (r = 1, Jm = 0).
 //! * Gravity is `(0, 0, -9.81)` m/s^2 in the root link's frame.
 //!

@@ -9,13 +9,13 @@
 //! kernels and within 1 ulp of `libm` (each module's tests check it
 //! against `libm` over sweeps and at the hard points):
 //!
-//! * [`sincos`]: a branch-free quadrant pick (the electrical angle of a
+//! * [`sincos()`]: a branch-free quadrant pick (the electrical angle of a
 //!   current loop sweeps every quadrant, mispredicting `libm`'s branches);
-//! * [`sincos2`], [`cos_sin_all`]: two joint angles at once, which cut the
+//! * [`sincos2()`], [`cos_sin_all`]: two joint angles at once, which cut the
 //!   closed-form model's tau from 28.7 to 26.4 ns and made room for its
 //!   two-lane evaluation (20.5 ns; figures of the session that wrote it,
 //!   `closed_form_count min-tau-inline 2000000`, examples of zfd-core);
-//! * [`exp`]: table-driven and inlined (the C library's `exp` through the
+//! * [`exp()`]: table-driven and inlined (the C library's `exp` through the
 //!   PLT was 9 % of a control tick, by perf, when it was introduced);
 //! * [`wrap_angle`]: into `[-pi, pi)` with an inlined `floor`.
 //!

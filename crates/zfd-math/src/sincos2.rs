@@ -9,7 +9,7 @@
 //! (the closed form's two, the recursions' joints in pairs), with the
 //! FreeBSD msun kernel polynomials on `[-pi/4, pi/4]` that `libm` uses
 //! (the constants of [`crate::msun`], shared with the scalar
-//! [`sincos`](crate::sincos)), evaluated in Estrin's scheme for a shorter chain:
+//! [`sincos`](crate::sincos())), evaluated in Estrin's scheme for a shorter chain:
 //!
 //! * both `|x| <= pi/4`: the polynomials on `x` itself (as `libm`, no
 //!   reduction);

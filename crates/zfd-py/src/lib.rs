@@ -16,6 +16,11 @@
 //!   bad input (and a panic would surface as `pyo3_runtime.PanicException`,
 //!   the profile keeps `panic = "unwind"`).
 #![deny(missing_docs)]
+// The doc comments of the #[pyfunction]s and #[pymethods] are the Python
+// docstrings (pyo3 makes them `__doc__`), written for Python readers with
+// units in brackets (`q [rad]`) and tags as text (`<dynamics>`): rustdoc
+// would read those as links and HTML.
+#![allow(rustdoc::broken_intra_doc_links, rustdoc::invalid_html_tags)]
 
 pub mod batch;
 pub mod motor;

@@ -10,7 +10,7 @@ use crate::math::{norm, sqrt};
 use crate::record::JointArray;
 
 impl Controller {
-    /// [`Guiding::Button`]: nothing while the button is held; released,
+    /// [`crate::Guiding::Button`]: nothing while the button is held; released,
     /// the hold of the pose where it was released added to `tau_joint`.
     /// Returns whether the brakes are due.
     pub(super) fn guide(
