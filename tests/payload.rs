@@ -489,3 +489,86 @@ fn cli_inertia_round_trip_and_null_without_it() {
     let out = zfd(&["calibrate", "payload", "--from", "x.mcap", "--inertia"]);
     assert_eq!(out.status.code(), Some(2), "{out:?}");
 }
+
+/// A wizard stopped part-way (Ctrl-C) leaves a log that holds the poses
+/// measured before the stop. `--from` fits those alone and says so
+/// (`complete` false, `poses_measured`, the time logged); stopped before a
+/// pose was measured, it refuses in one line. (A pose with one of its two
+/// passes, or none, used to enter the fit as zeros: a biased pose, and
+/// standard errors too small.)
+#[test]
+fn a_wizard_log_cut_short_is_fitted_from_its_measured_poses_and_says_so() {
+    let dir = std::env::temp_dir().join(format!("zfd-payload-cut-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let robot = Robot::paper_arm();
+    // the wizard with its log, stopped once the log has grown past
+    // `after_bytes` (or at once, 0), whatever the machine's speed
+    let stopped = |name: &str, after_bytes: u64| -> String {
+        let path = dir.join(name);
+        let stop = zfd::StopFlag::new();
+        let opts = PayloadOptions {
+            payload: Payload::point(2.0, [0.0, 0.0, 0.05]).unwrap(),
+            log: Some(path.clone()),
+            stop: Some(stop.clone()),
+            ..PayloadOptions::default()
+        };
+        // the log grows as FILE.partial, renamed when finished
+        let watch = dir.join(format!("{name}.partial"));
+        let watcher = std::thread::spawn(move || loop {
+            if after_bytes == 0 || std::fs::metadata(&watch).is_ok_and(|m| m.len() > after_bytes) {
+                stop.request();
+                return;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        });
+        let r = identify_payload(&robot, &opts);
+        watcher.join().unwrap();
+        assert!(
+            matches!(r, Err(zfd::CalibError::Interrupted { .. })),
+            "{r:?}"
+        );
+        path.to_str().unwrap().to_string()
+    };
+    // after its first 4 MB chunk, about 17 s into the 67 s wizard: 2 or 3
+    // of the 8 poses measured
+    let part = stopped("part.mcap", 4_000_000);
+    let out = zfd(&["calibrate", "payload", "--from", &part, "--json"]);
+    assert!(out.status.success(), "{out:?}");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let id = &v["identification"];
+    assert_eq!(id["complete"], false, "{v}");
+    let measured = id["poses_measured"].as_u64().unwrap();
+    assert!((2..8).contains(&measured), "{v}");
+    assert!(id["duration_s"].as_f64().unwrap() < 40.0, "{v}");
+    let mass = v["mass"].as_f64().unwrap();
+    assert!((mass - 2.0).abs() < 0.03 * 2.0, "{v}");
+    let text = zfd(&["calibrate", "payload", "--from", &part]);
+    let head = String::from_utf8_lossy(&text.stdout);
+    assert!(
+        head.contains("cut short") && head.contains(" of its 8 poses"),
+        "{head}"
+    );
+    // at once: nothing measured
+    let early = stopped("early.mcap", 0);
+    let out = zfd(&["calibrate", "payload", "--from", &early]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("cut short") && err.contains("run the wizard again"),
+        "{err}"
+    );
+    // a complete log says it is
+    let full = zfd(&[
+        "calibrate",
+        "payload",
+        "--log",
+        dir.join("full.mcap").to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(full.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&full.stdout).unwrap();
+    assert_eq!(v["identification"]["complete"], true);
+    assert_eq!(v["identification"]["poses_measured"], 8);
+    std::fs::remove_dir_all(&dir).ok();
+}

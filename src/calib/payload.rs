@@ -124,8 +124,16 @@ pub struct PayloadReport {
     pub residual_rms: Vec<f64>,
     /// Equations fitted (poses x joints used).
     pub equations: usize,
-    /// Simulated duration of the wizard \[s\] (with the excitation).
+    /// Simulated duration of the wizard \[s\] (with the excitation); of a
+    /// log cut short, the time it holds.
     pub duration_s: f64,
+    /// Whether the wizard's run completed. `false`: the log of a run cut
+    /// short (interrupted, or recovered with `zfd log recover`), fitted
+    /// from the poses measured before the cut.
+    pub complete: bool,
+    /// The poses whose two passes were measured and fitted (all of them,
+    /// when the run completed).
+    pub poses_measured: usize,
     /// The inertia's excitation, if run ([`PayloadOptions::inertia`]).
     pub excitation: Option<ExcitationReport>,
     /// Seed.
@@ -301,6 +309,8 @@ pub fn identify_payload(
         duration: total,
         seed: opts.seed,
         sensor_noise: opts.noise.is_some(),
+        complete: true,
+        poses_measured: meas.poses_measured(),
     };
     let mut id = result(robot, &f, poses, &info);
     if let Some(exc) = &excite {
@@ -414,12 +424,34 @@ pub fn identify_payload_from_log(
             })?;
         }
     }
-    let f = meas.fit()?;
+    // a log cut short (an interrupted or recovered run) holds the poses
+    // measured before the cut: those are fitted, and the report says so
+    let complete = run.run.get("status").map(String::as_str) == Some("complete");
+    let logged = run.records.last().map_or(0.0, |r| r.t);
+    let cut_short = |e: CalibError| {
+        if complete {
+            e
+        } else {
+            CalibError::Wizard(format!(
+                "{}: the wizard's run was cut short at t = {logged:.1} s with {} of its {} poses measured, too few to fit ({e}); run the wizard again",
+                path.display(),
+                meas.poses_measured(),
+                meta.poses.len()
+            ))
+        }
+    };
+    let f = if meas.poses_measured() == 0 {
+        Err(cut_short(CalibError::Wizard("no pose measured".into())))
+    } else {
+        meas.fit().map_err(cut_short)
+    }?;
     let info = RunFacts {
         method: "wizard-log",
-        duration: meta.duration_s,
+        duration: if complete { meta.duration_s } else { logged },
         seed: meta.seed,
         sensor_noise: !meta.ideal_sensors,
+        complete,
+        poses_measured: meas.poses_measured(),
     };
     Ok(result(robot, &f, meta.poses, &info))
 }
@@ -554,6 +586,8 @@ struct RunFacts {
     duration: f64,
     seed: u64,
     sensor_noise: bool,
+    complete: bool,
+    poses_measured: usize,
 }
 
 fn check_options(opts: &PayloadOptions) -> Result<(), CalibError> {
@@ -629,6 +663,8 @@ fn result(
             residual_rms: f.residual_rms.clone(),
             equations: f.rows,
             duration_s: info.duration,
+            complete: info.complete,
+            poses_measured: info.poses_measured,
             excitation: None,
             seed: info.seed,
             sensor_noise: info.sensor_noise,
@@ -757,13 +793,24 @@ impl<'a> Measure<'a> {
     }
 
     /// The fit of all poses' rows.
+    /// The fit over the poses whose two passes were measured (a pose with
+    /// one pass would not cancel the sliding friction).
     fn fit(&self) -> Result<super::payload_fit::Fit, CalibError> {
         let rows: Vec<Row> = self
             .sums
             .iter()
+            .filter(|[d, u]| d.count > 0 && u.count > 0)
             .flat_map(|[d, u]| pose_rows(d, u))
             .collect();
         fit(&rows, self.robot.dof())
+    }
+
+    /// How many poses had both passes measured.
+    fn poses_measured(&self) -> usize {
+        self.sums
+            .iter()
+            .filter(|[d, u]| d.count > 0 && u.count > 0)
+            .count()
     }
 }
 

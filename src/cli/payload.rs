@@ -143,12 +143,22 @@ fn print_summary(id: &PayloadIdentification, out: Option<&std::path::Path>) {
     } else {
         ""
     };
-    println!(
-        "zfd calibrate payload: {} poses, {:.1} s simulated{from}, joints {}",
-        r.poses.len(),
-        r.duration_s,
-        r.joints.join(", ")
-    );
+    if r.complete {
+        println!(
+            "zfd calibrate payload: {} poses, {:.1} s simulated{from}, joints {}",
+            r.poses.len(),
+            r.duration_s,
+            r.joints.join(", ")
+        );
+    } else {
+        println!(
+            "zfd calibrate payload: from the log of a run cut short at {:.1} s: {} of its {} poses measured and fitted, joints {}",
+            r.duration_s,
+            r.poses_measured,
+            r.poses.len(),
+            r.joints.join(", ")
+        );
+    }
     println!(
         "  mass                  {:.4} +- {:.4} kg",
         id.mass, id.mass_std
