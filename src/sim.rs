@@ -203,7 +203,10 @@ pub struct Summary {
     /// when it was reached, or `stopped_by` says why): in the drags, the
     /// dragged joint short of its target, or a joint the hand does not
     /// drive moved more than 1 deg (1 cm) from where it was (the arm fell
-    /// or slid under the hand).
+    /// or slid under the hand), the worse first when both; in the others,
+    /// what their goal says: the hold's 1e-3 rad, the Cartesian drag's
+    /// 1 cm, the replay's 0.01, the collision's 20 ms, the tracking
+    /// scenarios' runaway or safety events.
     pub missed_because: Option<String>,
     /// RMS of the operator's effort while the hand touches the arm (N*m, or
     /// N for Cartesian scenarios); `null` where no hand touches it.

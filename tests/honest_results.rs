@@ -212,7 +212,7 @@ fn a_drag_whose_free_joints_slid_has_not_reached_its_target() {
             !slid.reached_target && slid.stopped_by.is_none(),
             "{label}: {slid:?}"
         );
-        assert!(said.starts_with(why), "{label}: {said}");
+        assert!(said.contains(why), "{label}: {said}");
         assert!(slid.max_hold_error.unwrap() > 0.1, "{label}: {slid:?}");
         let right = sim(robot, scenario, |c| {
             c.startup = startup;

@@ -109,7 +109,7 @@ fn the_limits_that_remain() {
 
 /// The goal, drag-j2 at the paper's model (`ki = 1`) with start-up
 /// compensation: effort RMS at most 10 % of gravity-only's with the same
-/// hand. Measured 5.5 % on the paper arm (seeds 0-4 within 0.1 %) and 8.9 %
+/// hand. Measured 5.5 % on the paper arm (5.4-5.5 % over seeds 0-4) and 8.9 %
 /// on the UR10; without start-up compensation 14.8 % and 17.3 % (the
 /// start-up breakaway is most of what is left).
 #[test]

@@ -159,7 +159,10 @@ def main():
     for model in (False, True):
         ki_crit, pm, _ = margins(model, m, k, c, ki, mh)
         name = "model" if model else "kinematic"
-        pm_s = "none (|T| < 1)" if pm is None else f"{pm:.1f} deg"
+        if ki >= ki_crit:
+            pm_s = f"none: unstable at ki = {ki} (past the critical gain)"
+        else:
+            pm_s = "none needed (|T| < 1 everywhere)" if pm is None else f"{pm:.1f} deg"
         print(f"{name:>9}: critical ki {ki_crit:.3f}, phase margin at ki = {ki}: {pm_s}")
         left = [(g, step_response(model, g, m, k, c, mh)) for g in (0.6, 0.8, 0.9, 0.95, 1.0)]
         print("           1 mrad step, largest |qd| in 2-3 s [rad/s]: "

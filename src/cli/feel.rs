@@ -12,10 +12,18 @@ pub(crate) fn table(cfg: &SimConfig, out: &RunOutput) -> String {
     let mut t = String::new();
     let _ = writeln!(
         t,
-        "zfd feel: {} in {} mode, start-up compensation {}",
+        "zfd feel: {} in {} mode, start-up compensation {}{}",
         s.scenario,
         s.mode,
-        if cfg.startup.enabled { "on" } else { "off" }
+        if cfg.startup.enabled { "on" } else { "off" },
+        if cfg.hand_inertia > 0.0 {
+            format!(
+                ", the operator's arm {} kg*m^2 (efforts at the handle)",
+                cfg.hand_inertia
+            )
+        } else {
+            String::new()
+        }
     );
     match &s.stopped_by {
         Some(why) => {

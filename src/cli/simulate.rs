@@ -91,7 +91,9 @@ pub(crate) struct SimulateArgs {
     #[arg(long, value_name = "X|X1,X2,...")]
     gravity_gain: Option<zfd::PerJoint>,
     /// Inertial (incl. Coriolis and rotor) compensation gain (full mode
-    /// default 0.6; one value, or one per joint).
+    /// default 0.6; one value, or one per joint). The paper's is 1: stable
+    /// only with the operator's own inertia in the loop (--hand-inertia);
+    /// above 0.6 the fall detector misses a 20 % mass error.
     #[arg(long, value_name = "X|X1,X2,...")]
     inertia_gain: Option<zfd::PerJoint>,
     /// Mismatch: the true arm's masses and inertias are the model's times X.
@@ -109,12 +111,14 @@ pub(crate) struct SimulateArgs {
     #[arg(long, default_value_t = 1.2, value_name = "X")]
     stribeck_ratio: f64,
     /// The inertia of the operator's own arm about each joint the hand
-    /// drives, carried by the true arm while the hand holds it (kg*m^2; 0,
-    /// the default: a massless hand). About 0.1-0.5 for a forearm and hand
-    /// 0.3-0.5 m from the joint. Efforts are then the torque at the handle.
-    /// Hands on joints only (drag-j2, drag-release, teach-replay,
-    /// drag-cycle). With it, full mode is stable up to --inertia-gain 1
-    /// while the hand holds (docs/architecture.md, The operator's inertia).
+    /// drives, carried by the true arm while the hand holds it (kg*m^2, 0
+    /// to 100; 0, the default: a massless hand). A forearm and hand of
+    /// 1.2-2 kg at the handle: 0.3 on the paper arm's joint 2 (0.45 m), 0.5
+    /// on the Panda's, 2 on the UR10's. Efforts are then the torque at the
+    /// handle. Hands on joints only (drag-j2, drag-release, teach-replay,
+    /// drag-cycle). With enough of it full mode is stable at the paper's
+    /// --inertia-gain 1 (on the paper arm from about 0.1; 0.02-0.05 still
+    /// oscillate; docs/architecture.md, The operator's inertia).
     #[arg(long, default_value_t = 0.0, value_name = "KG_M2")]
     hand_inertia: f64,
     /// Mismatch: the true arm's Coulomb friction grows with the joint's
@@ -163,7 +167,9 @@ pub(crate) struct SimulateArgs {
     /// The state estimator: model (the acceleration the model gives the
     /// measured motor torques, corrected from the encoders: one tick of
     /// lag), kinematic (a tracking differentiator of the encoder angle:
-    /// 12 ms of lag) or auto (model in full mode, kinematic in the others).
+    /// 12 ms of lag) or auto (model in full mode up to an inertia gain of
+    /// 0.9, kinematic above it, where the model's loop is not stable, and
+    /// in the other modes).
     #[arg(long, default_value = "auto", value_name = "auto|model|kinematic")]
     estimator: String,
     /// Mismatch: the true arm carries a load at its flange that the
@@ -231,7 +237,13 @@ pub(crate) fn simulate(a: SimulateArgs) -> Result<Outcome, Error> {
             out.summary.scenario, out.summary.mode, out.summary.duration_s, out.summary.ticks
         );
         println!("  drives                {}", drives_line(&cfg));
-        print_summary(&out.summary, &out.joint_names, &prismatic, a.out.as_deref());
+        print_summary(
+            &out.summary,
+            &out.joint_names,
+            &prismatic,
+            a.out.as_deref(),
+            cfg.hand_inertia,
+        );
         if let Some(l) = live {
             println!(
                 "  live view             {} clients, {} messages sent, {} lost (slow clients)",
@@ -284,21 +296,38 @@ fn outcome(a: &SimulateArgs, s: &Summary) -> Outcome {
 }
 
 /// What an inertia gain above full mode's costs, on stderr
-/// (docs/architecture.md, "The inertia term").
+/// (docs/architecture.md, "The inertia term" and "The operator's inertia").
 fn inertia_gain_note(cfg: &SimConfig) {
+    use zfd::ScenarioKind as K;
     let ki = cfg.max_inertia_gain();
     if ki <= zfd::FULL_MODE_INERTIA_GAIN {
         return;
     }
+    let estimator = cfg.estimator.unwrap_or_else(|| cfg.auto_estimator()).kind;
+    let joint_hand = matches!(
+        cfg.scenario,
+        K::DragJ2 | K::DragRelease | K::TeachReplay | K::DragCycle
+    );
+    let cartesian = matches!(cfg.scenario, K::CartesianDrag | K::Collision);
+    let stability = if estimator == zfd_control::EstimatorKind::Model && ki > 0.92 {
+        "; the model's estimator is not stable above about 0.92 (--estimator auto takes the \
+         kinematic one above 0.9)"
+    } else if ki < 0.97 {
+        ""
+    } else if joint_hand && cfg.hand_inertia == 0.0 {
+        "; near 1 the drag needs the operator's own inertia to be stable: give it with \
+         --hand-inertia (0.1 kg*m^2 or more on the paper arm's joint 2; 0.3 is a forearm and \
+         hand of 1.5 kg at 0.45 m)"
+    } else if cartesian {
+        "; near 1 this scenario's hand, massless at the flange (--hand-inertia takes hands on \
+         joints), is not stable"
+    } else {
+        ""
+    };
     eprintln!(
         "zfd: note: at an inertia gain of {ki} (full mode's is {}) the fall detector no longer \
-         catches a 20 % mass error{} (docs/architecture.md, The inertia term)",
+         catches a 20 % mass error{stability} (docs/architecture.md, The inertia term)",
         zfd::FULL_MODE_INERTIA_GAIN,
-        if ki > 0.93 && cfg.hand_inertia == 0.0 {
-            ", and with a massless hand (no --hand-inertia) the drag is not stable above about 0.93"
-        } else {
-            ""
-        }
     );
 }
 
@@ -517,7 +546,13 @@ fn drives_line(cfg: &SimConfig) -> String {
 }
 
 /// The run's metrics as text (`zfd simulate` without `--json`).
-fn print_summary(s: &Summary, names: &[String], prismatic: &[bool], out: Option<&Path>) {
+fn print_summary(
+    s: &Summary,
+    names: &[String],
+    prismatic: &[bool],
+    out: Option<&Path>,
+    hand_inertia: f64,
+) {
     match (&s.stopped_by, s.reached_target) {
         (_, true) => println!("  reached target        yes"),
         (Some(why), false) => println!("  reached target        NO (stopped: {why})"),
@@ -530,9 +565,14 @@ fn print_summary(s: &Summary, names: &[String], prismatic: &[bool], out: Option<
     let g = |x: Option<f64>| x.map_or("n/a".to_string(), |v| format!("{v:.2e}"));
     if s.effort_rms.is_some() {
         println!(
-            "  operator effort       rms {} {u}, peak {} {u}",
+            "  operator effort       rms {} {u}, peak {} {u}{}",
             e(s.effort_rms),
             e(s.effort_peak),
+            if hand_inertia > 0.0 {
+                format!(" (at the handle; the operator's arm: {hand_inertia} kg*m^2)")
+            } else {
+                String::new()
+            },
             u = s.effort_unit
         );
         println!(

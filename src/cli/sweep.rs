@@ -18,8 +18,9 @@ snake_case): scenario, mode, duration, seed, robot, drives, lock, plant,
 ideal_sensors, coulomb_gain, viscous_gain, gravity_gain, inertia_gain (a number,
 or a list of one per joint), mass_scale, friction_scale, friction_spread,
 payload (\"2.0@0,0,0.05\", a mass in kg, or {mass, com, inertia}), tool,
-stribeck_ratio, hand_inertia, load_friction, thermal, thermal_speedup, startup_comp, startup_amplitude,
-estimator, substeps, drive_mode, drive_loop_rate, guiding.
+stribeck_ratio, hand_inertia, load_friction, thermal, thermal_speedup,
+startup_comp, startup_amplitude, estimator, substeps, drive_mode,
+drive_loop_rate, guiding.
 
 Every combination of the values listed (the first option outermost):
 

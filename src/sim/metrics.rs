@@ -321,7 +321,7 @@ impl Metrics {
         };
         let final_q = end.final_q;
         let replay = end.replay;
-        let mut missed_because = None;
+        let missed_because: Option<String>;
         let reached = match cfg.scenario {
             ScenarioKind::DragJ2 | ScenarioKind::DragRelease => {
                 let j = scen.drag_joint;
@@ -331,17 +331,64 @@ impl Metrics {
                     drag_missed(j, scen, &final_q, &self.hold_err_j[..self.n], &types, names);
                 missed_because.is_none()
             }
-            ScenarioKind::Hold => self.hold_err <= 1e-3,
-            ScenarioKind::CartesianDrag => end
-                .final_x
-                .is_some_and(|x| (x - (scen.x0 + scen.dx)).norm() <= 0.01),
+            ScenarioKind::Hold => {
+                let e = self.hold_err;
+                missed_because = (e > 1e-3).then(|| {
+                    format!(
+                        "the arm moved {e:.2e} rad from where it was released (more than 1e-3 rad)"
+                    )
+                });
+                missed_because.is_none()
+            }
+            ScenarioKind::CartesianDrag => {
+                let off = end.final_x.map(|x| (x - (scen.x0 + scen.dx)).norm());
+                missed_because = match off {
+                    Some(d) if d <= 0.01 => None,
+                    Some(d) => Some(format!(
+                        "the flange ended {d:.3} m from its target (more than 1 cm)"
+                    )),
+                    None => Some("the flange's end position is not known".into()),
+                };
+                missed_because.is_none()
+            }
             ScenarioKind::FrictionSweep
             | ScenarioKind::FrictionSweepLoad
             | ScenarioKind::Excitation
-            | ScenarioKind::DragCycle => !end.runaway && self.events == 0,
-            ScenarioKind::TeachReplay => replay.n > 0 && replay.max <= 0.01,
+            | ScenarioKind::DragCycle => {
+                missed_because = if end.runaway {
+                    Some("the runaway detector fired".into())
+                } else {
+                    (self.events > 0).then(|| {
+                        format!(
+                            "{} safety events (walls, velocity limit, sensor faults)",
+                            self.events
+                        )
+                    })
+                };
+                missed_because.is_none()
+            }
+            ScenarioKind::TeachReplay => {
+                missed_because = if replay.n == 0 {
+                    Some("the replay did not run".into())
+                } else {
+                    (replay.max > 0.01).then(|| {
+                        format!(
+                            "the replay strayed {:.4} from the taught path (more than 0.01 rad or m)",
+                            replay.max
+                        )
+                    })
+                };
+                missed_because.is_none()
+            }
             ScenarioKind::Collision => {
-                detection_ms.is_some_and(|ms| (0.0..=COLLISION_DETECTION_BUDGET_MS).contains(&ms))
+                missed_because = match detection_ms {
+                    Some(ms) if (0.0..=COLLISION_DETECTION_BUDGET_MS).contains(&ms) => None,
+                    Some(ms) => Some(format!(
+                        "the collision was detected {ms:.1} ms after contact (more than {COLLISION_DETECTION_BUDGET_MS} ms)"
+                    )),
+                    None => Some("the collision was not detected".into()),
+                };
+                missed_because.is_none()
             }
         };
         let rms = |sq: f64, n: u64| (n > 0).then(|| (sq / n as f64).sqrt());
@@ -432,24 +479,37 @@ fn drag_missed(
         None => format!("joint {}", k + 1),
     };
     let off = (final_q[j] - scen.q0[j]) - scen.drag_move;
+    // each failure with its size against its tolerance; the worse first
+    let mut failures: Vec<(f64, String)> = Vec::new();
     if off.abs() > tol(j) {
         let (u, t) = unit(j);
-        return Some(format!(
-            "{} ended {:.3} {u} from its target (more than {t})",
-            name(j),
-            off.abs()
+        failures.push((
+            off.abs() / tol(j),
+            format!(
+                "{} ended {:.3} {u} from its target (more than {t})",
+                name(j),
+                off.abs()
+            ),
         ));
     }
     // the free joint that moved most against its tolerance
     let worst = (0..hold_err.len())
         .filter(|&k| hold_err[k] > tol(k))
-        .max_by(|&a, &b| (hold_err[a] / tol(a)).total_cmp(&(hold_err[b] / tol(b))))?;
-    let (u, t) = unit(worst);
-    Some(format!(
-        "{}, which the hand does not drive, moved {:.3} {u} from where it was (more than {t})",
-        name(worst),
-        hold_err[worst]
-    ))
+        .max_by(|&a, &b| (hold_err[a] / tol(a)).total_cmp(&(hold_err[b] / tol(b))));
+    if let Some(w) = worst {
+        let (u, t) = unit(w);
+        failures.push((
+            hold_err[w] / tol(w),
+            format!(
+                "{}, which the hand does not drive, moved {:.3} {u} from where it was (more than {t})",
+                name(w),
+                hold_err[w]
+            ),
+        ));
+    }
+    failures.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let words: Vec<String> = failures.into_iter().map(|(_, w)| w).collect();
+    (!words.is_empty()).then(|| words.join("; and "))
 }
 
 /// A drag's tolerance (revolute \[rad\], prismatic \[m\]): the dragged

@@ -227,11 +227,15 @@ def simulate(
     friction falls as the joints warm, about -20 % after the 10 min
     ``drag-cycle``; False: it stays cold; None, the default: as the model
     file's ``friction.thermal`` says), thermal_speedup (run the thermal
-    model K times faster; implies thermal). hand_inertia (kg*m^2, default
-    0: a massless hand; as ``--hand-inertia``): the inertia of the
-    operator's own arm about each joint a hand on joints drives, carried by
-    the true arm while the hand holds it; the efforts are then the torque
-    at the handle. Out-of-range values raise ValueError.
+    model K times faster; implies thermal). hand_inertia (kg*m^2, 0 to
+    100, default 0: a massless hand; as ``--hand-inertia``): the inertia of
+    the operator's own arm about each joint a hand on joints drives
+    (drag-j2, drag-release, teach-replay, drag-cycle; other scenarios raise
+    ValueError), carried by the true arm while the hand holds it; the
+    efforts are then the torque at the handle. A forearm and hand of 1.5 kg
+    at 0.45 m is 0.3 about the paper arm's joint 2; with about 0.1 or more
+    there, inertia_gain=1 (the paper's) is stable, with a massless hand it
+    is not. Out-of-range values raise ValueError.
 
     Returns a SimulatedTrace (a Trace); ``trace.summary`` is the CLI's
     ``--json``. Releases the GIL. Ctrl-C (SIGINT) stops the run and raises
