@@ -247,3 +247,56 @@ fn a_drag_whose_free_joints_slid_has_not_reached_its_target() {
     );
     assert!(err.contains("the target was not reached: joint 6"), "{err}");
 }
+
+/// Every run that did not reach its goal says why: a safety reaction
+/// (`stopped_by`) or what was missed (`missed_because`), in every scenario,
+/// with the right model and with wrong ones (a 4.5 % mass error, under the
+/// fall detector's 5 % floor, that lets the held arm drift 1.1e-3 rad; the
+/// paper's inertia gain without the operator's inertia). And a run that
+/// reached it has no `missed_because`.
+#[test]
+fn every_missed_goal_says_why() {
+    use zfd::ScenarioKind as K;
+    let mut missed = 0;
+    for scenario in [
+        K::Hold,
+        K::DragJ2,
+        K::DragRelease,
+        K::CartesianDrag,
+        K::TeachReplay,
+        K::Collision,
+        K::Excitation,
+    ] {
+        for (what, mass, ki) in [
+            ("right", 1.0, None),
+            ("mass x1.045", 1.045, None),
+            ("ki 1", 1.0, Some(1.0)),
+        ] {
+            let s = sim(Robot::paper_arm(), scenario, |c| {
+                c.mismatch.mass_scale = mass;
+                if let Some(k) = ki {
+                    c.gains.inertia = k;
+                }
+            });
+            let label = format!("{} {what}", scenario.name());
+            if s.reached_target {
+                assert!(s.missed_because.is_none(), "{label}: {s:?}");
+            } else {
+                missed += 1;
+                assert!(
+                    s.stopped_by.is_some() != s.missed_because.is_some(),
+                    "{label}: stopped_by {:?}, missed_because {:?}",
+                    s.stopped_by,
+                    s.missed_because
+                );
+            }
+        }
+    }
+    // the hold with the 4.5 % error is one of them, and says how far it moved
+    let hold = sim(Robot::paper_arm(), K::Hold, |c| {
+        c.mismatch.mass_scale = 1.045
+    });
+    let why = hold.missed_because.unwrap_or_default();
+    assert!(why.contains("more than 1e-3 rad"), "{why}");
+    assert!(missed >= 3, "{missed}");
+}
