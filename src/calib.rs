@@ -67,6 +67,7 @@ mod least_squares;
 mod payload;
 mod payload_fit;
 mod payload_inertia;
+mod payload_log;
 mod regressor;
 mod runs;
 mod sweep;
@@ -78,9 +79,9 @@ pub use identify::{
     ParameterSet, StateSource, Validation, LOAD_MIN_SPREAD,
 };
 pub use payload::{
-    identify_payload, identify_payload_from_log, ExcitationReport, PayloadIdentification,
-    PayloadOptions, PayloadReport,
+    identify_payload, ExcitationReport, PayloadIdentification, PayloadOptions, PayloadReport,
 };
+pub use payload_log::identify_payload_from_log;
 pub use runs::{compare_drag, record_run};
 pub use sweep::{sweep, JamCriteria, SweepOptions, SweepPoint, SweepResult};
 

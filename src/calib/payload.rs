@@ -21,22 +21,21 @@
 //! exciting wrist trajectory after the poses (`payload_inertia`); without
 //! it `null` (the sweeps are slow).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use zfd_core::{rnea, JointFriction, Payload, Robot, SignModel, Workspace};
 use zfd_pmsm::{Dq, Pmsm};
 
 use super::payload_fit::{fit, gravity_regressor, pose_rows, PassSums, Row};
 use super::payload_inertia::{about_com, consistent, wrist_excitation, InertiaFit};
+use super::payload_log::WizardLog;
 use super::CalibError;
 use crate::fit::{clamp_in, fitted_pose, TRACKING_POSE};
-use crate::hardware::{Mismatch, PlantOptions, PlantTruth, SensorNoise, VirtualHardware};
-use crate::log::{read_log, LogOptions, McapLogger, RunInfo};
+use crate::hardware::{Mismatch, PlantOptions, SensorNoise, VirtualHardware};
 use crate::scenario::move_between;
 use zfd_control::{
     motor_params_for, Controller, ControllerConfig, Hardware, Reference, SafetyFlags, Sensors,
-    TickRecord,
 };
 
 /// Settings of [`identify_payload`].
@@ -60,7 +59,7 @@ pub struct PayloadOptions {
     /// Log the run to this MCAP file (`None`, the default: no log); every
     /// 10th measured tick (every 50th tick) is logged, and the wizard's
     /// options and poses are stored in its `zfd.run` metadata, so that
-    /// [`identify_payload_from_log`] replays it.
+    /// [`super::identify_payload_from_log`] replays it.
     pub log: Option<PathBuf>,
     /// Also identify the inertia (default `false`): after the static
     /// poses the wrist follows an exciting trajectory (`payload_inertia`).
@@ -191,7 +190,7 @@ const EXCITE_SCALE: f64 = 1.5;
 /// One min-jerk move of the wizard's reference; `pass` tags the measured
 /// ones with their pose and direction (0 down, 1 up).
 #[derive(Clone, Debug)]
-struct Segment {
+pub(super) struct Segment {
     from: Vec<f64>,
     to: Vec<f64>,
     t0: f64,
@@ -208,14 +207,14 @@ const MOVE_SPEED: f64 = 1.0;
 /// so that both passes cover the same positions).
 const WINDOW: (f64, f64) = (0.25, 0.75);
 /// Measure every k-th tick.
-const DECIMATE: u64 = 5;
+pub(super) const DECIMATE: u64 = 5;
 /// Log every k-th tick (a multiple of [`DECIMATE`]; every 5 ms at the
 /// default 10 kHz, about 20 MB for the default wizard).
-const LOG_DECIMATE: u64 = 50;
+pub(super) const LOG_DECIMATE: u64 = 50;
 
 /// Identifies the payload on the virtual arm `robot` (the bare model; the
 /// true arm carries `opts.payload`). With [`PayloadOptions::log`] the run
-/// is logged (every measured tick; [`identify_payload_from_log`] replays
+/// is logged (every measured tick; [`super::identify_payload_from_log`] replays
 /// it).
 pub fn identify_payload(
     robot: &Robot,
@@ -358,236 +357,20 @@ pub fn identify_payload(
     Ok(id)
 }
 
-/// Identifies the payload from the log of a wizard's run (written with
-/// [`PayloadOptions::log`], `zfd calibrate payload --log`): the wizard's
-/// reference is rebuilt from the options stored in the log's `zfd.run`
-/// metadata, and the logged ticks inside its measured windows are sampled
-/// and fitted as the live wizard does, from the logged channels: the
-/// controller's estimate of the state (`/joint_estimate`), the motors'
-/// currents (`/motors`) and the reference's acceleration at the record's
-/// `t`. `robot` is the bare model (`None`: the log's URDF attachment).
-///
-/// Errors: [`CalibError::Log`] if the file is not a readable zfd log,
-/// [`CalibError::NotAWizardLog`] if it is not a wizard's,
-/// [`CalibError::JointMismatch`] if its joints are not `robot`'s.
-pub fn identify_payload_from_log(
-    path: &Path,
-    robot: Option<&Robot>,
-) -> Result<PayloadIdentification, CalibError> {
-    let run = read_log(path)?;
-    let not_wizard = || CalibError::NotAWizardLog {
-        path: path.to_path_buf(),
-        scenario: run.run.get("scenario").cloned().unwrap_or_default(),
-    };
-    if run.run.get("scenario").map(String::as_str) != Some(WIZARD_SCENARIO) {
-        return Err(not_wizard());
-    }
-    let meta: WizardMeta = run
-        .run
-        .get("options_json")
-        .and_then(|s| serde_json::from_str(s).ok())
-        .ok_or_else(not_wizard)?;
-    let from_urdf;
-    let robot = match robot {
-        Some(r) => r,
-        None => {
-            let urdf = run.urdf.as_deref().ok_or_else(|| {
-                CalibError::Wizard(format!(
-                    "{}: the log has no robot.urdf attachment (pass the arm with --robot)",
-                    path.display()
-                ))
-            })?;
-            from_urdf = Robot::from_urdf_str(urdf)?;
-            &from_urdf
-        }
-    };
-    if run.joint_names != robot.joint_names() {
-        return Err(CalibError::JointMismatch {
-            log: run.joint_names.clone(),
-            model: robot.joint_names().to_vec(),
-        });
-    }
-    let n = robot.dof();
-    if meta.poses.len() < 3 || meta.poses.iter().any(|p| p.len() != n) {
-        return Err(not_wizard());
-    }
-    let segments = timeline(&meta.poses, meta.amplitude, meta.speed);
-    let mut meas = Measure::new(robot, &meta.poses, &segments)?;
-    let mut r = Reference::default();
-    for rec in &run.records {
-        if rec.safety & SafetyFlags::SENSOR_FAULT.bits() != 0 {
-            return Err(sensor_fault(rec.t));
-        }
-        if meas.reference(rec.t, &mut r).is_some() && rec.tick % DECIMATE == 0 {
-            meas.sample(rec.t, &rec.q_est, &rec.qd_est, |j| {
-                Dq::new(rec.i_d[j], rec.i_q[j])
-            })?;
-        }
-    }
-    // a log cut short (an interrupted or recovered run) holds the poses
-    // measured before the cut: those are fitted, and the report says so
-    let complete = run.run.get("status").map(String::as_str) == Some("complete");
-    let logged = run.records.last().map_or(0.0, |r| r.t);
-    let cut_short = |e: CalibError| {
-        if complete {
-            e
-        } else {
-            CalibError::Wizard(format!(
-                "{}: the wizard's run was cut short at t = {logged:.1} s with {} of its {} poses measured, too few to fit ({e}); run the wizard again",
-                path.display(),
-                meas.poses_measured(),
-                meta.poses.len()
-            ))
-        }
-    };
-    let f = if meas.poses_measured() == 0 {
-        Err(cut_short(CalibError::Wizard("no pose measured".into())))
-    } else {
-        meas.fit().map_err(cut_short)
-    }?;
-    let info = RunFacts {
-        method: "wizard-log",
-        duration: if complete { meta.duration_s } else { logged },
-        seed: meta.seed,
-        sensor_noise: !meta.ideal_sensors,
-        complete,
-        poses_measured: meas.poses_measured(),
-    };
-    Ok(result(robot, &f, meta.poses, &info))
-}
-
-/// The `zfd.run` scenario of a wizard's log.
-const WIZARD_SCENARIO: &str = "payload-wizard";
-
-/// The wizard's options as its log stores them (`options_json`): what
-/// rebuilds its reference, and what its report says.
-#[derive(Serialize, Deserialize)]
-struct WizardMeta {
-    /// The poses visited, in order \[rad or m\].
-    poses: Vec<Vec<f64>>,
-    amplitude: f64,
-    speed: f64,
-    duration_s: f64,
-    seed: u64,
-    ideal_sensors: bool,
-    /// The controller's prior (a tool file's JSON).
-    prior: zfd_core::ToolFile,
-    /// The true payload of the virtual arm (a tool file's JSON).
-    payload: zfd_core::ToolFile,
-    /// Every `decimate`-th tick is logged.
-    decimate: u64,
-}
-
-/// The wizard's log while it runs.
-struct WizardLog {
-    logger: McapLogger,
-    rec: TickRecord,
-}
-
-impl WizardLog {
-    fn create(
-        path: &Path,
-        robot: &Robot,
-        opts: &PayloadOptions,
-        poses: &[Vec<f64>],
-        end: f64,
-    ) -> Result<Self, CalibError> {
-        let meta = WizardMeta {
-            poses: poses.to_vec(),
-            amplitude: opts.amplitude,
-            speed: opts.speed,
-            duration_s: end,
-            seed: opts.seed,
-            ideal_sensors: opts.noise.is_none(),
-            prior: opts.prior.to_tool_file(),
-            payload: opts.payload.to_tool_file(),
-            decimate: LOG_DECIMATE,
-        };
-        let info = RunInfo {
-            scenario: WIZARD_SCENARIO.into(),
-            mode: "full".into(),
-            seed: opts.seed,
-            duration_s: end,
-            options_json: serde_json::to_string(&meta)
-                .map_err(|e| CalibError::Wizard(format!("log options: {e}")))?,
-        };
-        // every channel at every logged tick: the fit reads the currents
-        let log_opts = LogOptions {
-            decimate: LOG_DECIMATE as u32,
-            diag_decimate: LOG_DECIMATE as u32,
-            tf_decimate: LOG_DECIMATE as u32 * 10,
-            // a run off the wall clock: waiting for the writer costs only time
-            when_full: crate::log::WhenFull::Wait,
-            ..LogOptions::default()
-        };
-        Ok(Self {
-            logger: McapLogger::create(path, robot, &info, log_opts)?,
-            rec: TickRecord {
-                n: robot.dof(),
-                ..TickRecord::default()
-            },
-        })
-    }
-
-    /// Tick `k` at `t`, as the simulator's recorder fills it (no hand).
-    fn tick(
-        &mut self,
-        k: u64,
-        t: f64,
-        hw: &VirtualHardware,
-        tel: &zfd_control::Telemetry,
-    ) -> Result<(), CalibError> {
-        if !self.logger.wants(k) {
-            return Ok(());
-        }
-        let rec = &mut self.rec;
-        let n = rec.n;
-        rec.tick = k;
-        rec.t = t;
-        rec.q[..n].copy_from_slice(&hw.q()[..n]);
-        rec.qd[..n].copy_from_slice(&hw.qd()[..n]);
-        rec.q_est = tel.q;
-        rec.qd_est = tel.qd;
-        rec.qdd_est = tel.qdd;
-        rec.tau_ext_est = tel.tau_obs;
-        rec.tau_motor_cmd = tel.tau_motor;
-        rec.terms = tel.terms;
-        for j in 0..n {
-            let i = PlantTruth::currents(hw, j);
-            rec.i_d[j] = i.d;
-            rec.i_q[j] = i.q;
-            let (i_ref, u) = PlantTruth::drive_loop(hw, j).unwrap_or((tel.i_ref[j], tel.u[j]));
-            rec.i_d_ref[j] = i_ref.d;
-            rec.i_q_ref[j] = i_ref.q;
-            rec.u_d[j] = u.d;
-            rec.u_q[j] = u.q;
-            rec.tau_joint[j] = PlantTruth::joint_torque(hw, j);
-        }
-        rec.safety = tel.flags.bits();
-        self.logger.log(&self.rec)?;
-        Ok(())
-    }
-
-    fn finish(self) -> Result<(), CalibError> {
-        self.logger.finish(None)?;
-        Ok(())
-    }
-}
-
-fn sensor_fault(t: f64) -> CalibError {
+pub(super) fn sensor_fault(t: f64) -> CalibError {
     CalibError::Wizard(format!(
         "the controller stopped on a sensor fault at t = {t:.3} s"
     ))
 }
 
 /// What the report says of the run besides the fit.
-struct RunFacts {
-    method: &'static str,
-    duration: f64,
-    seed: u64,
-    sensor_noise: bool,
-    complete: bool,
-    poses_measured: usize,
+pub(super) struct RunFacts {
+    pub(super) method: &'static str,
+    pub(super) duration: f64,
+    pub(super) seed: u64,
+    pub(super) sensor_noise: bool,
+    pub(super) complete: bool,
+    pub(super) poses_measured: usize,
 }
 
 fn check_options(opts: &PayloadOptions) -> Result<(), CalibError> {
@@ -628,7 +411,7 @@ fn check_options(opts: &PayloadOptions) -> Result<(), CalibError> {
 
 /// The identification from the fit: `c = h / m`, its standard errors by
 /// the delta method on the fit's covariance.
-fn result(
+pub(super) fn result(
     robot: &Robot,
     f: &super::payload_fit::Fit,
     poses: Vec<Vec<f64>>,
@@ -676,7 +459,7 @@ fn result(
 /// log: the reference at a tick's time, and for the ticks in a pass's
 /// measured window, the torque the bare model does not explain and the
 /// payload regressor, per joint, summed per pose and pass.
-struct Measure<'a> {
+pub(super) struct Measure<'a> {
     robot: &'a Robot,
     segments: &'a [Segment],
     /// The segment of the last [`reference`](Self::reference) call.
@@ -694,7 +477,7 @@ struct Measure<'a> {
 }
 
 impl<'a> Measure<'a> {
-    fn new(
+    pub(super) fn new(
         robot: &'a Robot,
         poses: &[Vec<f64>],
         segments: &'a [Segment],
@@ -727,7 +510,7 @@ impl<'a> Measure<'a> {
     /// The reference at `t` (non-decreasing from call to call) into `r`;
     /// the pose and direction (0 down, 1 up) of the pass whose measured
     /// window `t` is in, if any.
-    fn reference(&mut self, t: f64, r: &mut Reference) -> Option<(usize, usize)> {
+    pub(super) fn reference(&mut self, t: f64, r: &mut Reference) -> Option<(usize, usize)> {
         let segs = self.segments;
         while self.seg + 1 < segs.len() && t >= segs[self.seg].t1 {
             self.seg += 1;
@@ -748,7 +531,7 @@ impl<'a> Measure<'a> {
     /// inertia and the model's rigid-body torque and friction, at the state
     /// `(q, qd)` (the controller's estimate) and the reference's
     /// acceleration.
-    fn sample(
+    pub(super) fn sample(
         &mut self,
         t: f64,
         q: &[f64],
@@ -795,7 +578,7 @@ impl<'a> Measure<'a> {
     /// The fit of all poses' rows.
     /// The fit over the poses whose two passes were measured (a pose with
     /// one pass would not cancel the sliding friction).
-    fn fit(&self) -> Result<super::payload_fit::Fit, CalibError> {
+    pub(super) fn fit(&self) -> Result<super::payload_fit::Fit, CalibError> {
         let rows: Vec<Row> = self
             .sums
             .iter()
@@ -806,7 +589,7 @@ impl<'a> Measure<'a> {
     }
 
     /// How many poses had both passes measured.
-    fn poses_measured(&self) -> usize {
+    pub(super) fn poses_measured(&self) -> usize {
         self.sums
             .iter()
             .filter(|[d, u]| d.count > 0 && u.count > 0)
@@ -817,7 +600,7 @@ impl<'a> Measure<'a> {
 /// The wizard's reference: from the first pose, for each pose a move
 /// there, a dwell, a move to `+amplitude` on every joint, the measured
 /// passes down to `-amplitude` and back up, and a move back to the pose.
-fn timeline(poses: &[Vec<f64>], amplitude: f64, speed: f64) -> Vec<Segment> {
+pub(super) fn timeline(poses: &[Vec<f64>], amplitude: f64, speed: f64) -> Vec<Segment> {
     let n = poses[0].len();
     let a = amplitude;
     // a min-jerk move of length d peaks at 1.875 d / T
