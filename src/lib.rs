@@ -60,7 +60,7 @@ pub use robot_spec::{load_robot, load_robot_with_report, parse_lock, LoadError, 
 pub use rt::{jitter_rows, FIFO_PRIORITY};
 pub use scenario::FourierTrajectory;
 pub use scenario::{
-    min_jerk, move_between, Hand, Scenario, ScenarioError, ScenarioKind, TeachPhase,
+    min_jerk, move_between, Hand, HandPlace, Scenario, ScenarioError, ScenarioKind, TeachPhase,
 };
 pub use sim::{
     check_config, check_start, run, JitterStats, RunOutput, SimConfig, SimError, SinkError,

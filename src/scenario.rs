@@ -55,6 +55,18 @@ pub enum ScenarioKind {
     DragCycle,
 }
 
+/// Where a scenario's hand acts: [`Hand::Joint`], [`Hand::Cartesian`] or
+/// [`Hand::None`] ([`ScenarioKind::hand_place`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HandPlace {
+    /// No hand.
+    None,
+    /// A spring-damper on joints.
+    Joints,
+    /// A spring-damper at the flange.
+    Flange,
+}
+
 impl ScenarioKind {
     /// Every scenario.
     pub const ALL: [ScenarioKind; 10] = [
@@ -88,6 +100,21 @@ impl ScenarioKind {
             ScenarioKind::Collision => "the Cartesian drag into a stiff wall a quarter of the way along: detect the contact, stop",
             ScenarioKind::FrictionSweepLoad => "the friction sweep at two poses with different gravity loads (identification of load-dependent friction)",
             ScenarioKind::DragCycle => "a hand drags the second joint 30 deg back and forth (4 s cycles) for 10 min: a warm-up (--thermal)",
+        }
+    }
+
+    /// Where its operator's hand acts ([`Scenario::hand`] on any arm).
+    pub fn hand_place(&self) -> HandPlace {
+        match self {
+            ScenarioKind::DragJ2
+            | ScenarioKind::DragRelease
+            | ScenarioKind::TeachReplay
+            | ScenarioKind::DragCycle => HandPlace::Joints,
+            ScenarioKind::CartesianDrag | ScenarioKind::Collision => HandPlace::Flange,
+            ScenarioKind::Hold
+            | ScenarioKind::FrictionSweep
+            | ScenarioKind::FrictionSweepLoad
+            | ScenarioKind::Excitation => HandPlace::None,
         }
     }
 
@@ -785,6 +812,20 @@ impl FourierTrajectory {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Each scenario's hand is where `hand_place` says.
+    #[test]
+    fn hand_place_matches_the_scenarios_hand() {
+        for kind in ScenarioKind::ALL {
+            let s = Scenario::for_robot(kind, &Robot::paper_arm()).unwrap();
+            let place = match s.hand {
+                Hand::None => HandPlace::None,
+                Hand::Joint { .. } => HandPlace::Joints,
+                Hand::Cartesian { .. } => HandPlace::Flange,
+            };
+            assert_eq!(kind.hand_place(), place, "{}", kind.name());
+        }
+    }
 
     /// The sweep's position is the integral of its velocity, and each level
     /// returns to the start.

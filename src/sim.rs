@@ -13,6 +13,7 @@ mod metrics;
 mod operator;
 mod realtime;
 mod recorder;
+pub(crate) use recorder::fill as fill_record;
 mod teach;
 
 use std::time::Instant;

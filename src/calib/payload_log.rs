@@ -15,7 +15,7 @@ use super::payload::{
     DECIMATE, LOG_DECIMATE,
 };
 use super::CalibError;
-use crate::hardware::{PlantTruth, VirtualHardware};
+use crate::hardware::VirtualHardware;
 use crate::log::{read_log, LogOptions, McapLogger, RunInfo};
 use zfd_control::{Reference, SafetyFlags, TickRecord};
 /// Identifies the payload from the log of a wizard's run (written with
@@ -200,30 +200,7 @@ impl WizardLog {
         if !self.logger.wants(k) {
             return Ok(());
         }
-        let rec = &mut self.rec;
-        let n = rec.n;
-        rec.tick = k;
-        rec.t = t;
-        rec.q[..n].copy_from_slice(&hw.q()[..n]);
-        rec.qd[..n].copy_from_slice(&hw.qd()[..n]);
-        rec.q_est = tel.q;
-        rec.qd_est = tel.qd;
-        rec.qdd_est = tel.qdd;
-        rec.tau_ext_est = tel.tau_obs;
-        rec.tau_motor_cmd = tel.tau_motor;
-        rec.terms = tel.terms;
-        for j in 0..n {
-            let i = PlantTruth::currents(hw, j);
-            rec.i_d[j] = i.d;
-            rec.i_q[j] = i.q;
-            let (i_ref, u) = PlantTruth::drive_loop(hw, j).unwrap_or((tel.i_ref[j], tel.u[j]));
-            rec.i_d_ref[j] = i_ref.d;
-            rec.i_q_ref[j] = i_ref.q;
-            rec.u_d[j] = u.d;
-            rec.u_q[j] = u.q;
-            rec.tau_joint[j] = PlantTruth::joint_torque(hw, j);
-        }
-        rec.safety = tel.flags.bits();
+        crate::sim::fill_record(&mut self.rec, k, t, (hw.q(), hw.qd()), tel, hw);
         self.logger.log(&self.rec)?;
         Ok(())
     }

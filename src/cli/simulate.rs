@@ -298,27 +298,22 @@ fn outcome(a: &SimulateArgs, s: &Summary) -> Outcome {
 /// What an inertia gain above full mode's costs, on stderr
 /// (docs/architecture.md, "The inertia term" and "The operator's inertia").
 fn inertia_gain_note(cfg: &SimConfig) {
-    use zfd::ScenarioKind as K;
     let ki = cfg.max_inertia_gain();
     if ki <= zfd::FULL_MODE_INERTIA_GAIN {
         return;
     }
     let estimator = cfg.estimator.unwrap_or_else(|| cfg.auto_estimator()).kind;
-    let joint_hand = matches!(
-        cfg.scenario,
-        K::DragJ2 | K::DragRelease | K::TeachReplay | K::DragCycle
-    );
-    let cartesian = matches!(cfg.scenario, K::CartesianDrag | K::Collision);
+    let place = cfg.scenario.hand_place();
     let stability = if estimator == zfd_control::EstimatorKind::Model && ki > 0.92 {
         "; the model's estimator is not stable above about 0.92 (--estimator auto takes the \
          kinematic one above 0.9)"
     } else if ki < 0.97 {
         ""
-    } else if joint_hand && cfg.hand_inertia == 0.0 {
+    } else if place == zfd::HandPlace::Joints && cfg.hand_inertia == 0.0 {
         "; near 1 the drag needs the operator's own inertia to be stable: give it with \
          --hand-inertia (0.1 kg*m^2 or more on the paper arm's joint 2; 0.3 is a forearm and \
          hand of 1.5 kg at 0.45 m)"
-    } else if cartesian {
+    } else if place == zfd::HandPlace::Flange {
         "; near 1 this scenario's hand, massless at the flange (--hand-inertia takes hands on \
          joints), is not stable"
     } else {

@@ -321,41 +321,36 @@ impl Metrics {
         };
         let final_q = end.final_q;
         let replay = end.replay;
-        let missed_because: Option<String>;
-        let reached = match cfg.scenario {
+        // the goal missed, and why (`None`: reached)
+        let missed_because: Option<String> = match cfg.scenario {
             ScenarioKind::DragJ2 | ScenarioKind::DragRelease => {
                 let j = scen.drag_joint;
                 let types = cfg.robot.joint_types();
                 let names = cfg.robot.joint_names();
-                missed_because =
-                    drag_missed(j, scen, &final_q, &self.hold_err_j[..self.n], &types, names);
-                missed_because.is_none()
+                drag_missed(j, scen, &final_q, &self.hold_err_j[..self.n], &types, names)
             }
             ScenarioKind::Hold => {
                 let e = self.hold_err;
-                missed_because = (e > 1e-3).then(|| {
+                (e > 1e-3).then(|| {
                     format!(
                         "the arm moved {e:.2e} rad from where it was released (more than 1e-3 rad)"
                     )
-                });
-                missed_because.is_none()
+                })
             }
             ScenarioKind::CartesianDrag => {
-                let off = end.final_x.map(|x| (x - (scen.x0 + scen.dx)).norm());
-                missed_because = match off {
+                match end.final_x.map(|x| (x - (scen.x0 + scen.dx)).norm()) {
                     Some(d) if d <= 0.01 => None,
                     Some(d) => Some(format!(
                         "the flange ended {d:.3} m from its target (more than 1 cm)"
                     )),
                     None => Some("the flange's end position is not known".into()),
-                };
-                missed_because.is_none()
+                }
             }
             ScenarioKind::FrictionSweep
             | ScenarioKind::FrictionSweepLoad
             | ScenarioKind::Excitation
             | ScenarioKind::DragCycle => {
-                missed_because = if end.runaway {
+                if end.runaway {
                     Some("the runaway detector fired".into())
                 } else {
                     (self.events > 0).then(|| {
@@ -364,33 +359,24 @@ impl Metrics {
                             self.events
                         )
                     })
-                };
-                missed_because.is_none()
+                }
             }
-            ScenarioKind::TeachReplay => {
-                missed_because = if replay.n == 0 {
-                    Some("the replay did not run".into())
-                } else {
-                    (replay.max > 0.01).then(|| {
-                        format!(
-                            "the replay strayed {:.4} from the taught path (more than 0.01 rad or m)",
-                            replay.max
-                        )
-                    })
-                };
-                missed_because.is_none()
-            }
-            ScenarioKind::Collision => {
-                missed_because = match detection_ms {
-                    Some(ms) if (0.0..=COLLISION_DETECTION_BUDGET_MS).contains(&ms) => None,
-                    Some(ms) => Some(format!(
-                        "the collision was detected {ms:.1} ms after contact (more than {COLLISION_DETECTION_BUDGET_MS} ms)"
-                    )),
-                    None => Some("the collision was not detected".into()),
-                };
-                missed_because.is_none()
-            }
+            ScenarioKind::TeachReplay if replay.n == 0 => Some("the replay did not run".into()),
+            ScenarioKind::TeachReplay => (replay.max > 0.01).then(|| {
+                format!(
+                    "the replay strayed {:.4} from the taught path (more than 0.01 rad or m)",
+                    replay.max
+                )
+            }),
+            ScenarioKind::Collision => match detection_ms {
+                Some(ms) if (0.0..=COLLISION_DETECTION_BUDGET_MS).contains(&ms) => None,
+                Some(ms) => Some(format!(
+                    "the collision was detected {ms:.1} ms after contact (more than {COLLISION_DETECTION_BUDGET_MS} ms)"
+                )),
+                None => Some("the collision was not detected".into()),
+            },
         };
+        let reached = missed_because.is_none();
         let rms = |sq: f64, n: u64| (n > 0).then(|| (sq / n as f64).sqrt());
         let touched = self.effort_n > 0;
 

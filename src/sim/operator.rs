@@ -58,7 +58,7 @@ pub(super) struct Operator<'a> {
     /// \[kg*m^2\] ([`super::SimConfig::hand_inertia`]).
     hand_inertia: f64,
     /// The period \[s\] and the true velocities at the last tick, for the
-    /// acceleration of the operator's arm.
+    /// acceleration of the operator's arm (kept only when it has inertia).
     dt: f64,
     qd_last: Option<JointArray>,
 }
@@ -121,12 +121,14 @@ impl<'a> Operator<'a> {
         // arm's, while the hand holds them (the torque it takes is known a
         // tick late, 0.1 ms: for the efforts only, the plant's is exact)
         let mut acc = [0.0; MAX_JOINTS];
-        if let Some(last) = &self.qd_last {
-            for (a, (v, v0)) in acc.iter_mut().zip(qd.iter().zip(last)) {
-                *a = (v - v0) / self.dt;
+        if self.hand_inertia > 0.0 {
+            if let Some(last) = &self.qd_last {
+                for (a, (v, v0)) in acc.iter_mut().zip(qd.iter().zip(last)) {
+                    *a = (v - v0) / self.dt;
+                }
             }
+            self.qd_last = Some(*qd);
         }
-        self.qd_last = Some(*qd);
         let mut out = HandAction {
             tau: [0.0; MAX_JOINTS],
             drive: [0.0; MAX_JOINTS],

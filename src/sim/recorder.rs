@@ -60,32 +60,9 @@ impl<'s> Recorder<'s> {
             return Ok(());
         }
         let rec = &mut self.rec;
-        rec.tick = k;
-        rec.t = t;
-        rec.q = *q;
-        rec.qd = *qd;
-        rec.q_est = tel.q;
-        rec.qd_est = tel.qd;
-        rec.qdd_est = tel.qdd;
-        rec.tau_ext_est = tel.tau_obs;
+        fill(rec, k, t, (&q[..], &qd[..]), tel, plant);
         rec.tau_operator = hand.tau;
-        rec.tau_motor_cmd = tel.tau_motor;
-        rec.terms = tel.terms;
-        for j in 0..rec.n {
-            let i = plant.currents(j);
-            rec.i_d[j] = i.d;
-            rec.i_q[j] = i.q;
-            // the current loop's reference and voltage: the controller's, or
-            // in torque mode the drive's own
-            let (i_ref, u) = plant.drive_loop(j).unwrap_or((tel.i_ref[j], tel.u[j]));
-            rec.i_d_ref[j] = i_ref.d;
-            rec.i_q_ref[j] = i_ref.q;
-            rec.u_d[j] = u.d;
-            rec.u_q[j] = u.q;
-            rec.tau_joint[j] = plant.joint_torque(j);
-        }
         rec.force_operator = hand.force;
-        rec.safety = tel.flags.bits();
         if let (true, Some(s)) = (to_sink, self.sink.as_mut()) {
             s.tick(&self.rec).map_err(SimError::Sink)?;
         }
@@ -99,4 +76,43 @@ impl<'s> Recorder<'s> {
     pub(super) fn into_trace(self) -> Vec<TickRecord> {
         self.trace
     }
+}
+
+/// `rec` for tick `k` at `t`: the true state (`q`, `qd`, the rest read from
+/// `plant`) and the controller's telemetry; the hand's fields are left as
+/// they are. The simulator's recorder and the payload wizard's log share it.
+#[inline]
+pub(crate) fn fill<P: PlantTruth>(
+    rec: &mut TickRecord,
+    k: u64,
+    t: f64,
+    (q, qd): (&[f64], &[f64]),
+    tel: &Telemetry,
+    plant: &P,
+) {
+    let n = rec.n;
+    rec.tick = k;
+    rec.t = t;
+    rec.q[..n].copy_from_slice(&q[..n]);
+    rec.qd[..n].copy_from_slice(&qd[..n]);
+    rec.q_est = tel.q;
+    rec.qd_est = tel.qd;
+    rec.qdd_est = tel.qdd;
+    rec.tau_ext_est = tel.tau_obs;
+    rec.tau_motor_cmd = tel.tau_motor;
+    rec.terms = tel.terms;
+    for j in 0..n {
+        let i = plant.currents(j);
+        rec.i_d[j] = i.d;
+        rec.i_q[j] = i.q;
+        // the current loop's reference and voltage: the controller's, or in
+        // torque mode the drive's own
+        let (i_ref, u) = plant.drive_loop(j).unwrap_or((tel.i_ref[j], tel.u[j]));
+        rec.i_d_ref[j] = i_ref.d;
+        rec.i_q_ref[j] = i_ref.q;
+        rec.u_d[j] = u.d;
+        rec.u_q[j] = u.q;
+        rec.tau_joint[j] = plant.joint_torque(j);
+    }
+    rec.safety = tel.flags.bits();
 }
